@@ -211,3 +211,37 @@ def chebyshev(b, x, r, d, w, gamma, alpha, beta, tol, maxit, c, has_c, cs, cn, c
             d[i] = f1 * d[i] + f2 * r[i]
         rho = rho_new
     return maxit, res
+
+
+@nb.njit(cache=True)
+def row_keys(indptr, indices):
+    """A hash of each CSR row's column offsets ``j - i`` and their count (equal rows, equal keys)."""
+    n = indptr.size - 1
+    key = np.zeros(n, np.int64)
+    for i in range(n):
+        k = np.int64(0)
+        for p in range(indptr[i], indptr[i + 1]):
+            off = np.int64(indices[p]) - i
+            k += (off + 1_000_003) * ((p - indptr[i]) * np.int64(2_654_435_761) + 97)
+        key[i] = k * 31 + (indptr[i + 1] - indptr[i])
+    return key
+
+
+@nb.njit(cache=True)
+def same_rows(indptr, indices, data, cand, rep, tol):
+    """Which rows of ``cand`` have the offsets of row ``rep`` and values within ``tol`` of its values."""
+    out = np.zeros(cand.size, np.bool_)
+    r0 = indptr[rep]
+    w = indptr[rep + 1] - r0
+    for c in range(cand.size):
+        i = cand[c]
+        p0 = indptr[i]
+        if indptr[i + 1] - p0 != w:
+            continue
+        ok = True
+        for t in range(w):
+            if np.int64(indices[p0 + t]) - i != np.int64(indices[r0 + t]) - rep or abs(data[p0 + t] - data[r0 + t]) > tol:
+                ok = False
+                break
+        out[c] = ok
+    return out

@@ -453,6 +453,13 @@ def _size(nbytes: float) -> str:
     return f"{nbytes:.0f} B"
 
 
+def _closest_pair(x) -> float:
+    """The smallest distance between two particles."""
+    from scipy.spatial import cKDTree
+
+    return float(cKDTree(x).query(x, k=2)[0][:, 1].min()) if len(x) > 1 else float("inf")
+
+
 def _nbytes(m) -> int:
     return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes)
 
@@ -481,14 +488,15 @@ def cmd_check(args) -> int:
         n_steps += 1
     per_step = (time.perf_counter() - t1) / n_steps
     p = model.particles
-    counts = model.gradient.pairs.count(model.n)
+    counts = model.gradient.counts
     steps = None if adaptive else _segments_steps(case.times, dt)
     g = model.gradient
-    operators = _nbytes(g.matrix()) + _nbytes(g.divergence_matrix())
+    operators = _nbytes(g.matrix())  # the gradient is stored once (stacked)
     if model.linear is not None:
         operators += _nbytes(model.linear)
-    pr = g.pairs
-    operators += pr.i.nbytes + pr.j.nbytes + pr.dx.nbytes + pr.r.nbytes + pr.h.nbytes
+    pr = g._pairs  # kept by the reference assembly only
+    if pr is not None:
+        operators += pr.i.nbytes + pr.j.nbytes + pr.dx.nbytes + pr.r.nbytes + pr.h.nbytes
     fields = ((6 + 2 * model.dim) + len(case.times) + 1) * model.n * 8
     limit = sim.dt_limit
     print(f"case {case.name} ({case.origin}){': ' + case.description if case.description else ''}")
@@ -510,7 +518,7 @@ def cmd_check(args) -> int:
         ("particles", f"smoothing h/d = {case.smoothing:g}, kernel {case.kernel}, volume {case.volume}"
                       + (f", jitter {case.jitter:g} (seed {case.seed})" if case.jitter else "")),
         ("neighbours", f"min {counts.min()}, mean {counts.mean():.1f}, max {counts.max()} per particle"),
-        ("spacing", f"smallest {p.spacing.min():.6g} (closest pair {pr.r.min():.6g})"),
+        ("spacing", f"smallest {p.spacing.min():.6g} (closest pair {_closest_pair(p.x):.6g})"),
         ("scheme", f"{case.scheme}, integrator {case.integrator}"),
         ("time step", step_text),
         ("steps", (f"{steps} to t = {case.end:g}" if steps is not None else f"adaptive, to t = {case.end:g}")

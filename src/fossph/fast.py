@@ -78,15 +78,10 @@ class StencilSplit:
         rows = np.asarray(rows, dtype=np.int64)
         indptr = A.indptr.astype(np.int64)
         nnz = np.diff(indptr)
-        off = A.indices.astype(np.int64) - np.repeat(np.arange(n, dtype=np.int64), nnz)
+        from . import _numba_kernels as K  # the split serves the compiled backend only
+
         # a hash of each row's offset pattern; equal patterns are confirmed exactly below
-        pos = np.arange(A.nnz, dtype=np.int64) - np.repeat(indptr[:-1], nnz)
-        mix = (off + 1_000_003) * (pos * 2_654_435_761 + 97)
-        key = np.zeros(n, dtype=np.int64)
-        starts = indptr[:-1][nnz > 0]
-        if starts.size:
-            key[nnz > 0] = np.add.reduceat(mix, starts)
-        key = key * 31 + nnz
+        key = K.row_keys(indptr, A.indices)
 
         label = np.full(n, -1, dtype=np.int64)  # class of each row, -1: not in a class
         remaining = rows[nnz[rows] > 0]
@@ -101,11 +96,8 @@ class StencilSplit:
             rep = cand[cand.size // 2]
             w = int(nnz[rep])
             ridx = indptr[rep] + np.arange(w)
-            rep_off, rep_val = off[ridx], A.data[ridx]
-            idx = indptr[cand][:, None] + np.arange(w)[None, :]
-            same = np.all(off[idx] == rep_off, axis=1)
-            scale = np.abs(rep_val).max()
-            same &= np.all(np.abs(A.data[idx] - rep_val) <= rtol * scale, axis=1)
+            rep_off, rep_val = A.indices[ridx].astype(np.int64) - rep, A.data[ridx]
+            same = K.same_rows(indptr, A.indices, A.data, cand, rep, rtol * np.abs(rep_val).max())
             members = cand[same]
             runs = _runs(members, min_run)
             covered = sum(r[1] for r in runs)
@@ -308,7 +300,7 @@ class LinearStepper:
         c = model._const_rate if model._const_rate is not None else np.zeros(self.n)
         self.c = np.ascontiguousarray(c, dtype=float)
         self.has_c = bool(np.any(c[self.rows]))
-        self._buffers = [np.zeros(self.n) for _ in range(8)]
+        self._buffers: list[np.ndarray] = []  # allocated on first use: 3 (pc, euler) or 8 (rk4)
         if self.backend == "compiled":
             self.split = StencilSplit(L, self.rows)
             self._k = _kernels()
@@ -367,12 +359,15 @@ class LinearStepper:
         if not self.explicit:
             raise InputError("this stepper was built for operator products only (time-dependent data)")
         a, b, m, k0 = float(segment[0]), float(segment[1]), int(segment[2]), int(segment[3])
-        cur, s, nxt, zero, r1, r2, r3, r4 = self._buffers
+        while len(self._buffers) < (8 if method == "rk4" else 3):
+            self._buffers.append(np.zeros(self.n))
+        cur, s, nxt = self._buffers[:3]
         for buf in (cur, s, nxt):  # Dirichlet entries (never written) hold the constrained values
             buf[:] = T
         if self.backend == "compiled":
             k = self._k[method]
             if method == "rk4":
+                zero, r1, r2, r3, r4 = self._buffers[3:8]
                 flip, t = k(cur, s, nxt, zero, r1, r2, r3, r4, self.rows, t, a, b, m, k0, k1, *self._args)
             else:
                 flip, t = k(cur, s, nxt, t, a, b, m, k0, k1, *self._args)
@@ -381,7 +376,8 @@ class LinearStepper:
 
     def _sparse_steps(self, method, t, segment, k1):
         a, b, m, k0 = segment
-        cur, s, nxt, zero, r1, r2, r3, r4 = self._buffers
+        cur, s, nxt = self._buffers[:3]
+        zero, r1, r2, r3, r4 = self._buffers[3:8] if method == "rk4" else (None,) * 5
         ap, rows = self._apply, self.rows
         for k in range(k0, k1):
             tn = b if k + 1 == m else a + (k + 1) * (b - a) / m

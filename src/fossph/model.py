@@ -17,10 +17,17 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
-from .operators import conduction_operator, gradient_operator, model_gradient_scheme
+from .operators import CONDUCTION_SCHEMES, conduction_operator, gradient_operator, model_gradient_scheme
 from .particles import Particles
 
 Source = float | np.ndarray | Callable | None
+
+#: above this many particles the explicit stability estimate uses
+#: :func:`fossph.spectrum.dominant_eigenvalue` instead of ARPACK (seconds at 1e6 particles)
+ARPACK_MAX = 100_000
+#: a linear autonomous model above this many particles releases its gradient matrix after
+#: composing the rate (memory); the flux output rebuilds it on first use (compiled assembly only)
+RELEASE_GRADIENT_ABOVE = 100_000
 
 
 def _one_blas_thread():
@@ -61,16 +68,21 @@ class HeatModel:
         self.n, self.dim = particles.n, particles.dim
         self.k = material.k.for_dim(self.dim)
         self.capacity = material.heat_capacity(self.n)
+        if np.all(self.capacity == self.capacity[0]):  # uniform: read-only views of one number (memory)
+            self.capacity = np.broadcast_to(self.capacity[0], (self.n,))
         self.inv_capacity = 1.0 / self.capacity
+        if self.capacity.strides == (0,):
+            self.inv_capacity = np.broadcast_to(self.inv_capacity[0], (self.n,))
         self.boundaries = BoundarySet(particles, boundaries)
         self.free = ~self.boundaries.dirichlet_mask
         self.source = self._check_source(source)
         self.scheme = scheme
         self.gradient = gradient_operator(particles, model_gradient_scheme(scheme), kernel)
         # direct-Laplacian schemes (fossph.schemes) replace div(k grad T); None for gradient schemes
-        self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
-                                              self.free, self.boundaries.has_flux)
-        self._G = self.gradient.matrix()
+        self.conduction = None
+        if scheme in CONDUCTION_SCHEMES:
+            self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
+                                                  self.free, self.boundaries.has_flux)
         self._dirichlet = self.boundaries.dirichlet
         self.linear = self._assemble_linear()
 
@@ -86,22 +98,47 @@ class HeatModel:
             return None
         import scipy.sparse as sp
 
-        kvec = np.repeat(np.broadcast_to(self.k.constant, (self.dim,)), self.n)
-        C = sp.diags(np.where(self.free, self.inv_capacity, 0.0))
+        # the constant part first: computed with the gradient alone, it does not add to the
+        # memory peak of composing L (the gradient and L both held)
+        self._const_rate = None if alpha_t else self._generic_rate(0.0, np.zeros(self.n))
+        self.gradient.release_divergence()
+        kaxis = np.broadcast_to(np.asarray(self.k.constant, dtype=float), (self.dim,))
+        cfree = np.where(self.free, self.inv_capacity, 0.0)
         if self.conduction is not None:
-            L = C @ self.conduction.matrix(self.k.constant)
-        elif self.boundaries.has_flux:
-            Mq, Mt, _ = self.boundaries.flux_matrices(0.0)
-            L = C @ (self._D @ (Mq @ sp.diags(kvec) @ self._G - Mt))
+            L = sp.diags(cfree) @ self.conduction.matrix(self.k.constant)
         else:
-            L = C @ (self._D @ (sp.diags(kvec) @ self._G))
+            # the flux operator B (q = -B T + inhomogeneous parts), so that L = C D B
+            if self.boundaries.has_flux:
+                Mq, Mt, _ = self.boundaries.flux_matrices(0.0)
+                B = sp.csr_matrix(Mq @ sp.diags(np.repeat(kaxis, self.n)) @ self._G - Mt)
+                bscale = np.ones(self.dim)
+            else:
+                B, bscale = self._G, kaxis
+            L = self._divergence_product(B, bscale, cfree)
         L = sp.csr_matrix(L)
         L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
         L.eliminate_zeros()
-        self._const_rate = None if alpha_t else self._generic_rate(0.0, np.zeros(self.n))
-        if self._const_rate is not None:
-            self.gradient.release_divergence()  # not needed by the pre-composed rate; rebuilt on demand
+        if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE:
+            self.gradient.release()  # the pre-composed rate does not need it
         return L
+
+    @property
+    def _G(self):
+        """The stacked gradient matrix ``(dim n, n)`` (see :meth:`GradientOperator.matrix`)."""
+        return self.gradient.matrix()
+
+    def _divergence_product(self, B, bscale, rowscale):
+        """``diag(rowscale) D diag(bscale) B`` with the divergence D of the gradient (compiled
+        when the gradient came from the compiled assembly, else scipy products); ``bscale``
+        (dim,): one factor per axis."""
+        import scipy.sparse as sp
+
+        if self.gradient.compiled:  # compiled assembly: numba is there
+            from .assembly import divergence_product
+
+            B = B if B.has_sorted_indices else B.sorted_indices()
+            return divergence_product(self._G, B, bscale, rowscale)
+        return sp.diags(rowscale) @ (self._D @ (sp.diags(np.repeat(bscale, self.n)) @ B))
 
     @property
     def _D(self):
@@ -174,7 +211,7 @@ class HeatModel:
             dT[self._dirichlet] = 0.0
             return dT
         q = self.flux(t, T)
-        dT = self._D @ q.T.ravel()
+        dT = self.gradient.divergence_flat(q.T.ravel())
         dT = self.source_values(t, T) - dT
         dT *= self.inv_capacity
         dT[self._dirichlet] = 0.0
@@ -184,7 +221,9 @@ class HeatModel:
         """Eigenvalue of largest modulus of the linear rate with conductivity frozen at ``k`` (dim,).
 
         Computed with ARPACK on the assembled operator (boundary conditions included,
-        inhomogeneous parts dropped); this is what limits an explicit time step.
+        inhomogeneous parts dropped), above :data:`ARPACK_MAX` particles with power steps and
+        a short Arnoldi basis (:func:`fossph.spectrum.dominant_eigenvalue`); this is what
+        limits an explicit time step.
         ``matvec`` may give a faster product with the same operator ``L`` (linear problems,
         e.g. :meth:`fossph.fast.LinearStepper.matvec`); it is used only when ``k`` is the
         problem's own constant conductivity.
@@ -202,7 +241,7 @@ class HeatModel:
             q = -kk * (self._G @ v).reshape(self.dim, self.n).T
             if self.boundaries.has_flux:
                 self.boundaries.apply_flux(t, v, q, homogeneous=True)
-            out = -(self._D @ q.T.ravel()) * self.inv_capacity
+            out = -self.gradient.divergence_flat(q.T.ravel()) * self.inv_capacity
             out[~free] = 0.0
             return out
 
@@ -213,6 +252,10 @@ class HeatModel:
             dense = np.column_stack([matvec(e) for e in np.eye(self.n)])
             ev = np.linalg.eigvals(dense)
             return complex(ev[np.argmax(np.abs(ev))])
+        if self.n > ARPACK_MAX:
+            from .spectrum import dominant_eigenvalue
+
+            return dominant_eigenvalue(matvec, self.n)
         rng = np.random.default_rng(0)
         v0 = rng.standard_normal(self.n)
         # ARPACK's own vector work dominates at large n: a short basis (ncv 20 measured as fast

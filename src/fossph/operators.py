@@ -53,43 +53,89 @@ MIN_MOMENT_RATIO = 1e-8
 
 
 class GradientOperator:
-    """A particle gradient as ``dim`` sparse ``(n, n)`` matrices ``G_a``.
+    """A particle gradient as ``dim`` sparse ``(n, n)`` matrices ``G_a``, stored once, stacked.
 
     ``apply(f)`` returns ``(n, dim)``; ``divergence(q)`` returns ``(n,)``;
     ``matrix()`` returns the stacked ``(dim * n, n)`` CSR matrix (axis-major rows).
+    ``pairs`` (the neighbour pairs) is kept when given, else found again on first use
+    (the compiled assembly keeps only the neighbour counts).
     """
 
-    def __init__(self, components: list[sp.csr_matrix], scheme: str, pairs: Pairs):
+    def __init__(self, stacked: sp.csr_matrix, scheme: str, pairs: Pairs | None = None,
+                 particles: Particles | None = None, support: float | None = None,
+                 counts: np.ndarray | None = None):
         self.scheme = scheme
-        self.pairs = pairs
-        self.n = components[0].shape[0]
-        self.dim = len(components)
-        # one stored copy; the side-by-side form is built on first use (memory at large n)
-        self._stacked = sp.vstack(components, format="csr")
+        self.n = stacked.shape[1]
+        self.dim = stacked.shape[0] // self.n
+        self._stacked = stacked
+        self._pairs = pairs
+        #: assembled by :mod:`fossph.assembly` (numba), which keeps no pairs
+        self.compiled = pairs is None
+        self._particles, self._support = particles, support
+        self._kernel: Kernel | None = None  # set by the compiled assembly (to rebuild after release())
+        self.counts = pairs.count(self.n) if counts is None else counts
+        self._blocks: list[sp.csr_matrix] | None = None
         self._side_cache: sp.csr_matrix | None = None
 
     @property
+    def pairs(self) -> Pairs:
+        """The neighbour pairs (found again on first use when the assembly did not keep them)."""
+        if self._pairs is None:
+            self._pairs = find_pairs(self._particles, self._support)
+        return self._pairs
+
+    @property
+    def _views(self) -> list[sp.csr_matrix]:
+        """The row blocks ``G_a`` of the stacked matrix as CSR views (no copy of its data)."""
+        if self._blocks is None:
+            G, n = self._matrix(), self.n
+            out = []
+            for a in range(self.dim):
+                s, e = int(G.indptr[a * n]), int(G.indptr[(a + 1) * n])
+                blk = sp.csr_matrix((n, n))
+                blk.data, blk.indices = G.data[s:e], G.indices[s:e]
+                blk.indptr = G.indptr[a * n:(a + 1) * n + 1] - G.indptr[a * n]
+                out.append(blk)
+            self._blocks = out
+        return self._blocks
+
+    @property
     def components(self) -> list[sp.csr_matrix]:
-        """The per-axis ``(n, n)`` matrices ``G_a`` (row blocks of :meth:`matrix`, built on request)."""
-        n = self.n
-        return [self._stacked[a * n:(a + 1) * n] for a in range(self.dim)]
+        """The per-axis ``(n, n)`` matrices ``G_a``: views of the row blocks of :meth:`matrix`
+        (they share its data; copy before modifying)."""
+        return list(self._views)
 
     @property
     def _side(self) -> sp.csr_matrix:
         if self._side_cache is None:
-            self._side_cache = sp.hstack(self.components, format="csr")
+            self._side_cache = sp.hstack(self._views, format="csr")
         return self._side_cache
 
+    def release(self) -> bool:
+        """Drop the stored matrices to save memory (compiled assembly only: they are rebuilt,
+        identical, on next use). Returns whether anything was released."""
+        if not self.compiled or self._kernel is None:
+            return False
+        self._stacked = None
+        self._blocks = self._side_cache = None
+        return True
+
+    def _matrix(self) -> sp.csr_matrix:
+        if self._stacked is None:
+            self._stacked = _compiled_gradient(self._particles, self.scheme, self._kernel)._stacked
+        return self._stacked
+
     def release_divergence(self) -> None:
-        """Drop the cached side-by-side matrix (memory); :meth:`divergence_matrix` rebuilds it."""
+        """Drop the cached side-by-side matrix and row-block views (memory); rebuilt on use."""
         self._side_cache = None
+        self._blocks = None
 
     def matrix(self) -> sp.csr_matrix:
         """Stacked gradient matrix: ``(matrix() @ f).reshape(dim, n).T == apply(f)``."""
-        return self._stacked
+        return self._matrix()
 
     def divergence_matrix(self) -> sp.csr_matrix:
-        """``(n, dim * n)`` matrix acting on ``q.T.ravel()`` (axis-major)."""
+        """``(n, dim * n)`` matrix acting on ``q.T.ravel()`` (axis-major), built on first use."""
         return self._side
 
     def apply(self, f: np.ndarray) -> np.ndarray:
@@ -97,14 +143,22 @@ class GradientOperator:
         f = np.asarray(f, dtype=float)
         if f.shape != (self.n,):
             raise InputError(f"field must have shape ({self.n},), got {f.shape}")
-        return (self._stacked @ f).reshape(self.dim, self.n).T
+        return (self._matrix() @ f).reshape(self.dim, self.n).T
+
+    def divergence_flat(self, qflat: np.ndarray) -> np.ndarray:
+        """``divergence_matrix() @ qflat`` for axis-major ``qflat`` (dim n,), without forming it."""
+        n = self.n
+        out = self._views[0] @ qflat[:n]
+        for a in range(1, self.dim):
+            out += self._views[a] @ qflat[a * n:(a + 1) * n]
+        return out
 
     def divergence(self, q: np.ndarray) -> np.ndarray:
         """Divergence of a particle vector field ``q`` (n, dim) -> (n,)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n, self.dim):
             raise InputError(f"vector field must have shape ({self.n}, {self.dim}), got {q.shape}")
-        return self._side @ q.T.ravel()
+        return self.divergence_flat(q.T.ravel())
 
 
 def pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel, scheme: str) -> np.ndarray:
@@ -122,23 +176,24 @@ def pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel, scheme: str
     for a in range(dim):
         for b in range(a, dim):
             A[:, a, b] = A[:, b, a] = np.bincount(pairs.i, weights=w * pairs.dx[:, a] * pairs.dx[:, b], minlength=n)
-    check_moments(particles, pairs, A)
+    check_moments(particles, pairs.count(n), A)
     Ainv = np.linalg.inv(A)
     return np.einsum("mab,mb->ma", Ainv[pairs.i], pairs.dx) * kernel.W(pairs.r, pairs.h)[:, None]
 
 
-def check_moments(particles: Particles, pairs: Pairs, A: np.ndarray) -> None:
+def check_moments(particles: Particles, counts: np.ndarray, A: np.ndarray) -> None:
     """Raise :class:`ParticleError` at the worst particle whose moment matrix is singular or ill-conditioned."""
     ev = np.linalg.eigvalsh(A)
     ratio = np.where(ev[:, -1] > 0, ev[:, 0] / np.where(ev[:, -1] > 0, ev[:, -1], 1.0), -np.inf)
     worst = int(np.argmin(ratio))
     if ratio[worst] < MIN_MOMENT_RATIO:
-        raise moment_error(particles, pairs, worst, "FO-SSPH", f"eigenvalue ratio {max(ratio[worst], 0.0):.3g}")
+        raise moment_error(particles, counts, worst, "FO-SSPH", f"eigenvalue ratio {max(ratio[worst], 0.0):.3g}")
 
 
-def moment_error(particles: Particles, pairs: Pairs, worst: int, scheme: str, measure: str) -> ParticleError:
-    """The one-line error for a singular moment matrix: particle, position, neighbours, remedy."""
-    count = int(pairs.count(particles.n)[worst])
+def moment_error(particles: Particles, counts: np.ndarray, worst: int, scheme: str, measure: str) -> ParticleError:
+    """The one-line error for a singular moment matrix: particle, position, neighbours (``counts``
+    per particle), remedy."""
+    count = int(counts[worst])
     pos = ", ".join(f"{c:.6g}" for c in particles.x[worst])
     return ParticleError(
         f"{scheme} moment matrix of particle {worst} at ({pos}) is singular or ill-conditioned "
@@ -148,22 +203,28 @@ def moment_error(particles: Particles, pairs: Pairs, worst: int, scheme: str, me
 
 
 def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
-                      pairs: Pairs | None = None) -> GradientOperator:
-    """Assemble the gradient operator of ``scheme`` (one of :data:`SCHEMES`) on ``particles``."""
+                      pairs: Pairs | None = None, compiled: bool | None = None) -> GradientOperator:
+    """Assemble the gradient operator of ``scheme`` (one of :data:`SCHEMES`) on ``particles``.
+
+    ``compiled`` (default: when numba is installed, no ``pairs`` are given and the scheme is
+    FO-SSPH or SPH) uses the compiled assembly of :mod:`fossph.assembly` (same matrix to
+    rounding, a fraction of the time and memory); False forces the reference path.
+    """
     if scheme not in SCHEMES:
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     k = get_kernel(kernel, particles.dim)
+    from . import assembly
+
+    if compiled is None:
+        compiled = assembly.HAVE_NUMBA and pairs is None and scheme in assembly.SCHEMES
+    if compiled:
+        if pairs is not None or scheme not in assembly.SCHEMES:
+            raise InputError(f"the compiled assembly builds {' and '.join(assembly.SCHEMES)} from the particles only")
+        return _compiled_gradient(particles, scheme, k)
     if pairs is None:
         pairs = find_pairs(particles, k.support)
     counts = pairs.count(particles.n)
-    need = _MIN_NEIGHBOURS[scheme](particles.dim)
-    if counts.min() < need:
-        worst = int(np.argmin(counts))
-        pos = ", ".join(f"{c:.6g}" for c in particles.x[worst])
-        raise ParticleError(
-            f"particle {worst} at ({pos}) has {int(counts[worst])} neighbours within the kernel support "
-            f"(needs at least {need}); increase the smoothing factor h/d"
-        )
+    _check_counts(particles, counts, scheme)
     g = pair_vectors(particles, pairs, k, scheme)
     vg = particles.volume[pairs.j][:, None] * g
     n = particles.n
@@ -176,7 +237,38 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
         G = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
         G.eliminate_zeros()  # pairs aligned with another axis contribute exact zeros
         comps.append(G)
-    return GradientOperator(comps, scheme, pairs)
+    return GradientOperator(sp.vstack(comps, format="csr"), scheme, pairs, counts=counts)
+
+
+def _check_counts(particles: Particles, counts: np.ndarray, scheme: str) -> None:
+    need = _MIN_NEIGHBOURS[scheme](particles.dim)
+    if counts.min() < need:
+        worst = int(np.argmin(counts))
+        pos = ", ".join(f"{c:.6g}" for c in particles.x[worst])
+        raise ParticleError(
+            f"particle {worst} at ({pos}) has {int(counts[worst])} neighbours within the kernel support "
+            f"(needs at least {need}); increase the smoothing factor h/d"
+        )
+
+
+def _compiled_gradient(particles: Particles, scheme: str, k: Kernel) -> GradientOperator:
+    """FO-SSPH or SPH through :mod:`fossph.assembly`; only the neighbour counts are kept."""
+    from . import assembly
+
+    indptr, indices = assembly.neighbour_csr(particles, k.support)
+    counts = np.diff(indptr).astype(np.int32)
+    _check_counts(particles, counts, scheme)
+    if scheme == "sph":
+        w = assembly.pair_kernel_values(particles, k, indptr, indices, derivative=True)
+        G = assembly.gradient_matrix(particles, indptr, indices, w, None)
+    else:
+        w = assembly.pair_kernel_values(particles, k, indptr, indices)
+        A = assembly.moment_matrices(particles, indptr, indices, w)
+        check_moments(particles, counts, A)
+        G = assembly.gradient_matrix(particles, indptr, indices, w, np.linalg.inv(A))
+    op = GradientOperator(G, scheme, particles=particles, support=k.support, counts=counts)
+    op._kernel = k
+    return op
 
 
 def model_gradient_scheme(scheme: str) -> str:

@@ -271,11 +271,11 @@ class Simulation:
         not computed (nonlinear k(T), or more than ``fossph.spectrum.MAX_PARTICLES`` particles).
         """
         if not hasattr(self, "_growth"):
-            from .spectrum import growth_rate
+            from .spectrum import MAX_PARTICLES, growth_rate
 
             L = self.model.linear
             self._growth = None
-            if L is not None:
+            if L is not None and np.count_nonzero(self.model.free) <= MAX_PARTICLES:
                 radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
                 self._growth = growth_rate(L, self.model.free, radius)
         return self._growth

@@ -160,7 +160,7 @@ def _check_singular(particles: Particles, pairs: Pairs, A: np.ndarray, name: str
     if ratio.min() < MIN_SINGULAR_RATIO:
         from .operators import moment_error  # operators imports this module at load time
 
-        raise moment_error(particles, pairs, worst, name, f"singular value ratio {max(float(ratio.min()), 0.0):.3g}")
+        raise moment_error(particles, pairs.count(particles.n), worst, name, f"singular value ratio {max(float(ratio.min()), 0.0):.3g}")
 
 
 def fpm_pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel) -> np.ndarray:

@@ -48,3 +48,44 @@ def growth_rate(L: sp.spmatrix, free: np.ndarray, radius: float) -> float | None
         return None
     Lf = sp.csr_matrix(L, copy=True)[idx][:, idx]  # a copy: indexing may sort the indices in place
     return float(rightmost_eigenvalues(Lf, radius)[0].real)
+
+
+def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8, seed: int = 0) -> complex:
+    """Eigenvalue of largest modulus of a linear operator, cheaply: ``power_steps`` power
+    iterations from a seeded random vector, then ``krylov`` Arnoldi steps (two-pass classical
+    Gram-Schmidt) from the result; the Ritz value of largest modulus.
+
+    Used in place of ARPACK above :data:`fossph.model.ARPACK_MAX` particles, where ARPACK's
+    restarts on long vectors cost seconds: the power steps concentrate the start vector on
+    the top of the spectrum, so a short Krylov basis (``krylov + 1`` vectors of memory)
+    resolves its modulus and phase. On the plate (161^2), a jittered flux/convection square
+    (161^2), a graded square with a flux wall (61^2) and the 3D plate (21^3) it matched
+    ARPACK's ``tol = 1e-6`` modulus to 1e-4 relative or better (tests/test_assembly.py); it
+    approaches from below, which the 0.9 default safety factor of the explicit step covers.
+    """
+    rng = np.random.default_rng(seed)
+    v = rng.standard_normal(n)
+    v /= np.linalg.norm(v)
+    for _ in range(power_steps):
+        w = matvec(v)
+        nw = np.linalg.norm(w)
+        if nw == 0.0:
+            return 0j
+        v = w / nw
+    m = krylov
+    V = np.empty((m + 1, n))
+    H = np.zeros((m + 1, m))
+    V[0] = v
+    for k in range(m):
+        w = np.array(matvec(V[k]), dtype=float)
+        for _ in range(2):  # re-orthogonalised once
+            c = V[:k + 1] @ w
+            w -= c @ V[:k + 1]
+            H[:k + 1, k] += c
+        H[k + 1, k] = np.linalg.norm(w)
+        if H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max():
+            m = k + 1  # invariant subspace found: its Ritz values are eigenvalues
+            break
+        V[k + 1] = w / H[k + 1, k]
+    ev = np.linalg.eigvals(H[:m, :m])
+    return complex(ev[np.argmax(np.abs(ev))])

@@ -1,0 +1,266 @@
+"""Numba kernels of the compiled assembly path (:mod:`fossph.assembly`): cell-list neighbour
+search straight to CSR, gradient rows written straight into the stacked gradient matrix, and
+the two-pass operator product ``L = C sum_a G_a B_a``, all without per-pair Python arrays.
+
+At module level so numba's on-disk cache works. Imported only when numba is installed.
+"""
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def cell_keys(x, lo, cs, ncell):
+    """Linear cell index (int64) of each particle in a grid of cubes of side ``cs`` from ``lo``."""
+    n, dim = x.shape
+    key = np.empty(n, np.int64)
+    for i in range(n):
+        k = 0
+        for a in range(dim):
+            c = int((x[i, a] - lo[a]) / cs)
+            if c < 0:
+                c = 0
+            if c >= ncell[a]:
+                c = ncell[a] - 1
+            k = k * ncell[a] + c
+        key[i] = k
+    return key
+
+
+@nb.njit(cache=True)
+def _search(a, v, right):
+    """Binary search in sorted ``a``: first index with a[k] >= v (or > v when ``right``)."""
+    lo = 0
+    hi = a.size
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < v or (right and a[mid] == v):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@nb.njit(cache=True)
+def neighbours(x, h, support, order, skeys, ncell, indptr, indices, fill):
+    """Neighbours ``j != i`` with ``|x_j - x_i| < support (h_i + h_j) / 2``, cell by cell.
+
+    ``order``/``skeys``: particles sorted by cell key. With ``fill`` False, writes the counts to
+    ``indptr[1:]``; with ``fill`` True, writes ``indices`` (rows sorted by j) from the prefix sums
+    in ``indptr``.
+    """
+    n, dim = x.shape
+    nb_rows = 1
+    for a in range(dim - 1):
+        nb_rows *= 3
+    rlo = np.empty(nb_rows, np.int64)
+    rhi = np.empty(nb_rows, np.int64)
+    c = np.empty(dim, np.int64)
+    s = 0
+    while s < n:
+        e = s + 1
+        while e < n and skeys[e] == skeys[s]:
+            e += 1
+        # cell coordinates from the key
+        k = skeys[s]
+        for a in range(dim - 1, -1, -1):
+            c[a] = k % ncell[a]
+            k //= ncell[a]
+        # ranges of the 3^(dim-1) rows of neighbouring cells (contiguous along the last axis)
+        m = 0
+        for r in range(nb_rows):
+            rr = r
+            base = 0
+            ok = True
+            for a in range(dim - 1):
+                d = rr % 3 - 1
+                rr //= 3
+                ca = c[a] + d
+                if ca < 0 or ca >= ncell[a]:
+                    ok = False
+                base = base * ncell[a] + ca
+            if not ok:
+                continue
+            last = ncell[dim - 1]
+            k0 = c[dim - 1] - 1
+            k1 = c[dim - 1] + 1
+            if k0 < 0:
+                k0 = 0
+            if k1 > last - 1:
+                k1 = last - 1
+            rlo[m] = _search(skeys, base * last + k0, False)
+            rhi[m] = _search(skeys, base * last + k1, True)
+            m += 1
+        for p in range(s, e):
+            i = order[p]
+            pos = indptr[i] if fill else 0
+            start = pos
+            for r in range(m):
+                for q in range(rlo[r], rhi[r]):
+                    j = order[q]
+                    if j == i:
+                        continue
+                    d2 = 0.0
+                    for a in range(dim):
+                        dd = x[j, a] - x[i, a]
+                        d2 += dd * dd
+                    if np.sqrt(d2) < support * (0.5 * (h[i] + h[j])):
+                        if fill:
+                            # insertion into the sorted row
+                            t = pos
+                            while t > start and indices[t - 1] > j:
+                                indices[t] = indices[t - 1]
+                                t -= 1
+                            indices[t] = j
+                        pos += 1
+            if not fill:
+                indptr[i + 1] = pos
+        s = e
+
+
+@nb.njit(cache=True)
+def pair_r_h(x, h, indptr, indices, r, hij):
+    """Distance and mean smoothing length of every CSR pair."""
+    n, dim = x.shape
+    for i in range(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            d2 = 0.0
+            for a in range(dim):
+                dd = x[j, a] - x[i, a]
+                d2 += dd * dd
+            r[p] = np.sqrt(d2)
+            hij[p] = 0.5 * (h[i] + h[j])
+
+
+@nb.njit(cache=True)
+def moments(x, vol, indptr, indices, w, A):
+    """FO-SSPH moment matrices ``A_i = sum_j V_j W_ij (x_j - x_i)(x_j - x_i)^T`` (seed eq. 16)."""
+    n, dim = x.shape
+    dx = np.empty(dim)
+    for i in range(n):
+        for a in range(dim):
+            for b in range(dim):
+                A[i, a, b] = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            for a in range(dim):
+                dx[a] = x[j, a] - x[i, a]
+            vw = vol[j] * w[p]
+            for a in range(dim):
+                for b in range(a, dim):
+                    A[i, a, b] += vw * dx[a] * dx[b]
+        for a in range(dim):
+            for b in range(a):
+                A[i, a, b] = A[i, b, a]
+
+
+@nb.njit(cache=True)
+def gradient_rows(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill):
+    """Rows ``a n + i`` of the stacked gradient ``sum_j V_j (f_j - f_i) g_ij^a``.
+
+    ``g_ij = w_ij M_i (x_j - x_i)`` (FO-SSPH: w = W, M = A^-1) or ``w_ij (x_j - x_i)``
+    (``use_m`` False; SPH: w = -W'/r). Columns sorted, the diagonal ``-sum_j V_j g_ij^a`` in
+    place, exact zeros left out. ``fill`` False: counts to ``gptr[1:]``; True: fills from the
+    prefix sums in ``gptr``.
+    """
+    n, dim = x.shape
+    dx = np.empty(dim)
+    deg = 0
+    for i in range(n):
+        deg = max(deg, indptr[i + 1] - indptr[i])
+    v = np.empty((deg, dim))
+    diag = np.empty(dim)
+    pos = np.empty(dim, np.int64)
+    for i in range(n):
+        p0 = indptr[i]
+        m = indptr[i + 1] - p0
+        for a in range(dim):
+            diag[a] = 0.0
+        for t in range(m):
+            j = indices[p0 + t]
+            for b in range(dim):
+                dx[b] = x[j, b] - x[i, b]
+            for a in range(dim):
+                if use_m:
+                    s = 0.0
+                    for b in range(dim):
+                        s += M[i, a, b] * dx[b]
+                    ga = s * w[p0 + t]
+                else:
+                    ga = w[p0 + t] * dx[a]
+                diag[a] -= vol[j] * ga
+                v[t, a] = vol[j] * ga
+        # the diagonal goes before the first column > i
+        split = 0
+        while split < m and indices[p0 + split] < i:
+            split += 1
+        for a in range(dim):
+            row = a * n + i
+            q = gptr[row] if fill else 0
+            for t in range(m + 1):
+                if t == split:
+                    if diag[a] != 0.0:
+                        if fill:
+                            gind[q] = i
+                            gdat[q] = diag[a]
+                        q += 1
+                if t == m:
+                    break
+                if v[t, a] != 0.0:
+                    if fill:
+                        gind[q] = indices[p0 + t]
+                        gdat[q] = v[t, a]
+                    q += 1
+            if not fill:
+                gptr[row + 1] = q
+
+
+@nb.njit(cache=True)
+def compose(n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill):
+    """``L[i, :] = rowscale_i sum_a sum_j G_a[i, j] bscale[a, j] B[a n + j, :]`` (CSR, sorted,
+    exact zeros and rows with ``rowscale_i == 0`` left out): the divergence of a stacked flux
+    operator ``B`` with the side-by-side form of the stacked gradient ``G``, never formed.
+    ``bscale`` is (dim, n), or (dim, 1) for one value per axis.
+    ``fill`` False: counts to ``lptr[1:]``; True: fills from the prefix sums in ``lptr``.
+    """
+    acc = np.zeros(n)
+    mark = np.full(n, -1, np.int32)
+    cols = np.empty(n, np.int32)
+    per_row = bscale.shape[1] > 1
+    for i in range(n):
+        pos = lptr[i] if fill else 0
+        c = rowscale[i]
+        if c != 0.0:
+            m = 0
+            for a in range(dim):
+                row = a * n + i
+                for p in range(gptr[row], gptr[row + 1]):
+                    jr = a * n + gind[p]
+                    gv = gdat[p]
+                    bs = bscale[a, gind[p]] if per_row else bscale[a, 0]
+                    for q in range(bptr[jr], bptr[jr + 1]):
+                        col = bind[q]
+                        if mark[col] != i:
+                            mark[col] = i
+                            acc[col] = 0.0
+                            cols[m] = col
+                            m += 1
+                        acc[col] += gv * (bs * bdat[q])
+            for t in range(1, m):  # insertion sort: rows are short
+                v = cols[t]
+                u = t
+                while u > 0 and cols[u - 1] > v:
+                    cols[u] = cols[u - 1]
+                    u -= 1
+                cols[u] = v
+            for t in range(m):
+                col = cols[t]
+                v = c * acc[col]
+                if v != 0.0:
+                    if fill:
+                        lind[pos] = col
+                        ldat[pos] = v
+                    pos += 1
+        if not fill:
+            lptr[i + 1] = pos
