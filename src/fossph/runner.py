@@ -183,6 +183,17 @@ class Simulation:
             self._stepper = fast.LinearStepper(self.model, self.backend)
         return self._stepper
 
+    def _product_stepper(self):
+        """A compiled stepper of the linear operator (products only) when numba is there, else None."""
+        from . import fast
+
+        if self.backend != "compiled" or fast.fast_path_reason(self.model, explicit=False) is not None:
+            return None
+        st = self._fast_stepper() if not self.implicit else getattr(self.integrator, "fast", None)
+        if st is None or st.backend != "compiled":
+            st = fast.LinearStepper(self.model, "compiled", explicit=False)
+        return st
+
     # -- stability ---------------------------------------------------------------------------
     def _kmax(self, lo: float, hi: float) -> np.ndarray:
         k = self.model.k
@@ -277,7 +288,7 @@ class Simulation:
             self._growth = None
             if L is not None and np.count_nonzero(self.model.free) <= MAX_PARTICLES:
                 radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
-                self._growth = growth_rate(L, self.model.free, radius)
+                self._growth = growth_rate(L, self.model.free, radius, stepper=self._product_stepper())
         return self._growth
 
     def _refuse_growing_modes(self, t_end: float) -> None:
