@@ -7,7 +7,9 @@ Each size runs in a fresh subprocess so that its peak memory (ru_maxrss) is its 
 setup = neighbours + operators + pre-composed rate (``HeatModel``); stab = the stability
 estimate and stepper setup (``Simulation``); ms/step = best of ``--repeat`` runs of
 ``--steps`` predictor-corrector steps (the seed's integrator) at the automatic dt; Mps/s =
-million particle-steps per second; B/part = peak resident memory / particles.
+million particle-steps per second; B/part = peak resident memory / particles; marginal =
+(peak resident memory - that of a process that ran a 6^dim case, i.e. Python, numpy, scipy and
+the loaded compiled kernels) / particles: the memory that scales with the problem.
 The problem is the seed's plate (2D; Dirichlet walls) and its 3D analogue (a hot top face).
 """
 
@@ -52,6 +54,17 @@ def one(dim: int, n: int, steps: int, repeat: int, backend: str) -> dict:
             "nnz_row": model.linear.nnz / model.n}
 
 
+def baseline(dim: int) -> float:
+    """Peak RSS [bytes] of a process that imports fossph and runs a tiny case of the same kind
+    (numpy, scipy and the compiled kernels loaded): the fixed cost not due to the particles."""
+    code = ("import resource, fossph as fs; p = fs.block(6, dim=%d, smoothing=1.1); "
+            "m = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(1.0) for w in p.walls}); "
+            "s = fs.Simulation(m, 0.0); s.run([3 * s.dt]); "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)" % dim)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=os.environ, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes2d", type=int, nargs="*", default=[81, 161, 321, 641, 1001])
@@ -67,8 +80,9 @@ def main():
         print(json.dumps(one(dim, n, steps, args.repeat, args.backend)))
         return
     print(f"{'lattice':>12} {'particles':>10} {'setup s':>8} {'stab s':>7} {'ms/step':>9} {'Mps/s':>7} "
-          f"{'B/part':>7} {'nnz/row':>7} {'stencil':>7} backend")
+          f"{'B/part':>7} {'marginal':>8} {'nnz/row':>7} {'stencil':>7} backend")
     for dim, sizes in ((2, args.sizes2d), (3, args.sizes3d)):
+        base = baseline(dim) if sizes else 0.0
         for n in sizes:
             cmd = [sys.executable, __file__, "--one", str(dim), str(n), "--repeat", str(args.repeat),
                    "--backend", args.backend, "--steps", str(args.steps)]
@@ -79,7 +93,8 @@ def main():
             r = json.loads(out.stdout.strip().splitlines()[-1])
             lat = " x ".join([str(n)] * dim)
             print(f"{lat:>12} {r['particles']:>10} {r['setup_s']:8.2f} {r['sim_s']:7.2f} {r['ms_step']:9.4f} "
-                  f"{r['mps']:7.1f} {r['bytes_per_particle']:7.0f} {r['nnz_row']:7.1f} "
+                  f"{r['mps']:7.1f} {r['bytes_per_particle']:7.0f} "
+                  f"{(r['bytes_per_particle'] * r['particles'] - base) / r['particles']:8.0f} {r['nnz_row']:7.1f} "
                   f"{r['stencil_rows']:7.0%} {r['backend']}", flush=True)
 
 

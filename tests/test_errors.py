@@ -137,7 +137,7 @@ def test_uniform_lattice_has_no_growing_mode_and_runs():
 
 def test_solution_leaving_the_data_range_is_caught_long_before_overflow():
     sim = fs.Simulation(graded_square(), lambda x: np.sin(np.pi * x[:, 0]) * np.sin(np.pi * x[:, 1]))
-    sim._growth = 0.0  # pretend the spectral check passed: the run-time guard must still stop it
+    sim.growth_rate = lambda duration=None: 0.0  # pretend the spectral check passed: the run-time guard must still stop it
     with pytest.raises(fs.NumericalError, match="left the range of the initial and boundary data"):
         sim.run([1.0])
     assert np.max(np.abs(sim.T)) < 1e5  # caught within a check interval, far below the overflow guard

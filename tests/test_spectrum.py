@@ -28,23 +28,12 @@ def radius(model):
 
 
 @needs_numba
-def test_lattice_growth_rate_by_products_matches_shift_invert(monkeypatch):
+def test_stable_lattice_screens_clean_and_uses_no_factorisation(monkeypatch):
     m = plate_model(41)
     st = fast.LinearStepper(m, "compiled", explicit=False)
-    used = []
-    orig = spectrum.rightmost_by_products
-
-    def spy(*a, **k):
-        used.append(True)
-        return orig(*a, **k)
-
-    monkeypatch.setattr(spectrum, "rightmost_by_products", spy)
-    g_products = spectrum.growth_rate(m.linear, m.free, radius(m), stepper=st)
-    g_lu = spectrum.growth_rate(m.linear, m.free, radius(m))
-    assert used == [True]
-    # the plate's slowest mode is the odd-even mode (decay 1.40 at 41^2, docs/method.md)
-    assert g_products == pytest.approx(-1.396, abs=2e-3)
-    assert g_products == pytest.approx(g_lu, rel=1e-4)
+    monkeypatch.setattr(spectrum, "rightmost_eigenvalues", None)  # would fail if called
+    assert spectrum.growth_rate(m.linear, m.free, radius(m), stepper=st) < 0
+    assert spectrum.growth_rate(m.linear, m.free, radius(m), stepper=st, detect=0.5) < 0
 
 
 def test_symmetric_lattice_modes_are_not_missed():
@@ -55,15 +44,49 @@ def test_symmetric_lattice_modes_are_not_missed():
     assert ev[0].real == pytest.approx(-1.396, abs=2e-3)
 
 
+def nonnormal_with_growth(n=400, growth=0.8, seed=1):
+    """A dissipative-looking operator (spectrum in [-1000, -1] plus one real eigenvalue +growth),
+    hidden by a random, well-conditioned similarity."""
+    rng = np.random.default_rng(seed)
+    lam = -np.geomspace(1.0, 1000.0, n)
+    lam[n // 3] = growth
+    S = np.eye(n) + 0.1 * rng.standard_normal((n, n)) / np.sqrt(n)
+    return S @ np.diag(lam) @ np.linalg.inv(S)
+
+
+@pytest.mark.parametrize("growth", [0.8, 30.0])
+def test_screen_finds_a_hidden_growing_mode(growth):
+    A = nonnormal_with_growth(growth=growth)
+    rad = float(np.abs(A).sum(axis=1).max())
+    g = spectrum.screen_growth(lambda v: A @ v, A.shape[0], rad, detect=0.5)
+    assert g.real == pytest.approx(growth, rel=1e-3)
+
+
+def test_screen_of_a_stable_operator_is_negative():
+    A = nonnormal_with_growth(growth=-2.0)
+    rad = float(np.abs(A).sum(axis=1).max())
+    assert spectrum.screen_growth(lambda v: A @ v, A.shape[0], rad, detect=0.5).real < 0
+
+
 @needs_numba
-def test_products_give_up_and_lu_takes_over(monkeypatch):
+def test_simulation_refuses_with_the_screen_on_a_lattice(monkeypatch):
     m = plate_model(31)
-    st = fast.LinearStepper(m, "compiled", explicit=False)
-    with pytest.raises(spectrum.TooManyProducts):
-        spectrum.rightmost_by_products(st, np.flatnonzero(m.free), max_products=5)
-    monkeypatch.setattr(spectrum.rightmost_by_products, "__defaults__", (2, 5))
-    g = spectrum.growth_rate(m.linear, m.free, radius(m), stepper=st)
-    assert g == pytest.approx(spectrum.growth_rate(m.linear, m.free, radius(m)), rel=1e-9)
+    sim = fs.Simulation(m, 0.0)
+    # a lattice operator with a growing mode: shift the free block of L by +3 (rate +3 - 1.4)
+    import fossph.spectrum as spc
+
+    calls = []
+    orig = spc.screen_growth
+
+    def shifted_screen(matvec, n, rad, detect, **kw):
+        calls.append(detect)
+        return orig(lambda v: matvec(v) + 3.0 * v, n, rad + 3.0, detect, **kw)
+
+    monkeypatch.setattr(spc, "screen_growth", shifted_screen)
+    with pytest.raises(fs.NumericalError, match="growing mode"):
+        sim.run([10.0])
+    assert calls and calls[0] == pytest.approx(np.log(100.0) / 10.0)
+    assert sim.growth_rate(10.0) == pytest.approx(3.0 - 1.405, abs=0.02)
 
 
 @needs_numba

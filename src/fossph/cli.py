@@ -535,11 +535,11 @@ def cmd_check(args) -> int:
             f"probes {', '.join(case.probes)}" if case.probes else "",
             f"exact {case.exact.name}" if case.exact else ""])) or "summary only"),
     ]
-    growth = sim.growth_rate()
+    growth = sim.growth_rate(case.end)
     if growth is None:
         modes = "not checked (nonlinear k(T) or a very large problem)"
     elif growth <= 0:
-        modes = f"no growing mode (rightmost eigenvalue real part {growth:.4g} 1/s)"
+        modes = f"no growing mode (largest real part found {growth:.4g} 1/s)"
     else:
         modes = (f"GROWING mode, real part +{growth:.4g} 1/s: x{math.exp(min(growth * case.end, 700)):.3g} "
                  f"by t = {case.end:g} (runs growing more than x100 are refused)")

@@ -274,25 +274,32 @@ class Simulation:
                 f"discretisation: see Simulation.growth_rate())"
             )
 
-    def growth_rate(self) -> float | None:
+    def growth_rate(self, duration: float | None = None) -> float | None:
         """Largest real part of the eigenvalues of the linear rate on the free particles [1/s].
 
         Positive values are growing modes of the semi-discrete system: they grow at any time
-        step. The two-pass schemes can have them on strongly irregular particle sets. None when
-        not computed (nonlinear k(T), or more than ``fossph.spectrum.MAX_PARTICLES`` particles).
+        step. The two-pass schemes can have them on strongly irregular particle sets. On
+        lattices the check screens for modes that would grow 100-fold within ``duration``
+        (default: growing faster than 1e-5 of the spectral radius); a value <= 0 means none was
+        found (see :func:`fossph.spectrum.growth_rate`). None when not computed (nonlinear k(T),
+        or more than ``fossph.spectrum.MAX_PARTICLES`` particles).
         """
-        if not hasattr(self, "_growth"):
+        detect = None if duration is None or not duration > 0 else math.log(100.0) / float(duration)
+        cache = self.__dict__.setdefault("_growth_cache", {})
+        if detect not in cache:
             from .spectrum import MAX_PARTICLES, growth_rate
 
             L = self.model.linear
-            self._growth = None
+            g = None
             if L is not None and np.count_nonzero(self.model.free) <= MAX_PARTICLES:
                 radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
-                self._growth = growth_rate(L, self.model.free, radius, stepper=self._product_stepper())
+                g = growth_rate(L, self.model.free, radius, stepper=self._product_stepper(), detect=detect)
+            cache[detect] = g
+        self._growth = cache[detect]
         return self._growth
 
     def _refuse_growing_modes(self, t_end: float) -> None:
-        g = self.growth_rate()
+        g = self.growth_rate(max(t_end - self.t, 0.0))
         if g is None or g <= 0:
             return
         factor = g * max(t_end - self.t, 0.0)

@@ -6,10 +6,10 @@ real part. The two-pass first-derivative schemes lose this on strongly irregular
 particle sets (graded lattices with large spacing ratios, strong jitter), so fossph
 looks for the rightmost eigenvalues before a run.
 
-Methods: on lattices (operators that are mostly stencil sweeps, cheap to apply), implicitly
-restarted Arnoldi on ``L`` for the eigenvalues of largest real part
-(:func:`rightmost_by_products`); otherwise, or when that does not converge, shift-invert
-Arnoldi about ``sigma`` = the Gershgorin radius (:func:`rightmost_eigenvalues`): every
+Methods: on lattices (operators that are mostly stencil sweeps, cheap to apply), a Chebyshev
+filter that amplifies any mode growing faster than a threshold, then a few Arnoldi steps
+(:func:`screen_growth`); otherwise shift-invert Arnoldi about ``sigma`` = the Gershgorin
+radius (:func:`rightmost_eigenvalues`): every
 stable eigenvalue lies at distance ``>= sigma`` from the shift, while an unstable one with
 ``|lambda - sigma| < sigma`` lies closer, so the eigenvalues nearest the shift are the
 unstable ones whenever there are any. Both start from a seeded random vector.
@@ -48,23 +48,29 @@ def rightmost_eigenvalues(L: sp.spmatrix, radius: float, k: int = 2) -> np.ndarr
     return ev[np.argsort(-ev.real)]
 
 
-def growth_rate(L: sp.spmatrix, free: np.ndarray, radius: float, stepper=None) -> float | None:
+def growth_rate(L: sp.spmatrix, free: np.ndarray, radius: float, stepper=None,
+                detect: float | None = None) -> float | None:
     """Largest real part of the eigenvalues of ``L`` on the free particles (None when too large to check).
 
     Positive values are growing modes of the semi-discrete system: they grow at any time step.
-    When there is none the value is a decaying eigenvalue, not necessarily the slowest one.
-    ``stepper`` (a compiled :class:`fossph.fast.LinearStepper` of the same ``L``) whose rows are
-    mostly stencil rows (lattices) lets :func:`rightmost_by_products` find them with cheap products
-    instead of a sparse LU; it falls back to the LU when it does not converge.
+    On lattices -- a compiled ``stepper`` (:class:`fossph.fast.LinearStepper` of the same ``L``)
+    whose rows are mostly stencil rows -- the check is :func:`screen_growth`, which resolves any
+    mode growing faster than ``detect`` [1/s] (default ``1e-5 radius``); otherwise
+    :func:`rightmost_eigenvalues`. A value <= 0 means no growing mode was found; it is then a
+    decaying eigenvalue or (screening) a decaying Ritz value, not necessarily the slowest one.
     """
     idx = np.flatnonzero(free)
     if idx.size == 0 or idx.size > MAX_PARTICLES:
         return None
     if stepper is not None and idx.size > 300 and _mostly_stencils(stepper):
-        try:
-            return float(rightmost_by_products(stepper, idx)[0].real)
-        except (TooManyProducts, spla.ArpackNoConvergence):
-            pass
+        full = np.zeros(stepper.n)
+
+        def matvec(v):
+            full[idx] = v
+            return stepper.matvec(full)[idx]
+
+        g = 1e-5 * radius if detect is None else float(detect)
+        return float(screen_growth(matvec, idx.size, radius, g).real)
     Lf = sp.csr_matrix(L, copy=True)[idx][:, idx]  # a copy: indexing may sort the indices in place
     return float(rightmost_eigenvalues(Lf, radius)[0].real)
 
@@ -75,42 +81,52 @@ def _mostly_stencils(stepper) -> bool:
     return split is not None and split.stencil_rows >= 0.5 * stepper.rows.size
 
 
-class TooManyProducts(RuntimeError):
-    """:func:`rightmost_by_products` gave up (the caller falls back to shift-invert with an LU)."""
+def screen_growth(matvec, n: int, radius: float, detect: float, amplification: float = 1e8,
+                  krylov: int = 10, seed: int = 0) -> complex:
+    """Screen for growing modes: the rightmost Ritz value after a Chebyshev filter.
 
-
-#: products allowed to :func:`rightmost_by_products` (the 81^2 plate needs ~600)
-MAX_PRODUCTS = 20_000
-
-
-def rightmost_by_products(stepper, idx: np.ndarray, k: int = 2, max_products: int = MAX_PRODUCTS) -> np.ndarray:
-    """The ``k`` eigenvalues of largest real part of ``L`` on the particles ``idx`` by implicitly
-    restarted Arnoldi on ``L`` itself (ARPACK ``which="LR"``), with the compiled stepper's products.
-
-    No factorisation: on lattices, where the products are stencil sweeps, this is 4x faster
-    than shift-invert with a sparse LU of the wide two-pass stencil at 81^2 (0.17 against 0.74 s)
-    and the LU's fill would not fit at 2e5 particles. ``tol = 1e-3`` of the Ritz value (the
-    rightmost eigenvalues are small against the spectral radius; 1e-3 resolved the plate's
-    odd-even mode -1.3871 against -1.3872 from shift-invert). Raises :class:`TooManyProducts`
-    after ``max_products`` products.
+    The Chebyshev polynomial ``T_m((2 lambda + radius) / radius)`` is bounded by 1 on
+    ``[-radius, 0]`` (where a stable lattice operator has its spectrum) and grows as
+    ``cosh(m acosh(1 + 2 g / radius))`` at ``lambda = g > 0``. Its degree m is chosen so that a mode
+    growing at ``g = detect`` is amplified ``amplification``-fold: applied to a seeded random
+    vector (three-term recurrence, 3 vectors), it leaves such a mode dominant, and ``krylov``
+    Arnoldi steps from there give its Ritz value. The cost is ``m ~ sqrt(radius / detect)``
+    products and ``krylov + 1`` vectors: no factorisation, no long restarted basis (ARPACK's
+    restarts took 22 s at 321^2 to resolve the plate's odd-even mode; this screen 2.6 s, and
+    0.05 s at 81^2 for the run's own threshold). Without a growing mode the result is a decaying
+    Ritz value, not an eigenvalue.
     """
-    n = stepper.n
-    full = np.zeros(n)
-    count = [0]
+    radius = float(radius)
+    m = max(1, int(np.ceil(np.arccosh(amplification) / np.arccosh(1.0 + 2.0 * detect / radius))))
+    v = np.random.default_rng(seed).standard_normal(n)
+    v /= np.linalg.norm(v)
 
-    def matvec(v):
-        count[0] += 1
-        if count[0] > max_products:
-            raise TooManyProducts(f"more than {max_products} products")
-        full[idx] = np.ravel(v)
-        return stepper.matvec(full)[idx]
+    def shifted(x):  # (2 L + radius I) / radius: [-radius, 0] -> [-1, 1]
+        return (2.0 * np.asarray(matvec(x), dtype=float) + radius * x) / radius
 
-    m = idx.size
-    op = spla.LinearOperator((m, m), matvec=matvec, dtype=float)
-    ev = spla.eigs(op, k=min(k, m - 2), which="LR", tol=1e-3, ncv=min(m - 1, 30),
-                   v0=np.random.default_rng(0).standard_normal(m), maxiter=10 * max_products,
-                   return_eigenvectors=False)
-    return ev[np.argsort(-ev.real)]
+    y0, y1 = v, shifted(v)
+    for k in range(1, m):
+        y0, y1 = y1, 2.0 * shifted(y1) - y0
+        if k % 16 == 0:  # keep the magnitudes in range
+            s = np.linalg.norm(y1)
+            y0, y1 = y0 / s, y1 / s
+    v = y1 / np.linalg.norm(y1)
+    V = np.empty((krylov + 1, n))
+    H = np.zeros((krylov + 1, krylov))
+    V[0] = v
+    for k in range(krylov):
+        w = np.array(matvec(V[k]), dtype=float)
+        for _ in range(2):  # re-orthogonalised once
+            c = V[:k + 1] @ w
+            w -= c @ V[:k + 1]
+            H[:k + 1, k] += c
+        H[k + 1, k] = np.linalg.norm(w)
+        if H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max():
+            krylov = k + 1
+            break
+        V[k + 1] = w / H[k + 1, k]
+    ev = np.linalg.eigvals(H[:krylov, :krylov])
+    return complex(ev[np.argmax(ev.real)])
 
 
 def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8, seed: int = 0) -> complex:
