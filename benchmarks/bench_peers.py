@@ -21,9 +21,12 @@ TARGET = 0.05
 def configs(quick: bool):
     fossph = [
         ("fossph pc 81^2, dt auto", run_fossph, dict(n=81, integrator="pc")),
+        ("fossph pc 89^2, dt auto", run_fossph, dict(n=89, integrator="pc")),
         ("fossph pc 91^2, dt auto", run_fossph, dict(n=91, integrator="pc")),
         ("fossph crank-nicolson 81^2, dt 1e-3", run_fossph, dict(n=81, integrator="crank-nicolson", dt=1e-3)),
         ("fossph bdf2 adaptive 81^2, rtol 1e-5", run_fossph, dict(n=81, integrator="bdf2", rtol=1e-5)),
+        ("fossph crank-nicolson adaptive 81^2, rtol 3e-5", run_fossph,
+         dict(n=81, integrator="crank-nicolson", rtol=3e-5)),
         ("fossph bdf2 adaptive 91^2, rtol 1e-5", run_fossph, dict(n=91, integrator="bdf2", rtol=1e-5)),
     ]
     skfem = [
@@ -48,14 +51,14 @@ def main():
     run_fossph(n=81, integrator="bdf2", rtol=1e-5, times=(1e-3,))
     run_skfem(n=21, times=(1e-3,))
     best = {}
-    print(f"{'tool / configuration':<42} {'wall s':>8} {'max err t>=.05':>14} {'<= 0.05':>7}")
+    print(f"{'tool / configuration':<48} {'wall s':>8} {'max err t>=.05':>14} {'<= 0.05':>7}")
     for tool, rows in configs(args.quick):
         for label, fn, kw in rows:
             reps = 1 if tool == "FiPy" else args.repeat
             wall, centre, _ = best_of(fn, reps, **kw)
             err = judged_error(centre)
             ok = err <= TARGET
-            print(f"{label:<42} {wall:8.3f} {err:14.4f} {'yes' if ok else 'no':>7}", flush=True)
+            print(f"{label:<48} {wall:8.3f} {err:14.4f} {'yes' if ok else 'no':>7}", flush=True)
             if ok and (tool not in best or wall < best[tool][1]):
                 best[tool] = (label, wall)
     print()

@@ -23,6 +23,7 @@ CONFIGS = [
     ("bdf2, dt = 1e-3", dict(integrator="bdf2", dt=1e-3)),
     ("bdf2 adaptive, rtol 1e-5", dict(integrator="bdf2", dt=None, rtol=1e-5)),
     ("crank-nicolson adaptive, rtol 1e-5", dict(integrator="crank-nicolson", dt=None, rtol=1e-5)),
+    ("crank-nicolson adaptive, rtol 3e-5", dict(integrator="crank-nicolson", dt=None, rtol=3e-5)),
     ("backward-euler, dt = 1e-3", dict(integrator="backward-euler", dt=1e-3)),
 ]
 

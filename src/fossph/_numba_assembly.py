@@ -42,13 +42,31 @@ def _search(a, v, right):
 
 
 @nb.njit(cache=True)
-def neighbours(x, h, support, order, skeys, ncell, indptr, indices, fill):
+def _cell_start(skeys, k):
+    """The first sorted position at or after ``k`` that starts a cell."""
+    while 0 < k < skeys.size and skeys[k] == skeys[k - 1]:
+        k += 1
+    return k
+
+
+@nb.njit(cache=True, parallel=True)
+def neighbours(x, h, support, order, skeys, ncell, indptr, indices, fill, chunks):
     """Neighbours ``j != i`` with ``|x_j - x_i| < support (h_i + h_j) / 2``, cell by cell.
 
     ``order``/``skeys``: particles sorted by cell key. With ``fill`` False, writes the counts to
     ``indptr[1:]``; with ``fill`` True, writes ``indices`` (rows sorted by j) from the prefix sums
-    in ``indptr``.
+    in ``indptr``. ``chunks`` blocks of whole cells run in parallel.
     """
+    n = x.shape[0]
+    for c in nb.prange(chunks):
+        s0 = _cell_start(skeys, c * n // chunks)
+        s1 = _cell_start(skeys, (c + 1) * n // chunks)
+        _neighbour_cells(x, h, support, order, skeys, ncell, indptr, indices, fill, s0, s1)
+
+
+@nb.njit(cache=True)
+def _neighbour_cells(x, h, support, order, skeys, ncell, indptr, indices, fill, s0, s1):
+    """:func:`neighbours` for the cells at sorted positions ``s0:s1``."""
     n, dim = x.shape
     nb_rows = 1
     for a in range(dim - 1):
@@ -56,8 +74,8 @@ def neighbours(x, h, support, order, skeys, ncell, indptr, indices, fill):
     rlo = np.empty(nb_rows, np.int64)
     rhi = np.empty(nb_rows, np.int64)
     c = np.empty(dim, np.int64)
-    s = 0
-    while s < n:
+    s = s0
+    while s < s1:
         e = s + 1
         while e < n and skeys[e] == skeys[s]:
             e += 1
@@ -118,11 +136,11 @@ def neighbours(x, h, support, order, skeys, ncell, indptr, indices, fill):
         s = e
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def pair_r_h(x, h, indptr, indices, r, hij):
     """Distance and mean smoothing length of every CSR pair."""
     n, dim = x.shape
-    for i in range(n):
+    for i in nb.prange(n):
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
             d2 = 0.0
@@ -133,12 +151,19 @@ def pair_r_h(x, h, indptr, indices, r, hij):
             hij[p] = 0.5 * (h[i] + h[j])
 
 
-@nb.njit(cache=True)
-def moments(x, vol, indptr, indices, w, A):
+@nb.njit(cache=True, parallel=True)
+def moments(x, vol, indptr, indices, w, A, chunks):
     """FO-SSPH moment matrices ``A_i = sum_j V_j W_ij (x_j - x_i)(x_j - x_i)^T`` (seed eq. 16)."""
+    n = x.shape[0]
+    for c in nb.prange(chunks):
+        _moment_rows(x, vol, indptr, indices, w, A, c * n // chunks, (c + 1) * n // chunks)
+
+
+@nb.njit(cache=True)
+def _moment_rows(x, vol, indptr, indices, w, A, lo, hi):
     n, dim = x.shape
     dx = np.empty(dim)
-    for i in range(n):
+    for i in range(lo, hi):
         for a in range(dim):
             for b in range(dim):
                 A[i, a, b] = 0.0
@@ -155,8 +180,20 @@ def moments(x, vol, indptr, indices, w, A):
                 A[i, a, b] = A[i, b, a]
 
 
+@nb.njit(cache=True, parallel=True)
+def gradient_rows(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill, chunks):
+    """:func:`_gradient_block` over ``chunks`` row blocks in parallel."""
+    n = x.shape[0]
+    deg = 0
+    for i in range(n):
+        deg = max(deg, indptr[i + 1] - indptr[i])
+    for c in nb.prange(chunks):
+        _gradient_block(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill, deg,
+                        c * n // chunks, (c + 1) * n // chunks)
+
+
 @nb.njit(cache=True)
-def gradient_rows(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill):
+def _gradient_block(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill, deg, lo, hi):
     """Rows ``a n + i`` of the stacked gradient ``sum_j V_j (f_j - f_i) g_ij^a``.
 
     ``g_ij = w_ij M_i (x_j - x_i)`` (FO-SSPH: w = W, M = A^-1) or ``w_ij (x_j - x_i)``
@@ -166,13 +203,9 @@ def gradient_rows(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill):
     """
     n, dim = x.shape
     dx = np.empty(dim)
-    deg = 0
-    for i in range(n):
-        deg = max(deg, indptr[i + 1] - indptr[i])
     v = np.empty((deg, dim))
     diag = np.empty(dim)
-    pos = np.empty(dim, np.int64)
-    for i in range(n):
+    for i in range(lo, hi):
         p0 = indptr[i]
         m = indptr[i + 1] - p0
         for a in range(dim):
@@ -217,18 +250,30 @@ def gradient_rows(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill):
 
 
 @nb.njit(cache=True)
-def compose(n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill):
-    """``L[i, :] = rowscale_i sum_a sum_j G_a[i, j] bscale[a, j] B[a n + j, :]`` (CSR, sorted,
-    exact zeros and rows with ``rowscale_i == 0`` left out): the divergence of a stacked flux
-    operator ``B`` with the side-by-side form of the stacked gradient ``G``, never formed.
-    ``bscale`` is (dim, n), or (dim, 1) for one value per axis.
-    ``fill`` False: counts to ``lptr[1:]``; True: fills from the prefix sums in ``lptr``.
-    """
-    acc = np.zeros(n)
-    mark = np.full(n, -1, np.int32)
-    cols = np.empty(n, np.int32)
+def _compose_rows(lo, hi, n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill):
+    """Rows ``lo:hi`` of :func:`compose`, with scratch over the columns those rows can reach."""
     per_row = bscale.shape[1] > 1
-    for i in range(n):
+    cmin = n
+    cmax = -1
+    width = 1
+    for i in range(lo, hi):
+        if rowscale[i] == 0.0:
+            continue
+        w = 0
+        for a in range(dim):
+            row = a * n + i
+            for p in range(gptr[row], gptr[row + 1]):
+                jr = a * n + gind[p]
+                if bptr[jr + 1] > bptr[jr]:
+                    cmin = min(cmin, bind[bptr[jr]])  # B rows are sorted
+                    cmax = max(cmax, bind[bptr[jr + 1] - 1])
+                    w += bptr[jr + 1] - bptr[jr]
+        width = max(width, w)
+    span = max(cmax - cmin + 1, 1)
+    acc = np.zeros(span)
+    mark = np.full(span, -1, np.int64)
+    cols = np.empty(width, np.int64)
+    for i in range(lo, hi):
         pos = lptr[i] if fill else 0
         c = rowscale[i]
         if c != 0.0:
@@ -240,27 +285,42 @@ def compose(n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, 
                     gv = gdat[p]
                     bs = bscale[a, gind[p]] if per_row else bscale[a, 0]
                     for q in range(bptr[jr], bptr[jr + 1]):
-                        col = bind[q]
+                        col = bind[q] - cmin
                         if mark[col] != i:
                             mark[col] = i
-                            acc[col] = 0.0
                             cols[m] = col
                             m += 1
-                        acc[col] += gv * (bs * bdat[q])
-            for t in range(1, m):  # insertion sort: rows are short
-                v = cols[t]
-                u = t
-                while u > 0 and cols[u - 1] > v:
-                    cols[u] = cols[u - 1]
-                    u -= 1
-                cols[u] = v
-            for t in range(m):
-                col = cols[t]
-                v = c * acc[col]
-                if v != 0.0:
-                    if fill:
-                        lind[pos] = col
-                        ldat[pos] = v
-                    pos += 1
+                            if fill:
+                                acc[col] = 0.0
+                        if fill:
+                            acc[col] += gv * (bs * bdat[q])
+            if fill:
+                for t in range(1, m):  # insertion sort: rows are short
+                    v = cols[t]
+                    u = t
+                    while u > 0 and cols[u - 1] > v:
+                        cols[u] = cols[u - 1]
+                        u -= 1
+                    cols[u] = v
+                for t in range(m):
+                    lind[pos + t] = cols[t] + cmin
+                    ldat[pos + t] = c * acc[cols[t]]
+            pos += m
         if not fill:
             lptr[i + 1] = pos
+
+
+@nb.njit(cache=True, parallel=True)
+def compose(n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill, chunks):
+    """``L[i, :] = rowscale_i sum_a sum_j G_a[i, j] bscale[a, j] B[a n + j, :]`` (CSR, sorted,
+    rows with ``rowscale_i == 0`` empty): the divergence of a stacked flux operator ``B`` with the
+    side-by-side form of the stacked gradient ``G``, never formed. ``bscale`` is (dim, n), or
+    (dim, 1) for one value per axis. ``fill`` False: the symbolic pass, counts to ``lptr[1:]``;
+    True: values from the prefix sums in ``lptr`` (entries that cancel are stored as zeros: the
+    caller drops them). ``chunks`` row blocks run in parallel, each with scratch over the
+    columns it reaches (about n / chunks on a lattice in lexicographic order).
+    """
+    for c in nb.prange(chunks):
+        lo = c * n // chunks
+        hi = (c + 1) * n // chunks
+        _compose_rows(lo, hi, n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill)

@@ -13,7 +13,8 @@ pair:
    place, exact zeros left out, as :func:`fossph.operators.gradient_operator` does);
 3. :func:`divergence_product` -- ``C sum_a G_a B_a``: the divergence (side-by-side form of
    the gradient, never formed) of a stacked flux operator ``B``, row by row with a dense
-   accumulator; the pre-composed rate ``L`` of :class:`fossph.HeatModel`.
+   accumulator, a symbolic pass then a numeric one, row blocks on numba's threads; the
+   pre-composed rate ``L`` of :class:`fossph.HeatModel`.
 
 Kernel values come from the :class:`fossph.kernels.Kernel` object itself (numpy, in chunks),
 so any kernel works. Results agree with the reference path to rounding (tests/test_assembly.py).
@@ -73,10 +74,11 @@ def neighbour_csr(particles: Particles, support: float) -> tuple[np.ndarray, np.
     skeys = key[order]
     del key
     indptr = np.zeros(n + 1, dtype=np.int64)
-    K.neighbours(x, h, float(support), order, skeys, ncell, indptr, np.empty(0, np.int32), False)
+    chunks = _threads()
+    K.neighbours(x, h, float(support), order, skeys, ncell, indptr, np.empty(0, np.int32), False, chunks)
     _prefix(indptr)
     indices = np.empty(int(indptr[-1]), dtype=np.int32 if n < np.iinfo(np.int32).max else np.int64)
-    K.neighbours(x, h, float(support), order, skeys, ncell, indptr, indices, True)
+    K.neighbours(x, h, float(support), order, skeys, ncell, indptr, indices, True, chunks)
     return indptr, indices
 
 
@@ -102,7 +104,7 @@ def moment_matrices(particles: Particles, indptr, indices, w) -> np.ndarray:
     """(n, dim, dim) FO-SSPH moment matrices ``A_i`` (see :func:`fossph.operators.pair_vectors`)."""
     x = np.ascontiguousarray(particles.x, dtype=float)
     A = np.empty((particles.n, particles.dim, particles.dim))
-    _k().moments(x, np.ascontiguousarray(particles.volume, dtype=float), indptr, indices, w, A)
+    _k().moments(x, np.ascontiguousarray(particles.volume, dtype=float), indptr, indices, w, A, _threads())
     return A
 
 
@@ -115,14 +117,16 @@ def gradient_matrix(particles: Particles, indptr, indices, w, Minv: np.ndarray |
     n, dim = x.shape
     M = np.zeros((1, 1, 1)) if Minv is None else np.ascontiguousarray(Minv)
     gptr = np.zeros(dim * n + 1, dtype=np.int64)
-    K.gradient_rows(x, vol, indptr, indices, w, M, Minv is not None, gptr, np.empty(0, np.int32), np.empty(0), False)
+    chunks = _threads()
+    K.gradient_rows(x, vol, indptr, indices, w, M, Minv is not None, gptr, np.empty(0, np.int32), np.empty(0), False,
+                    chunks)
     _prefix(gptr)
     nnz = int(gptr[-1])
     idt = _index_dtype(max(nnz, n))
     gptr = gptr.astype(idt)
     gind = np.empty(nnz, dtype=idt)
     gdat = np.empty(nnz)
-    K.gradient_rows(x, vol, indptr, indices, w, M, Minv is not None, gptr, gind, gdat, True)
+    K.gradient_rows(x, vol, indptr, indices, w, M, Minv is not None, gptr, gind, gdat, True, chunks)
     return sp.csr_matrix((gdat, gind, gptr), shape=(dim * n, n))
 
 
@@ -138,16 +142,25 @@ def divergence_product(G: sp.csr_matrix, B: sp.csr_matrix, bscale: np.ndarray, r
     args = (n, dim, G.indptr, G.indices, G.data, B.indptr, B.indices, B.data,
             np.ascontiguousarray(np.asarray(bscale, dtype=float).reshape(dim, -1)),
             np.ascontiguousarray(rowscale, dtype=float))
+    chunks = _threads()
     lptr = np.zeros(n + 1, dtype=np.int64)
-    K.compose(*args, lptr, np.empty(0, np.int32), np.empty(0), False)
+    K.compose(*args, lptr, np.empty(0, np.int32), np.empty(0), False, chunks)
     _prefix(lptr)
     nnz = int(lptr[-1])
     idt = _index_dtype(max(nnz, n))
     lptr = lptr.astype(idt)  # before the fill: the int64 counts are not held beside L
     lind = np.empty(nnz, dtype=idt)
     ldat = np.empty(nnz)
-    K.compose(*args, lptr, lind, ldat, True)
+    K.compose(*args, lptr, lind, ldat, True, chunks)
     L = sp.csr_matrix((ldat, lind, lptr), shape=(n, n))
     L.has_sorted_indices = True
+    L.eliminate_zeros()  # in place: entries that cancelled exactly
     L.has_canonical_format = True
     return L
+
+
+def _threads() -> int:
+    """numba's thread count (the row blocks of the parallel kernels)."""
+    import numba
+
+    return max(1, int(numba.get_num_threads()))

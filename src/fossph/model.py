@@ -116,8 +116,9 @@ class HeatModel:
                 B, bscale = self._G, kaxis
             L = self._divergence_product(B, bscale, cfree)
         L = sp.csr_matrix(L)
-        L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
-        L.eliminate_zeros()
+        if not (self.gradient.compiled and self.conduction is None):  # the compiled product is canonical
+            L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
+            L.eliminate_zeros()
         if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE:
             self.gradient.release()  # the pre-composed rate does not need it
         return L

@@ -110,10 +110,18 @@ def screen_growth(matvec, n: int, radius: float, detect: float, amplification: f
         if k % 16 == 0:  # keep the magnitudes in range
             s = np.linalg.norm(y1)
             y0, y1 = y0 / s, y1 / s
-    v = y1 / np.linalg.norm(y1)
+    ev = ritz_values(matvec, y1 / np.linalg.norm(y1), krylov)
+    return complex(ev[np.argmax(ev.real)])
+
+
+def ritz_values(matvec, v: np.ndarray, krylov: int) -> np.ndarray:
+    """Ritz values of ``krylov`` Arnoldi steps from the unit vector ``v`` (two-pass classical
+    Gram-Schmidt; fewer when an invariant subspace is found, whose Ritz values are eigenvalues)."""
+    n = v.size
     V = np.empty((krylov + 1, n))
     H = np.zeros((krylov + 1, krylov))
     V[0] = v
+    m = krylov
     for k in range(krylov):
         w = np.array(matvec(V[k]), dtype=float)
         for _ in range(2):  # re-orthogonalised once
@@ -122,11 +130,10 @@ def screen_growth(matvec, n: int, radius: float, detect: float, amplification: f
             H[:k + 1, k] += c
         H[k + 1, k] = np.linalg.norm(w)
         if H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max():
-            krylov = k + 1
+            m = k + 1
             break
         V[k + 1] = w / H[k + 1, k]
-    ev = np.linalg.eigvals(H[:krylov, :krylov])
-    return complex(ev[np.argmax(ev.real)])
+    return np.linalg.eigvals(H[:m, :m])
 
 
 def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8, seed: int = 0) -> complex:
@@ -151,20 +158,5 @@ def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8,
         if nw == 0.0:
             return 0j
         v = w / nw
-    m = krylov
-    V = np.empty((m + 1, n))
-    H = np.zeros((m + 1, m))
-    V[0] = v
-    for k in range(m):
-        w = np.array(matvec(V[k]), dtype=float)
-        for _ in range(2):  # re-orthogonalised once
-            c = V[:k + 1] @ w
-            w -= c @ V[:k + 1]
-            H[:k + 1, k] += c
-        H[k + 1, k] = np.linalg.norm(w)
-        if H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max():
-            m = k + 1  # invariant subspace found: its Ritz values are eigenvalues
-            break
-        V[k + 1] = w / H[k + 1, k]
-    ev = np.linalg.eigvals(H[:m, :m])
+    ev = ritz_values(matvec, v, krylov)
     return complex(ev[np.argmax(np.abs(ev))])
