@@ -311,8 +311,12 @@ def test_check_reports_the_cost(run_cli, tmp_path):
     code, out, err = run_cli("check", "plate", "--set", "domain.n=21")
     assert code == 0, err
     for text in ("21 x 21 = 441 particles", "neighbours  min 5, mean", "smallest 0.05", "stable explicit limit",
-                 "steps       10000 to t = 1", "memory", "run time", "case OK"):
+                 "steps       10000 to t = 1", "memory", "run time", "case OK",
+                 "no growing mode (rightmost eigenvalue real part -1.4"):  # the odd-even mode
         assert text in out, text
+    code, out, err = run_cli("check", "plate", "--set", "domain.n=41")  # a lattice large enough to screen
+    assert code == 0, err
+    assert "no growing mode (lattice screen: none grows faster than 4.61 1/s, x100 by t = 1)" in out
     code, out, err = run_cli("check", write_case(tmp_path, ROD.replace("dt = 1e-4", "dt = 0.1")))
     assert code == 1 and "exceeds the stable limit" in err and "case OK" not in out
 

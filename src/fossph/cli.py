@@ -538,8 +538,11 @@ def cmd_check(args) -> int:
     growth = sim.growth_rate(case.end)
     if growth is None:
         modes = "not checked (nonlinear k(T) or a very large problem)"
+    elif growth <= 0 and getattr(sim, "growth_method", "") == "screen":
+        modes = (f"no growing mode (lattice screen: none grows faster than {sim.growth_threshold:.3g} 1/s, "
+                 f"x100 by t = {case.end:g})")
     elif growth <= 0:
-        modes = f"no growing mode (largest real part found {growth:.4g} 1/s)"
+        modes = f"no growing mode (rightmost eigenvalue real part {growth:.4g} 1/s)"
     else:
         modes = (f"GROWING mode, real part +{growth:.4g} 1/s: x{math.exp(min(growth * case.end, 700)):.3g} "
                  f"by t = {case.end:g} (runs growing more than x100 are refused)")

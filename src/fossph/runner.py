@@ -287,13 +287,19 @@ class Simulation:
         detect = None if duration is None or not duration > 0 else math.log(100.0) / float(duration)
         cache = self.__dict__.setdefault("_growth_cache", {})
         if detect not in cache:
-            from .spectrum import MAX_PARTICLES, growth_rate
+            from .spectrum import MAX_PARTICLES, growth_rate, uses_screen
 
             L = self.model.linear
             g = None
-            if L is not None and np.count_nonzero(self.model.free) <= MAX_PARTICLES:
+            nfree = np.count_nonzero(self.model.free)
+            if L is not None and nfree <= MAX_PARTICLES:
                 radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
-                g = growth_rate(L, self.model.free, radius, stepper=self._product_stepper(), detect=detect)
+                stepper = self._product_stepper()
+                g = growth_rate(L, self.model.free, radius, stepper=stepper, detect=detect)
+                #: how the last check was made: "screen" (modes faster than ``growth_threshold``)
+                #: or "eigenvalues" (shift-invert: the rightmost eigenvalues)
+                self.growth_method = "screen" if uses_screen(stepper, nfree) else "eigenvalues"
+                self.growth_threshold = 1e-5 * radius if detect is None else detect
             cache[detect] = g
         self._growth = cache[detect]
         return self._growth

@@ -62,7 +62,7 @@ def growth_rate(L: sp.spmatrix, free: np.ndarray, radius: float, stepper=None,
     idx = np.flatnonzero(free)
     if idx.size == 0 or idx.size > MAX_PARTICLES:
         return None
-    if stepper is not None and idx.size > 300 and _mostly_stencils(stepper):
+    if uses_screen(stepper, idx.size):
         full = np.zeros(stepper.n)
 
         def matvec(v):
@@ -75,10 +75,11 @@ def growth_rate(L: sp.spmatrix, free: np.ndarray, radius: float, stepper=None,
     return float(rightmost_eigenvalues(Lf, radius)[0].real)
 
 
-def _mostly_stencils(stepper) -> bool:
-    """Whether most rows of a compiled stepper are stencil rows (cheap products: lattices)."""
+def uses_screen(stepper, n_free: int) -> bool:
+    """Whether :func:`growth_rate` screens (a compiled stepper, mostly stencil rows: a lattice)
+    rather than computing the rightmost eigenvalues by shift-invert."""
     split = getattr(stepper, "split", None)
-    return split is not None and split.stencil_rows >= 0.5 * stepper.rows.size
+    return n_free > 300 and split is not None and split.stencil_rows >= 0.5 * stepper.rows.size
 
 
 def screen_growth(matvec, n: int, radius: float, detect: float, amplification: float = 1e8,
