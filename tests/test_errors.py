@@ -141,3 +141,16 @@ def test_solution_leaving_the_data_range_is_caught_long_before_overflow():
     with pytest.raises(fs.NumericalError, match="left the range of the initial and boundary data"):
         sim.run([1.0])
     assert np.max(np.abs(sim.T)) < 1e5  # caught within a check interval, far below the overflow guard
+
+
+def test_wide_kernel_on_a_uniform_lattice_is_refused_naming_the_smoothing():
+    # the two-pass operator has a wall-localised growing mode once the support reaches ~2.8 d
+    # (cubic h/d = 1.5: +6.18 1/s at 29 x 29; docs/method.md)
+    p = fs.block(29, dim=2, smoothing=1.5)
+    sim = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}), 1.0)
+    assert sim.growth_rate(1.0) == pytest.approx(6.18, abs=0.05)
+    with pytest.raises(fs.NumericalError, match=r"h/d = 1\.5; .*smaller smoothing factor"):
+        sim.run([1.0])
+    q = fs.block(29, dim=2, smoothing=1.2)
+    ok = fs.Simulation(fs.HeatModel(q, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in q.walls}), 1.0)
+    assert ok.growth_rate(1.0) < 0

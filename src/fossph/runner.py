@@ -312,10 +312,17 @@ class Simulation:
         if factor > math.log(100.0):
             raise NumericalError(
                 f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): it would "
-                f"grow by exp({factor:.3g}) until t = {t_end:.6g}. The particle set is too irregular for the "
-                f"'{self.model.scheme}' scheme (strong grading or jitter); use a more uniform or relaxed "
-                f"particle set, or scheme 'msph'"
+                f"grow by exp({factor:.3g}) until t = {t_end:.6g}. The '{self.model.scheme}' scheme is unstable "
+                f"on this particle set: strong grading or jitter, or a wide kernel support (h/d = "
+                f"{self._smoothing_text()}; on lattices cubic h/d >= 1.4 has growing modes next to Dirichlet "
+                f"walls); use a more uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
             )
+
+    def _smoothing_text(self) -> str:
+        p = self.model.particles
+        r = p.h / p.spacing
+        lo, hi = float(r.min()), float(r.max())
+        return f"{lo:.3g}" if hi - lo <= 1e-9 * hi else f"{lo:.3g}-{hi:.3g}"
 
     # -- stepping ---------------------------------------------------------------------------
     def state(self) -> dict:
