@@ -324,3 +324,60 @@ def compose(n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, 
         lo = c * n // chunks
         hi = (c + 1) * n // chunks
         _compose_rows(lo, hi, n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill)
+
+
+@nb.njit(cache=True, inline="always")
+def _shape(kind, dim, q):
+    """``f(q)`` and ``f'(q)`` of the built-in kernels (fossph.kernels): 0 cubic, 1 quintic, 2 Wendland C2."""
+    if kind == 0:
+        if q < 1.0:
+            return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
+        if q < 2.0:
+            t = 2.0 - q
+            return 0.25 * t * t * t, -0.75 * t * t
+        return 0.0, 0.0
+    if kind == 1:
+        f = 0.0
+        df = 0.0
+        a = 3.0 - q
+        if a > 0.0:
+            f += a ** 5
+            df -= 5.0 * a ** 4
+        b = 2.0 - q
+        if b > 0.0:
+            f -= 6.0 * b ** 5
+            df += 30.0 * b ** 4
+        c = 1.0 - q
+        if c > 0.0:
+            f += 15.0 * c ** 5
+            df -= 75.0 * c ** 4
+        return f, df
+    s = min(max(0.5 * q, 0.0), 1.0)
+    if dim == 1:
+        return (1.0 - s) ** 3 * (1.0 + 3.0 * s), 0.5 * (-12.0 * s * (1.0 - s) ** 2)
+    return (1.0 - s) ** 4 * (1.0 + 4.0 * s), 0.5 * (-20.0 * s * (1.0 - s) ** 3)
+
+
+@nb.njit(cache=True, parallel=True)
+def pair_weights(x, h, indptr, indices, kind, norm, support, derivative, out):
+    """``W(r_ij, h_ij)`` (or ``-W'(r_ij, h_ij) / r_ij`` with ``derivative``) of every CSR pair for a
+    built-in kernel: the numpy formulas of fossph.kernels, without the distance arrays."""
+    n, dim = x.shape
+    for i in nb.prange(n):
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            d2 = 0.0
+            for a in range(dim):
+                dd = x[j, a] - x[i, a]
+                d2 += dd * dd
+            r = np.sqrt(d2)
+            hh = 0.5 * (h[i] + h[j])
+            q = r / hh
+            if q < support:
+                f, df = _shape(kind, dim, q)
+            else:
+                f, df = 0.0, 0.0
+            if derivative:
+                out[p] = -(norm / hh ** (dim + 1) * df) / r
+            else:
+                out[p] = norm / hh ** dim * f

@@ -16,8 +16,9 @@ pair:
    accumulator, a symbolic pass then a numeric one, row blocks on numba's threads; the
    pre-composed rate ``L`` of :class:`fossph.HeatModel`.
 
-Kernel values come from the :class:`fossph.kernels.Kernel` object itself (numpy, in chunks),
-so any kernel works. Results agree with the reference path to rounding (tests/test_assembly.py).
+Kernel values of the built-in kernels are evaluated in the compiled loop (the formulas of
+:mod:`fossph.kernels`); any other :class:`fossph.kernels.Kernel` goes through its own numpy
+methods, in chunks. Results agree with the reference path to rounding (tests/test_assembly.py).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import importlib.util
 import numpy as np
 import scipy.sparse as sp
 
-from .kernels import Kernel
+from .kernels import CubicSpline, Kernel, QuinticSpline, WendlandC2
 from .particles import Particles
 
 #: numba (the ``fast`` extra) present: :func:`fossph.operators.gradient_operator` uses this path
@@ -36,6 +37,8 @@ HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 SCHEMES = ("fo-ssph", "sph")
 #: pairs per chunk when evaluating kernel values (bounds the numpy temporaries)
 CHUNK_PAIRS = 1 << 20
+#: kernels whose values the compiled path evaluates itself (the same formulas; others go through numpy)
+_BUILTIN = {CubicSpline: 0, QuinticSpline: 1, WendlandC2: 2}
 
 
 def _k():
@@ -87,6 +90,11 @@ def pair_kernel_values(particles: Particles, kernel: Kernel, indptr, indices, de
     x = np.ascontiguousarray(particles.x, dtype=float)
     h = np.ascontiguousarray(particles.h, dtype=float)
     m = indices.size
+    kind = _BUILTIN.get(type(kernel))
+    if kind is not None:  # fused in numba: no distance arrays
+        w = np.empty(m)
+        _k().pair_weights(x, h, indptr, indices, kind, float(kernel.norm), float(kernel.support), derivative, w)
+        return w
     r = np.empty(m)
     hij = np.empty(m)
     _k().pair_r_h(x, h, indptr, indices, r, hij)
