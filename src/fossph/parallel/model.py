@@ -229,7 +229,7 @@ class DistributedModel:
 
     def _assemble(self) -> None:
         d, n, dim = self.domain, self.n, self.dim
-        self.pairs = pairs = self._pairs()
+        pairs = self._pairs()
         counts = pairs.count(n)
         need = _MIN_NEIGHBOURS[self.scheme](dim)
         if counts.min() < need:
@@ -255,16 +255,35 @@ class DistributedModel:
                               shape=(n, n_loc))
             G.eliminate_zeros()
             comps.append(G)
-        self.components = comps
         # rows that need no halo value are computed while the halo messages travel
         is_halo = np.ones(n_loc, dtype=bool)
         is_halo[d.owned] = False
         touches = np.bincount(pairs.i, weights=is_halo[pairs.j], minlength=n) > 0
+        del pairs, g, vg  # the pairs are not kept (48 bytes each)
         self.interior = np.flatnonzero(~touches) if self.overlap else np.zeros(0, dtype=np.int64)
         self.border = np.flatnonzero(touches) if self.overlap else np.arange(n)
+        # one stored copy of the operator: the stacked gradient rows of each part (axis-major); the
+        # divergence uses the same rows through per-axis views (see _axis_blocks)
         self._G_parts = [sp.vstack([c[rows_] for c in comps], format="csr") for rows_ in (self.interior, self.border)]
-        D = sp.hstack(comps, format="csr")
-        self._D_parts = [D[rows_] for rows_ in (self.interior, self.border)]
+        del comps
+        self._blocks = [_axis_blocks(G, dim) for G in self._G_parts]
+        part_of = np.zeros(n, dtype=np.int8)
+        part_of[self.border] = 1
+        pos = np.empty(n, dtype=np.int64)
+        pos[self.interior] = np.arange(self.interior.size)
+        pos[self.border] = np.arange(self.border.size)
+        self._row_part, self._row_pos = part_of, pos
+
+    def gradient_rows(self, idx: np.ndarray) -> sp.csr_matrix:
+        """The stacked gradient rows ``(dim m, n_local)`` (axis-major) of the owned particles ``idx``."""
+        idx = np.asarray(idx, dtype=np.int64)
+        out = []
+        for a in range(self.dim):
+            rows = sp.vstack([self._blocks[int(p)][a][[int(q)]] for p, q in
+                              zip(self._row_part[idx], self._row_pos[idx])], format="csr") if idx.size else \
+                sp.csr_matrix((0, self.domain.gid.size))
+            out.append(rows)
+        return sp.vstack(out, format="csr")
 
     # -- collective helpers ----------------------------------------------------------------------
     def allreduce(self, value, op: str = "sum"):
@@ -334,7 +353,7 @@ class DistributedModel:
             if part == 1:
                 self.halo.finish(handle)
             if rows.size:
-                div[rows] = self._safe(lambda: self._D_parts[part] @ ql.T.ravel(), rows.size)
+                div[rows] = self._safe(lambda: _divergence_rows(self._blocks[part], ql), rows.size)
         return div
 
     def _flux_from(self, t, T, grad, k=None, homogeneous=False):
@@ -466,3 +485,24 @@ class DistributedModel:
         from .output import ParallelProbes
 
         return ParallelProbes(self, points)(T, root=None)
+
+
+def _axis_blocks(G: sp.csr_matrix, dim: int) -> list[sp.csr_matrix]:
+    """The ``dim`` row blocks of a stacked (axis-major) CSR matrix as views sharing its data."""
+    m = G.shape[0] // dim
+    out = []
+    for a in range(dim):
+        s, e = int(G.indptr[a * m]), int(G.indptr[(a + 1) * m])
+        blk = sp.csr_matrix((m, G.shape[1]))
+        blk.data, blk.indices = G.data[s:e], G.indices[s:e]
+        blk.indptr = G.indptr[a * m:(a + 1) * m + 1] - G.indptr[a * m]
+        out.append(blk)
+    return out
+
+
+def _divergence_rows(blocks: list[sp.csr_matrix], ql: np.ndarray) -> np.ndarray:
+    """``sum_a G_a q_a`` over the per-axis row blocks of one part, for local fluxes ``ql`` (n_local, dim)."""
+    out = blocks[0] @ ql[:, 0]
+    for a in range(1, len(blocks)):
+        out += blocks[a] @ ql[:, a]
+    return out

@@ -56,7 +56,7 @@ class ParallelProbes:
         self.mine = np.flatnonzero(best == model.rank)
         self._idx = idx[self.mine]
         self.offset = self.points[self.mine] - model.particles.x[self._idx]
-        self._rows = sp.vstack([c[self._idx] for c in model.components], format="csr")
+        self._rows = model.gradient_rows(self._idx)
         self._m = m
 
     def __call__(self, T: np.ndarray, root: int | None = 0) -> np.ndarray | None:
