@@ -145,14 +145,20 @@ def _launch(n: int, args: list[str], cwd: Path | None = None, timeout: float = 1
                           timeout=timeout, env=full_env)
 
 
-@pytest.mark.parametrize("ranks", [2, 3])
-def test_parallel_equals_serial_2d_3d(ranks, tmp_path):
-    """Every explicit integrator, mixed walls, nonlinear anisotropic k, a source depending on T."""
+@pytest.mark.parametrize("ranks,assembly", [(2, "compiled"), (3, "compiled"), (2, "reference")])
+def test_parallel_equals_serial_2d_3d(ranks, assembly, tmp_path):
+    """Every explicit integrator, mixed walls, nonlinear anisotropic k, a source depending on T;
+    with the compiled assembly (numba) and with the pair-array path."""
+    from fossph.assembly import HAVE_NUMBA
+
+    if assembly == "compiled" and not HAVE_NUMBA:
+        pytest.skip("numba not installed")
     out = tmp_path / "report.json"
-    proc = _launch(ranks, [sys.executable, "equality.py", str(out)], cwd=SCRIPTS)
+    proc = _launch(ranks, [sys.executable, "equality.py", str(out), assembly], cwd=SCRIPTS)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     assert report["ranks"] == ranks
+    assert report["compiled"] == (assembly == "compiled")
     assert set(report["cases"]) == {"2d-pc", "3d-rk4", "2d-euler"}
     for name, case in report["cases"].items():
         assert case["max_rel_diff"] <= 1e-12, name

@@ -136,78 +136,89 @@ def _neighbour_cells(x, h, support, order, skeys, ncell, indptr, indices, fill, 
         s = e
 
 
+@nb.njit(cache=True, inline="always")
+def _distance(x, i, j):
+    """|x_j - x_i| (the sum of squares in axis order, as numpy's norm)."""
+    d2 = 0.0
+    for a in range(x.shape[1]):
+        dd = x[j, a] - x[i, a]
+        d2 += dd * dd
+    return np.sqrt(d2)
+
+
 @nb.njit(cache=True, parallel=True)
-def pair_r_h(x, h, indptr, indices, r, hij):
-    """Distance and mean smoothing length of every CSR pair."""
-    n, dim = x.shape
-    for i in nb.prange(n):
-        for p in range(indptr[i], indptr[i + 1]):
+def pair_r_h(x, h, indptr, indices, rowmap, r, hij):
+    """Distance and mean smoothing length of every CSR pair (row ``k`` is particle ``rowmap[k]``)."""
+    for k in nb.prange(rowmap.size):
+        i = rowmap[k]
+        for p in range(indptr[k], indptr[k + 1]):
             j = indices[p]
-            d2 = 0.0
-            for a in range(dim):
-                dd = x[j, a] - x[i, a]
-                d2 += dd * dd
-            r[p] = np.sqrt(d2)
+            r[p] = _distance(x, i, j)
             hij[p] = 0.5 * (h[i] + h[j])
 
 
 @nb.njit(cache=True, parallel=True)
-def moments(x, vol, indptr, indices, w, A, chunks):
-    """FO-SSPH moment matrices ``A_i = sum_j V_j W_ij (x_j - x_i)(x_j - x_i)^T`` (seed eq. 16)."""
-    n = x.shape[0]
+def moments(x, vol, indptr, indices, rowmap, w, A, chunks):
+    """FO-SSPH moment matrices ``A_i = sum_j V_j W_ij (x_j - x_i)(x_j - x_i)^T`` (seed eq. 16) of
+    the rows (row ``k`` is particle ``rowmap[k]``)."""
+    n = rowmap.size
     for c in nb.prange(chunks):
-        _moment_rows(x, vol, indptr, indices, w, A, c * n // chunks, (c + 1) * n // chunks)
+        _moment_rows(x, vol, indptr, indices, rowmap, w, A, c * n // chunks, (c + 1) * n // chunks)
 
 
 @nb.njit(cache=True)
-def _moment_rows(x, vol, indptr, indices, w, A, lo, hi):
-    n, dim = x.shape
+def _moment_rows(x, vol, indptr, indices, rowmap, w, A, lo, hi):
+    dim = x.shape[1]
     dx = np.empty(dim)
-    for i in range(lo, hi):
+    for k in range(lo, hi):
+        i = rowmap[k]
         for a in range(dim):
             for b in range(dim):
-                A[i, a, b] = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
+                A[k, a, b] = 0.0
+        for p in range(indptr[k], indptr[k + 1]):
             j = indices[p]
             for a in range(dim):
                 dx[a] = x[j, a] - x[i, a]
             vw = vol[j] * w[p]
             for a in range(dim):
                 for b in range(a, dim):
-                    A[i, a, b] += vw * dx[a] * dx[b]
+                    A[k, a, b] += vw * dx[a] * dx[b]
         for a in range(dim):
             for b in range(a):
-                A[i, a, b] = A[i, b, a]
+                A[k, a, b] = A[k, b, a]
 
 
 @nb.njit(cache=True, parallel=True)
-def gradient_rows(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill, chunks):
+def gradient_rows(x, vol, indptr, indices, rowmap, w, M, use_m, gptr, gind, gdat, fill, chunks):
     """:func:`_gradient_block` over ``chunks`` row blocks in parallel."""
-    n = x.shape[0]
+    n = rowmap.size
     deg = 0
-    for i in range(n):
-        deg = max(deg, indptr[i + 1] - indptr[i])
+    for k in range(n):
+        deg = max(deg, indptr[k + 1] - indptr[k])
     for c in nb.prange(chunks):
-        _gradient_block(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill, deg,
+        _gradient_block(x, vol, indptr, indices, rowmap, w, M, use_m, gptr, gind, gdat, fill, deg,
                         c * n // chunks, (c + 1) * n // chunks)
 
 
 @nb.njit(cache=True)
-def _gradient_block(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill, deg, lo, hi):
-    """Rows ``a n + i`` of the stacked gradient ``sum_j V_j (f_j - f_i) g_ij^a``.
+def _gradient_block(x, vol, indptr, indices, rowmap, w, M, use_m, gptr, gind, gdat, fill, deg, lo, hi):
+    """Rows ``a n + k`` (``n`` rows, row ``k`` the particle ``i = rowmap[k]``) of the stacked
+    gradient ``sum_j V_j (f_j - f_i) g_ij^a``.
 
-    ``g_ij = w_ij M_i (x_j - x_i)`` (FO-SSPH: w = W, M = A^-1) or ``w_ij (x_j - x_i)``
+    ``g_ij = w_ij M_k (x_j - x_i)`` (FO-SSPH: w = W, M = A^-1) or ``w_ij (x_j - x_i)``
     (``use_m`` False; SPH: w = -W'/r). Columns sorted, the diagonal ``-sum_j V_j g_ij^a`` in
-    place, exact zeros left out. ``fill`` False: counts to ``gptr[1:]``; True: fills from the
-    prefix sums in ``gptr``.
+    place (column i), exact zeros left out. ``fill`` False: counts to ``gptr[1:]``; True: fills
+    from the prefix sums in ``gptr``.
     """
-    n, dim = x.shape
+    n = rowmap.size
+    dim = x.shape[1]
     dx = np.empty(dim)
     v = np.empty((deg, dim))
     diag = np.empty(dim)
-    for i in range(lo, hi):
-        p0 = indptr[i]
-        m = indptr[i + 1] - p0
+    for k in range(lo, hi):
+        i = rowmap[k]
+        p0 = indptr[k]
+        m = indptr[k + 1] - p0
         for a in range(dim):
             diag[a] = 0.0
         for t in range(m):
@@ -218,7 +229,7 @@ def _gradient_block(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill
                 if use_m:
                     s = 0.0
                     for b in range(dim):
-                        s += M[i, a, b] * dx[b]
+                        s += M[k, a, b] * dx[b]
                     ga = s * w[p0 + t]
                 else:
                     ga = w[p0 + t] * dx[a]
@@ -229,7 +240,7 @@ def _gradient_block(x, vol, indptr, indices, w, M, use_m, gptr, gind, gdat, fill
         while split < m and indices[p0 + split] < i:
             split += 1
         for a in range(dim):
-            row = a * n + i
+            row = a * n + k
             q = gptr[row] if fill else 0
             for t in range(m + 1):
                 if t == split:
@@ -359,18 +370,16 @@ def _shape(kind, dim, q):
 
 
 @nb.njit(cache=True, parallel=True)
-def pair_weights(x, h, indptr, indices, kind, norm, support, derivative, out):
+def pair_weights(x, h, indptr, indices, rowmap, kind, norm, support, derivative, out):
     """``W(r_ij, h_ij)`` (or ``-W'(r_ij, h_ij) / r_ij`` with ``derivative``) of every CSR pair for a
-    built-in kernel: the numpy formulas of fossph.kernels, without the distance arrays."""
-    n, dim = x.shape
-    for i in nb.prange(n):
-        for p in range(indptr[i], indptr[i + 1]):
+    built-in kernel (row ``k`` is particle ``rowmap[k]``): the numpy formulas of fossph.kernels,
+    without the distance arrays."""
+    dim = x.shape[1]
+    for k in nb.prange(rowmap.size):
+        i = rowmap[k]
+        for p in range(indptr[k], indptr[k + 1]):
             j = indices[p]
-            d2 = 0.0
-            for a in range(dim):
-                dd = x[j, a] - x[i, a]
-                d2 += dd * dd
-            r = np.sqrt(d2)
+            r = _distance(x, i, j)
             hh = 0.5 * (h[i] + h[j])
             q = r / hh
             if q < support:

@@ -85,19 +85,31 @@ def neighbour_csr(particles: Particles, support: float) -> tuple[np.ndarray, np.
     return indptr, indices
 
 
-def pair_kernel_values(particles: Particles, kernel: Kernel, indptr, indices, derivative: bool = False) -> np.ndarray:
-    """``W(r_ij, h_ij)`` (or ``-W'(r_ij, h_ij) / r_ij`` with ``derivative``) of every CSR pair."""
+def _rowmap(rows, indptr) -> np.ndarray:
+    """The particle of each CSR row: ``rows`` (int64), or all particles in order."""
+    return np.arange(indptr.size - 1, dtype=np.int64) if rows is None else np.ascontiguousarray(rows, dtype=np.int64)
+
+
+def pair_kernel_values(particles: Particles, kernel: Kernel, indptr, indices, derivative: bool = False,
+                       rows: np.ndarray | None = None) -> np.ndarray:
+    """``W(r_ij, h_ij)`` (or ``-W'(r_ij, h_ij) / r_ij`` with ``derivative``) of every CSR pair.
+
+    ``rows`` (optional): the particle of each CSR row when the rows are a subset (default: row i is
+    particle i); the columns always index ``particles``.
+    """
     x = np.ascontiguousarray(particles.x, dtype=float)
     h = np.ascontiguousarray(particles.h, dtype=float)
     m = indices.size
+    rowmap = _rowmap(rows, indptr)
     kind = _BUILTIN.get(type(kernel))
     if kind is not None:  # fused in numba: no distance arrays
         w = np.empty(m)
-        _k().pair_weights(x, h, indptr, indices, kind, float(kernel.norm), float(kernel.support), derivative, w)
+        _k().pair_weights(x, h, indptr, indices, rowmap, kind, float(kernel.norm), float(kernel.support),
+                          derivative, w)
         return w
     r = np.empty(m)
     hij = np.empty(m)
-    _k().pair_r_h(x, h, indptr, indices, r, hij)
+    _k().pair_r_h(x, h, indptr, indices, rowmap, r, hij)
     w = r  # overwritten chunk by chunk
     for s in range(0, m, CHUNK_PAIRS):
         e = min(m, s + CHUNK_PAIRS)
@@ -108,34 +120,51 @@ def pair_kernel_values(particles: Particles, kernel: Kernel, indptr, indices, de
     return w
 
 
-def moment_matrices(particles: Particles, indptr, indices, w) -> np.ndarray:
-    """(n, dim, dim) FO-SSPH moment matrices ``A_i`` (see :func:`fossph.operators.pair_vectors`)."""
+def moment_matrices(particles: Particles, indptr, indices, w, rows: np.ndarray | None = None) -> np.ndarray:
+    """(rows, dim, dim) FO-SSPH moment matrices ``A_i`` (see :func:`fossph.operators.pair_vectors`);
+    ``rows`` as in :func:`pair_kernel_values`."""
     x = np.ascontiguousarray(particles.x, dtype=float)
-    A = np.empty((particles.n, particles.dim, particles.dim))
-    _k().moments(x, np.ascontiguousarray(particles.volume, dtype=float), indptr, indices, w, A, _threads())
+    rowmap = _rowmap(rows, indptr)
+    A = np.empty((rowmap.size, particles.dim, particles.dim))
+    _k().moments(x, np.ascontiguousarray(particles.volume, dtype=float), indptr, indices, rowmap, w, A, _threads())
     return A
 
 
-def gradient_matrix(particles: Particles, indptr, indices, w, Minv: np.ndarray | None) -> sp.csr_matrix:
-    """The stacked gradient ``(dim n, n)`` CSR from pair weights ``w`` and, for FO-SSPH, the
-    inverse moment matrices ``Minv`` (None for SPH, whose ``w`` is ``-W'/r``)."""
+def gradient_matrix(particles: Particles, indptr, indices, w, Minv: np.ndarray | None,
+                    rows: np.ndarray | None = None) -> sp.csr_matrix:
+    """The stacked gradient ``(dim m, n)`` CSR of the ``m`` CSR rows (``rows`` as in
+    :func:`pair_kernel_values`) from pair weights ``w`` and, for FO-SSPH, the inverse moment
+    matrices ``Minv`` (None for SPH, whose ``w`` is ``-W'/r``); columns index ``particles``."""
     K = _k()
     x = np.ascontiguousarray(particles.x, dtype=float)
     vol = np.ascontiguousarray(particles.volume, dtype=float)
-    n, dim = x.shape
+    rowmap = _rowmap(rows, indptr)
+    ncol, dim = x.shape
+    n = rowmap.size
     M = np.zeros((1, 1, 1)) if Minv is None else np.ascontiguousarray(Minv)
     gptr = np.zeros(dim * n + 1, dtype=np.int64)
     chunks = _threads()
-    K.gradient_rows(x, vol, indptr, indices, w, M, Minv is not None, gptr, np.empty(0, np.int32), np.empty(0), False,
-                    chunks)
+    K.gradient_rows(x, vol, indptr, indices, rowmap, w, M, Minv is not None, gptr, np.empty(0, np.int32),
+                    np.empty(0), False, chunks)
     _prefix(gptr)
     nnz = int(gptr[-1])
-    idt = _index_dtype(max(nnz, n))
+    idt = _index_dtype(max(nnz, ncol, dim * n))
     gptr = gptr.astype(idt)
     gind = np.empty(nnz, dtype=idt)
     gdat = np.empty(nnz)
-    K.gradient_rows(x, vol, indptr, indices, w, M, Minv is not None, gptr, gind, gdat, True, chunks)
-    return sp.csr_matrix((gdat, gind, gptr), shape=(dim * n, n))
+    K.gradient_rows(x, vol, indptr, indices, rowmap, w, M, Minv is not None, gptr, gind, gdat, True, chunks)
+    return sp.csr_matrix((gdat, gind, gptr), shape=(dim * n, ncol))
+
+
+def restrict_rows(indptr: np.ndarray, indices: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The CSR rows ``rows`` of ``(indptr, indices)``, in that order."""
+    rows = np.asarray(rows, dtype=np.int64)
+    counts = np.diff(indptr)[rows]
+    out_ptr = np.zeros(rows.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=out_ptr[1:])
+    src = np.arange(int(out_ptr[-1]), dtype=np.int64)
+    src += np.repeat(indptr[rows] - out_ptr[:-1], counts)
+    return out_ptr, indices[src]
 
 
 def divergence_product(G: sp.csr_matrix, B: sp.csr_matrix, bscale: np.ndarray, rowscale: np.ndarray) -> sp.csr_matrix:

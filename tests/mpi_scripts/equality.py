@@ -1,7 +1,8 @@
 """Parallel vs serial temperatures, partition balance, ownership and halo completeness.
 
-Run under mpiexec: ``mpiexec -n P python equality.py OUT.json``. Rank 0 also runs the serial
-problem and writes the comparison to OUT.json.
+Run under mpiexec: ``mpiexec -n P python equality.py OUT.json [reference]``. Rank 0 also runs the
+serial problem and writes the comparison to OUT.json. ``reference``: both sides assemble with the
+pair-array path (as without numba) instead of fossph.assembly.
 """
 
 import json
@@ -14,8 +15,12 @@ from fossph.neighbors import find_pairs
 from fossph.parallel import DistributedModel, ParallelSimulation, balance, world
 from problems import problem
 
+from fossph import assembly
+
+if len(sys.argv) > 2 and sys.argv[2] == "reference":
+    assembly.HAVE_NUMBA = False
 comm = world()
-report = {"ranks": comm.size, "cases": {}}
+report = {"ranks": comm.size, "cases": {}, "compiled": assembly.HAVE_NUMBA}
 for dim, integrator, dt in ((2, "pc", 2e-4), (3, "rk4", 5e-4), (2, "euler", 5e-5)):
     # the euler case has graded particles (h varies): the general halo search
     p, material, walls, source, initial = problem(dim, graded=integrator == "euler")

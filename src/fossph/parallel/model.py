@@ -228,23 +228,85 @@ class DistributedModel:
         return Pairs(i=row, j=pairs.j[keep], dx=pairs.dx[keep], r=pairs.r[keep], h=pairs.h[keep])
 
     def _assemble(self) -> None:
-        d, n, dim = self.domain, self.n, self.dim
-        pairs = self._pairs()
-        counts = pairs.count(n)
-        need = _MIN_NEIGHBOURS[self.scheme](dim)
+        n, dim = self.n, self.dim
+        from .. import assembly
+
+        if assembly.HAVE_NUMBA and self.scheme in assembly.SCHEMES:
+            G, touches = self._assemble_compiled()
+            comps = _axis_blocks(G, dim)
+        else:
+            comps, touches = self._assemble_pairs()
+        # rows that need no halo value are computed while the halo messages travel
+        self.interior = np.flatnonzero(~touches) if self.overlap else np.zeros(0, dtype=np.int64)
+        self.border = np.flatnonzero(touches) if self.overlap else np.arange(n)
+        # one stored copy of the operator: the stacked gradient rows of each part (axis-major); the
+        # divergence uses the same rows through per-axis views (see _axis_blocks)
+        self._G_parts = [sp.vstack([c[rows_] for c in comps], format="csr") for rows_ in (self.interior, self.border)]
+        comps = G = None  # the parts hold the rows now
+        self._blocks = [_axis_blocks(G, dim) for G in self._G_parts]
+        part_of = np.zeros(n, dtype=np.int8)
+        part_of[self.border] = 1
+        pos = np.empty(n, dtype=np.int64)
+        pos[self.interior] = np.arange(self.interior.size)
+        pos[self.border] = np.arange(self.border.size)
+        self._row_part, self._row_pos = part_of, pos
+
+    def _check_counts(self, counts: np.ndarray) -> None:
+        need = _MIN_NEIGHBOURS[self.scheme](self.dim)
         if counts.min() < need:
             w = int(np.argmin(counts))
             pos = ", ".join(f"{c:.6g}" for c in self.particles.x[w])
             raise ParticleError(f"particle {self.gid[w]} at ({pos}) has {int(counts[w])} neighbours within the "
                                 f"kernel support (needs at least {need}); increase the smoothing factor h/d")
+
+    def _global_particle(self, err: ParticleError) -> ParticleError:
+        """The error with its (owned-row) particle number replaced by the global index."""
+        msg = re.sub(r"particle (\d+)", lambda m: f"particle {self.gid[int(m.group(1))]}", str(err), count=1)
+        return ParticleError(msg)
+
+    def _halo_touch(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(n,) whether each owned row has a halo column among the pairs ``(rows, cols)``."""
+        is_halo = np.ones(self.domain.gid.size, dtype=bool)
+        is_halo[self.domain.owned] = False
+        return np.bincount(rows, weights=is_halo[cols], minlength=self.n) > 0
+
+    def _assemble_compiled(self):
+        """The stacked gradient rows ``(dim n, n_local)`` of the owned particles through
+        :mod:`fossph.assembly` (no pair arrays), and which rows touch the halo."""
+        from .. import assembly
+        from ..operators import check_moments
+
+        local, owned = self.local_particles, np.asarray(self.domain.owned, dtype=np.int64)
+        indptr, indices = assembly.neighbour_csr(local, self.kernel.support)
+        indptr, indices = assembly.restrict_rows(indptr, indices, owned)
+        counts = np.diff(indptr)
+        self._check_counts(counts)
+        if self.scheme == "sph":
+            w = assembly.pair_kernel_values(local, self.kernel, indptr, indices, derivative=True, rows=owned)
+            G = assembly.gradient_matrix(local, indptr, indices, w, None, rows=owned)
+        else:
+            w = assembly.pair_kernel_values(local, self.kernel, indptr, indices, rows=owned)
+            A = assembly.moment_matrices(local, indptr, indices, w, rows=owned)
+            try:
+                check_moments(self.particles, counts, A)
+            except ParticleError as err:
+                raise self._global_particle(err) from None
+            G = assembly.gradient_matrix(local, indptr, indices, w, np.linalg.inv(A), rows=owned)
+        return G, self._halo_touch(np.repeat(np.arange(self.n), counts), indices)
+
+    def _assemble_pairs(self):
+        """The per-axis gradient rows ``(n, n_local)`` from pair arrays (the reference path; the
+        comparison schemes), and which rows touch the halo."""
+        d, n, dim = self.domain, self.n, self.dim
+        pairs = self._pairs()
+        self._check_counts(pairs.count(n))
         # the rows' view of the particles: n = owned rows, volumes indexed by the local j
         rows = SimpleNamespace(n=n, dim=dim, x=self.particles.x, h=self.particles.h,
                                spacing=self.particles.spacing, volume=self.local_particles.volume)
         try:
             g = pair_vectors(rows, pairs, self.kernel, self.scheme)
         except ParticleError as err:  # name the particle by its global index
-            msg = re.sub(r"particle (\d+)", lambda m: f"particle {self.gid[int(m.group(1))]}", str(err), count=1)
-            raise ParticleError(msg) from None
+            raise self._global_particle(err) from None
         vg = self.local_particles.volume[pairs.j][:, None] * g
         n_loc = d.gid.size
         comps = []
@@ -255,24 +317,7 @@ class DistributedModel:
                               shape=(n, n_loc))
             G.eliminate_zeros()
             comps.append(G)
-        # rows that need no halo value are computed while the halo messages travel
-        is_halo = np.ones(n_loc, dtype=bool)
-        is_halo[d.owned] = False
-        touches = np.bincount(pairs.i, weights=is_halo[pairs.j], minlength=n) > 0
-        del pairs, g, vg  # the pairs are not kept (48 bytes each)
-        self.interior = np.flatnonzero(~touches) if self.overlap else np.zeros(0, dtype=np.int64)
-        self.border = np.flatnonzero(touches) if self.overlap else np.arange(n)
-        # one stored copy of the operator: the stacked gradient rows of each part (axis-major); the
-        # divergence uses the same rows through per-axis views (see _axis_blocks)
-        self._G_parts = [sp.vstack([c[rows_] for c in comps], format="csr") for rows_ in (self.interior, self.border)]
-        del comps
-        self._blocks = [_axis_blocks(G, dim) for G in self._G_parts]
-        part_of = np.zeros(n, dtype=np.int8)
-        part_of[self.border] = 1
-        pos = np.empty(n, dtype=np.int64)
-        pos[self.interior] = np.arange(self.interior.size)
-        pos[self.border] = np.arange(self.border.size)
-        self._row_part, self._row_pos = part_of, pos
+        return comps, self._halo_touch(pairs.i, pairs.j)
 
     def gradient_rows(self, idx: np.ndarray) -> sp.csr_matrix:
         """The stacked gradient rows ``(dim m, n_local)`` (axis-major) of the owned particles ``idx``."""
