@@ -432,3 +432,16 @@ def test_numerical_failure_exits_1(tmp_path, run_cli):
     code, _, err = run_cli("run", write_case(tmp_path, ROD.replace("dt = 1e-4", "dt = 0.1")), "-o",
                            tmp_path / "out2")
     assert code == 1 and "time.dt: dt = 0.1 exceeds the stable limit" in err
+
+
+def test_field_error_of_a_large_run_uses_an_even_subset(run_cli, tmp_path, monkeypatch):
+    import json
+
+    monkeypatch.setattr(cli, "MAX_ERROR_POINTS", 100)
+    out = tmp_path / "o"
+    code, text, err = run_cli("run", "plate", "--set", "domain.n=21", "--set", "time.end=0.01",
+                              "--set", "time.output=[0.01]", "--set", "output.plots=false", "-o", out, "-q")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    field = summary["field_error"][-1] if isinstance(summary.get("field_error"), list) else summary["field_error"]
+    assert field["subset_of"] == 19 * 19 and 50 <= field["particles"] <= 100

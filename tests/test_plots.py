@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+import fossph as fs
 from fossph.errors import FossphError, InputError
 
 pytest.importorskip("matplotlib")
@@ -111,3 +112,27 @@ def test_missing_matplotlib_gives_fossph_error(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     with pytest.raises(FossphError, match=r"pip install 'fossph\[plot\]'"):
         plots.plot_probes(tmp_path / "p.png", [0.0, 1.0], {"a": [1.0, 2.0]})
+
+
+def test_spread_subset_is_even_and_bounded():
+    from fossph.geometry import spread_subset
+
+    x = fs.block((300, 100), dim=2, lower=(0.0, 0.0), upper=(3.0, 1.0)).x
+    idx = spread_subset(x, 3000)
+    assert 2000 <= idx.size <= 3000 and np.all(np.diff(idx) > 0)
+    # evenly spread: every tenth of the domain in x holds about a tenth of the subset
+    counts = np.histogram(x[idx, 0], bins=10, range=(0, 3))[0]
+    assert counts.min() >= 0.8 * counts.mean()
+    assert np.array_equal(spread_subset(x, x.shape[0]), np.arange(x.shape[0]))
+
+
+def test_large_contour_plot_draws_a_subset(tmp_path, monkeypatch):
+    from fossph.io import plots
+
+    monkeypatch.setattr(plots, "MAX_PLOT_POINTS", 500)
+    p = fs.block(61, dim=2).x
+    seen = []
+    orig = plots._triangulation
+    monkeypatch.setattr(plots, "_triangulation", lambda q, f: seen.append(q.shape[0]) or orig(q, f))
+    plots.plot_contours_2d(tmp_path / "c.png", p, [p[:, 0]], [0.0])
+    assert 300 <= seen[0] <= 500 and (tmp_path / "c.png").is_file()

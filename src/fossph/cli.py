@@ -133,14 +133,26 @@ def _field_error(case: CaseFile, model, T: np.ndarray, t: float) -> dict | None:
     """
     if case.exact is None or not np.all(np.isfinite(T)) or not np.any(model.free):
         return None
-    free = model.free
+    from .geometry import spread_subset
+
+    free = np.flatnonzero(model.free)
+    total = free.size
+    free = free[spread_subset(model.particles.x[free], MAX_ERROR_POINTS)]  # all of them up to the limit
     ex = case.exact(model.particles.x[free], t)
     diff = T[free] - ex
     norm = float(np.linalg.norm(ex))
     worst = int(np.argmax(np.abs(diff)))
-    return {"time": t, "particles": int(free.sum()), "max_abs": float(np.abs(diff[worst])),
-            "max_at": model.particles.x[free][worst].tolist(),
-            "relative_l2": float(np.linalg.norm(diff) / norm) if norm > 0 else None}
+    out = {"time": t, "particles": int(free.size), "max_abs": float(np.abs(diff[worst])),
+           "max_at": model.particles.x[free][worst].tolist(),
+           "relative_l2": float(np.linalg.norm(diff) / norm) if norm > 0 else None}
+    if free.size < total:
+        out["subset_of"] = int(total)  # an evenly spread subset of the free particles
+    return out
+
+
+#: the field error against an exact solution is evaluated on an evenly spread subset of at most
+#: about this many free particles (an exact series over 1e6 particles took ~7 s per output time)
+MAX_ERROR_POINTS = 200_000
 
 
 class _Run:
@@ -327,7 +339,9 @@ def _report(run: _Run, plots: list[str]) -> None:
     if err is not None:
         rel = f", relative L2 {err['relative_l2']:.3e}" if err["relative_l2"] is not None else ""
         where = ", ".join(f"{c:.4g}" for c in err["max_at"])
-        print(f"field at t = {sim.t:g} ({err['particles']} particles off Dirichlet walls): "
+        which = (f"{err['particles']} of the {err['subset_of']} particles off Dirichlet walls, evenly spread"
+                 if "subset_of" in err else f"{err['particles']} particles off Dirichlet walls")
+        print(f"field at t = {sim.t:g} ({which}): "
               f"max |T - {case.exact.label}| = {err['max_abs']:.3e} at ({where}){rel}")
     extra = f"; plots {', '.join(plots)}" if plots else ""
     pvd = "; ParaView: fields.pvd" if case.output.vtk else ""

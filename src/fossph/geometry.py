@@ -217,3 +217,21 @@ def number_density_volume(particles: Particles, kernel="cubic") -> np.ndarray:
     pairs = find_pairs(particles, k.support)
     nd = k.W(0.0, particles.h) + np.bincount(pairs.i, weights=k.W(pairs.r, pairs.h), minlength=particles.n)
     return 1.0 / nd
+
+
+def spread_subset(x, m: int) -> np.ndarray:
+    """Sorted indices of at most about ``m`` of the points ``x`` (n, dim), spread evenly: the first
+    point (in index order) of each cell of a grid of about ``m`` cells over their bounding box.
+    All indices when ``n <= m``. For pictures and spot checks of very large particle sets."""
+    x = np.asarray(x, dtype=float)
+    n, dim = x.shape
+    if n <= m:
+        return np.arange(n)
+    lo, span = x.min(axis=0), np.ptp(x, axis=0)
+    span = np.where(span > 0, span, 1.0)
+    # cells per axis in proportion to the extents, about m in all
+    scale = (m / np.prod(span)) ** (1.0 / dim)
+    cells = np.maximum(1, np.floor(span * scale)).astype(np.int64)
+    c = np.minimum(((x - lo) / span * cells).astype(np.int64), cells - 1)
+    key = np.ravel_multi_index(c.T, cells)
+    return np.sort(np.unique(key, return_index=True)[1])

@@ -192,6 +192,20 @@ def plot_profiles_1d(
 # -- 2D contours --------------------------------------------------------------------------
 
 
+#: contour plots and animations of more particles draw an evenly spread subset of this many
+#: (a Delaunay triangulation of 1e6 points took 22 s here; the VTK files keep every particle)
+MAX_PLOT_POINTS = 200_000
+
+
+def _thinned(p: np.ndarray, fields: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+    from ..geometry import spread_subset
+
+    if p.shape[0] <= MAX_PLOT_POINTS:
+        return p, fields
+    idx = spread_subset(p, MAX_PLOT_POINTS)
+    return p[idx], [f[idx] for f in fields]
+
+
 def _triangulation(p: np.ndarray, max_edge_factor: float | None) -> Any:
     from matplotlib.tri import Triangulation
 
@@ -283,6 +297,7 @@ def plot_contours_2d(
     """
     p = _points_2d(points)
     fields = _fields(temperatures, p.shape[0])
+    p, fields = _thinned(p, fields)
     tv = _times(times, len(fields))
     k = len(fields)
     nc = int(ncols) if ncols else min(k, 3)
@@ -478,6 +493,7 @@ def animate_2d(
         raise InputError(f"animation {path} must have the .gif extension")
     p = _points_2d(points)
     fields = _fields(temperatures, p.shape[0])
+    p, fields = _thinned(p, fields)
     tv = _times(times, len(fields))
     if not fps > 0:
         raise InputError(f"fps must be positive, got {fps}")
