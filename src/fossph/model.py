@@ -41,6 +41,21 @@ def _one_blas_thread():
     return threadpool_limits(1, user_api="blas")
 
 
+def checked_source(source, n: int, shape_text: str = "shape"):
+    """A heat source as the model keeps it: None (none or all zero), the callable, or a finite
+    contiguous (n,) array from a number or an (n,) array; one-line InputError otherwise."""
+    if source is None or callable(source):
+        return source
+    arr = np.asarray(source, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(f"source array must have {shape_text} ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("source contains NaN or inf")
+    return np.ascontiguousarray(arr) if np.any(arr) else None
+
+
 class HeatModel:
     """Assembled heat-conduction problem on a fixed particle set.
 
@@ -147,16 +162,7 @@ class HeatModel:
         return self.gradient.divergence_matrix()
 
     def _check_source(self, source):
-        if source is None or callable(source):
-            return source
-        arr = np.asarray(source, dtype=float)
-        if arr.ndim == 0:
-            arr = np.full(self.n, float(arr))
-        if arr.shape != (self.n,):
-            raise InputError(f"source array must have shape ({self.n},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise InputError("source contains NaN or inf")
-        return arr if np.any(arr) else None
+        return checked_source(source, self.n)
 
     def source_values(self, t: float, T: np.ndarray) -> np.ndarray | float:
         """G at time t (n,) or 0."""

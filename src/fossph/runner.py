@@ -189,7 +189,8 @@ class Simulation:
 
         if self.backend != "compiled" or fast.fast_path_reason(self.model, explicit=False) is not None:
             return None
-        st = self._fast_stepper() if not self.implicit else getattr(self.integrator, "fast", None)
+        # the implicit problem's own compiled stepper (Chebyshev solves) when it has one
+        st = self._fast_stepper() if not self.implicit else self.integrator.problem(self.model).fast
         if st is None or st.backend != "compiled":
             st = fast.LinearStepper(self.model, "compiled", explicit=False)
         return st

@@ -38,6 +38,7 @@ from ..boundary import BoundarySet, Condition
 from ..errors import FossphError, InputError, ParticleError
 from ..kernels import Kernel, get_kernel
 from ..material import Material
+from ..model import checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import _MIN_NEIGHBOURS, pair_vectors
 from ..particles import Particles, Wall
@@ -200,22 +201,14 @@ class DistributedModel:
         self._ql = np.zeros((d.gid.size, self.dim))
 
     def _check_source(self, source):
-        if source is None or callable(source):
-            return source
-        arr = np.asarray(source, dtype=float)
-        if arr.ndim == 0:
-            arr = np.full(self.n, float(arr))
-        elif self._owned_arrays:
-            if arr.shape != (self.n,):
-                raise InputError(f"source array must have the owned shape ({self.n},), got {arr.shape}")
-        elif arr.shape != (self.n_global,):
-            raise InputError(f"source array must have shape ({self.n_global},), got {arr.shape}")
-        else:
-            arr = arr[self.gid]
-        arr = np.ascontiguousarray(arr)
-        if not np.all(np.isfinite(arr)):
-            raise InputError("source contains NaN or inf")
-        return arr if np.any(arr) else None
+        if self._owned_arrays:
+            return checked_source(source, self.n, "the owned shape")
+        if source is not None and not callable(source) and np.ndim(source) > 0:
+            source = np.asarray(source, dtype=float)
+            if source.shape != (self.n_global,):
+                raise InputError(f"source array must have shape ({self.n_global},), got {source.shape}")
+            source = source[self.gid]
+        return checked_source(source, self.n)
 
     def _pairs(self) -> Pairs:
         """Local pairs with an owned first particle; ``i`` numbers the owned rows, ``j`` the local particles."""
