@@ -18,7 +18,6 @@ from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ..errors import InputError

@@ -242,7 +242,7 @@ def _schemes(L, r, meta):
           "predictor-corrector, uniform plate. Direct-Laplacian schemes (" + ", ".join(CONDUCTION_SCHEMES)
           + ") use their own operator for div(k grad T); the others apply their gradient twice (seed eqs. 6-7). "
           "Plate L2: relative, over the non-Dirichlet particles.", ""]
-    header = ["scheme", f"case 1 E2, uniform", "case 1 E2, non-uniform", "plate centre error [C]",
+    header = ["scheme", "case 1 E2, uniform", "case 1 E2, non-uniform", "plate centre error [C]",
               "plate centre error, non-uniform", "plate L2", "plate L2, non-uniform", "s per step 81 x 81",
               "plate dt"]
     rows = []
