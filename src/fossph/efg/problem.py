@@ -1,0 +1,337 @@
+"""The EFG discretisation: shape functions at the Gauss points, mass, stiffness, walls, sources.
+
+Weak form of ``c dT/dt = div(K(T) grad T) + G`` (``K = diag(k_a)``) on the box Omega, for
+all test functions v (the MLS shape functions phi_I)::
+
+    int c T_t v + int grad v . K grad T                            (domain)
+      + int_{Gamma_q} (alpha + beta T) v                           (flux walls: q.n = alpha + beta T)
+      - int_{Gamma_D} [(n.K grad T) v + (n.K grad v)(T - g)]       (Nitsche: consistency, symmetry)
+      + int_{Gamma_D} (a_N k_ref / h) (T - g) v                    (Nitsche: stabilisation)
+      = int G v
+
+With ``T = sum_J phi_J a_J`` this is ``M da/dt + R(t, a) = 0`` and, for constant k, Robin and
+convection coefficients constant in time and a source independent of T,
+``R(t, a) = K a - f(t)`` with the consistent mass ``M_IJ = int c phi_I phi_J`` and stiffness
+``K`` assembled once. ``R`` and ``dR/da`` are otherwise evaluated at the Gauss points
+(``k'(T)``, ``dG/dT`` by central differences) for Newton's method.
+
+Matrices are assembled cell by cell: all Gauss points of a cell share the padded list of nodes
+whose supports meet it, so each cell contributes one dense ``nb x nb`` block, computed for
+all cells at once (numpy) and summed into a CSR matrix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..boundary import BoundarySet, Dirichlet, _evaluate
+from ..errors import InputError
+from ..material import Material
+from ..model import checked_source
+from ..particles import Particles
+from . import mls
+from .quadrature import PointGroups, box_of, cell_edges, domain_points, wall_points
+
+#: default support radius R_I / d_I per basis
+DEFAULT_SUPPORT = {"linear": 2.5, "quadratic": 3.5}
+#: default Gauss points per axis per background cell, per basis and dimension (1D points are cheap;
+#: with 3 in 1D the quadrature error already lowers the L2 order to ~1.8 at 81 nodes)
+DEFAULT_ORDER = {"linear": {1: 6, 2: 3, 3: 3}, "quadratic": {1: 8, 2: 4, 3: 4}}
+#: default Nitsche stabilisation factor a_N (beta = a_N k_ref / h)
+DEFAULT_NITSCHE = 20.0
+
+
+class _Field:
+    """Shape functions of one set of point groups: ``index`` (G, nb), ``phi`` (G, q, nb), ``dphi`` (G, q, dim, nb)."""
+
+    def __init__(self, problem: "EFGProblem", groups: PointGroups, gradient: bool = True):
+        self.groups = groups
+        self.index = mls.group_neighbours(problem.nodes, problem.radius, groups.lo, groups.hi)
+        self.valid = self.index >= 0
+        self.idx = np.where(self.valid, self.index, 0)
+        self.phi, self.dphi = mls.shape_functions(problem.nodes, problem.radius, self.index, groups.centre,
+                                                  groups.points, problem.degree, problem.scale, gradient)
+        self.weights = groups.weights
+
+    def values(self, a: np.ndarray) -> np.ndarray:
+        """(G, q) field at the points."""
+        return np.einsum("gqn,gn->gq", self.phi, a[self.idx])
+
+    def gradients(self, a: np.ndarray) -> np.ndarray:
+        """(G, q, dim) gradient at the points."""
+        return np.einsum("gqdn,gn->gqd", self.dphi, a[self.idx])
+
+    def matrix(self, blocks: np.ndarray, n: int) -> sp.csr_matrix:
+        """Sum the per-group blocks (G, nb, nb) into an (n, n) CSR matrix."""
+        keep = self.valid[:, :, None] & self.valid[:, None, :]
+        rows = np.broadcast_to(self.idx[:, :, None], blocks.shape)[keep]
+        cols = np.broadcast_to(self.idx[:, None, :], blocks.shape)[keep]
+        return sp.csr_matrix((blocks[keep], (rows, cols)), shape=(n, n))
+
+    def vector(self, parts: np.ndarray, n: int) -> np.ndarray:
+        """Sum per-group node contributions (G, nb) into an (n,) vector."""
+        return np.bincount(self.idx[self.valid], weights=parts[self.valid], minlength=n)
+
+
+class EFGProblem:
+    """Element-free Galerkin discretisation of a heat-conduction problem on a particle set.
+
+    Parameters
+    ----------
+    particles : the nodes (a box domain: interval, rectangle or box lattice, graded or jittered).
+    material : rho, cp (numbers or per-particle arrays) and k (constant, polynomial k(T), per axis).
+    conditions : one :mod:`fossph.boundary` condition per wall.
+    source : G [W/m^3]: None, a number, an (n,) array of particle values, or ``G(x, t, T)``.
+    basis : ``"linear"`` (default) or ``"quadratic"``.
+    support : support radius over the local particle spacing, ``R_I = support * d_I``.
+    order : Gauss points per axis per background cell; cells : cells per axis (default: the lattice).
+    nitsche : the stabilisation factor a_N of the Dirichlet walls.
+    """
+
+    def __init__(self, particles: Particles, material: Material, conditions: dict, source=None,
+                 basis: str = "linear", support: float | None = None, order: int | None = None, cells=None,
+                 nitsche: float = DEFAULT_NITSCHE):
+        if basis not in mls.BASES:
+            raise InputError(f"EFG basis must be one of {', '.join(mls.BASES)}, got {basis!r}")
+        self.particles, self.material = particles, material
+        self.basis, self.degree = basis, mls.BASES[basis]
+        self.support = float(DEFAULT_SUPPORT[basis] if support is None else support)
+        self.order = int(DEFAULT_ORDER[basis][particles.dim] if order is None else order)
+        if not self.support > 0:
+            raise InputError(f"EFG support must be positive, got {support!r}")
+        if not nitsche > 0:
+            raise InputError(f"EFG Nitsche factor must be positive, got {nitsche!r}")
+        self.nitsche = float(nitsche)
+        self.n, self.dim = particles.n, particles.dim
+        self.nodes = particles.x
+        self.radius = self.support * particles.spacing
+        self.scale = float(np.mean(particles.spacing))
+        self.k = material.k.for_dim(self.dim)
+        self.boundaries = BoundarySet(particles, conditions)  # checks the wall names and conditions
+        self.conditions = self.boundaries.conditions
+        self.box = box_of(particles)
+        self.edges = cell_edges(particles, cells)
+        self.domain = _Field(self, domain_points(self.edges, self.order))
+        self.wall = _Field(self, wall_points(self.edges, self.order, list(particles.walls)))
+        self._dirichlet_b = np.array([isinstance(self.conditions[w], Dirichlet) for w in self.wall.groups.wall],
+                                     dtype=bool)
+        rc = np.broadcast_to(material.heat_capacity(self.n), (self.n,))
+        self.capacity = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
+                         else self.domain.values(rc))
+        self.source = checked_source(source, self.n)
+        self._source_g = None if self.source is None or callable(self.source) else self.domain.values(self.source)
+        self._source_T = callable(self.source) and self._source_depends_on_T()
+        lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
+        self.k_ref = (self.k.constant if self.k.is_constant else self.k.maximum(*lo_hi)).max()
+        # the cell size across the wall: the adjacent domain cell's extent along the normal axis
+        axis = np.argmax(np.abs(self.wall.groups.normal), axis=1) if self.wall.groups.normal.size else np.zeros(0, int)
+        width = np.array([np.diff(self.edges[a])[0 if s < 0 else -1] for a, s in
+                          zip(axis, self.wall.groups.normal[np.arange(axis.size), axis])]) if axis.size else np.zeros(0)
+        self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
+        beta_t = self.boundaries.time_dependent()[1]
+        self.linear = self.k.is_constant and not beta_t and not self._source_T
+        self.M = self.domain.matrix(np.einsum("gq,gqn,gqk->gnk", self.domain.weights * self.capacity,
+                                              self.domain.phi, self.domain.phi, optimize=True), self.n)
+        self.K = self.stiffness(0.0) if self.linear else None
+
+    # -- helpers ------------------------------------------------------------------------
+    def _source_depends_on_T(self) -> bool:
+        pts = self.domain.groups.points.reshape(-1, self.dim)
+        T = np.zeros(pts.shape[0])
+        g0 = np.broadcast_to(np.asarray(self.source(pts, 0.0, T), dtype=float), T.shape)
+        g1 = np.broadcast_to(np.asarray(self.source(pts, 0.0, T + 1.0), dtype=float), T.shape)
+        return not np.array_equal(g0, g1)
+
+    def _wall_coefficients(self, t: float):
+        """(alpha, beta) per wall Gauss point (Gb, q) of the flux-type walls (0 on Dirichlet walls)."""
+        gb = self.wall.groups
+        alpha = np.zeros(gb.weights.shape)
+        beta = np.zeros(gb.weights.shape)
+        for name, cond in self.conditions.items():
+            if isinstance(cond, Dirichlet):
+                continue
+            sel = gb.wall == name
+            if not sel.any():
+                continue
+            pts = gb.points[sel].reshape(-1, self.dim)
+            a, b = cond.coefficients(pts, t)
+            alpha[sel] = np.broadcast_to(a, (pts.shape[0],)).reshape(-1, gb.weights.shape[1])
+            beta[sel] = np.broadcast_to(b, (pts.shape[0],)).reshape(-1, gb.weights.shape[1])
+        return alpha, beta
+
+    def _wall_dirichlet(self, t: float) -> np.ndarray:
+        """g at the Gauss points of the Dirichlet walls (Gb, q) (0 elsewhere)."""
+        gb = self.wall.groups
+        g = np.zeros(gb.weights.shape)
+        for name, cond in self.conditions.items():
+            if not isinstance(cond, Dirichlet):
+                continue
+            sel = gb.wall == name
+            if sel.any():
+                pts = gb.points[sel].reshape(-1, self.dim)
+                g[sel] = _evaluate(cond.value, pts, t).reshape(-1, gb.weights.shape[1])
+        return g
+
+    def _normal_flux_operator(self, k: np.ndarray) -> np.ndarray:
+        """``n . K grad phi`` at the wall points (Gb, q, nb) for conductivities k (Gb, q, dim)."""
+        return np.einsum("gd,gqd,gqdn->gqn", self.wall.groups.normal, k, self.wall.dphi, optimize=True)
+
+    def _k_at(self, T: np.ndarray) -> np.ndarray:
+        return self.k.values(T.ravel()).reshape(T.shape + (self.dim,))
+
+    def _dk_at(self, T: np.ndarray) -> np.ndarray:
+        d = 1e-6 * (1.0 + np.abs(T))
+        kp = self.k.values((T + d).ravel()) - self.k.values((T - d).ravel())
+        return kp.reshape(T.shape + (self.dim,)) / (2.0 * d)[..., None]
+
+    # -- linear operators -------------------------------------------------------------
+    def stiffness(self, t: float) -> sp.csr_matrix:
+        """The stiffness K (constant k): domain, flux-wall beta terms and Nitsche terms."""
+        D = self.domain
+        k = np.broadcast_to(self.k.constant, (self.dim,))
+        K = D.matrix(np.einsum("gq,d,gqdn,gqdk->gnk", D.weights, k, D.dphi, D.dphi, optimize=True), self.n)
+        return K + self._wall_matrix(t, np.broadcast_to(k, self.wall.weights.shape + (self.dim,)))
+
+    def _wall_matrix(self, t, k_b):
+        B = self.wall
+        if B.weights.size == 0:
+            return sp.csr_matrix((self.n, self.n))
+        _, beta = self._wall_coefficients(t)
+        W = B.weights
+        dmask = self._dirichlet_b[:, None]
+        Fn = self._normal_flux_operator(k_b) * dmask[..., None]
+        pen = np.where(dmask, self.penalty[:, None], 0.0) + beta
+        blocks = (np.einsum("gq,gqn,gqk->gnk", W * pen, B.phi, B.phi, optimize=True)
+                  - np.einsum("gq,gqn,gqk->gnk", W, B.phi, Fn, optimize=True))
+        blocks -= np.swapaxes(np.einsum("gq,gqn,gqk->gnk", W, B.phi, Fn, optimize=True), 1, 2)
+        return B.matrix(blocks, self.n)
+
+    def load(self, t: float, a: np.ndarray | None = None) -> np.ndarray:
+        """The load f(t): sources (at field a when G depends on T), flux walls' alpha, Nitsche data."""
+        f = np.zeros(self.n)
+        D = self.domain
+        if self.source is not None:
+            if self._source_g is not None:
+                G = self._source_g
+            else:
+                Tg = D.values(a) if a is not None else np.zeros(D.weights.shape)
+                pts = D.groups.points.reshape(-1, self.dim)
+                G = np.broadcast_to(np.asarray(self.source(pts, t, Tg.ravel()), dtype=float),
+                                    (pts.shape[0],)).reshape(D.weights.shape)
+            f += D.vector(np.einsum("gq,gqn->gn", D.weights * G, D.phi), self.n)
+        B = self.wall
+        if B.weights.size:
+            alpha, _ = self._wall_coefficients(t)
+            g = self._wall_dirichlet(t)
+            dmask = self._dirichlet_b[:, None]
+            if self.k.is_constant:
+                k_b = np.broadcast_to(self.k.constant, B.weights.shape + (self.dim,))
+            else:
+                Tb = B.values(a) if a is not None else g
+                k_b = self._k_at(Tb)
+            Fn = self._normal_flux_operator(k_b) * dmask[..., None]
+            pen = np.where(dmask, self.penalty[:, None], 0.0)
+            part = np.einsum("gq,gqn->gn", B.weights * (pen * g - alpha), B.phi) - np.einsum(
+                "gq,gqn->gn", B.weights * g, Fn)
+            f += B.vector(part, self.n)
+        return f
+
+    # -- nonlinear residual ------------------------------------------------------------
+    def residual(self, t: float, a: np.ndarray, jacobian: bool = True):
+        """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR)."""
+        if self.linear:
+            return self.K @ a - self.load(t), (self.K if jacobian else None)
+        n, D, B = self.n, self.domain, self.wall
+        T = D.values(a)
+        gT = D.gradients(a)
+        k = self._k_at(T)
+        r = D.vector(np.einsum("gq,gqdn,gqd->gn", D.weights, D.dphi, k * gT, optimize=True), n)
+        J = None
+        if jacobian:
+            kp = self._dk_at(T)
+            blk = (np.einsum("gq,gqd,gqdn,gqdk->gnk", D.weights, k, D.dphi, D.dphi, optimize=True)
+                   + np.einsum("gq,gqdn,gqd,gqk->gnk", D.weights, D.dphi, kp * gT, D.phi, optimize=True))
+            J = D.matrix(blk, n)
+        if callable(self.source):
+            pts = D.groups.points.reshape(-1, self.dim)
+            G = np.broadcast_to(np.asarray(self.source(pts, t, T.ravel()), dtype=float), (pts.shape[0],))
+            r -= D.vector(np.einsum("gq,gqn->gn", D.weights * G.reshape(T.shape), D.phi), n)
+            if jacobian and self._source_T:
+                d = 1e-6 * (1.0 + np.abs(T.ravel()))
+                dG = (np.asarray(self.source(pts, t, T.ravel() + d), dtype=float)
+                      - np.asarray(self.source(pts, t, T.ravel() - d), dtype=float)) / (2 * d)
+                J = J - D.matrix(np.einsum("gq,gqn,gqk->gnk", D.weights * dG.reshape(T.shape), D.phi, D.phi,
+                                           optimize=True), n)
+        elif self._source_g is not None:
+            r -= D.vector(np.einsum("gq,gqn->gn", D.weights * self._source_g, D.phi), n)
+        if B.weights.size:
+            rb, Jb = self._wall_residual(t, a, jacobian)
+            r += rb
+            if jacobian:
+                J = J + Jb
+        return r, J
+
+    def _wall_residual(self, t, a, jacobian):
+        B, n, W = self.wall, self.n, self.wall.weights
+        alpha, beta = self._wall_coefficients(t)
+        g = self._wall_dirichlet(t)
+        dm = self._dirichlet_b[:, None]
+        T = B.values(a)
+        gT = B.gradients(a)
+        k = self._k_at(T)
+        nrm = B.groups.normal
+        flux = np.einsum("gd,gqd->gq", nrm, k * gT)  # n.K grad T
+        Fv = self._normal_flux_operator(k)  # n.K grad phi
+        e = np.where(dm, T - g, 0.0)
+        pen = np.where(dm, self.penalty[:, None], 0.0)
+        part = (np.einsum("gq,gqn->gn", W * (np.where(dm, pen * e - flux, 0.0) + alpha + beta * T), B.phi)
+                - np.einsum("gq,gqn->gn", W * e, Fv))
+        r = B.vector(part, n)
+        if not jacobian:
+            return r, None
+        kp = self._dk_at(T)
+        dflux = Fv + np.einsum("gd,gqd->gq", nrm, kp * gT)[..., None] * B.phi  # d(n.K grad T)/da_k
+        dFv = np.einsum("gd,gqd,gqdn->gqn", nrm, kp, B.dphi, optimize=True)  # d(n.K grad phi_n)/dT
+        dmf = dm.astype(float)
+        blk = (np.einsum("gq,gqn,gqk->gnk", W * (pen + beta), B.phi, B.phi, optimize=True)
+               - np.einsum("gq,gqn,gqk->gnk", W * dmf, B.phi, dflux, optimize=True)
+               - np.einsum("gq,gqn,gqk->gnk", W * dmf, Fv, B.phi, optimize=True)
+               - np.einsum("gq,gqn,gqk->gnk", W * e, dFv, B.phi, optimize=True))
+        return r, B.matrix(blk, n)
+
+    # -- fields ------------------------------------------------------------------------
+    def shape_matrix(self, points) -> sp.csr_matrix:
+        """(m, n) matrix of the shape functions at ``points`` (m, dim): ``T(points) = S @ a``."""
+        pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
+        groups = PointGroups(pts, pts, pts[:, None, :], np.ones((pts.shape[0], 1)))
+        F = _Field(self, groups, gradient=False)
+        rows = np.broadcast_to(np.arange(pts.shape[0])[:, None], F.idx.shape)[F.valid]
+        return sp.csr_matrix((F.phi[:, 0, :][F.valid], (rows, F.idx[F.valid])), shape=(pts.shape[0], self.n))
+
+    def project(self, value) -> np.ndarray:
+        """Nodal parameters of an initial field: a number (exact), ``T0(x)`` (L2 projection) or an (n,)
+        array of values at the particles (interpolated: ``S a = T0`` with S the shape functions there)."""
+        if callable(value):
+            D = self.domain
+            pts = D.groups.points.reshape(-1, self.dim)
+            v = np.broadcast_to(np.asarray(value(pts), dtype=float), (pts.shape[0],)).reshape(D.weights.shape)
+            M1 = D.matrix(np.einsum("gq,gqn,gqk->gnk", D.weights, D.phi, D.phi, optimize=True), self.n)
+            rhs = D.vector(np.einsum("gq,gqn->gn", D.weights * v, D.phi), self.n)
+            return _solve(M1, rhs)
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 0:
+            return np.full(self.n, float(arr))
+        if arr.shape != (self.n,):
+            raise InputError(f"initial temperature must be a number, T0(x) or shape ({self.n},), got {arr.shape}")
+        return _solve(self.shape_matrix(self.nodes), arr)
+
+    @property
+    def quadrature_points(self) -> int:
+        return int(self.domain.weights.size)
+
+
+def _solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+    import scipy.sparse.linalg as spla
+
+    return spla.splu(sp.csc_matrix(A)).solve(b)

@@ -1,0 +1,151 @@
+"""Background cells and Gauss points for the EFG integrals (domain and walls).
+
+The domain is the axis-aligned box spanned by the particles (intervals, rectangles, boxes:
+the domains of :func:`fossph.geometry.lattice`, jittered or graded). Its background grid has
+one cell per lattice interval by default (the distinct particle coordinates of each axis as
+cell edges when the particles form a tensor lattice, else ``cells`` equal cells), and each cell
+carries ``order^dim`` Gauss-Legendre points. A wall ``xmin`` ... ``zmax`` is a face of the box;
+its segments are the faces of the cells on it, each with ``order^(dim-1)`` Gauss points (a
+point with weight 1 in 1D).
+
+**Too few points.** MLS shape functions are rational, not polynomial, and their supports do
+not align with the cells, so no Gauss rule integrates the weak form exactly; the integration
+error is a consistency error that does not vanish as the particles are refined at a fixed
+number of points per support. With 1 or 2 points per axis per lattice cell, fewer points than
+unknowns in a support make the discrete stiffness rank-deficient or inaccurate (spurious
+zero-energy modes, order loss); ``order >= 3`` on lattice cells is the default, and the patch
+test (``tests/test_efg.py``) shows the linear-field error falling with the order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..particles import Particles
+
+AXES = "xyz"
+
+
+@dataclass
+class PointGroups:
+    """Gauss points in groups sharing one box: ``lo``/``hi`` (G, dim), ``points`` (G, q, dim),
+    ``weights`` (G, q); boundary groups also carry ``normal`` (G, dim) and ``wall`` (G,) names."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    points: np.ndarray
+    weights: np.ndarray
+    normal: np.ndarray | None = None
+    wall: np.ndarray | None = None
+
+    @property
+    def centre(self) -> np.ndarray:
+        return 0.5 * (self.lo + self.hi)
+
+    def select(self, mask: np.ndarray) -> "PointGroups":
+        pick = (lambda a: None if a is None else a[mask])
+        return PointGroups(self.lo[mask], self.hi[mask], self.points[mask], self.weights[mask],
+                           pick(self.normal), pick(self.wall))
+
+
+def box_of(particles: Particles, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """The particles' bounding box; checks that every wall is one of its faces."""
+    x = particles.x
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    span = hi - lo
+    for name, wall in particles.walls.items():
+        if len(name) != 4 or name[0] not in AXES[:particles.dim] or name[1:] not in ("min", "max"):
+            raise InputError(f"EFG integrates over box domains (walls xmin ... {AXES[particles.dim - 1]}max); "
+                             f"wall {name!r} is not a face of a box")
+        a = AXES.index(name[0])
+        edge = lo[a] if name.endswith("min") else hi[a]
+        if wall.index.size and np.max(np.abs(x[wall.index, a] - edge)) > tol * max(span[a], 1.0):
+            raise InputError(f"EFG: wall {name!r} particles do not lie on the face {name[0]} = {edge:g} of the box")
+    return lo, hi
+
+
+def cell_edges(particles: Particles, cells=None) -> list[np.ndarray]:
+    """Per-axis cell edges: the lattice coordinates (default) or ``cells`` equal cells per axis."""
+    lo, hi = box_of(particles)
+    dim = particles.dim
+    if cells is not None:
+        counts = np.broadcast_to(np.asarray(cells, dtype=np.int64), (dim,))
+        if np.any(counts < 1):
+            raise InputError(f"EFG background cells per axis must be >= 1, got {cells!r}")
+        return [np.linspace(lo[a], hi[a], counts[a] + 1) for a in range(dim)]
+    edges = []
+    for a in range(dim):
+        c = np.unique(np.round(particles.x[:, a], 12))
+        if np.prod([np.unique(np.round(particles.x[:, b], 12)).size for b in range(dim)]) != particles.n:
+            # not a tensor lattice (jittered interior): equal cells at the mean spacing
+            per = max(1, int(round(particles.n ** (1.0 / dim))) - 1)
+            c = np.linspace(lo[a], hi[a], per + 1)
+        edges.append(c)
+    return edges
+
+
+def _tensor_rule(order: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre points on [0, 1]^k (q, k) and weights (q,)."""
+    if k == 0:
+        return np.zeros((1, 0)), np.ones(1)
+    t, w = np.polynomial.legendre.leggauss(order)
+    t, w = 0.5 * (t + 1.0), 0.5 * w
+    grids = np.meshgrid(*([t] * k), indexing="ij")
+    wgrid = np.meshgrid(*([w] * k), indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1), np.prod([g.ravel() for g in wgrid], axis=0)
+
+
+def domain_points(edges: list[np.ndarray], order: int) -> PointGroups:
+    """Gauss points of every background cell."""
+    if int(order) != order or order < 1:
+        raise InputError(f"EFG quadrature order must be a positive integer, got {order!r}")
+    dim = len(edges)
+    lows = np.meshgrid(*[e[:-1] for e in edges], indexing="ij")
+    highs = np.meshgrid(*[e[1:] for e in edges], indexing="ij")
+    lo = np.stack([v.ravel() for v in lows], axis=1)
+    hi = np.stack([v.ravel() for v in highs], axis=1)
+    ref, w = _tensor_rule(int(order), dim)
+    size = hi - lo
+    points = lo[:, None, :] + ref[None] * size[:, None, :]
+    weights = w[None, :] * np.prod(size, axis=1)[:, None]
+    return PointGroups(lo, hi, points, weights)
+
+
+def wall_points(edges: list[np.ndarray], order: int, walls) -> PointGroups:
+    """Gauss points on the faces named in ``walls`` (each segment one group)."""
+    dim = len(edges)
+    parts = []
+    for name in walls:
+        a = AXES.index(name[0])
+        value = edges[a][0] if name.endswith("min") else edges[a][-1]
+        others = [b for b in range(dim) if b != a]
+        ref, w = _tensor_rule(int(order), dim - 1)
+        if others:
+            lows = np.meshgrid(*[edges[b][:-1] for b in others], indexing="ij")
+            highs = np.meshgrid(*[edges[b][1:] for b in others], indexing="ij")
+            olo = np.stack([v.ravel() for v in lows], axis=1)
+            ohi = np.stack([v.ravel() for v in highs], axis=1)
+        else:
+            olo = ohi = np.zeros((1, 0))
+        G = olo.shape[0]
+        lo = np.empty((G, dim))
+        hi = np.empty((G, dim))
+        lo[:, a] = hi[:, a] = value
+        lo[:, others] = olo
+        hi[:, others] = ohi
+        size = ohi - olo
+        pts = np.empty((G, ref.shape[0], dim))
+        pts[:, :, a] = value
+        pts[:, :, others] = olo[:, None, :] + ref[None] * size[:, None, :]
+        weights = w[None, :] * np.prod(size, axis=1)[:, None]
+        normal = np.zeros((G, dim))
+        normal[:, a] = -1.0 if name.endswith("min") else 1.0
+        parts.append(PointGroups(lo, hi, pts, weights, normal, np.full(G, name, dtype=object)))
+    if not parts:
+        return PointGroups(np.zeros((0, dim)), np.zeros((0, dim)), np.zeros((0, 1, dim)), np.zeros((0, 1)),
+                           np.zeros((0, dim)), np.zeros(0, dtype=object))
+    cat = (lambda key: np.concatenate([getattr(p, key) for p in parts]))
+    return PointGroups(cat("lo"), cat("hi"), cat("points"), cat("weights"), cat("normal"), cat("wall"))
