@@ -183,6 +183,28 @@ def plate_l2(model: HeatModel, T: np.ndarray, t: float) -> float:
     return exact.relative_l2(T[free], exact.plate(*model.particles.x[free].T, t))
 
 
+# -- EFG (Belytschko, Lu & Gu 1994; fossph.efg) ---------------------------------------------------
+#: largest EFG step per Table 2 output interval (ends 0.001, 0.01, 0.05, 0.1, 0.5, 1.0 s): BDF2 steps
+#: small while the discontinuous start diffuses, large near the steady state (6 factorisations)
+EFG_TABLE2_DT = (2.5e-4, 2.5e-4, 5e-4, 5e-4, 1e-2, 1e-2)
+
+
+def efg_plate_problem(n: int, **kw):
+    """The plate on the same ``n x n`` particles as FO-SSPH, for :class:`fossph.efg.EFGProblem`."""
+    from ..efg import EFGProblem
+
+    p = geometry.rectangle(n, smoothing=paper.CASE3["smoothing"])
+    return EFGProblem(p, Material(k=10.0, rho=1.0, cp=10.0), _dirichlet(PLATE_WALLS), **kw)
+
+
+def efg_plate(n: int, times=paper.TABLE2_TIMES, dt=EFG_TABLE2_DT, method: str = "bdf2"):
+    """EFG plate run through ``times``; returns ``(result, setup seconds)``."""
+    t0 = time.perf_counter()
+    problem = efg_plate_problem(n)
+    setup = time.perf_counter() - t0
+    return problem.run(0.0, times, dt=dt, method=method), setup
+
+
 def run_plate(cfg: Config):
     """Fig. 5 and Table 2: centre temperature against the paper, the exact series and FEM."""
     times = tuple(sorted(set(paper.TABLE2_TIMES) | set(cfg.fig5_times)))
@@ -206,6 +228,14 @@ def run_plate(cfg: Config):
         "l2": {key(t): plate_l2(model, res.at(t), t) for t in tk if t > 0.001},
         "n": cfg.plate_n, "dt": sim.dt, "dt_kind": dt_kind, "steps": res.steps, "seconds": wall,
     }
+    efg, efg_setup = efg_plate(cfg.plate_n, tk)
+    ec = efg.probe([[0.5, 0.5]])[:, 0]
+    out["efg"] = {key(t): float(ec[i]) for i, t in enumerate(tk)}
+    out["efg_error"] = {key(t): out["efg"][key(t)] - out["exact"][key(t)] for t in tk}
+    out["efg_l2"] = {key(t): exact.relative_l2(efg.at(t)[model.free], exact.plate(*model.particles.x[model.free].T, t))
+                     for t in tk if t > 0.001}
+    out["efg_info"] = {**efg.info, "steps": efg.steps, "seconds": efg.seconds, "setup_s": efg_setup,
+                       "dt_by_interval": list(EFG_TABLE2_DT)}
     if fem_available():
         elements, dt_max = cfg.fem_2d
         fem = _fem(2, PLATE_WALLS, elements, dt_max, tk, 0.0, k=10.0, capacity=10.0)
@@ -288,6 +318,21 @@ def run_table3(cfg: Config):
         out["fossph"][key(n)] = per
         out["fossph_setup_s"][key(n)] = setup
         out["fossph_centre_error"][key(n)] = float(res.probe([[0.5, 0.5]], cfg.table3_end)[0]) - ex
+    out["efg"], out["efg_setup_s"], out["efg_centre_error"], out["efg_nnz"] = {}, {}, {}, {}
+    for n in cfg.table3_sizes:
+        t0 = time.perf_counter()
+        problem = efg_plate_problem(n)
+        assemble = time.perf_counter() - t0
+        res = problem.run(0.0, [cfg.table3_end], dt=dt, method="crank-nicolson")
+        stepping = res.seconds - res.info["factor_seconds"]
+        out["efg"][key(n)] = stepping / res.steps
+        out["efg_setup_s"][key(n)] = assemble + res.info["factor_seconds"]
+        out["efg_centre_error"][key(n)] = float(res.probe([[0.5, 0.5]], cfg.table3_end)[0]) - ex
+        out["efg_nnz"][key(n)] = int(problem.K.nnz)
+    out["efg_info"] = {"basis": problem.basis, "support": problem.support, "order": problem.order}
+    out["ratio_efg_fossph"] = {key(n): out["efg"][key(n)] / out["fossph"][key(n)] for n in cfg.table3_sizes}
+    out["paper_ratio_efg_fossph"] = {key(n): paper.TABLE3["EFG"][n] / paper.TABLE3["FO-SSPH"][n]
+                                     for n in cfg.table3_sizes if n in paper.TABLE3["EFG"]}
     if fem_available():
         from ..fem import HeatFEM
 
