@@ -229,19 +229,22 @@ class ImplicitProblem:
         if self.linear and not full:
             return self.L_ff
         n, dim = m.n, m.dim
-        G, D = m._G, m._D
         k = m.k.values(T)  # (n, dim)
         dT = 1e-6 * (1.0 + np.abs(T))
         kp = (m.k.values(T + dT) - m.k.values(T - dT)) / (2.0 * dT)[:, None]
-        gT = G @ T
-        kvec = k.T.ravel()
-        if self._E is None:
-            self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
-        Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
-        if m.boundaries.has_flux:
-            Mq, Mt, _ = m.boundaries.flux_matrices(t)
-            Jq = Mq @ Jq + Mt
-        J = -(D @ Jq)
+        if hasattr(m.conduction, "jacobian"):  # a direct conduction operator with its own derivative
+            J = m.conduction.jacobian(T, k, kp, t)
+        else:
+            G, D = m._G, m._D
+            gT = G @ T
+            kvec = k.T.ravel()
+            if self._E is None:
+                self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
+            Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
+            if m.boundaries.has_flux:
+                Mq, Mt, _ = m.boundaries.flux_matrices(t)
+                Jq = Mq @ Jq + Mt
+            J = -(D @ Jq)
         if callable(m.source):
             src = (np.asarray(m.source(m.particles.x, t, T + dT), dtype=float)
                    - np.asarray(m.source(m.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)

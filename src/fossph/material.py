@@ -45,7 +45,10 @@ class Conductivity:
                 raise InputError(f"conductivity theta_{AXES[a]} must be positive, got {th[a]!r}")
         funcs = [(lambda T, t=th[a], b=be[a], g=ga[a]: t + T * (b + g * T)) for a in range(ndim)]
         constant = th.copy() if not (np.any(be) or np.any(ga)) else None
-        return cls(funcs, constant, f"theta={th.tolist()}, beta={be.tolist()}, gamma={ga.tolist()}")
+        out = cls(funcs, constant, f"theta={th.tolist()}, beta={be.tolist()}, gamma={ga.tolist()}")
+        #: the per-axis coefficients (theta, beta, gamma), each (dim,)
+        out.coefficients = (th.copy(), be.copy(), ga.copy())
+        return out
 
     @classmethod
     def function(cls, k: Callable | Sequence[Callable]) -> "Conductivity":
@@ -62,7 +65,11 @@ class Conductivity:
         if len(self.funcs) != 1:
             raise InputError(f"conductivity has {len(self.funcs)} axes but the problem has dim={dim}")
         const = None if self.constant is None else np.repeat(self.constant, dim)
-        return Conductivity(self.funcs * dim, const, self.description)
+        out = Conductivity(self.funcs * dim, const, self.description)
+        coef = getattr(self, "coefficients", None)
+        if coef is not None:
+            out.coefficients = tuple(np.repeat(c, dim) for c in coef)
+        return out
 
     def values(self, T: np.ndarray) -> np.ndarray:
         """(n, dim) conductivity at temperatures T (n,); raises if any value is not positive."""

@@ -17,8 +17,9 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
-from .operators import CONDUCTION_SCHEMES, conduction_operator, gradient_operator, model_gradient_scheme
+from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator, model_gradient_scheme
 from .particles import Particles
+from .positive import PositiveConduction
 
 Source = float | np.ndarray | Callable | None
 
@@ -68,12 +69,18 @@ class HeatModel:
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
     scheme : ``"fo-ssph"`` (default, the seed's method) or ``"sph"`` (conventional); the
         comparison schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the seed) and the
-        direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.schemes`.
-    kernel : kernel name or instance (default cubic spline, the seed's).
+        direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.schemes`;
+        ``"positive"``, the positive (M-matrix) stencils of :mod:`fossph.positive` (every wall type,
+        no growing modes on any particle set).
+    kernel : kernel name or instance (default cubic spline, the seed's); for ``"positive"`` it is
+        used only by the gradient of the flux output and of :meth:`interpolate`.
+    positive : options of the positive stencils (``radius``, ``decay``; see
+        :class:`fossph.positive.PositiveConduction`).
     """
 
     def __init__(self, particles: Particles, material: Material, boundaries: dict[str, Condition],
-                 source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic"):
+                 source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
+                 positive: dict | None = None):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
         if not isinstance(material, Material):
@@ -92,12 +99,22 @@ class HeatModel:
         self.free = ~self.boundaries.dirichlet_mask
         self.source = self._check_source(source)
         self.scheme = scheme
-        self.gradient = gradient_operator(particles, model_gradient_scheme(scheme), kernel)
-        # direct-Laplacian schemes (fossph.schemes) replace div(k grad T); None for gradient schemes
+        self._kernel = kernel
+        self._gradient = None
+        # direct-Laplacian schemes (fossph.schemes, fossph.positive) replace div(k grad T); None for
+        # gradient schemes
         self.conduction = None
-        if scheme in CONDUCTION_SCHEMES:
-            self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
-                                                  self.free, self.boundaries.has_flux)
+        if scheme == POSITIVE:
+            model_gradient_scheme(scheme)
+            self.conduction = PositiveConduction(particles, self.boundaries, self.k, self.free,
+                                                 **(positive or {}))
+        else:
+            if positive:
+                raise InputError(f"positive-stencil options given for scheme {scheme!r}")
+            self._gradient = gradient_operator(particles, model_gradient_scheme(scheme), kernel)
+            if scheme in CONDUCTION_SCHEMES:
+                self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
+                                                      self.free, self.boundaries.has_flux)
         self._dirichlet = self.boundaries.dirichlet
         self.linear = self._assemble_linear()
 
@@ -116,7 +133,8 @@ class HeatModel:
         # the constant part first: computed with the gradient alone, it does not add to the
         # memory peak of composing L (the gradient and L both held)
         self._const_rate = None if alpha_t else self._generic_rate(0.0, np.zeros(self.n))
-        self.gradient.release_divergence()
+        if self._gradient is not None:
+            self.gradient.release_divergence()
         kaxis = np.broadcast_to(np.asarray(self.k.constant, dtype=float), (self.dim,))
         cfree = np.where(self.free, self.inv_capacity, 0.0)
         if self.conduction is not None:
@@ -134,9 +152,18 @@ class HeatModel:
         if not (self.gradient.compiled and self.conduction is None):  # the compiled product is canonical
             L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
             L.eliminate_zeros()
-        if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE:
+        if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE and self._gradient is not None:
             self.gradient.release()  # the pre-composed rate does not need it
         return L
+
+    @property
+    def gradient(self):
+        """The particle gradient (:class:`fossph.operators.GradientOperator`): the scheme's own, or
+        FO-SSPH for a direct-Laplacian scheme (built on first use for ``"positive"``, whose rate
+        does not need it)."""
+        if self._gradient is None:
+            self._gradient = gradient_operator(self.particles, model_gradient_scheme(self.scheme), self._kernel)
+        return self._gradient
 
     @property
     def _G(self):
@@ -213,7 +240,7 @@ class HeatModel:
     def _generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """Seed eq. (19): gradient, flux with wall conditions, divergence, source."""
         if self.conduction is not None:
-            dT = self.conduction.apply(T, self.k.values(T)) + self.source_values(t, T)
+            dT = self.conduction.apply(T, self.k.values(T), t) + self.source_values(t, T)
             dT *= self.inv_capacity
             dT[self._dirichlet] = 0.0
             return dT
@@ -238,11 +265,13 @@ class HeatModel:
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
         free = self.free
         fast_matvec = matvec
+        if isinstance(self.conduction, PositiveConduction):
+            return complex(-2.0 * self.diagonal_bound(k, t), 0.0)
 
         def matvec(v):
             v = np.ravel(v).astype(float)
             if self.conduction is not None:
-                out = self.conduction.apply(v, kk) * self.inv_capacity
+                out = self.conduction.apply(v, kk, t, homogeneous=True) * self.inv_capacity
                 out[~free] = 0.0
                 return out
             q = -kk * (self._G @ v).reshape(self.dim, self.n).T
@@ -278,6 +307,16 @@ class HeatModel:
                 raise
             lam = complex(err.eigenvalues[np.argmax(np.abs(err.eigenvalues))])
         return lam
+
+    def diagonal_bound(self, k, t: float = 0.0) -> float:
+        """Positive stencils: ``max_i (-L_ii)`` over the free particles for conductivity ``k``
+        (per axis, at its maximum). Every eigenvalue of the rate lies in a Gershgorin disc
+        ``|z - L_ii| <= -L_ii``, so ``-2 max(-L_ii)`` is the leftmost point of the spectrum's
+        enclosure and ``dt <= c / max(-L_ii)`` (``c`` in :data:`fossph.positive.DISC_LIMIT`) is
+        stable for the explicit integrators, with no eigenvalue solve."""
+        a = self.conduction.diagonal_bound(np.broadcast_to(np.asarray(k, dtype=float), (self.dim,)), t)
+        a = a * self.inv_capacity
+        return float(np.max(a[self.free])) if np.any(self.free) else 0.0
 
     def interpolate(self, T: np.ndarray, points) -> np.ndarray:
         """Field values at arbitrary points (m, dim), first order: ``T_i + grad T_i . (p - x_i)``

@@ -42,7 +42,10 @@ SCHEMES = tuple(PAIR_VECTORS)
 #: direct-Laplacian schemes: name -> :class:`fossph.schemes.Conduction` subclass. A model with one
 #: of these uses it for ``div(k grad T)`` and FO-SSPH for its gradient (interpolation, flux output).
 CONDUCTION_SCHEMES = dict(_schemes.CONDUCTION)
-MODEL_SCHEMES = tuple(dict.fromkeys(SCHEMES + tuple(CONDUCTION_SCHEMES)))
+#: the positive-stencil scheme (:mod:`fossph.positive`): a direct conduction operator with every
+#: wall type, built from the particles, the wall conditions and the conductivity
+POSITIVE = "positive"
+MODEL_SCHEMES = tuple(dict.fromkeys(SCHEMES + tuple(CONDUCTION_SCHEMES) + (POSITIVE,)))
 
 #: fewest neighbours a particle needs, per scheme, as a function of the dimension
 _MIN_NEIGHBOURS = {"fo-ssph": lambda d: d, "sph": lambda d: 1, "cspm": lambda d: d, "fpm": lambda d: d,
@@ -274,7 +277,7 @@ def _compiled_gradient(particles: Particles, scheme: str, k: Kernel) -> Gradient
 def model_gradient_scheme(scheme: str) -> str:
     """The gradient scheme a :class:`fossph.HeatModel` with ``scheme`` assembles (its own, or
     FO-SSPH for a direct-Laplacian scheme)."""
-    if scheme in CONDUCTION_SCHEMES:
+    if scheme in CONDUCTION_SCHEMES or scheme == POSITIVE:
         return "fo-ssph"
     if scheme not in SCHEMES:
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(MODEL_SCHEMES)}")

@@ -293,7 +293,13 @@ class Simulation:
             L = self.model.linear
             g = None
             nfree = np.count_nonzero(self.model.free)
-            if L is not None and nfree <= MAX_PARTICLES:
+            if getattr(self.model.conduction, "m_matrix", False):
+                # positive stencils: off-diagonal >= 0 and row sums <= 0 on every row, so no
+                # eigenvalue has a positive real part (Gershgorin; docs/method.md): nothing to search
+                self.growth_method = "M-matrix"
+                self.growth_threshold = 0.0
+                g = 0.0
+            elif L is not None and nfree <= MAX_PARTICLES:
                 radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
                 stepper = self._product_stepper()
                 g = growth_rate(L, self.model.free, radius, stepper=stepper, detect=detect)

@@ -278,7 +278,8 @@ class Conduction:
     def matrix(self, k) -> sp.csr_matrix:
         raise NotImplementedError
 
-    def apply(self, T: np.ndarray, k: np.ndarray) -> np.ndarray:
+    def apply(self, T: np.ndarray, k: np.ndarray, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
+        """``C(T)``; ``t`` and ``homogeneous`` matter only to schemes with flux walls."""
         raise NotImplementedError
 
 
@@ -306,7 +307,7 @@ class MSPHConduction(Conduction):
         out = sum(k[a] * self._hess[a] for a in range(self.dim))
         return sp.csr_matrix(out)
 
-    def apply(self, T, k):
+    def apply(self, T, k, t=0.0, homogeneous=False):
         k = np.broadcast_to(k, (self.n, self.dim))
         out = np.zeros(self.n)
         for a in range(self.dim):
@@ -352,7 +353,7 @@ class BrookshawConduction(Conduction):
         # C_i = sum_j 2 k f_ij (T_i - T_j): off-diagonal -2 k f_ij (>= 0), diagonal +2k sum f_ij
         return _pair_matrix(self.n, self.pairs, np.where(self._keep, -2.0 * float(k[0]) * self._f, 0.0))
 
-    def apply(self, T, k):
+    def apply(self, T, k, t=0.0, homogeneous=False):
         k = self._isotropic(np.broadcast_to(k, (self.n, self.dim)) if np.ndim(k) else np.full(self.n, float(k)))
         ki, kj = k[self.pairs.i], k[self.pairs.j]
         kbar = 4.0 * ki * kj / (ki + kj)
