@@ -263,3 +263,24 @@ def test_steady_state_without_level_is_refused():
     # but the transient problem is fine: an insulated bar keeps its heat
     res = P.run(lambda x: x[:, 0], [0.5], dt=0.01)
     assert abs(float(res.evaluate(np.linspace(0, 1, 2001)[:, None], 0.5).mean()) - 0.5) < 1e-3
+
+
+# -- fossph validate: the EFG rows of Tables 2 and 3 -----------------------------------------------
+def test_validate_table2_and_table3_efg_rows():
+    import dataclasses
+
+    from fossph.validate import QUICK, experiments, report
+
+    cfg = dataclasses.replace(QUICK, table3_sizes=(11, 21), table3_end=0.0005, plate_n=11)
+    r3, _ = experiments.run_table3(cfg)
+    assert set(r3["efg"]) == set(r3["fossph"]) == {"11", "21"}
+    assert all(v > 0 for v in r3["efg"].values())
+    assert r3["ratio_efg_fossph"]["21"] == pytest.approx(r3["efg"]["21"] / r3["fossph"]["21"])
+    assert r3["paper_ratio_efg_fossph"]["21"] == pytest.approx(0.952 / 0.082)
+    r2, _ = experiments.run_plate(cfg)
+    assert set(r2["efg"]) == set(r2["exact"])
+    assert abs(r2["efg_error"]["0.1"]) < 1.0  # 11 x 11 nodes
+    lines: list[str] = []
+    report._plate(lines, r2)
+    md = "\n".join(lines)
+    assert "fossph EFG - exact" in md and f"{r2['efg']['0.1']:.6g}" in md

@@ -157,12 +157,17 @@ def _plate(L, r):
     header = ["method"] + [f"{t} s" for t in times]
     rows = [[f"paper: {name}"] + [str(row[t]) for t in times] for name, row in r["paper"].items()]
     rows.append(["fossph FO-SSPH"] + [_g(r["fossph"][t], 6) for t in times])
+    if "efg" in r:
+        rows.append([f"fossph EFG ({r['efg_info']['basis']} MLS, {r['n']}^2 nodes, BDF2)"]
+                    + [_g(r["efg"][t], 6) for t in times])
     if "fem" in r:
         fi = r["fem_info"]
         rows.append([f"scikit-fem P{fi['order']} ({fi['elements']}^2 elements, BDF2)"]
                     + [_g(r["fem"][t], 6) for t in times])
     rows.append(["exact"] + [_g(r["exact"][t], 6) for t in times])
     rows.append(["fossph - exact"] + [f"{r['error'][t]:+.4f}" for t in times])
+    if "efg" in r:
+        rows.append(["fossph EFG - exact"] + [f"{r['efg_error'][t]:+.4f}" for t in times])
     if "fem" in r:
         rows.append(["scikit-fem - exact"] + [f"{r['fem_error'][t]:+.4f}" for t in times])
     for name, row in r["paper_error"].items():
@@ -170,6 +175,14 @@ def _plate(L, r):
     L += _table(header, rows)
     L += ["Relative L2 error of fossph over the non-Dirichlet particles: "
           + ", ".join(f"{t} s: {_e(v)}" for t, v in r["l2"].items() if float(t) >= 0.01) + ".", ""]
+    if "efg" in r:
+        ei = r["efg_info"]
+        L += [f"EFG (`fossph.efg`, Belytschko, Lu & Gu 1994): the same particles as nodes, {ei['basis']} MLS basis, "
+              f"cubic spline weight, support {ei['support']:g} d, {ei['order']}^2 Gauss points per lattice cell, "
+              f"Nitsche walls, BDF2 with largest steps {', '.join(f'{v:g}' for v in ei['dt_by_interval'])} s per "
+              f"output interval ({ei['steps']} steps, {ei['factorisations']} factorisations, set-up "
+              f"{ei['setup_s']:.2f} s, run {ei['seconds']:.2f} s). Relative L2 error at the particles: "
+              + ", ".join(f"{t} s: {_e(v)}" for t, v in r["efg_l2"].items() if float(t) >= 0.01) + ".", ""]
     L += [_img("fig5.png", "Fig. 5"), ""]
 
 
@@ -210,19 +223,34 @@ def _table3(L, r, meta):
     L += [f"The plate, dt = {r['dt']:g} s, run to t = {r['end_time']:g} s; this machine ({meta['platform']}, "
           f"{meta['cpus']} CPUs, {meta['cpu_model']}) in this run, against the paper's dual-core Pentium 4. "
           "fossph: explicit predictor-corrector (two rate evaluations per step). FEM: scikit-fem on the same n x n nodes, "
-          "Crank-Nicolson, one LU factorisation (counted in the setup, not per step).", ""]
+          "Crank-Nicolson, one LU factorisation (counted in the setup, not per step)."
+          + (f" EFG: `fossph.efg` on the same n x n particles ({r['efg_info']['basis']} MLS, support "
+             f"{r['efg_info']['support']:g} d, {r['efg_info']['order']}^2 Gauss points per cell), Crank-Nicolson with "
+             "the consistent mass, one LU factorisation (in the setup); per step one sparse triangular solve "
+             "and two products." if "efg" in r else ""), ""]
     header = ["method", "seconds per step"] + [f"{n} x {n}" for n in sizes]
     rows = [[f"paper: {name}", "paper"] + [str(row[n]) for n in sizes] for name, row in r["paper"].items()]
     rows.append(["fossph FO-SSPH", "this run"] + [_e(r["fossph"][n]) for n in sizes])
+    if "efg" in r:
+        rows.append(["fossph EFG, CN", "this run"] + [_e(r["efg"].get(n)) for n in sizes])
     for name, label in (("fem", "scikit-fem P1, CN"), ("fem_p2", "scikit-fem P2, CN")):
         if name in r:
             rows.append([label, "this run"] + [_e(r[name][n]) for n in sizes])
     rows.append(["fossph FO-SSPH", "setup s"] + [_e(r["fossph_setup_s"][n]) for n in sizes])
+    if "efg" in r:
+        rows.append(["fossph EFG, CN", "setup s (assembly + LU)"] + [_e(r["efg_setup_s"].get(n)) for n in sizes])
     for name, label in (("fem", "scikit-fem P1, CN"), ("fem_p2", "scikit-fem P2, CN")):
         if name in r:
             rows.append([label, "setup s (assembly + LU)"] + [_e(r[name + "_setup_s"][n]) for n in sizes])
     rows.append(["fossph FO-SSPH", f"centre error at {r['end_time']:g} s [C]"]
                 + [f"{r['fossph_centre_error'][n]:+.4f}" for n in sizes])
+    if "efg" in r:
+        rows.append(["fossph EFG, CN", f"centre error at {r['end_time']:g} s [C]"]
+                    + [f"{r['efg_centre_error'][n]:+.4f}" if n in r["efg_centre_error"] else "-"
+                       for n in sizes])
+        rows.append(["EFG / FO-SSPH", "cost ratio, this run"] + [_g(r["ratio_efg_fossph"].get(n), 3) for n in sizes])
+        rows.append(["EFG / FO-SSPH", "cost ratio, paper"]
+                    + [_g(r["paper_ratio_efg_fossph"].get(n), 3) for n in sizes])
     for name, label in (("fem", "scikit-fem P1, CN"), ("fem_p2", "scikit-fem P2, CN")):
         if name in r:
             rows.append([label, f"centre error at {r['end_time']:g} s [C]"]
