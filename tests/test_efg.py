@@ -284,3 +284,66 @@ def test_validate_table2_and_table3_efg_rows():
     report._plate(lines, r2)
     md = "\n".join(lines)
     assert "fossph EFG - exact" in md and f"{r2['efg']['0.1']:.6g}" in md
+
+
+# -- case files: an [efg] section -------------------------------------------------------------
+EFG_CASE = """
+name = "bar-efg"
+exact = "linear-1d"
+[domain]
+type = "interval"
+n = 21
+[efg]
+basis = "linear"
+support = 2.5
+[material]
+rho = 1.0
+cp = 1.0
+k = 1.0
+[initial]
+T = 0.0
+[boundary.xmin]
+type = "dirichlet"
+value = 0.0
+[boundary.xmax]
+type = "dirichlet"
+value = 1.0
+[time]
+end = 0.1
+dt = 1e-3
+output = [0.05, 0.1]
+[probes]
+mid = [0.5]
+"""
+
+
+def test_case_file_efg_section_runs_with_fossph_run(tmp_path):
+    import json
+
+    from fossph.cli import main
+    from fossph.io.case import CaseFile
+
+    case = CaseFile.from_text(EFG_CASE)
+    assert case.efg is not None and case.efg.method == "bdf2" and case.efg.support == 2.5
+    path = tmp_path / "bar.toml"
+    path.write_text(EFG_CASE)
+    assert main(["run", str(path), "-o", str(tmp_path / "out"), "-q"]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["method"] == "efg"
+    assert summary["probes"]["mid"]["max_abs_error"] < 2e-3
+    assert CaseFile.from_text(EFG_CASE.replace('[efg]\nbasis = "linear"\nsupport = 2.5\n', "")).efg is None
+
+
+@pytest.mark.parametrize("edit,field", [
+    (('basis = "linear"', 'basis = "cubic"'), "efg.basis"),
+    (("support = 2.5", "support = -1"), "efg.support"),
+    (("support = 2.5", "quadrature = 0"), "efg.quadrature"),
+    (("support = 2.5", "radius = 3"), "efg.radius"),
+    (("dt = 1e-3", 'dt = "auto"'), "time.dt"),
+    (("dt = 1e-3", 'dt = 1e-3\nintegrator = "pc"'), "time.integrator"),
+])
+def test_case_file_efg_errors_name_the_field(edit, field):
+    from fossph.io.case import CaseFile
+
+    with pytest.raises(InputError, match=f"^{field}"):
+        CaseFile.from_text(EFG_CASE.replace(*edit))

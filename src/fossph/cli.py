@@ -214,6 +214,12 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
     ``resume`` is ``(state, meta)`` of a checkpoint.  ``observers`` are attached after the
     built-in ones (tests use this to interrupt a run at a known step).
     """
+    if getattr(case, "efg", None) is not None:  # an [efg] section: the element-free Galerkin method
+        if resume is not None:
+            raise InputError("EFG runs write no checkpoint and cannot be restarted; run the case again")
+        from .efg.case import run_efg_case
+
+        return run_efg_case(case, outdir, quiet=quiet)
     run = _Run(case, outdir, resume)
     log = RunLog(outdir / "fossph.log", append=resume is not None)
     if resume is None:

@@ -6,6 +6,7 @@ The schema is documented key by key in ``docs/case-format.md``.  In short::
     [domain]      type, lower, upper, n | spacing
     [particles]   smoothing, kernel, grading, jitter, seed, volume
     [scheme]      name
+    [efg]         basis, support, quadrature, nitsche (the EFG method instead of a particle scheme)
     [material]    rho, cp, k
     [source]      G
     [initial]     T
@@ -64,7 +65,7 @@ BOUNDARY_KEYS = {
     "robin": ("type", "b"),
     "convection": ("type", "h", "t_inf"),
 }
-SECTIONS = ("name", "description", "exact", "domain", "particles", "scheme", "material", "source",
+SECTIONS = ("name", "description", "exact", "domain", "particles", "scheme", "efg", "material", "source",
             "initial", "boundary", "time", "probes", "reference", "output")
 GRADINGS = ("uniform", "sine")
 VOLUMES = ("spacing", "number_density")
@@ -535,6 +536,10 @@ class CaseFile:
         self.initial = _expression(initial["T"], "initial.T", self.axes)
         self._boundary(_table(data["boundary"], "boundary"))
         self._time(_table(data["time"], "time"))
+        from ..efg.case import parse as _efg_options
+
+        #: options of an ``[efg]`` section (the element-free Galerkin method, :mod:`fossph.efg.case`) or None
+        self.efg = _efg_options(self, data.get("efg"))
         self._probes(_table(data.get("probes", {}), "probes"))
         self._references(_table(data.get("reference", {}), "reference"))
         self._output(_table(data.get("output", {}), "output"))
