@@ -170,6 +170,52 @@ def test_parallel_equals_serial_2d_3d(ranks, assembly, tmp_path):
 
 
 @pytest.mark.parametrize("ranks", [2, 3])
+def test_linear_problems_step_on_the_compiled_operator(ranks, tmp_path):
+    """Linear problems (constant anisotropic k, every wall type, per-particle capacity, sources):
+    each rank steps the owned rows of the pre-composed rate with the compiled kernels and one halo
+    exchange per rate evaluation (none of the two-pass path); equal to the serial compiled run."""
+    from fossph.assembly import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    out = tmp_path / "report.json"
+    proc = _launch(ranks, [sys.executable, "linear.py", str(out)], cwd=SCRIPTS)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(out.read_text())
+    assert report["ranks"] == ranks and len(report["cases"]) == 6
+    for name, case in report["cases"].items():
+        assert case["max_rel_diff"] <= 1e-12, name
+        assert case["steps"][0] == case["steps"][1], name
+        assert case["backend"] == ("compiled-mpi" if case["stepper"] else None), name
+        assert case["exchanges_per_step"] == [case["expected_per_step"]] * ranks, name
+        assert case["two_pass_exchanges"] == [0] * ranks, name
+        assert case["halo_wide"] > case["halo_narrow"], name
+        assert abs(case["dt_limit"][0] / case["dt_limit"][1] - 1) < 1e-5, name
+
+
+def test_serial_start_vector_without_the_global_array():
+    from fossph.parallel.eigen import serial_start_vector
+
+    ref = np.random.default_rng(0).standard_normal(5000)
+    gid = np.sort(np.random.default_rng(1).choice(5000, 700, replace=False))
+    assert np.array_equal(serial_start_vector(gid, 5000, chunk=333), ref[gid])
+
+
+def test_radius_layout_holds_the_two_support_reach():
+    """The wide halo of the compiled operator holds every column of the serial composed rows."""
+    import fossph as fs
+    from fossph.parallel.halo import radius_layout
+
+    p = fs.rectangle(25, smoothing=1.3, jitter=0.2, seed=1)
+    L = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Flux(0.0) for w in p.walls}).linear.tocsr()
+    owner = rcb_partition(p.x, 3)
+    for r in range(3):
+        d = radius_layout(p, owner, r, 2 * 2.0 * float(p.h.max()) * (1 + 1e-9))
+        own = np.flatnonzero(owner == r)
+        assert np.isin(np.unique(L[own].indices), d.gid).all()
+
+
+@pytest.mark.parametrize("ranks", [2, 3])
 def test_distributed_lattice_generation_equals_serial(ranks, tmp_path):
     """DistributedModel.from_lattice: a graded axis, jitter, mixed walls, nonlinear k; each rank
     generates only its block and halo (well under the global count), results equal serial."""

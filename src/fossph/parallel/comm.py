@@ -92,3 +92,42 @@ def collective(comm):
             raise
         exc = e
     agree(comm, exc)
+
+
+_SHARED: dict = {}
+
+
+def share_cores(comm) -> int:
+    """Limit numba's (and BLAS's) threads so the ranks on one node do not oversubscribe its cores:
+    ``max(1, cores // ranks on this node)`` threads per rank, unless ``NUMBA_NUM_THREADS`` is set
+    (then it is left alone). Returns the numba thread count of this rank (collective, once)."""
+    import os
+
+    if "threads" in _SHARED:
+        return _SHARED["threads"]
+    MPI = mpi()
+    node = comm.Split_type(MPI.COMM_TYPE_SHARED)
+    local = node.size
+    node.Free()
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    threads = max(1, cores // max(local, 1))
+    try:
+        import numba
+    except ImportError:
+        numba = None
+    if numba is not None:
+        if "NUMBA_NUM_THREADS" not in os.environ and local > 1:
+            numba.set_num_threads(min(int(numba.get_num_threads()), threads))
+        threads = int(numba.get_num_threads())
+    if local > 1 and "OMP_NUM_THREADS" not in os.environ and "OPENBLAS_NUM_THREADS" not in os.environ:
+        try:
+            from threadpoolctl import threadpool_limits
+
+            _SHARED["blas"] = threadpool_limits(max(1, cores // local), user_api="blas")
+        except ImportError:
+            pass
+    _SHARED["threads"] = threads
+    return threads

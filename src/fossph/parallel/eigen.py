@@ -79,3 +79,71 @@ def largest_eigenvalue(comm, matvec, v0: np.ndarray, m: int = 40, tol: float = 1
         v = x.real + x.imag
         v /= norm(v)
     return theta * (1.0 + max(resid, tol))  # not converged: the last residual bounds the error
+
+
+def serial_start_vector(gid: np.ndarray, n_global: int, seed: int = 0, chunk: int = 1 << 20) -> np.ndarray:
+    """``default_rng(seed).standard_normal(n_global)[gid]`` (``gid`` increasing) without the
+    global array: the stream is drawn in chunks and only the owned entries kept (O(n_global)
+    time, O(chunk) memory)."""
+    rng = np.random.default_rng(seed)
+    out = np.empty(gid.size)
+    lo = 0
+    pos = 0
+    while lo < n_global and pos < gid.size:
+        hi = min(n_global, lo + chunk)
+        block = rng.standard_normal(hi - lo)
+        end = int(np.searchsorted(gid, hi, side="left"))
+        out[pos:end] = block[gid[pos:end] - lo]
+        pos, lo = end, hi
+    return out
+
+
+def dominant_eigenvalue(comm, matvec, gid: np.ndarray, n_global: int, power_steps: int = 100, krylov: int = 8,
+                        seed: int = 0) -> complex:
+    """The serial :func:`fossph.spectrum.dominant_eigenvalue` on distributed vectors (collective):
+    the same seeded start vector (the owned entries of the serial one), ``power_steps`` power
+    iterations and ``krylov`` Arnoldi steps, dot products by ``Allreduce``; the Ritz values come
+    from rank 0. Equals the serial estimate to rounding, so an automatic step does too."""
+    from .comm import mpi
+
+    MPI = mpi()
+
+    def allsum(a):
+        a = np.ascontiguousarray(a, dtype=float)
+        out = np.empty_like(a)
+        comm.Allreduce(a, out, op=MPI.SUM)
+        return out
+
+    def norm(v):
+        return float(np.sqrt(allsum(np.array([v @ v]))[0]))
+
+    v = serial_start_vector(np.asarray(gid, dtype=np.int64), n_global, seed)
+    v /= norm(v)
+    for _ in range(power_steps):
+        w = matvec(v)
+        nw = norm(w)
+        if nw == 0.0:
+            return 0j
+        v = w / nw
+    V = np.empty((krylov + 1, v.size))
+    H = np.zeros((krylov + 1, krylov))
+    V[0] = v
+    m = krylov
+    for k in range(krylov):
+        w = np.array(matvec(V[k]), dtype=float)
+        for _ in range(2):  # re-orthogonalised once
+            c = allsum(V[:k + 1] @ w)
+            w -= c @ V[:k + 1]
+            H[:k + 1, k] += c
+        H[k + 1, k] = norm(w)
+        stop = comm.bcast(bool(H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max()) if comm.rank == 0 else None,
+                          root=0)
+        if stop:
+            m = k + 1
+            break
+        V[k + 1] = w / H[k + 1, k]
+    lam = None
+    if comm.rank == 0:
+        ev = np.linalg.eigvals(H[:m, :m])
+        lam = complex(ev[np.argmax(np.abs(ev))])
+    return comm.bcast(lam, root=0)

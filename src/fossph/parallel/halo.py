@@ -88,6 +88,24 @@ def local_layout(particles: Particles, owner: np.ndarray, rank: int, support: fl
     return LocalDomain(rank, int(owner.max()) + 1, gid, owned, halo, halo_owner, {}, recv)
 
 
+def radius_layout(particles: Particles, owner: np.ndarray, rank: int, radius: float) -> LocalDomain:
+    """This rank's owned particles and every other particle within ``radius`` of an owned one
+    (the halo of an operator whose rows reach that far, e.g. a pre-composed two-pass rate;
+    local work, the exchange lists still empty)."""
+    owned_gid = np.flatnonzero(owner == rank)
+    others = np.setdiff1d(np.arange(particles.n), owned_gid, assume_unique=True)
+    halo_gid = others[:0]
+    if others.size:
+        dist, _ = cKDTree(particles.x[owned_gid]).query(particles.x[others], k=1, distance_upper_bound=radius)
+        halo_gid = others[dist < radius]
+    gid = np.union1d(owned_gid, halo_gid)
+    owned = np.searchsorted(gid, owned_gid)
+    halo = np.searchsorted(gid, halo_gid)
+    halo_owner = owner[halo_gid]
+    recv = {int(r): halo[halo_owner == r] for r in np.unique(halo_owner)}
+    return LocalDomain(rank, int(owner.max()) + 1, gid, owned, halo, halo_owner, {}, recv)
+
+
 def connect(comm, domain: LocalDomain) -> LocalDomain:
     """Fill ``domain.send``: every rank tells the owners which of their particles it needs
     (``alltoall`` of counts, then ``Isend``/``Irecv`` of the global indices; collective)."""

@@ -152,7 +152,7 @@ class LatticePartition:
     """
 
     def __init__(self, coords: Sequence[np.ndarray], nparts: int, rank: int, support: float,
-                 smoothing: float = 1.0, jitter: float = 0.0, seed: int = 0):
+                 smoothing: float = 1.0, jitter: float = 0.0, seed: int = 0, radius: float | None = None):
         self.coords = [np.asarray(c, dtype=float) for c in coords]
         for a, c in enumerate(self.coords):
             if c.ndim != 1 or c.size < 2 or np.any(np.diff(c) <= 0):
@@ -169,17 +169,24 @@ class LatticePartition:
         spacings = [local_spacing(c) for c in self.coords]
         hmax = smoothing * max(float(s.max()) for s in spacings)
         self.support = float(support)
+        self.hmax = hmax
+        self.dmax = max(float(s.max()) for s in spacings)
+        #: ``radius`` set: the halo is every particle within that distance of an owned one (the
+        #: reach of a pre-composed operator's rows) instead of the kernel-support rule
+        self.radius = None if radius is None else float(radius)
         # a neighbour j of an owned i has |c_a[j] - c_a[i]| < support * h_ij + jitter * max d_a
         ext_lo, ext_hi = [], []
         for a, c in enumerate(self.coords):
-            reach = (self.support * hmax + jitter * float(spacings[a].max())) * (1 + 1e-9)
+            near = self.support * hmax if radius is None else self.radius
+            reach = (near + jitter * float(spacings[a].max())) * (1 + 1e-9)
             ext_lo.append(int(np.searchsorted(c, c[self.lo[a]] - reach, side="left")))
             ext_hi.append(int(np.searchsorted(c, c[self.hi[a] - 1] + reach, side="right")))
         self.ext_lo, self.ext_hi = np.array(ext_lo), np.array(ext_hi)
         grown = lattice_block(self.coords, ext_lo, ext_hi, smoothing=smoothing, jitter=jitter, seed=seed)
         gid, index = grown["gid"], grown["index"]
         owned_mask = self.part.contains(index)
-        keep = owned_mask | self._near_owned(grown["x"], grown["h"], owned_mask)
+        near = self._near_owned if radius is None else self._within_radius
+        keep = owned_mask | near(grown["x"], grown["h"], owned_mask)
         sel = np.flatnonzero(keep)
         walls = {}
         for name, (members, normal) in grown["walls"].items():
@@ -214,6 +221,15 @@ class LatticePartition:
         a, b = cand[m["i"]], owned[m["j"]]
         ok = m["v"] < self.support * 0.5 * (h[a] + h[b])
         out[a[ok]] = True
+        return out
+
+    def _within_radius(self, x: np.ndarray, h: np.ndarray, owned_mask: np.ndarray) -> np.ndarray:
+        """(m,) bool: not owned and within ``radius`` of an owned particle."""
+        out = np.zeros(x.shape[0], dtype=bool)
+        others = np.flatnonzero(~owned_mask)
+        if others.size:
+            dist, _ = cKDTree(x[owned_mask]).query(x[others], k=1, distance_upper_bound=self.radius)
+            out[others[dist < self.radius]] = True
         return out
 
     @property

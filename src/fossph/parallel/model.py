@@ -42,8 +42,8 @@ from ..model import checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import _MIN_NEIGHBOURS, pair_vectors
 from ..particles import Particles, Wall
-from .comm import agree, collective, mpi
-from .halo import HaloExchange, connect, local_layout
+from .comm import agree, collective, mpi, share_cores
+from .halo import HaloExchange, connect, local_layout, radius_layout
 from .partition import rcb_partition
 
 #: schemes a DistributedModel assembles (the others need the self terms of all local particles)
@@ -81,9 +81,10 @@ class DistributedModel:
 
     def __init__(self, comm, particles: Particles, material: Material, boundaries: dict[str, Condition],
                  source=None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
-                 owner: np.ndarray | None = None, overlap: bool = True):
+                 owner: np.ndarray | None = None, overlap: bool = True, compiled: bool = True):
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
+        self.threads = share_cores(comm)
         self.failure: tuple[int, BaseException] | None = None
         self._calls = 0
         self.overlap = overlap
@@ -93,6 +94,12 @@ class DistributedModel:
         self.domain = connect(comm, self._layout)
         with collective(comm):
             self._setup(particles, material, boundaries, source)
+
+        def wide(radius):
+            layout = radius_layout(particles, self.owner, self.rank, radius)
+            return layout, _subset(particles, layout.gid)
+
+        self._build_operator(compiled, wide, float(particles.h.max()), float(particles.spacing.max()))
 
     # -- set-up --------------------------------------------------------------------------------
     def _partition(self, particles, material, scheme, kernel, owner):
@@ -115,7 +122,7 @@ class DistributedModel:
     def from_lattice(cls, comm, coords, material, boundaries: dict[str, Condition], source=None, *,
                      smoothing: float = 1.0, jitter: float = 0.0, seed: int | None = 0,
                      scheme: str = "fo-ssph", kernel: str | Kernel = "cubic", overlap: bool = True,
-                     properties: Callable | None = None) -> "DistributedModel":
+                     properties: Callable | None = None, compiled: bool = True) -> "DistributedModel":
         """A model on the lattice of ``coords`` (one coordinate array per axis, as
         :func:`fossph.geometry.lattice`) whose particles are generated distributed: each rank builds
         only its owned index block and its halo (:class:`~fossph.parallel.lattice.LatticePartition`),
@@ -132,6 +139,7 @@ class DistributedModel:
         self = cls.__new__(cls)
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
+        self.threads = share_cores(comm)
         self.failure = None
         self._calls = 0
         self.overlap = overlap
@@ -160,6 +168,13 @@ class DistributedModel:
                 raise InputError("material must be a fossph Material")
             self.material = material
             self._setup_local(local, owned, material, boundaries, source, owned_arrays)
+
+        def wide(radius):
+            wp = LatticePartition(coords, self.size, self.rank, self.kernel.support, smoothing=smoothing,
+                                  jitter=jitter, seed=seed, radius=radius)
+            return wp.domain, wp.particles
+
+        self._build_operator(compiled, wide, part.hmax, part.dmax)
         return self
 
     def _check_scheme(self, scheme):
@@ -190,15 +205,63 @@ class DistributedModel:
         self.capacity = np.ascontiguousarray(material.heat_capacity(self.n) if owned_arrays
                                              else material.heat_capacity(self.n_global)[self.gid])
         self.inv_capacity = 1.0 / self.capacity
+        self.conditions = boundaries
         self.boundaries = BoundarySet(self.particles, boundaries)
         self.free = ~self.boundaries.dirichlet_mask
         self._dirichlet = self.boundaries.dirichlet
         self.source = self._check_source(source)
         self.conduction = None
-        self.linear = None  # no serial fast paths: every rate runs the distributed two passes
+        self.linear = None  # no serial fast paths (the serial spectrum checks would read it)
+        self.operator = None  # the compiled per-rank operator of a linear problem (_build_operator)
         self._assemble()
         self._Tl = np.zeros(d.gid.size)
         self._ql = np.zeros((d.gid.size, self.dim))
+
+    def operator_reason(self, compiled: bool = True) -> str | None:
+        """None when this model's rate runs as a compiled per-rank operator, else why not (the
+        same answer on every rank: it depends on the problem data only)."""
+        from .. import assembly, fast
+        from .operator import RATE_ROWS
+
+        if not compiled:
+            return "disabled (compiled=False)"
+        if self.scheme not in RATE_ROWS:
+            return f"no per-rank operator is registered for the scheme {self.scheme!r}"
+        if not (assembly.HAVE_NUMBA and fast.HAVE_NUMBA):
+            return "numba is not installed (pip install 'fossph[fast]')"
+        if not self.k.is_constant:
+            return "the conductivity depends on T"
+        if self.boundaries.time_dependent()[1]:
+            return "Robin/convection coefficients depend on time"
+        if callable(self.source):
+            return "the source is a function (it may depend on T)"
+        return None
+
+    def _build_operator(self, compiled: bool, wide: Callable, hmax: float, dmax: float) -> None:
+        """For a linear problem, each rank's owned rows of the pre-composed rate ``L`` on the wide
+        halo (``wide(radius) -> (layout, local particles)``) and the constant part (collective)."""
+        from .operator import RATE_ROWS, LocalOperator
+
+        self.operator = None
+        self.operator_why = self.operator_reason(compiled)
+        if self.operator_why is not None:
+            return
+        spec = RATE_ROWS[self.scheme]
+        with collective(self.comm):
+            layout, particles = wide(spec.reach(self.kernel.support, hmax, dmax))
+            if not np.array_equal(layout.gid[layout.owned], self.gid):
+                raise FossphError("the wide halo layout does not own this rank's particles")  # a bug
+        layout = connect(self.comm, layout)
+        with collective(self.comm):
+            L, c = spec.build(self, particles, layout.owned)
+            op = LocalOperator(self.comm, layout, L, self.free, self.overlap)
+            del L
+            op.particles_n = particles.n
+        if c is None and not self.boundaries.time_dependent()[0]:
+            c = self.generic_rate(0.0, np.zeros(self.n))  # the serial model's constant part, to rounding
+            self.raise_failures()
+        op.set_constant(c)
+        self.operator = op
 
     def _check_source(self, source):
         if self._owned_arrays:
@@ -407,7 +470,18 @@ class DistributedModel:
         return self._safe(lambda: self._flux_from(t, T, grad, k, homogeneous), (self.n, self.dim))
 
     def rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """``dT/dt`` (n,) on owned particles; zero on Dirichlet particles (collective)."""
+        """``dT/dt`` (n,) on owned particles; zero on Dirichlet particles (collective).
+
+        A linear problem with time-independent flux data applies its compiled operator (one
+        halo exchange); otherwise the two passes of :meth:`generic_rate`."""
+        op = self.operator
+        if op is not None and op.c is not None:
+            self._calls += 1
+            return op.rate(T)
+        return self.generic_rate(t, T)
+
+    def generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
+        """Seed eq. (19) in two passes: T exchange, gradient, flux, q exchange, divergence (collective)."""
         q = self.flux(t, T)
         div = self._divergence(q)
 
@@ -480,16 +554,25 @@ class DistributedModel:
         """Eigenvalue of largest modulus of the linear rate with k frozen (collective, same on all ranks).
 
         Up to :data:`DENSE_LIMIT` particles the dense operator is gathered on rank 0 and its
-        eigenvalues computed as the serial model does (the same number); above, a distributed
-        restarted Arnoldi iteration (:func:`fossph.parallel.eigen.largest_eigenvalue`) replaces
-        ARPACK. ``matvec`` (a serial fast path) is ignored.
+        eigenvalues computed as the serial model does (the same number); up to
+        :data:`fossph.model.ARPACK_MAX` a distributed restarted Arnoldi iteration
+        (:func:`fossph.parallel.eigen.largest_eigenvalue`) replaces ARPACK; above, the serial
+        power + short Arnoldi estimate on distributed vectors
+        (:func:`fossph.parallel.eigen.dominant_eigenvalue`: the serial number to rounding). The
+        products are the compiled operator's when the model has one and ``k`` is its own
+        conductivity. ``matvec`` (a serial fast path) is ignored.
         """
-        from .eigen import largest_eigenvalue
+        from ..model import ARPACK_MAX
+        from .eigen import dominant_eigenvalue, largest_eigenvalue
 
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
         op = self._frozen_matvec(kk, t)
+        if self.operator is not None and np.allclose(kk[0], self.k.constant):
+            op = self.operator.matvec  # the same operator, compiled, one exchange a product
         if self.n_global <= DENSE_LIMIT:
             lam = self._dense_eigenvalue(op)
+        elif self.n_global > ARPACK_MAX:  # the serial estimator, on distributed vectors
+            lam = dominant_eigenvalue(self.comm, op, self.gid, self.n_global)
         else:
             from ..geometry import lattice_jitter
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..boundary import Dirichlet
 from ..errors import InputError, NumericalError
 from ..integrators import INTEGRATORS, get_integrator
 from ..runner import Result, Simulation
@@ -39,7 +40,22 @@ class ParallelSimulation(Simulation):
         self._scale = max(1.0, model.allreduce(float(np.max(np.abs(self.T))), "max"), abs(lo), abs(hi))
 
     def _fast_stepper(self):
-        return None  # the compiled serial kernels work on the whole operator
+        """The model's compiled per-rank operator (:class:`~fossph.parallel.operator.LocalOperator`)
+        as the stepper of a linear autonomous problem with a standard explicit integrator, else
+        None (the integrator's steps on the model's rate). Agreed over the ranks, decided once."""
+        if getattr(self, "_stepper_decided", False):
+            return self._stepper
+        from ..fast import EXPLICIT_METHODS
+
+        model, integ = self.model, self.integrator
+        op = model.operator
+        ok = (op is not None and op.c is not None and not self.implicit and integ.name in EXPLICIT_METHODS
+              and type(integ) is type(get_integrator(integ.name))
+              and not any(isinstance(c, Dirichlet) and callable(c.value) for c in model.conditions.values()))
+        ok = bool(model.allreduce(int(ok), "min"))
+        self._stepper = op if ok else None
+        self._stepper_decided = True
+        return self._stepper
 
     def _check(self) -> None:
         model = self.model

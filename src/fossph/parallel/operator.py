@@ -1,0 +1,310 @@
+"""Each rank's compiled linear operator and stepper: one halo exchange per rate evaluation.
+
+A linear problem (constant k, time-independent Robin/convection coefficients, no source
+depending on T) has the rate ``F(T) = L T + c``. Serially :class:`fossph.HeatModel` pre-composes
+``L`` and :class:`fossph.fast.LinearStepper` steps it in compiled kernels. Here every rank holds
+the **owned rows of L**, with columns over its owned particles and a *wide* halo: every particle
+within the reach of the rows (:class:`RateRows.reach`). One rate evaluation is then::
+
+    post the halo receives, pack and send the owned values neighbours need    (one message per
+    interior rows (no halo column) by the compiled stencil/CSR kernel            neighbouring rank
+    wait, unpack the halo values                                                  and direction)
+    border rows
+
+against two exchanges (T, then q) and two uncompiled sparse products in the two-pass rate of
+:class:`~fossph.parallel.model.DistributedModel`. The kernels are those of :mod:`fossph.fast`
+(:class:`fossph.fast.StencilSplit`, ``apply``): on lattices the owned rows fall into a few
+stencil classes swept as shifted contiguous vectors; other rows are CSR.
+
+**Schemes.** :data:`RATE_ROWS` maps a scheme name to a :class:`RateRows`: how far its rows
+reach (for the halo) and a function building the owned rows of L from the rank's wide local
+particles. Any scheme whose linear rate is a sparse matrix of local rows works by adding an
+entry; the two-pass gradient schemes (``fo-ssph``, ``sph``) compose ``L = C D B`` from gradient
+rows of the owned particles and of their neighbours (:func:`gradient_rate_rows`, the compiled
+assembly of :mod:`fossph.assembly`), so their rows reach two kernel supports. A direct scheme
+(one stencil per particle, such as a positive / M-matrix Laplacian whose stencil for particle
+i lies within about 2.2-3.5 local spacings d_i) returns its owned rows directly and reaches
+``max stencil radius``; see :func:`register`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+TAG_WIDE = 23
+
+
+@dataclass
+class RateRows:
+    """How a scheme's linear rate is built on a rank.
+
+    ``reach(support, hmax, dmax) -> float``: a distance such that every column of a row lies
+    within it of the row's particle, and every particle the row's construction looks at (its
+    neighbour search) too; ``support`` the kernel support in units of h, ``hmax`` / ``dmax`` the
+    global largest smoothing length and spacing.
+    ``build(model, particles, owned) -> (L, c)``: ``particles`` the rank's wide local particles
+    (owned + halo, increasing global index), ``owned`` (n_own,) their owned positions; ``L`` a
+    CSR ``(n_loc, n_loc)`` whose rows at ``owned`` are the serial operator's rows of those
+    particles (zero on Dirichlet rows, other rows empty), columns in local numbering; ``c`` the
+    constant part on the owned rows (n_own,), or None to take it from the model's generic rate
+    at ``T = 0``.
+    """
+
+    reach: Callable[[float, float, float], float]
+    build: Callable
+
+
+def gradient_rate_rows(model, particles, owned):
+    """``L = diag(cfree) D diag(k) B`` on the owned rows, for the two-pass gradient schemes.
+
+    The gradient rows of the owned particles *and of their neighbours* are assembled with the
+    compiled assembly (their moment matrices need every neighbour: the wide halo holds them),
+    placed into a local stacked ``(dim n_loc, n_loc)`` matrix, the flux operator ``B`` built
+    from the wall conditions of the local particles (``B = Mq K G - Mt`` with flux walls, as
+    :class:`fossph.HeatModel` does) and the divergence product taken over the owned rows only
+    (:func:`fossph.assembly.divergence_product`, zero ``rowscale`` elsewhere). Local particles
+    are numbered in increasing global index, so every sum runs in the serial order.
+    """
+    from .. import assembly
+    from ..boundary import BoundarySet
+
+    n_loc, dim = particles.n, particles.dim
+    owned = np.asarray(owned, dtype=np.int64)
+    kernel = model.kernel
+    indptr, indices = assembly.neighbour_csr(particles, kernel.support)
+    _, own_cols = assembly.restrict_rows(indptr, indices, owned)
+    rows = np.union1d(owned, own_cols).astype(np.int64)  # owned particles and their neighbours
+    del own_cols
+    ip, ind = assembly.restrict_rows(indptr, indices, rows)
+    del indptr, indices
+    if model.scheme == "sph":
+        w = assembly.pair_kernel_values(particles, kernel, ip, ind, derivative=True, rows=rows)
+        Gr = assembly.gradient_matrix(particles, ip, ind, w, None, rows=rows)
+    else:
+        w = assembly.pair_kernel_values(particles, kernel, ip, ind, rows=rows)
+        A = assembly.moment_matrices(particles, ip, ind, w, rows=rows)
+        Gr = assembly.gradient_matrix(particles, ip, ind, w, np.linalg.inv(A), rows=rows)
+        del A
+    del ip, ind, w
+    # the stacked rows (dim m, n_loc) placed at their particles: (dim n_loc, n_loc), same data
+    m = rows.size
+    counts = np.zeros(dim * n_loc, dtype=np.int64)
+    per_row = np.diff(Gr.indptr)
+    for a in range(dim):
+        counts[a * n_loc + rows] = per_row[a * m:(a + 1) * m]
+    gptr = np.zeros(dim * n_loc + 1, dtype=Gr.indptr.dtype)
+    np.cumsum(counts, out=gptr[1:])
+    G = sp.csr_matrix((Gr.data, Gr.indices, gptr), shape=(dim * n_loc, n_loc))
+    G.has_sorted_indices = True
+    del Gr, counts, per_row
+    kaxis = np.broadcast_to(np.asarray(model.k.constant, dtype=float), (dim,))
+    cfree = np.zeros(n_loc)
+    cfree[owned] = np.where(model.free, model.inv_capacity, 0.0)
+    bounds = BoundarySet(particles, model.conditions)
+    if bounds.has_flux:
+        Mq, Mt, _ = bounds.flux_matrices(0.0)
+        B = sp.csr_matrix(Mq @ sp.diags(np.repeat(kaxis, n_loc)) @ G - Mt)
+        B.sort_indices()
+        bscale = np.ones(dim)
+    else:
+        B, bscale = G, kaxis
+    L = assembly.divergence_product(G, B, bscale, cfree)
+    return L, None
+
+
+def _two_supports(support: float, hmax: float, dmax: float) -> float:
+    # a column j of row i: a neighbour k of i with j a neighbour of k, so
+    # |x_i - x_j| < support (h_ik + h_kj) <= 2 support hmax; the moment matrix of k looks no further
+    return 2.0 * support * hmax * (1 + 1e-9)
+
+
+#: the schemes whose linear rate a rank builds as a compiled operator (see :func:`register`)
+RATE_ROWS: dict[str, RateRows] = {
+    "fo-ssph": RateRows(_two_supports, gradient_rate_rows),
+    "sph": RateRows(_two_supports, gradient_rate_rows),
+}
+
+
+def register(scheme: str, reach: Callable[[float, float, float], float], build: Callable) -> None:
+    """Let the parallel path run ``scheme``'s linear problems with a compiled per-rank operator.
+
+    For a direct scheme whose row i is a stencil over the particles within ``r_max d_i`` (a
+    positive / M-matrix Laplacian: ``r_max`` about 2.2, up to 3.5 where the stencil widens), use
+    ``reach = lambda support, hmax, dmax: r_max * dmax * (1 + 1e-9)`` and a ``build`` returning
+    its owned rows (assembled from the wide local particles, which hold every particle within
+    ``reach`` of an owned one, so the stencil search sees what the serial one sees) and None.
+    """
+    RATE_ROWS[scheme] = RateRows(reach, build)
+
+
+def _stencil_args(split):
+    s = split
+    return (s.chunk_start, s.chunk_count, s.chunk_stride, s.class_ptr, s.offsets, s.coefs, s.sizes, s.exc_rows,
+            s.exc_indptr, s.exc_indices, s.exc_data, s.fix_rows)
+
+
+class LocalOperator:
+    """The owned rows of ``L`` on one rank, applied with one halo exchange (collective methods).
+
+    ``domain`` is the wide :class:`~fossph.parallel.halo.LocalDomain` (send lists filled),
+    ``L`` (n_loc, n_loc) CSR with the owned rows set. Vectors of the owned particles (n_own,)
+    go in and out; the local vectors (n_loc,) are internal. ``c`` (owned) is set by
+    :meth:`set_constant` (None: the constant part depends on time, no stepper).
+    """
+
+    def __init__(self, comm, domain, L: sp.csr_matrix, free: np.ndarray, overlap: bool = True):
+        from .. import fast
+
+        self.comm = comm
+        self.domain = domain
+        self.n_loc = int(domain.gid.size)
+        self.own = np.ascontiguousarray(domain.owned, dtype=np.int64)
+        self.n = self.own.size
+        L = sp.csr_matrix(L)
+        L.sort_indices()
+        self.L = L
+        self.nnz = int(L.nnz)
+        self.rows = np.ascontiguousarray(self.own[np.asarray(free, dtype=bool)])
+        is_halo = np.zeros(self.n_loc, dtype=bool)
+        is_halo[domain.halo] = True
+        touches = np.bincount(np.repeat(np.arange(self.n_loc), np.diff(L.indptr)), weights=is_halo[L.indices],
+                              minlength=self.n_loc)[self.rows] > 0
+        if overlap:
+            self.interior, self.border = self.rows[~touches], self.rows[touches]
+        else:
+            self.interior, self.border = self.rows[:0], self.rows
+        # interior rows: the split may sweep over other rows (they receive the base value and the
+        # border pass overwrites its own); border rows: no merged gaps, so they write their rows only
+        self._parts = []
+        self._k = fast._kernels()
+        for rows, gap in ((self.interior, fast.MERGE_GAP), (self.border, 0)):
+            if rows.size:
+                split = fast.StencilSplit(L, rows, merge_gap=gap)
+                self._parts.append((split, _stencil_args(split)))
+        self.stencil_rows = sum(s.stencil_rows for s, _ in self._parts)
+        self.c = None
+        self._c_loc = np.zeros(self.n_loc)
+        self._zero = np.zeros(self.n_loc)
+        # the exchange: owned values (local positions) to each neighbour, halo slots from each
+        self._send = {int(r): np.ascontiguousarray(self.own[p]) for r, p in domain.send.items()}
+        self._recv = {int(r): np.ascontiguousarray(p, dtype=np.int64) for r, p in domain.recv.items()}
+        self._sbuf = {r: np.empty(p.size) for r, p in self._send.items()}
+        self._rbuf = {r: np.empty(p.size) for r, p in self._recv.items()}
+        from .comm import mpi
+
+        self._waitall = mpi().Request.Waitall
+        self.exchanges = 0
+        self.messages = 0
+        self.bytes_sent = 0
+        self._buffers: list[np.ndarray] = []
+
+    @property
+    def halo_size(self) -> int:
+        return int(self.domain.halo.size)
+
+    def set_constant(self, c: np.ndarray | None) -> None:
+        self.c = None if c is None else np.ascontiguousarray(c, dtype=float)
+        self._c_loc[:] = 0.0
+        if self.c is not None:
+            self._c_loc[self.own] = self.c
+        self._has_c = self.c is not None and bool(np.any(self.c[self.rows_owned()]))
+
+    def rows_owned(self) -> np.ndarray:
+        """Positions of the free rows in the owned vector."""
+        pos = np.empty(self.n_loc, dtype=np.int64)
+        pos[self.own] = np.arange(self.n)
+        return pos[self.rows]
+
+    # -- one rate evaluation -------------------------------------------------------------------
+    def _start(self, x):
+        comm = self.comm
+        reqs = [comm.Irecv(buf, source=r, tag=TAG_WIDE) for r, buf in self._rbuf.items()]
+        for r, idx in self._send.items():
+            buf = self._sbuf[r]
+            np.take(x, idx, out=buf)
+            reqs.append(comm.Isend(buf, dest=r, tag=TAG_WIDE))
+            self.bytes_sent += buf.nbytes
+        self.exchanges += 1
+        self.messages += len(self._send)
+        return reqs
+
+    def _finish(self, x, reqs):
+        self._waitall(reqs)
+        for r, idx in self._recv.items():
+            x[idx] = self._rbuf[r]
+
+    def _apply(self, x, base, y, a, homogeneous=False):
+        """``y = base + a (L x + c)`` on the free owned rows (local vectors), halo of x exchanged."""
+        c, has_c = (self._zero, False) if homogeneous else (self._c_loc, self._has_c)
+        apply = self._k["apply"]
+        reqs = self._start(x)
+        parts = self._parts
+        if len(parts) == 2 or (parts and self.interior.size):
+            apply(x, base, y, a, c, has_c, *parts[0][1])
+        self._finish(x, reqs)
+        if self.border.size:
+            apply(x, base, y, a, c, has_c, *parts[-1][1])
+
+    def matvec(self, v: np.ndarray) -> np.ndarray:
+        """``L v`` (n_own,) without the constant part; zero on Dirichlet rows (collective)."""
+        x = np.zeros(self.n_loc)
+        x[self.own] = np.ravel(v)
+        y = np.zeros(self.n_loc)
+        self._apply(x, self._zero, y, 1.0, homogeneous=True)
+        return y[self.own]
+
+    def rate(self, T: np.ndarray) -> np.ndarray:
+        """``L T + c`` (n_own,), zero on Dirichlet rows (collective; needs :meth:`set_constant`)."""
+        x = np.zeros(self.n_loc)
+        x[self.own] = T
+        y = np.zeros(self.n_loc)
+        self._apply(x, self._zero, y, 1.0)
+        return y[self.own]
+
+    # -- the stepper (the interface of fossph.fast.LinearStepper.advance) -----------------------
+    backend = "compiled-mpi"
+
+    def advance(self, method: str, T: np.ndarray, t: float, segment, k1: int):
+        """Steps ``k0..k1-1`` of the runner segment ``(a, b, m, k0)`` from the owned field ``T``
+        at time ``t``; returns ``(T_new, t_new)`` (collective: every rank takes the same steps)."""
+        from ..errors import InputError
+        from ..fast import EXPLICIT_METHODS
+
+        if method not in EXPLICIT_METHODS:
+            raise InputError(f"no fast path for integrator {method!r}")
+        a, b, m, k0 = float(segment[0]), float(segment[1]), int(segment[2]), int(segment[3])
+        while len(self._buffers) < (8 if method == "rk4" else 3):
+            self._buffers.append(np.zeros(self.n_loc))
+        cur, s, nxt = self._buffers[:3]
+        for buf in (cur, s, nxt):  # Dirichlet entries (never written) hold the constrained values
+            buf[self.own] = T
+        ap, rows = self._apply, self.rows
+        if method == "rk4":
+            zero, r1, r2, r3, r4 = self._buffers[3:8]
+        for k in range(k0, k1):
+            tn = b if k + 1 == m else a + (k + 1) * (b - a) / m
+            dt = tn - t
+            if method == "pc":
+                ap(cur, cur, s, 0.5 * dt)
+                ap(s, cur, nxt, dt)
+            elif method == "euler":
+                ap(cur, cur, nxt, dt)
+            else:
+                h2 = 0.5 * dt
+                c0 = cur[rows]
+                ap(cur, zero, r1, 1.0)
+                s[rows] = c0 + h2 * r1[rows]
+                ap(s, zero, r2, 1.0)
+                s[rows] = c0 + h2 * r2[rows]
+                ap(s, zero, r3, 1.0)
+                s[rows] = c0 + dt * r3[rows]
+                ap(s, zero, r4, 1.0)
+                nxt[rows] = c0 + dt / 6.0 * (r1[rows] + 2.0 * r2[rows] + 2.0 * r3[rows] + r4[rows])
+            cur, nxt = nxt, cur
+            t = tn
+        self._buffers[0], self._buffers[2] = cur, nxt
+        return cur[self.own].copy(), t
