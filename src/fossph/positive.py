@@ -230,6 +230,9 @@ class PositiveConduction:
         self._wall_rows[order] = owner
         keep_wall = np.isin(self._wall_rows, rows)
         self._wall_w = np.where(keep_wall, wn_group, 0.0)
+        hopeless = rows[status[rows] == _pk.INFEASIBLE]
+        if hopeless.size:  # fewer candidates than conditions even at the widest radius
+            raise positive_error(p, int(hopeless[0]), hopeless.size)
         fallback = np.flatnonzero(status == _pk.FALLBACK)
         nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(0)
         self.stats = {
@@ -365,8 +368,10 @@ class PositiveConduction:
         return out
 
 
-def positive_error(particles: Particles, i: int) -> ParticleError:
-    """The one-line refusal for a particle with no positive stencil."""
+def positive_error(particles: Particles, i: int, count: int = 1) -> ParticleError:
+    """The one-line refusal for a particle whose neighbourhood cannot give any second-order stencil."""
     pos = ", ".join(f"{c:.6g}" for c in particles.x[i])
-    return ParticleError(f"positive stencil: particle {i} at ({pos}) has no positive stencil within "
-                         f"{WIDER[-1]:g} local spacings")
+    more = f" (and {count - 1} other particle(s))" if count > 1 else ""
+    return ParticleError(f"positive stencil: particle {i} at ({pos}){more} has too few neighbours within "
+                         f"{WIDER[-1]:g} local spacings for a second-order stencil; is it isolated, or on an "
+                         f"untagged wall?")
