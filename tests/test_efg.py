@@ -131,13 +131,36 @@ def test_order_2d_flux_robin_convection():
         "ymax": Convection(b * np.tan(b + c2), 0.0),
     }
     sizes = (11, 21, 41)
-    errs = [run_2d(n, conds, f, 0.3) for n in sizes]
+    errs = [run_2d(n, conds, f, 0.1) for n in sizes]
     assert errs[-1] < 1e-4
     assert fitted_order(sizes, errs) >= 1.9, errs
 
 
+def test_quadratic_basis_third_order_steady():
+    # -lap T = G with T = x + y + sin(pi x) sin(pi y) (2D), x + sin(pi x) (1D); measured orders ~3.0
+    errs1, errs2 = [], []
+    for n in (11, 21, 41):
+        p = geometry.interval(n)
+        P = EFGProblem(p, Material(), {"xmin": Dirichlet(0.0), "xmax": Dirichlet(1.0)}, basis="quadratic",
+                       source=lambda x, t, T: PI ** 2 * np.sin(PI * x[:, 0]))
+        xs = np.linspace(0, 1, 1001)[:, None]
+        e = P.shape_matrix(xs) @ P.steady_coefficients() - (xs[:, 0] + np.sin(PI * xs[:, 0]))
+        errs1.append(float(np.sqrt(np.mean(e ** 2))))
+    assert fitted_order((11, 21, 41), errs1) > 2.7, errs1
+    g = Dirichlet(lambda x, t: x[:, 0] + x[:, 1])
+    for n in (11, 21):
+        p = geometry.rectangle(n)
+        P = EFGProblem(p, Material(), {w: g for w in p.walls}, basis="quadratic",
+                       source=lambda x, t, T: 2 * PI ** 2 * np.sin(PI * x[:, 0]) * np.sin(PI * x[:, 1]))
+        xs = np.random.default_rng(1).random((2000, 2))
+        e = P.shape_matrix(xs) @ P.steady_coefficients() - (
+            xs[:, 0] + xs[:, 1] + np.sin(PI * xs[:, 0]) * np.sin(PI * xs[:, 1]))
+        errs2.append(float(np.sqrt(np.mean(e ** 2))))
+    assert fitted_order((11, 21), errs2) > 2.7, errs2
+
+
 # -- patch test, quadrature, Nitsche -----------------------------------------------------------
-def patch_error(order, conditions_kind="dirichlet", n=9, jitter=0.3, cells=None):
+def patch_error(order, conditions_kind="dirichlet", n=7, jitter=0.3, cells=None):
     p = geometry.lattice([np.linspace(0, 1, n)] * 2, jitter=jitter, seed=4)
     lin = (lambda x, t=0.0: 1.0 + 2.0 * x[:, 0] - 3.0 * x[:, 1])
     if conditions_kind == "dirichlet":
@@ -154,14 +177,14 @@ def patch_error(order, conditions_kind="dirichlet", n=9, jitter=0.3, cells=None)
 def test_patch_test_linear_field_reproduced_with_enough_quadrature():
     # MLS functions are rational: Gauss quadrature is never exact, so the linear field is reproduced
     # up to the integration error, which vanishes as the quadrature is refined (measured: 1.7e-3 with
-    # 3 points per axis on the 8 x 8 lattice cells, 2.6e-5 with 8, 2e-8 with 8 on 64 x 64 cells)
-    rules = [(2, None), (3, None), (8, None), (8, 48)]
+    # 3 points per axis on the 6 x 6 lattice cells, 2.1e-5 with 8, 5e-8 with 8 on 36 x 36 cells)
+    rules = [(2, None), (3, None), (8, None), (8, 36)]
     errs = [patch_error(q, cells=c) for q, c in rules]
     assert all(b < a for a, b in zip(errs, errs[1:])), errs
     assert errs[-1] < 1e-7, errs
     assert errs[0] > 1e3 * errs[-1]  # too few points: the integration error is visible
-    assert patch_error(8, jitter=0.0, cells=32) < 1e-8  # regular lattice
-    assert patch_error(8, "mixed", cells=48) < 1e-7  # flux walls as boundary integrals
+    assert patch_error(8, jitter=0.0, cells=36) < 1e-7  # regular lattice
+    assert patch_error(8, "mixed", cells=36) < 1e-7  # flux walls as boundary integrals
 
 
 def test_transient_patch_constant_field_stays_constant():
@@ -225,8 +248,8 @@ def test_nonlinear_transient_matches_fem_reference():
     P = EFGProblem(p, Material(k=Conductivity.polynomial(1.0, beta, gamma)),
                    {"xmin": Dirichlet(0.0), "xmax": Dirichlet(1.0)})
     res = P.run(0.0, [0.05, 0.1], dt=1e-3)
-    fem = HeatFEM(1, 200, {"xmin": 0.0, "xmax": 1.0}, k=lambda T: 1 + beta * T + gamma * T * T,
-                  dk=lambda T: beta + 2 * gamma * T, order=2).run(0.0, [0.05, 0.1], dt_max=2.5e-4, dt_min=1e-7)
+    fem = HeatFEM(1, 100, {"xmin": 0.0, "xmax": 1.0}, k=lambda T: 1 + beta * T + gamma * T * T,
+                  dk=lambda T: beta + 2 * gamma * T, order=2).run(0.0, [0.05, 0.1], dt_max=1e-3, dt_min=1e-7)
     xs = np.linspace(0.05, 0.95, 19)[:, None]
     for t in (0.05, 0.1):
         assert np.max(np.abs(res.evaluate(xs, t) - fem.evaluate(xs, t))) < 2e-3

@@ -10,7 +10,7 @@ moving least-squares (MLS) shape functions instead of particle collocation.
 **Approximation** (:mod:`fossph.efg.mls`). ``T_h(x) = sum_I phi_I(x) a_I`` with
 ``phi_I(x) = p(x)^T A(x)^-1 w_I(x) p(x_I)``, ``A = sum_I w_I p(x_I) p(x_I)^T``, a linear
 (default) or quadratic basis ``p`` and the cubic spline weight ``w_I = w(|x - x_I| / R_I)``
-with support radius ``R_I = support * d_I`` (default 2.5 for the linear basis, 3.5 quadratic).
+with support radius ``R_I = support * d_I`` (default 2.5 for the linear basis, 3.0 quadratic).
 MLS reproduces the basis exactly (linear fields for the linear basis) but does not
 interpolate: ``a_I`` are parameters, not the temperature at particle I, and
 :attr:`EFGResult.temperatures` are ``T_h(x_I)``.

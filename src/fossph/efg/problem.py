@@ -34,7 +34,7 @@ from . import mls
 from .quadrature import PointGroups, box_of, cell_edges, domain_points, wall_points
 
 #: default support radius R_I / d_I per basis
-DEFAULT_SUPPORT = {"linear": 2.5, "quadratic": 3.5}
+DEFAULT_SUPPORT = {"linear": 2.5, "quadratic": 3.0}
 #: default Gauss points per axis per background cell, per basis and dimension (1D points are cheap;
 #: with 3 in 1D the quadrature error already lowers the L2 order to ~1.8 at 81 nodes)
 DEFAULT_ORDER = {"linear": {1: 6, 2: 3, 3: 3}, "quadratic": {1: 8, 2: 4, 3: 4}}
