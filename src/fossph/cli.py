@@ -19,10 +19,10 @@ import numpy as np
 
 from . import __version__
 from .errors import FossphError, InputError, NumericalError, StabilityError
-from .io.atomic import atomic_write, ensure_directory
+from .io.atomic import DirectoryLock, atomic_write, ensure_directory
 from .io.case import CaseFile, example_path, list_examples
 from .io.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeRecorder, ProgressBar, RunLog,
-                           StopRequested, VTKWriter)
+                           SetupPhases, StopRequested, VTKWriter)
 from .io.tables import read_json, read_probes, same_time, write_json
 
 RUN_FORMAT = "fossph-run"
@@ -60,18 +60,25 @@ def _remove_run_files(d: Path) -> None:
             f.unlink(missing_ok=True)
 
 
-def prepare_output(output: str | Path | None, name: str, force: bool) -> Path:
+def prepare_output(output: str | Path | None, name: str, force: bool, lock: DirectoryLock | None = None) -> Path:
     """The output directory: ``-o DIR`` or ``results/<name>``, checked and emptied of an earlier run.
 
     The default directory may replace an earlier fossph run (a ``summary.json`` of ours);
     an explicit directory that exists and is not empty needs ``force``.  Only fossph's own
-    file names are ever removed.
+    file names are ever removed.  ``lock`` (a :class:`DirectoryLock`) is taken on the directory
+    before anything in it is touched.
     """
     default = output is None
     d = Path("results") / name if default else Path(output)
     if d.exists() and not d.is_dir():
         raise InputError(f"output directory {d} exists and is not a directory")
-    if d.is_dir() and any(d.iterdir()):
+    if lock is not None:
+        existed = d.is_dir()
+        ensure_directory(d)
+        lock.acquire(d)
+        if not existed:
+            return d
+    if d.is_dir() and any(f.name != DirectoryLock.NAME for f in d.iterdir()):
         if default and not force and not _is_fossph_run(d):
             raise InputError(f"output directory {d} exists and was not written by fossph; "
                              "choose another one with -o DIR, or use --force")
@@ -80,6 +87,7 @@ def prepare_output(output: str | Path | None, name: str, force: bool) -> Path:
                              "the fossph files in it, or choose another with -o DIR")
         ensure_directory(d)
         _remove_run_files(d)
+        _clean_stale_temporaries(d)
     return ensure_directory(d)
 
 
@@ -200,7 +208,8 @@ class _Run:
             err = _field_error(case, self.built.model, sim.T, sim.t)
             if err is not None:
                 out["field_error"] = err
-        out["files"] = sorted(p.name for p in self.outdir.iterdir() if p.is_file() and ".tmp" not in p.name)
+        out["files"] = sorted(p.name for p in self.outdir.iterdir()
+                              if p.is_file() and ".tmp" not in p.name and not p.name.startswith("."))
         return out
 
     def write_summary(self, status: str, message: str | None = None) -> None:
@@ -235,53 +244,75 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
         except ImportError:
             raise InputError("output.vtk: VTK output needs meshio: pip install 'fossph[vtk]' "
                              "(or set output.vtk = false)") from None
-    try:
-        run.built = built = case.build()
-        run.sim = sim = case.simulation(built)
-    except FossphError as err:
-        log(f"error: {err}")
-        run.write_summary("failed", str(err))
-        raise
-    except KeyboardInterrupt:
-        log("interrupted while assembling the model (nothing to checkpoint)")
-        run.write_summary("interrupted", "interrupted while assembling the model")
-        raise
-    model = built.model
-    log(f"{model.n} particles ({case.domain_type} {case.domain_text()}), scheme {case.scheme}, "
-        f"integrator {case.integrator}, dt = {sim.dt:.6g} (stable limit {sim.dt_limit:.6g})")
-    if resume is None:
-        times = [0.0, *case.times]
-        resume_time = None
-        last_output = None
-    else:
-        sim.restore(run.state)
-        last_output = run.meta.get("last_output")
-        done = -math.inf if last_output is None else float(last_output)
-        times = [t for t in case.times if t > done and not same_time(t, done)]
-        resume_time = sim.t
-        if last_output is None:
-            times = [0.0, *times]
-    checkpointer = Checkpointer(outdir / "checkpoint.npz", run.checkpoint_meta, case.output.checkpoint_seconds,
-                                case.output.checkpoint_steps, last_output, log)
-    attached = []
-    if case.output.vtk:
-        attached.append(VTKWriter(outdir, model, resume_time))
-    if case.probes:
-        attached.append(ProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,
-                                      resume_time))
-    progress = ProgressBar(case.end, enabled=not quiet and sys.stderr.isatty())
-    attached += [LogObserver(log), checkpointer, progress, *observers]
-    with InterruptGuard() as guard:
+    guard = InterruptGuard(immediate=True)  # in set-up a signal stops at once: nothing to checkpoint
+    phases = SetupPhases(None if quiet else sys.stderr, log=log)
+    with guard:
+        try:
+            run.built = built = case.build(phases)
+            with phases("stable time step" + ("" if _KERNELS_COMPILED else " (and compiling kernels, first run only)")):
+                run.sim = sim = case.simulation(built)
+            if resume is not None:
+                try:
+                    sim.restore(run.state)
+                except InputError as err:
+                    raise InputError(f"checkpoint {outdir / 'checkpoint.npz'}: {err}") from None
+            with phases("growing-mode check"):
+                sim.growth_rate(max(case.end - sim.t, 0.0))
+        except (StopRequested, KeyboardInterrupt) as stop:
+            guard.shield()
+            code = stop.exit_code if isinstance(stop, StopRequested) else 130
+            name = str(stop) if isinstance(stop, StopRequested) else "SIGINT"
+            log(f"interrupted ({name}) during set-up; nothing to checkpoint")
+            run.write_summary("interrupted", f"interrupted ({name}) during set-up")
+            print(f"fossph: interrupted ({name}) during set-up; nothing to continue from", file=sys.stderr)
+            return code
+        except FossphError as err:
+            guard.shield()
+            log(f"error: {err}")
+            run.write_summary("failed", str(err))
+            raise
+        _mark_compiled()
+        run.info["setup_s"] = round(sum(phases.times.values()), 3)
+        model = built.model
+        log(f"{model.n} particles ({case.domain_type} {case.domain_text()}), scheme {case.scheme}, "
+            f"integrator {case.integrator}, dt = {sim.dt:.6g} (stable limit {sim.dt_limit:.6g}); "
+            f"set-up {phases.text()}")
+        for line in _stencil_lines(model):
+            log(line)
+        if resume is None:
+            times = [0.0, *case.times]
+            resume_time = None
+            last_output = None
+        else:
+            last_output = run.meta.get("last_output")
+            done = -math.inf if last_output is None else float(last_output)
+            times = [t for t in case.times if t > done and not same_time(t, done)]
+            resume_time = sim.t
+            if last_output is None:
+                times = [0.0, *times]
+        checkpointer = Checkpointer(outdir / "checkpoint.npz", run.checkpoint_meta, case.output.checkpoint_seconds,
+                                    case.output.checkpoint_steps, last_output, log)
+        attached = []
+        if case.output.vtk:
+            attached.append(VTKWriter(outdir, model, resume_time))
+        if case.probes:
+            attached.append(ProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,
+                                          resume_time))
+        progress = ProgressBar(case.end, enabled=not quiet and sys.stderr.isatty())
+        attached += [LogObserver(log), checkpointer, progress, *observers]
+        guard.immediate = False  # stepping: stop at the next step boundary, with a checkpoint
         attached.append(guard)
         try:
             if times:
-                run.info = sim.run(times, attached).info
+                info = sim.run(times, attached).info
+                run.info = {**info, "setup_s": run.info.get("setup_s")}
         except (StopRequested, KeyboardInterrupt) as stop:
+            guard.shield()  # a second signal must not cut the checkpoint and summary short
             code = stop.exit_code if isinstance(stop, StopRequested) else 130
             if isinstance(stop, KeyboardInterrupt) and guard.signum is not None:
-                log("aborted by a second interrupt: no checkpoint written")
+                log("aborted by a repeated interrupt: no checkpoint written")
                 run.write_summary("aborted")
-                print("fossph: aborted (second interrupt); no checkpoint written", file=sys.stderr)
+                print("fossph: aborted (repeated interrupt); no checkpoint written", file=sys.stderr)
                 return code
             checkpointer.save(sim, "interrupted")
             run.write_summary("interrupted")
@@ -291,11 +322,19 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
                   f"continue with: fossph run --restart {outdir}", file=sys.stderr)
             return code
         except FossphError as err:
+            guard.shield()
             log(f"error: {err}")
-            run.write_summary("failed", str(err))
+            _try_summary(run, "failed", str(err))
             raise
-    checkpointer.save(sim, "completed")
-    run.write_summary("completed")
+        except OSError as err:  # disk full, a file system gone read-only: name the file
+            guard.shield()
+            message = _os_error_text(err)
+            log(f"error: {message}")
+            _try_summary(run, "failed", message)
+            raise InputError(message) from None
+        guard.shield()
+        checkpointer.save(sim, "completed")
+        run.write_summary("completed")
     files = []
     if case.output.plots:
         try:
@@ -308,6 +347,28 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
     if not quiet:
         _report(run, files)
     return 0
+
+
+#: whether this process has compiled its kernels already (the first set-up compiles numba kernels)
+_KERNELS_COMPILED = False
+
+
+def _mark_compiled() -> None:
+    global _KERNELS_COMPILED
+    _KERNELS_COMPILED = True
+
+
+def _os_error_text(err: OSError) -> str:
+    where = f" {err.filename}" if getattr(err, "filename", None) else ""
+    return f"cannot write{where}: {err.strerror or err}"
+
+
+def _try_summary(run: "_Run", status: str, message: str) -> None:
+    """Write the summary of a failed run if the disk still allows it (it may be full)."""
+    try:
+        run.write_summary(status, message)
+    except (OSError, FossphError):
+        pass
 
 
 def _report(run: _Run, plots: list[str]) -> None:
@@ -421,8 +482,9 @@ def cmd_run(args) -> int:
     if args.case is None:
         raise InputError("fossph run needs a CASE (a .toml file or an example name; see fossph examples)")
     case = CaseFile.load(args.case, args.set)
-    outdir = prepare_output(args.output, case.name, args.force)
-    return run_case(case, outdir, quiet=args.quiet)
+    with DirectoryLock() as lock:
+        outdir = prepare_output(args.output, case.name, args.force, lock)
+        return run_case(case, outdir, quiet=args.quiet)
 
 
 def _restart(args) -> int:
@@ -440,7 +502,7 @@ def _restart(args) -> int:
     if not (d / "checkpoint.npz").is_file():
         raise InputError(f"--restart {d}: no checkpoint.npz there; nothing to continue")
     state = load_checkpoint(d / "checkpoint.npz")
-    meta = state.pop("meta")
+    meta = _checked_meta(state.pop("meta"), d / "checkpoint.npz")
     try:
         text = (d / "case.toml").read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
@@ -455,7 +517,56 @@ def _restart(args) -> int:
         if not args.quiet:
             print(f"fossph: the run in {d} is complete; nothing to continue")
         return 0
-    return run_case(case, d, quiet=args.quiet, resume=(state, meta))
+    with DirectoryLock() as lock:
+        lock.acquire(d)
+        removed = _clean_stale_temporaries(d)  # again, now that no other run can be writing them
+        if removed and not args.quiet:
+            print(f"fossph: removed {len(removed)} temporary file(s) of an interrupted write: {', '.join(removed)}",
+                  file=sys.stderr)
+        return run_case(case, d, quiet=args.quiet, resume=(state, meta))
+
+
+def _checked_meta(meta, path: Path) -> dict:
+    """The run's entries of a checkpoint's meta, checked (a tampered file is refused, naming the entry)."""
+    def bad(key, what):
+        return InputError(f"checkpoint {path}: entry meta.{key} {what}")
+
+    if not isinstance(meta, dict):
+        raise InputError(f"checkpoint {path}: meta is not a table")
+    for key in ("case_sha256", "name", "status"):
+        if key in meta and not isinstance(meta[key], str):
+            raise bad(key, f"must be a string, got {type(meta[key]).__name__}")
+    if not isinstance(meta.get("case_sha256"), str):
+        raise bad("case_sha256", "is missing")
+    for key in ("wall_time_s",):
+        v = meta.get(key, 0.0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise bad(key, f"must be a non-negative number, got {v!r}")
+    for key in ("restarts", "n"):
+        v = meta.get(key, 0)
+        if isinstance(v, bool) or not isinstance(v, int) or v < -1:
+            raise bad(key, f"must be an integer, got {v!r}")
+    v = meta.get("last_output")
+    if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+        raise bad("last_output", f"must be a time or null, got {v!r}")
+    return meta
+
+
+#: temporary files of interrupted atomic writes (``.probes.tmpXXXX.csv``, ``.checkpoint.tmpXXXX.npz``)
+STALE_TEMPORARIES = (".case.tmp*.toml", ".summary.tmp*.json", ".probes.tmp*.csv", ".checkpoint.tmp*.npz",
+                     ".fields*.tmp*.vtu", ".fields*.tmp*.pvd", ".fields*.tmp*.pvtu", ".*.tmp*.png",
+                     ".*.tmp*.gif")
+
+
+def _clean_stale_temporaries(d: Path) -> list[str]:
+    """Remove what a killed run's atomic writes left behind in ``d`` (only fossph's own patterns)."""
+    removed = []
+    for pattern in STALE_TEMPORARIES:
+        for f in d.glob(pattern):
+            if f.is_file() and not f.is_symlink():
+                f.unlink(missing_ok=True)
+                removed.append(f.name)
+    return removed
 
 
 def _segments_steps(times, dt: float, t0: float = 0.0) -> int:
@@ -488,6 +599,15 @@ def cmd_check(args) -> int:
     from .runner import Simulation
 
     case = CaseFile.load(args.case, args.set)
+    est = getattr(case, "size_estimate", None)
+    if est is not None and est.particles > CHECK_BUILD_LIMIT and not getattr(args, "build", False):
+        # assembling millions of particles takes minutes: answer from the estimate
+        print(f"case {case.name} ({case.origin}){': ' + case.description if case.description else ''}")
+        print(f"  {'size':<11} {est.text()} at the set-up peak")
+        print(f"  {'not built':<11} more than {CHECK_BUILD_LIMIT:.0e} particles: the model was not assembled, so "
+              "time step, modes and run time are not estimated (fossph check --build does it)")
+        print("case OK (validated, not assembled)")
+        return 0
     t0 = time.perf_counter()
     built = case.build()
     model = built.model
@@ -573,6 +693,8 @@ def cmd_check(args) -> int:
         worst = quality_report(p).to_dict()
         rows.insert(4, ("moments", f"worst moment-matrix condition number {worst['worst_condition']:.3g} "
                                    f"at particle {worst['worst_at']} {tuple(round(c, 6) for c in worst['worst_position'])}"))
+    for i, line in enumerate(_stencil_lines(model, dt_bound=True)):
+        rows.insert(4 + i, ("stencils" if i == 0 else "", line))
     for key, text in rows:
         print(f"  {key:<11} {text}")
     if growth is not None and growth > 0 and growth * case.end > math.log(100.0):
@@ -662,6 +784,8 @@ def _parser() -> _Parser:
     check = sub.add_parser("check", help="validate a case and estimate its cost without running it")
     check.add_argument("case", help="case file or example name")
     check.add_argument("--set", **overrides)
+    check.add_argument("--build", action="store_true",
+                       help=f"assemble the model even above {CHECK_BUILD_LIMIT:.0e} particles (slow)")
     check.set_defaults(func=cmd_check)
 
     plot = sub.add_parser("plot", help="redraw the plots of a run directory")
