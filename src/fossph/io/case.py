@@ -191,6 +191,38 @@ def _expression(v: Any, field: str, variables: Sequence[str]) -> float | Express
     return expr
 
 
+#: largest smoothing factor h/d a case file may ask for (growing modes start at 1.2-1.5 already)
+MAX_SMOOTHING = 5.0
+#: deepest nesting of tables and arrays a case file may have (the schema needs 4)
+MAX_NESTING = 16
+
+
+def _check_nesting(data: Any) -> None:
+    """Refuse absurdly nested arrays / tables, naming the key where it happens (no recursion)."""
+    stack = [(data, "", 0)]
+    while stack:
+        node, path, depth = stack.pop()
+        if depth > MAX_NESTING:
+            raise _fail(path or "case", f"arrays or tables nested more than {MAX_NESTING} levels deep")
+        if isinstance(node, dict):
+            stack.extend((v, _join(path, str(k)), depth + 1) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, f"{path}[{i}]", depth + 1) for i, v in enumerate(node[:1000]))
+
+
+_CONTROL_RE = re.compile(r"[\x00-\x08\x0a-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def _plain_text(v: Any, field: str) -> str:
+    """A string for the terminal: control characters (escape sequences, newlines) are refused."""
+    text = _string(v, field)
+    bad = _CONTROL_RE.search(text)
+    if bad:
+        raise _fail(field, f"contains the control character U+{ord(bad.group()):04X} at position "
+                           f"{bad.start()}; use plain text on one line")
+    return text
+
+
 # --------------------------------------------------------------------------- examples
 def _examples_dir():
     return resources.files("fossph") / "examples"
@@ -478,10 +510,15 @@ class CaseFile:
     def from_text(cls, text: str, origin: str = "<string>", default_name: str = "case",
                   overrides: Sequence[str] = ()) -> "CaseFile":
         """Parse TOML ``text``; ``overrides`` are ``KEY=VALUE`` strings (``--set``)."""
+        text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark (Windows editors) is not TOML
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
             raise InputError(f"invalid TOML: {err}") from None
+        except RecursionError:  # tomllib recurses into nested arrays / inline tables
+            raise InputError(f"invalid case file: arrays or inline tables nested more than "
+                             f"{MAX_NESTING} levels deep") from None
+        _check_nesting(data)
         if overrides:
             data = apply_overrides(data, overrides)
             stored = dump_toml(data, header=f"case {origin} with --set {' --set '.join(overrides)}")
@@ -493,6 +530,17 @@ class CaseFile:
     def load(cls, source: str | Path, overrides: Sequence[str] = ()) -> "CaseFile":
         """A case from a file path or from the name of a shipped example."""
         path = Path(source)
+        if path.is_dir():
+            raise InputError(f"case file {path} is a directory, not a .toml file")
+        if path.is_symlink() and not path.exists():
+            try:
+                path.resolve(strict=True)
+                why = "cannot be followed"
+            except RuntimeError:  # Python 3.11: a symlink loop
+                why = "is a symlink loop"
+            except OSError as err:
+                why = "is a symlink loop" if getattr(err, "errno", None) == 40 else "is a dangling symlink"
+            raise InputError(f"case file {path} {why}")
         if path.is_file():
             try:
                 text = path.read_text(encoding="utf-8")
@@ -523,7 +571,7 @@ class CaseFile:
             raise _fail("name", f"{name!r} must be a plain name (letters, digits, '_', '-', '.'): "
                                 "it names the default output directory")
         self.name = name
-        self.description = _string(data.get("description", ""), "description")
+        self.description = _plain_text(data.get("description", ""), "description")
         self._domain(_table(data["domain"], "domain"))
         self._particles(_table(data.get("particles", {}), "particles"))
         scheme = _table(data.get("scheme", {}), "scheme")
@@ -544,6 +592,27 @@ class CaseFile:
         self._references(_table(data.get("reference", {}), "reference"))
         self._output(_table(data.get("output", {}), "output"))
         self._exact(data.get("exact"))
+        self._check_size()
+
+    def _check_size(self) -> None:
+        """Refuse, before anything is allocated, a problem whose set-up will not fit in memory."""
+        from .budget import estimate_bytes, require_fits
+
+        support = float(KERNELS[self.kernel].support) * self.smoothing
+        if self.shape_domain is None:
+            count, field = float(np.prod([float(n) for n in self.n])), "domain.n"
+        else:
+            from ..shapes.generate import CELL, domain_measure
+
+            cell = CELL[(self.dim, self.shape_options["lattice"])]
+            d = self._spacing_samples if self._spacing_samples is not None else np.array([self.shape_spacing])
+            count = domain_measure(self.shape_domain) * float(np.mean(1.0 / (cell * d**self.dim)))
+            field = "domain.spacing"
+        est = estimate_bytes(count, support, self.dim)
+        self.size_estimate = est
+        if support > 6.0:  # a wide kernel, not the particle count, makes it large
+            field = "particles.smoothing"
+        require_fits(est, field)
 
     def _domain(self, d: dict) -> None:
         self.shape_domain = None
@@ -576,8 +645,8 @@ class CaseFile:
                     raise _fail("domain.spacing", f"{spacing[a]:g} does not divide the length "
                                                   f"{self.upper[a] - self.lower[a]:g} of axis {AXES[a]}")
                 self.n.append(int(round(cells)) + 1)
-        if int(np.prod(self.n)) > 50_000_000:
-            raise _fail("domain.n", f"{int(np.prod(self.n))} particles is more than this build supports")
+        if float(np.prod([float(n) for n in self.n])) > 50_000_000:
+            raise _fail("domain.n", f"{float(np.prod([float(n) for n in self.n])):.4g} particles is more than this build supports (5e7)")
 
     def _shape_domain(self, d: dict) -> None:
         """``polygon`` / ``extrusion`` / ``surface`` domains (keys: :mod:`fossph.shapes.spec`)."""
@@ -603,10 +672,36 @@ class CaseFile:
                                                  "domain.lattice", ("square", "hexagonal") if dom.dim == 2
                                                  else ("cubic", "hexagonal")),
                               "clearance": _number(d.get("clearance", 0.5), "domain.clearance", nonnegative=True)}
+        self._spacing_samples = None
+        if isinstance(self.shape_spacing, float):
+            nominal = self.shape_spacing
+        else:
+            nominal = self._check_spacing_expression(dom, lo, hi)
         # bounding-box lattice counts at the nominal spacing: only for display and 3D slices
-        nominal = (self.shape_spacing if isinstance(self.shape_spacing, float)
-                   else float(np.min(self.shape_spacing.finite(**dict(zip(self.axes, (lo + hi) / 2))))))
         self.n = [max(2, int(round((b - a) / nominal)) + 1) for a, b in zip(self.lower, self.upper)]
+
+    def _check_spacing_expression(self, dom, lo, hi) -> float:
+        """Sample ``domain.spacing`` over the domain: refuse zero, negative or non-finite values
+        (naming where), before any particle is generated; returns the median spacing."""
+        m = 65 if self.dim == 2 else 21
+        axes = [np.linspace(a, b, m) for a, b in zip(lo, hi)]
+        pts = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+        try:
+            inside = pts[np.asarray(dom.contains(pts), dtype=bool)]
+        except Exception:  # noqa: BLE001 - a containment test that fails here is reported by generation
+            inside = pts
+        pts = inside if inside.size else pts
+        try:
+            d = np.broadcast_to(self.shape_spacing(**self._coordinates(pts)), (pts.shape[0],))
+        except FloatingPointError:
+            d = np.full(pts.shape[0], np.nan)
+        bad = ~(np.isfinite(d) & (d > 0))
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise _fail("domain.spacing", f"must be positive inside the domain; {self.shape_spacing.text!r} gives "
+                                          f"{d[i]:.6g} at ({', '.join(f'{c:.6g}' for c in pts[i])})")
+        self._spacing_samples = np.array(d, dtype=float)
+        return float(np.median(d))
 
     def domain_text(self) -> str:
         return " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lower, self.upper))
@@ -614,6 +709,10 @@ class CaseFile:
     def _particles(self, p: dict) -> None:
         _check_keys(p, "particles", ("smoothing", "kernel", "grading", "jitter", "seed", "volume"))
         self.smoothing = _number(p.get("smoothing", 1.0), "particles.smoothing", positive=True)
+        if self.smoothing > MAX_SMOOTHING:
+            raise _fail("particles.smoothing", f"must be at most {MAX_SMOOTHING:g} (h/d; the support then reaches "
+                                               f"{2 * MAX_SMOOTHING:g}-{3 * MAX_SMOOTHING:g} spacings and every "
+                                               f"operator row holds hundreds of neighbours), got {self.smoothing:g}")
         self.kernel = _string(p.get("kernel", "cubic"), "particles.kernel", tuple(KERNELS))
         self.jitter = _number(p.get("jitter", 0.0), "particles.jitter", nonnegative=True)
         if self.jitter >= 1.0:
@@ -783,6 +882,11 @@ class CaseFile:
             self.dt = None
         elif _is_number(dt):
             self.dt = _number(dt, "time.dt", positive=True)
+            from ..runner import MAX_STEPS
+
+            if not self.end / self.dt <= MAX_STEPS:
+                raise _fail("time.dt", f"dt = {self.dt:.6g} needs {self.end / self.dt:.3g} steps to reach time.end = "
+                                       f"{self.end:g}, more than {MAX_STEPS:.0e}; use a larger dt")
         else:
             raise _fail("time.dt", f"expected a positive number or \"auto\", got {_describe(dt)}")
         choices = _choices()
@@ -850,7 +954,7 @@ class CaseFile:
                                    f"probes: {', '.join(self.probes) or 'none'}")
             spec = _table(spec, field)
             _check_keys(spec, field, ("label", "times", "values"), required=("times", "values"))
-            label = _string(spec.get("label", "reference"), f"{field}.label")
+            label = _plain_text(spec.get("label", "reference"), f"{field}.label")
             lists = []
             for key in ("times", "values"):
                 v = spec[key]
@@ -965,9 +1069,19 @@ class CaseFile:
         expr = self.initial
         return lambda x: expr.finite(**self._coordinates(x))
 
-    def build(self) -> cases.Case:
-        """Assemble the case: particles, model, initial field, times, exact solution, probes."""
-        model = self.model()
+    def build(self, phase=None) -> cases.Case:
+        """Assemble the case: particles, model, initial field, times, exact solution, probes.
+
+        ``phase(name)`` (optional) is a context manager wrapped around each phase of the set-up
+        (:class:`fossph.io.observers.SetupPhases`).
+        """
+        import contextlib
+
+        phase = phase or (lambda name: contextlib.nullcontext())
+        with phase("particles"):
+            p = self.particles()
+        with phase("neighbours and operators"):
+            model = self.model(p)
         initial = self.initial_value()
         T0 = model.initial(initial)  # evaluates initial.T once: a bad expression fails here
         self._check_conductivity_range(model, T0)
