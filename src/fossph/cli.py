@@ -595,6 +595,29 @@ def _nbytes(m) -> int:
     return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes)
 
 
+#: ``fossph check`` assembles the model only up to this many (estimated) particles unless --build
+CHECK_BUILD_LIMIT = 1_000_000
+
+
+def _stencil_lines(model, dt_bound: bool = False) -> list[str]:
+    """What the positive stencils of a model are like (none for other schemes)."""
+    op = model.conduction
+    st = getattr(op, "stats", None)
+    if st is None:
+        return []
+    text = (f"positive: {st['nnz_per_row']:.1f} nonzeros per row (max {st['nnz_max']}), {st['classes']} distinct "
+            f"stencils over {st['rows']} rows, radius {st['radius']:g} d, {st['widened']} rows widened, "
+            f"{st['fallback'].size} least-squares fallback rows")
+    if dt_bound and model.k.is_constant:
+        a = model.diagonal_bound(model.k.constant)
+        if a > 0:
+            text += f"; explicit bound dt <= 1 / max(-L_ii) = {1.0 / a:.6g} (Euler, predictor-corrector)"
+    lines = [text]
+    if st["fallback"].size:
+        lines.append("warning: " + op.fallback_text())
+    return lines
+
+
 def cmd_check(args) -> int:
     from .runner import Simulation
 
@@ -678,6 +701,8 @@ def cmd_check(args) -> int:
     growth = sim.growth_rate(case.end)
     if growth is None:
         modes = "not checked (nonlinear k(T) or a very large problem)"
+    elif getattr(sim, "growth_method", "") == "M-matrix":
+        modes = "none possible (positive stencils: an M-matrix, every eigenvalue in a Gershgorin disc left of 0)"
     elif growth <= 0 and getattr(sim, "growth_method", "") == "screen":
         modes = (f"no growing mode (lattice screen: none grows faster than {sim.growth_threshold:.3g} 1/s, "
                  f"x100 by t = {case.end:g})")
@@ -699,7 +724,8 @@ def cmd_check(args) -> int:
         print(f"  {key:<11} {text}")
     if growth is not None and growth > 0 and growth * case.end > math.log(100.0):
         raise NumericalError(f"the discretised operator has a growing mode (real part +{growth:.4g} 1/s); "
-                             "use a more uniform or relaxed particle set, or scheme 'msph'")
+                             "use scheme 'positive' (no growing modes on any particle set), a more uniform or "
+                             "relaxed particle set, or scheme 'msph'")
     if not stable:
         raise StabilityError(f"time.dt: dt = {case.dt:.6g} exceeds the stable limit {limit:.6g} of the "
                              f"'{case.integrator}' integrator; use dt <= {limit:.6g} or dt = \"auto\"")

@@ -21,6 +21,11 @@ from .integrators import Integrator, get_integrator
 from .model import HeatModel
 
 
+#: most steps one run segment may take (a smaller dt is refused: its step count is absurd, and
+#: above 2^63 it no longer fits the compiled kernels' integers)
+MAX_STEPS = 10**10
+
+
 class Observer:
     """Hooks called by :meth:`Simulation.run`; override what you need."""
 
@@ -351,11 +356,68 @@ class Simulation:
                 out["ladder"] = float(self._controller.ladder or 0.0)
         return out
 
+    def _validated_state(self, state: dict) -> dict:
+        """``state`` checked entry by entry (type, shape, finiteness) before any of it is used.
+
+        A checkpoint is a file a user can edit or damage; a bad entry raises :class:`InputError`
+        naming it instead of failing somewhere in the time loop.
+        """
+        if not isinstance(state, dict):
+            raise InputError(f"checkpoint state must be a dictionary, got {type(state).__name__}")
+        free = int(np.count_nonzero(self.model.free))
+
+        def entry(key, shape=(), integer=False, positive=False, nonnegative=False, optional=False):
+            if key not in state:
+                if optional:
+                    return None
+                raise InputError(f"checkpoint entry {key!r} is missing")
+            v = state[key]
+            if isinstance(v, (str, bytes)) or (isinstance(v, np.ndarray) and v.dtype.kind not in "biuf"):
+                raise InputError(f"checkpoint entry {key!r}: expected numbers, got {type(v).__name__} "
+                                 f"{getattr(v, 'dtype', '')}".rstrip())
+            try:
+                a = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"checkpoint entry {key!r}: expected numbers, got {type(v).__name__}") from None
+            if a.shape != shape:
+                raise InputError(f"checkpoint entry {key!r}: expected shape {shape}, got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise InputError(f"checkpoint entry {key!r}: holds non-finite values")
+            if integer and not np.all(a == np.round(a)):
+                raise InputError(f"checkpoint entry {key!r}: expected an integer, got {a.tolist()}")
+            if (positive and not np.all(a > 0)) or (nonnegative and not np.all(a >= 0)):
+                raise InputError(f"checkpoint entry {key!r}: must be {'positive' if positive else '>= 0'}, "
+                                 f"got {a.tolist()}")
+            return a
+
+        T = entry("T", (self.model.n,))
+        out = {"T": T, "t": float(entry("t")), "steps": int(entry("steps", integer=True, nonnegative=True)),
+               "dt": float(entry("dt", positive=True)),
+               "segment": entry("segment", (4,)), "k_assumed": entry("k_assumed", (self.model.dim,), positive=True),
+               "lam": entry("lam", (2,))}
+        a, b, m, k = out["segment"]
+        if m != round(m) or k != round(k) or not 0 <= k <= m or m > MAX_STEPS:
+            raise InputError(f"checkpoint entry 'segment': not a valid step plan {out['segment'].tolist()}")
+        if self.implicit:
+            h_prev = entry("h_prev", nonnegative=True, optional=True)
+            out["h_prev"] = 0.0 if h_prev is None else float(h_prev)
+            prev = state.get("prev", np.zeros(0))
+            prev = entry("prev", (free,)) if np.size(prev) else np.zeros(0)
+            if out["h_prev"] > 0 and prev.size == 0:
+                raise InputError("checkpoint entry 'prev' is missing (the step before the checkpoint)")
+            out["prev"] = prev
+            rejected = entry("rejected", integer=True, nonnegative=True, optional=True)
+            out["rejected"] = 0 if rejected is None else int(rejected)
+            ladder = entry("ladder", nonnegative=True, optional=True)
+            out["ladder"] = 0.0 if ladder is None else float(ladder)
+        return out
+
     def restore(self, state: dict) -> None:
-        """Continue from :meth:`state` (same model, integrator)."""
-        T = np.asarray(state["T"], dtype=float)
-        if T.shape != (self.model.n,):
-            raise InputError(f"checkpoint has {T.shape[0]} particles, the problem has {self.model.n}")
+        """Continue from :meth:`state` (same model, integrator); every entry is checked first."""
+        if "T" in state and np.ndim(state["T"]) == 1 and np.shape(state["T"])[0] != self.model.n:
+            raise InputError(f"checkpoint has {np.shape(state['T'])[0]} particles, the problem has {self.model.n}")
+        state = self._validated_state(state)
+        T = state["T"]
         self.T = T.copy()
         self.t = float(state["t"])
         self.steps = int(state["steps"])
@@ -382,7 +444,11 @@ class Simulation:
             self._advance_adaptive(t_end, step_hooks)
             return
         if self._segment is None or self._segment[1] != t_end:
-            m = max(0, math.ceil((t_end - self.t) / self.dt * (1 - 1e-12)))
+            count = (t_end - self.t) / self.dt * (1 - 1e-12)
+            if not count <= MAX_STEPS:
+                raise InputError(f"dt: dt = {self.dt:.6g} needs {count:.3g} steps to reach t = {t_end:.6g}, more than "
+                                 f"{MAX_STEPS:.0e}; use a larger dt")
+            m = max(0, math.ceil(count))
             self._segment = (self.t, t_end, m, 0)
         a, b, m, k = self._segment
         model, integ = self.model, self.integrator

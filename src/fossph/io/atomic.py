@@ -22,6 +22,7 @@ own code is re-raised unchanged after the temporary file has been removed.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 import threading
@@ -31,7 +32,7 @@ from typing import IO, Any
 
 from fossph.errors import InputError
 
-__all__ = ["atomic_write", "atomic_save", "ensure_directory"]
+__all__ = ["atomic_write", "atomic_save", "ensure_directory", "DirectoryLock"]
 
 _UMASK: int | None = None
 _UMASK_LOCK = threading.Lock()
@@ -47,6 +48,11 @@ def _umask() -> int:
                 os.umask(old)
                 _UMASK = old
     return _UMASK
+
+
+#: errors of a full or failing disk: reported naming the file being written
+_FULL = frozenset(getattr(errno, name) for name in ("ENOSPC", "EDQUOT", "EFBIG", "EIO", "EROFS")
+                  if hasattr(errno, name))
 
 
 def _why(exc: OSError) -> str:
@@ -177,6 +183,11 @@ def atomic_write(
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+    except OSError as exc:
+        _remove_quietly(tmp)
+        if exc.errno in _FULL:  # disk full / quota / read-only: say which file could not be written
+            raise InputError(f"cannot write {target}: {_why(exc)}") from None
+        raise
     except BaseException:
         _remove_quietly(tmp)
         raise
@@ -207,8 +218,73 @@ def atomic_save(
         if not tmp.is_file():
             raise InputError(f"writing {target} failed: the writer did not produce {tmp.name}")
         _fsync_path(tmp)
+    except OSError as exc:
+        _remove_quietly(tmp)
+        if exc.errno in _FULL:
+            raise InputError(f"cannot write {target}: {_why(exc)}") from None
+        raise
     except BaseException:
         _remove_quietly(tmp)
         raise
     _commit(tmp, target)
     return target
+
+
+class DirectoryLock:
+    """An exclusive lock on an output directory: ``DIR/.fossph.lock`` held with ``flock``.
+
+    Two runs writing one directory would mix their files; the second one is refused with a
+    message naming the first one's pid.  The kernel drops the lock when the process ends, on
+    every path (SIGKILL included), so a stale lock file never blocks a later run.  Without
+    ``fcntl`` (Windows) no lock is taken.
+    """
+
+    NAME = ".fossph.lock"
+
+    def __init__(self) -> None:
+        self.fd: int | None = None
+        self.directory: Path | None = None
+
+    def acquire(self, directory: str | os.PathLike[str]) -> None:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - Windows
+            return
+        d = Path(directory)
+        if self.fd is not None:
+            if self.directory == d:
+                return
+            self.release()
+        path = d / self.NAME
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"cannot lock output directory {d}: {_why(exc)}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                other = os.read(fd, 64).decode("ascii", "replace").strip() or "unknown"
+            except OSError:
+                other = "unknown"
+            os.close(fd)
+            raise InputError(f"output directory {d} is in use by another fossph run (pid {other}); wait for it "
+                             "to finish or choose another directory with -o DIR") from None
+        with contextlib.suppress(OSError):
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode("ascii"))
+        self.fd, self.directory = fd, d
+
+    def release(self) -> None:
+        if self.fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self.fd, 0)
+            with contextlib.suppress(OSError):
+                os.close(self.fd)  # closing the descriptor drops the flock
+            self.fd = self.directory = None
+
+    def __enter__(self) -> "DirectoryLock":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()

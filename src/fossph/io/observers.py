@@ -12,6 +12,7 @@ the checkpoint written then restarts bit-identically.  A second signal aborts at
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import threading
@@ -31,7 +32,7 @@ from .tables import ProbeTable
 from .vtk import VTKSeries
 
 __all__ = ["ProbeInterpolator", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
-           "Checkpointer", "InterruptGuard", "StopRequested"]
+           "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases"]
 
 
 class ProbeInterpolator:
@@ -110,9 +111,12 @@ class RunLog:
 
     def __call__(self, message: str) -> None:
         stamp = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
-        with open(self.path, "a", encoding="utf-8") as fh:
-            for line in str(message).splitlines() or [""]:
-                fh.write(f"{stamp}  {line}\n")
+        try:
+            with open(self.path, "a", encoding="utf-8") as fh:
+                for line in str(message).splitlines() or [""]:
+                    fh.write(f"{stamp}  {line}\n")
+        except OSError:  # a full disk must not turn the run's own error report into another error
+            pass
 
 
 class LogObserver(Observer):
@@ -225,7 +229,51 @@ class Checkpointer(Observer):
         return self.path
 
 
-class StopRequested(Exception):
+class SetupPhases:
+    """Times the set-up phases (particles, operators, time step, growing-mode check).
+
+    ``with phases("neighbours and operators"):`` names the phase on ``stream`` once it has
+    lasted ``after`` seconds (so a long wait is explained while it happens) and its duration
+    when it ends; every phase is logged with its duration.  ``times`` maps name -> seconds.
+    """
+
+    def __init__(self, stream: IO[str] | None = None, after: float = 1.0,
+                 log: Callable[[str], None] | None = None):
+        self.stream = stream
+        self.after = after
+        self.log = log
+        self.times: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def __call__(self, name: str):
+        t0 = time.perf_counter()
+        shown = threading.Event()
+        timer = None
+        if self.stream is not None:
+            def announce():
+                shown.set()
+                print(f"fossph: {name} ...", file=self.stream, flush=True)
+
+            timer = threading.Timer(self.after, announce)
+            timer.daemon = True
+            timer.start()
+        try:
+            yield
+        finally:
+            if timer is not None:
+                timer.cancel()
+            dt = time.perf_counter() - t0
+            self.times[name] = self.times.get(name, 0.0) + dt
+            if shown.is_set():
+                print(f"fossph: {name}: {dt:.1f} s", file=self.stream, flush=True)
+            if self.log is not None:
+                self.log(f"set-up: {name} {dt:.3g} s")
+
+    def text(self) -> str:
+        return ", ".join(f"{k} {v:.2g} s" for k, v in self.times.items())
+
+
+class StopRequested(BaseException):
     """Raised at a step boundary after SIGINT / SIGTERM; ``exit_code`` is 128 + signal number."""
 
     def __init__(self, signum: int):
@@ -239,21 +287,43 @@ class StopRequested(Exception):
 
 class InterruptGuard(Observer):
     """Context manager and observer: the first SIGINT / SIGTERM sets a flag, raised as
-    :class:`StopRequested` at the next step (or output); a second signal raises
-    KeyboardInterrupt at once.  Handlers are installed only in the main thread and
-    restored on exit.
+    :class:`StopRequested` at the next step (or output).
+
+    * ``immediate=True`` (set-up, where there is nothing to checkpoint): the signal raises
+      :class:`StopRequested` at once; set :attr:`immediate` to False when stepping starts.
+    * A second signal within ``grace`` seconds of the first is ignored (a double Ctrl-C must not
+      lose the checkpoint); one after that raises KeyboardInterrupt at once (a step that never
+      ends can still be aborted).
+    * After :meth:`shield` (while the checkpoint and summary are written) signals are ignored.
+
+    Handlers are installed only in the main thread and restored on exit.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self):
+    def __init__(self, immediate: bool = False, grace: float = 5.0):
         self.signum: int | None = None
+        self.immediate = immediate
+        self.grace = grace
+        self.shielded = False
+        self._first = 0.0
         self._old: dict[int, Any] = {}
 
+    def shield(self) -> None:
+        """Ignore every further signal (the final writes are under way)."""
+        self.shielded = True
+
     def _handler(self, signum, frame) -> None:
+        if self.shielded:
+            return
         if self.signum is not None:
+            if time.monotonic() - self._first < self.grace:
+                return
             raise KeyboardInterrupt
         self.signum = signum
+        self._first = time.monotonic()
+        if self.immediate:
+            raise StopRequested(signum)
 
     def __enter__(self) -> "InterruptGuard":
         if threading.current_thread() is threading.main_thread():

@@ -454,6 +454,28 @@ def poisson_disk_thin(x: np.ndarray, radius: np.ndarray, rng: np.random.Generato
     return np.flatnonzero(taken)
 
 
+def _surface_source(p: Path, suffix: str):
+    """What to hand trimesh: a binary STL with its free-text header blanked, else the path.
+
+    A file that is neither a binary STL nor UTF-8 text is refused here: trimesh would guess its
+    encoding with an optional package (charset_normalizer) instead of reporting a bad file.
+    """
+    try:
+        data = p.read_bytes()
+    except OSError as err:
+        raise InputError(f"cannot read surface file {p}: {err.strerror or err}") from None
+    if suffix == ".stl" and len(data) >= 84 and len(data) == 84 + 50 * int.from_bytes(data[80:84], "little"):
+        import io
+
+        return io.BytesIO(b" " * 80 + data[80:]), "stl"  # the 80-byte header is free text, unused
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise InputError(f"cannot read surface file {p}: not a binary STL and not UTF-8 text "
+                         f"(byte {err.start} is 0x{data[err.start]:02x})") from None
+    return p, None
+
+
 def read_surface(path, regions: Mapping | None = None, crease_angle: float = 30.0) -> Surface:
     """A :class:`Surface` from an STL (ASCII or binary) or OBJ file via trimesh.
 
@@ -467,8 +489,9 @@ def read_surface(path, regions: Mapping | None = None, crease_angle: float = 30.
     suffix = p.suffix.lower()
     if suffix not in (".stl", ".obj"):
         raise InputError(f"surface file {p}: unknown format {suffix!r} (use .stl or .obj)")
+    source, kind = _surface_source(p, suffix)
     try:
-        loaded = trimesh.load(p, force=None, process=False,
+        loaded = trimesh.load(source, file_type=kind, force=None, process=False,
                               **({"group_material": False, "split_object": True} if suffix == ".obj" else {}))
     except Exception as err:  # trimesh raises assorted errors on bad files
         msg = str(err).splitlines()[0] if str(err) else type(err).__name__

@@ -1,0 +1,337 @@
+"""Bad input and faults (issue 13, items 8-15): one line naming the field or file, exit 2 (1 for a
+numerical failure), never a traceback, a hang or an out-of-memory kill."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fossph import cli
+from fossph.io.atomic import DirectoryLock
+from fossph.io.checkpoint import load_checkpoint, save_checkpoint
+
+from test_cli import ENV, ROD, StopAfter, one_line_error, run_cli, write_case  # noqa: F401
+
+POLYGON = """
+name = "poly"
+[domain]
+type = "polygon"
+vertices = [[0, 0], [1, 0], [1, 1], [0, 1]]
+spacing = SPACING
+[material]
+k = 1.0
+rho = 1.0
+cp = 1.0
+[initial]
+T = 0.0
+[boundary.outer]
+type = "dirichlet"
+value = 0.0
+[time]
+end = 0.01
+"""
+
+
+def error_of(run_cli, *args) -> str:
+    code, out, err = run_cli(*args)
+    assert code == 2, (code, out, err)
+    return one_line_error(err)
+
+
+# -- 8: nesting --------------------------------------------------------------------------------
+def test_deeply_nested_toml_is_one_line(tmp_path, run_cli):
+    deep = write_case(tmp_path, ROD + "x = " + "[" * 5000 + "]" * 5000 + "\n", "deep.toml")
+    assert "nested more than 16 levels deep" in error_of(run_cli, "check", deep)
+    tables = write_case(tmp_path, ROD + "y = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n", "tables.toml")
+    assert "nested more than 16 levels deep" in error_of(run_cli, "run", tables, "-o", tmp_path / "o")
+    # nesting the parser survives is named where it happens
+    mid = write_case(tmp_path, ROD.replace("mid = [0.5]", "mid = " + "[" * 30 + "0.5" + "]" * 30), "mid.toml")
+    assert error_of(run_cli, "check", mid).startswith("fossph: error: probes.mid")
+
+
+# -- 9: size bombs -----------------------------------------------------------------------------
+@pytest.mark.parametrize("case, sets, field", [
+    ("plate", ["domain.n=7000"], "domain.n: about 4.9e+07 particles"),
+    ("cube-3d", ["domain.n=360"], "domain.n: about 4.67e+07 particles"),
+    ("plate", ["domain.n=1001", "particles.kernel=\"quintic\"", "particles.smoothing=5"],
+     "particles.smoothing: about 1e+06 particles"),
+])
+def test_size_bombs_are_refused_from_the_estimate(run_cli, monkeypatch, case, sets, field):
+    monkeypatch.setenv("FOSSPH_MEMORY_LIMIT", "2G")
+    args = [a for s in sets for a in ("--set", s)]
+    for command in ("check", "run"):
+        t0 = time.perf_counter()
+        line = error_of(run_cli, command, case, *args, "-o" if command == "run" else "--set",
+                        "/nonexistent/out" if command == "run" else "output.plots=false")
+        assert time.perf_counter() - t0 < 10
+        assert field in line and "GiB (estimate)" in line and "of the 2 GiB of memory available" in line
+
+
+def test_absurd_smoothing_is_refused(run_cli):
+    assert "particles.smoothing: must be at most 5" in error_of(run_cli, "check", "plate", "--set",
+                                                                "particles.smoothing=1e6")
+
+
+def test_check_answers_large_cases_from_the_estimate(run_cli, monkeypatch):
+    import fossph.io.budget as budget
+
+    monkeypatch.setattr(budget, "available_memory", lambda: 1e12)  # as on a large machine
+    t0 = time.perf_counter()
+    code, out, err = run_cli("check", "plate", "--set", "domain.n=4001")
+    assert code == 0, err
+    assert time.perf_counter() - t0 < 10
+    assert "about 1.6e+07 particles" in out and "not assembled" in out
+
+
+def test_polygon_size_bomb(tmp_path, run_cli, monkeypatch):
+    pytest.importorskip("shapely")
+    monkeypatch.setenv("FOSSPH_MEMORY_LIMIT", "4G")
+    path = write_case(tmp_path, POLYGON.replace("SPACING", "2.5e-4"))
+    t0 = time.perf_counter()
+    line = error_of(run_cli, "check", path)
+    assert time.perf_counter() - t0 < 10
+    assert "domain.spacing: about 1.6e+07 particles" in line
+
+
+# -- 10: spacing expression reaching zero ------------------------------------------------------
+@pytest.mark.parametrize("spacing", ['"0.05*(x - 0.5)"', '"0.05/(x - 0.5)"', '"0.1*sin(2*pi*y)"'])
+def test_spacing_expression_not_positive_inside_a_polygon(tmp_path, run_cli, spacing):
+    pytest.importorskip("shapely")
+    path = write_case(tmp_path, POLYGON.replace("SPACING", spacing))
+    line = error_of(run_cli, "check", path)
+    assert "domain.spacing: must be positive inside the domain" in line and " at (" in line
+
+
+# -- 11: step counts ---------------------------------------------------------------------------
+def test_absurd_step_count_is_refused(tmp_path, run_cli):
+    path = write_case(tmp_path, ROD.replace("dt = 1e-4", "dt = 1e-300"))
+    line = error_of(run_cli, "run", path, "-o", tmp_path / "o")
+    assert "time.dt: dt = 1e-300 needs 2e+298 steps" in line
+
+
+def test_absurd_step_count_in_the_api():
+    import fossph as fs
+
+    model = fs.HeatModel(fs.interval(11), fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    sim = fs.Simulation(model, 0.0, dt=1e-3)
+    sim.dt = 1e-200
+    with pytest.raises(fs.InputError, match="needs 1e\\+199 steps"):
+        sim.run([0.1])
+
+
+# -- 12: tampered checkpoints ------------------------------------------------------------------
+def _interrupted(tmp_path, capsys, text=ROD) -> Path:
+    case = cli.CaseFile.from_text(text, "case.toml", "rod")
+    out = cli.prepare_output(tmp_path / "run", case.name, False)
+    assert cli.run_case(case, out, quiet=True, observers=[StopAfter(50)]) == 130
+    capsys.readouterr()
+    return out
+
+
+TAMPER = {
+    "T of the wrong shape": (lambda s: s.update(T=s["T"][:-1]), "checkpoint has 20 particles"),
+    "T a 2D array": (lambda s: s.update(T=np.zeros((21, 2))), "entry 'T': expected shape (21,)"),
+    "T of strings": (lambda s: s.update(T=np.array(["a"] * 21)), "entry 'T': expected numbers"),
+    "T with NaN": (lambda s: s.update(T=np.full(21, np.nan)), "entry 'T': holds non-finite values"),
+    "missing steps": (lambda s: s.pop("steps"), "entry 'steps' is missing"),
+    "segment too short": (lambda s: s.update(segment=np.zeros(3)), "entry 'segment': expected shape (4,)"),
+    "dt a string": (lambda s: s.update(dt="fast"), "entry 'dt': expected numbers"),
+    "negative dt": (lambda s: s.update(dt=-1.0), "entry 'dt': must be positive"),
+    "steps fractional": (lambda s: s.update(steps=2.5), "entry 'steps': expected an integer"),
+    "meta restarts a string": (lambda s: s["meta"].update(restarts="x"), "entry meta.restarts must be an integer"),
+    "meta last_output a string": (lambda s: s["meta"].update(last_output="x"), "entry meta.last_output"),
+}
+
+
+@pytest.mark.parametrize("kind", list(TAMPER))
+def test_tampered_checkpoint_is_refused_naming_the_entry(tmp_path, run_cli, capsys, kind):
+    out = _interrupted(tmp_path, capsys)
+    state = load_checkpoint(out / "checkpoint.npz")
+    tamper, expected = TAMPER[kind]
+    tamper(state)
+    meta = state.pop("meta")
+    save_checkpoint(out / "checkpoint.npz", meta=meta, **state)
+    line = error_of(run_cli, "run", "--restart", out)
+    assert expected in line and "checkpoint" in line, line
+    assert json.loads((out / "summary.json").read_text())["status"] in ("failed", "interrupted")
+
+
+# -- 13: one directory, one run ----------------------------------------------------------------
+def test_output_directory_is_locked_while_a_run_writes_it(tmp_path, run_cli):
+    path = write_case(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    with DirectoryLock() as other:
+        other.acquire(out)
+        line = error_of(run_cli, "run", path, "-o", out, "--force")
+        assert f"output directory {out} is in use by another fossph run (pid {os.getpid()})" in line
+        assert [p.name for p in out.iterdir()] == [".fossph.lock"]  # nothing was touched
+    code, _, err = run_cli("run", path, "-o", out, "--force", "-q")  # released: it runs
+    assert code == 0, err
+    code, _, err = run_cli("run", path, "-o", out, "--force", "-q")  # and our own run released it too
+    assert code == 0, err
+    assert ".fossph.lock" not in json.loads((out / "summary.json").read_text())["files"]
+
+
+def test_lock_is_released_when_the_holder_is_killed(tmp_path, run_cli):
+    out = tmp_path / "out"
+    out.mkdir()
+    code = ("import sys, time; from fossph.io.atomic import DirectoryLock; "
+            f"l = DirectoryLock(); l.acquire({str(out)!r}); print('locked', flush=True); time.sleep(60)")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "locked"
+    path = write_case(tmp_path)
+    assert f"(pid {proc.pid})" in error_of(run_cli, "run", path, "-o", out, "--force", "-q")
+    proc.kill()
+    proc.wait()
+    code, _, err = run_cli("run", path, "-o", out, "--force", "-q")
+    assert code == 0, err
+
+
+# -- 14: interrupted writes, a full disk, two signals -----------------------------------------
+def test_stale_temporaries_are_removed_on_restart(tmp_path, run_cli, capsys):
+    out = _interrupted(tmp_path, capsys)
+    for name in (".probes.tmpab12cd.csv", ".checkpoint.tmpzz99.npz", ".fields_000001.tmpq1.vtu"):
+        (out / name).write_bytes(b"partial")
+    (out / "mine.tmp.txt").write_text("not ours")
+    code, _, err = run_cli("run", "--restart", out)
+    assert code == 0, err
+    assert "removed 3 temporary file(s)" in err
+    assert not list(out.glob(".*.tmp*")) and (out / "mine.tmp.txt").is_file()
+
+
+def test_disk_full_names_the_file_and_the_summary_says_failed(tmp_path, run_cli, monkeypatch):
+    import fossph.io.atomic as atomic
+
+    real = os.fsync
+    calls = {"probes": 0}
+
+    def fsync(fd):
+        name = os.readlink(f"/proc/self/fd/{fd}") if os.path.exists(f"/proc/self/fd/{fd}") else ""
+        if ".probes.tmp" in name:
+            calls["probes"] += 1
+            if calls["probes"] > 2:
+                raise OSError(errno.ENOSPC, "No space left on device")
+        return real(fd)
+
+    if not os.path.isdir("/proc/self/fd"):
+        pytest.skip("needs /proc")
+    monkeypatch.setattr(atomic.os, "fsync", fsync)
+    path = write_case(tmp_path, ROD.replace("[output]", "[output]\nprobe_every = 10"))
+    line = error_of(run_cli, "run", path, "-o", tmp_path / "out")
+    assert f"cannot write {tmp_path / 'out' / 'probes.csv'}: No space left on device" in line
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "failed" and "No space left" in summary["message"]
+
+
+def _slow_rod(tmp_path) -> Path:
+    # a time-dependent wall keeps the run on the reference (uncompiled) path: seconds of steps
+    text = ROD.replace("n = 21", "n = 31").replace("end = 0.02", "end = 0.2").replace("dt = 1e-4", "dt = 2e-5")
+    text = text.replace("output = [0.01]", "output = [0.05, 0.1, 0.15]").replace("value = 1.0", 'value = "1 - exp(-50*t)"')
+    return write_case(tmp_path, text)
+
+
+def test_two_quick_interrupts_still_write_the_checkpoint(tmp_path):
+    path = _slow_rod(tmp_path)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "fossph", "run", str(path), "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    log = out / "fossph.log"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (log.is_file() and "output t = 0:" in log.read_text()):
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "checkpoint written" in stderr and "Traceback" not in stderr
+    assert json.loads((out / "summary.json").read_text())["status"] == "interrupted"
+    assert load_checkpoint(out / "checkpoint.npz")["meta"]["status"] == "interrupted"
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_during_set_up_exits_with_its_code_and_summary_interrupted(tmp_path, run_cli, monkeypatch, sig, code):
+    real = cli.CaseFile.particles
+
+    def slow_particles(self):
+        os.kill(os.getpid(), sig)  # arrives while the set-up is under way
+        time.sleep(5)  # interrupted at once, not after this
+        return real(self)
+
+    monkeypatch.setattr(cli.CaseFile, "particles", slow_particles)
+    t0 = time.perf_counter()
+    got, _, err = run_cli("run", write_case(tmp_path), "-o", tmp_path / "out")
+    assert got == code and time.perf_counter() - t0 < 4
+    assert err.strip().splitlines()[-1].startswith("fossph: interrupted") and "set-up" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and "set-up" in summary["message"]
+
+
+def test_sigterm_during_set_up_in_a_subprocess(tmp_path):
+    path = write_case(tmp_path, ROD.replace("n = 21", "n = 41"))
+    env = {**ENV, "FOSSPH_TEST_SETUP_DELAY": "30"}
+    proc = subprocess.Popen([sys.executable, "-c", (
+        "import os, sys, time; import fossph.io.case as c; real = c.CaseFile.particles\n"
+        "def slow(self):\n    print('set-up', flush=True); time.sleep(30); return real(self)\n"
+        "c.CaseFile.particles = slow\nfrom fossph.cli import main\nsys.exit(main(sys.argv[1:]))"),
+        "run", str(path), "-o", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, env=env)
+    assert proc.stdout.readline().strip() == "set-up"
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=20)
+    assert proc.returncode == 143 and "Traceback" not in stderr, stderr
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["status"] == "interrupted"
+
+
+# -- 15: text, encodings, odd paths, garbage files ---------------------------------------------
+@pytest.mark.parametrize("text, where", [('"bad\\u001b[2Jclear"', "U+001B"), ('"two\\nlines"', "U+000A"),
+                                         ('"bell\\u0007"', "U+0007")])
+def test_control_characters_in_description_are_refused(tmp_path, run_cli, text, where):
+    path = write_case(tmp_path, f"description = {text}\n" + ROD)
+    line = error_of(run_cli, "check", path)
+    assert line.startswith("fossph: error: description: contains the control character " + where)
+    assert "\x1b" not in line and "\x07" not in line
+
+
+def test_control_characters_in_name_are_refused_escaped(tmp_path, run_cli):
+    path = write_case(tmp_path, ROD.replace('name = "rod"', 'name = "rod\\u001b[31m"'))
+    line = error_of(run_cli, "check", path)
+    assert line.startswith("fossph: error: name: ") and "\x1b" not in line and "\\x1b" in line
+
+
+def test_utf8_byte_order_mark_is_accepted(tmp_path, run_cli):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + ROD.encode())
+    code, out, err = run_cli("run", path, "-o", tmp_path / "out", "-q")
+    assert code == 0, err
+
+
+def test_directory_and_symlink_loop_as_case_file(tmp_path, run_cli):
+    (tmp_path / "d.toml").mkdir()
+    assert "d.toml is a directory" in error_of(run_cli, "run", tmp_path / "d.toml")
+    os.symlink(tmp_path / "a.toml", tmp_path / "b.toml")
+    os.symlink(tmp_path / "b.toml", tmp_path / "a.toml")
+    assert "a.toml is a symlink loop" in error_of(run_cli, "check", tmp_path / "a.toml")
+    os.symlink(tmp_path / "nowhere.toml", tmp_path / "c.toml")
+    assert "c.toml is a dangling symlink" in error_of(run_cli, "check", tmp_path / "c.toml")
+
+
+@pytest.mark.parametrize("content", [os.urandom(3000), b"solid x\n facet \xff\xfe normal\nendsolid\n"])
+def test_garbage_stl_is_one_line(tmp_path, run_cli, content):
+    pytest.importorskip("trimesh")
+    (tmp_path / "part.stl").write_bytes(b"\xfa" + content)
+    text = POLYGON.replace('type = "polygon"\nvertices = [[0, 0], [1, 0], [1, 1], [0, 1]]',
+                           'type = "surface"\nfile = "part.stl"').replace("SPACING", "0.1")
+    text = text.replace("[boundary.outer]", "[boundary.surface]")
+    line = error_of(run_cli, "check", write_case(tmp_path, text))
+    assert "part.stl" in line and "charset_normalizer" not in line
