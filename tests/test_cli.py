@@ -445,3 +445,48 @@ def test_field_error_of_a_large_run_uses_an_even_subset(run_cli, tmp_path, monke
     summary = json.loads((out / "summary.json").read_text())
     field = summary["field_error"][-1] if isinstance(summary.get("field_error"), list) else summary["field_error"]
     assert field["subset_of"] == 19 * 19 and 50 <= field["particles"] <= 100
+
+
+# -- --set / --unset as README shows them ------------------------------------------------------
+def test_set_end_drops_later_outputs_with_a_note(tmp_path, run_cli):
+    out = tmp_path / "out"
+    code, text, err = run_cli("run", "linear-1d", "-o", out, "--set", "time.end=0.2", "--set", "output.plots=false")
+    assert code == 0, err
+    assert "fossph: note: time.output: " in err and "beyond time.end = 0.2 dropped" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["output_times"][-1] == 0.2 and all(t <= 0.2 for t in summary["output_times"])
+    assert "note: time.output" in (out / "fossph.log").read_text()
+    stored = CaseFile.from_text((out / "case.toml").read_text(), str(out / "case.toml"))  # restartable as stored
+    assert stored.times == tuple(summary["output_times"])
+    # an explicit list that is outside the run is still an error
+    code, _, err = run_cli("check", "linear-1d", "--set", "time.end=0.2", "--set", "time.output=[0.1, 0.5]")
+    assert code == 2 and "time.output[1]: 0.5 is outside the run" in one_line_error(err)
+
+
+def test_unset_removes_a_key(run_cli):
+    assert CaseFile.load("linear-1d").exact is not None
+    case = CaseFile.load("linear-1d", ["~exact"])
+    assert case.exact is None and "exact" not in case.data and "--unset exact" in case.text
+    code, out, err = run_cli("check", "linear-1d", "--unset", "exact")
+    assert code == 0, err
+    assert "exact" not in out.split("outputs", 1)[1]
+    code, _, err = run_cli("check", "linear-1d", "--unset", "time.nothing")
+    assert code == 2 and "--unset time.nothing: the case has no such key" in one_line_error(err)
+
+
+def test_set_spacing_replaces_n_and_back():
+    case = CaseFile.load("linear-1d", ["domain.spacing=0.025"])
+    assert case.n == [41] and "n" not in case.data["domain"]
+    case = CaseFile.load(case.text and "linear-1d", ["domain.spacing=0.025", "domain.n=11"])
+    assert case.n == [11] and "spacing" not in case.data["domain"]
+
+
+def test_exact_that_no_longer_fits_lapses_with_a_note(run_cli):
+    case = CaseFile.load("plate", ["domain.upper=2", "domain.n=21"])
+    assert case.exact is None and any(n.startswith("exact: no longer fits") for n in case.notes)
+    assert "exact" not in case.data
+    code, out, err = run_cli("check", "plate", "--set", "domain.upper=2", "--set", "domain.n=21")
+    assert code == 0 and "fossph: note: exact: no longer fits the edited case" in err
+    # an edit of the exact solution itself is checked as given
+    with pytest.raises(fs.InputError, match="exact.t_top"):
+        CaseFile.load("plate", ["domain.upper=2", "exact.t_top=\"hot\""])

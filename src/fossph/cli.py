@@ -20,7 +20,7 @@ import numpy as np
 from . import __version__
 from .errors import FossphError, InputError, NumericalError, StabilityError
 from .io.atomic import DirectoryLock, atomic_write, ensure_directory
-from .io.case import CaseFile, example_path, list_examples
+from .io.case import UNSET, CaseFile, example_path, list_examples
 from .io.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeRecorder, ProgressBar, RunLog,
                            SetupPhases, StopRequested, VTKWriter)
 from .io.tables import read_json, read_probes, same_time, write_json
@@ -236,6 +236,8 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             fh.write(case.text)
         run.write_summary("running")
         log(f"fossph {__version__}: case {case.name} from {case.origin}")
+        for note in getattr(case, "notes", ()):
+            log(f"note: {note}")
     else:
         log(f"fossph {__version__}: restart {run.restarts} of case {case.name} from t = {run.state['t']:.9g}")
     if case.output.vtk:
@@ -482,9 +484,16 @@ def cmd_run(args) -> int:
     if args.case is None:
         raise InputError("fossph run needs a CASE (a .toml file or an example name; see fossph examples)")
     case = CaseFile.load(args.case, args.set)
+    _print_notes(case, args.quiet)
     with DirectoryLock() as lock:
         outdir = prepare_output(args.output, case.name, args.force, lock)
         return run_case(case, outdir, quiet=args.quiet)
+
+
+def _print_notes(case: CaseFile, quiet: bool) -> None:
+    if not quiet:
+        for note in getattr(case, "notes", ()):
+            print(f"fossph: note: {note}", file=sys.stderr)
 
 
 def _restart(args) -> int:
@@ -492,7 +501,8 @@ def _restart(args) -> int:
 
     d = Path(args.restart)
     if args.set:
-        raise InputError("--set cannot be used with --restart: the case is the one stored in DIR/case.toml")
+        raise InputError("--set / --unset cannot be used with --restart: the case is the one stored in "
+                         "DIR/case.toml")
     if args.output is not None and Path(args.output).resolve() != d.resolve():
         raise InputError("-o cannot be used with --restart: the run continues in the restart directory")
     if not d.is_dir():
@@ -622,6 +632,7 @@ def cmd_check(args) -> int:
     from .runner import Simulation
 
     case = CaseFile.load(args.case, args.set)
+    _print_notes(case, False)
     est = getattr(case, "size_estimate", None)
     if est is not None and est.particles > CHECK_BUILD_LIMIT and not getattr(args, "build", False):
         # assembling millions of particles takes minutes: answer from the estimate
@@ -796,7 +807,10 @@ def _parser() -> _Parser:
     parser.add_argument("--version", action="version", version=f"fossph {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     overrides = dict(action="append", default=[], metavar="KEY=VALUE",
-                     help="override a case value, e.g. --set domain.n=41 (repeatable)")
+                     help="override a case value, e.g. --set domain.n=41 (repeatable); domain.n and "
+                          "domain.spacing replace each other; a new time.end drops the outputs beyond it")
+    unset = dict(action="append", dest="set", type=lambda key: UNSET + key, metavar="KEY",
+                 help="remove a case key, e.g. --unset exact (repeatable)")
 
     run = sub.add_parser("run", help="run a case (a .toml file or an example name)")
     run.add_argument("case", nargs="?", help="case file or example name (optional with --restart)")
@@ -804,12 +818,14 @@ def _parser() -> _Parser:
     run.add_argument("--force", action="store_true", help="replace the fossph files in an existing directory")
     run.add_argument("--restart", metavar="DIR", help="continue the interrupted run in DIR")
     run.add_argument("--set", **overrides)
+    run.add_argument("--unset", **unset)
     run.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     run.set_defaults(func=cmd_run)
 
     check = sub.add_parser("check", help="validate a case and estimate its cost without running it")
     check.add_argument("case", help="case file or example name")
     check.add_argument("--set", **overrides)
+    check.add_argument("--unset", **unset)
     check.add_argument("--build", action="store_true",
                        help=f"assemble the model even above {CHECK_BUILD_LIMIT:.0e} particles (slow)")
     check.set_defaults(func=cmd_check)

@@ -265,10 +265,31 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return parts, value
 
 
+#: prefix of an override that removes a key (``--unset exact`` is stored as ``"~exact"``)
+UNSET = "~"
+
+
 def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
-    """A deep copy of ``data`` with each ``KEY=VALUE`` of ``overrides`` applied."""
+    """A deep copy of ``data`` with each ``KEY=VALUE`` of ``overrides`` applied (``~KEY`` removes KEY).
+
+    Setting ``domain.n`` removes ``domain.spacing`` and the other way round (they are alternatives).
+    """
     out = json.loads(json.dumps(data))
     for text in overrides:
+        if text.startswith(UNSET):
+            key = text[len(UNSET):].strip()
+            parts = key.split(".")
+            if not all(_PROBE_RE.fullmatch(p) for p in parts):
+                raise InputError(f"--unset {key!r}: not a dotted key such as exact or time.dt")
+            node = out
+            for depth, part in enumerate(parts[:-1]):
+                node = node.get(part) if isinstance(node, dict) else None
+                if not isinstance(node, dict):
+                    raise InputError(f"--unset {key}: the case has no table {'.'.join(parts[:depth + 1])}")
+            if not isinstance(node, dict) or parts[-1] not in node:
+                raise InputError(f"--unset {key}: the case has no such key")
+            del node[parts[-1]]
+            continue
         parts, value = parse_override(text)
         node = out
         for depth, key in enumerate(parts[:-1]):
@@ -276,7 +297,34 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
             if not isinstance(node, dict):
                 raise InputError(f"--set {text!r}: {'.'.join(parts[:depth + 1])} is not a table")
         node[parts[-1]] = value
+        if parts[:1] == ["domain"] and len(parts) == 2 and parts[1] in ("n", "spacing"):
+            node.pop("spacing" if parts[1] == "n" else "n", None)  # the one given replaces the other
     return out
+
+
+def _override_text(overrides: Sequence[str]) -> str:
+    return " ".join(f"--unset {o[len(UNSET):]}" if o.startswith(UNSET) else f"--set {o}" for o in overrides)
+
+
+def _reconcile(data: dict, overrides: Sequence[str]) -> list[str]:
+    """Make an edited case consistent where the edit implies it; returns notes saying what changed.
+
+    A new ``time.end`` (without a new ``time.output``) drops the output times beyond it.
+    """
+    notes: list[str] = []
+    keys = {o[len(UNSET):] if o.startswith(UNSET) else o.split("=", 1)[0].strip() for o in overrides}
+    time = data.get("time")
+    if "time.end" in keys and "time.output" not in keys and isinstance(time, dict):
+        end, out = time.get("end"), time.get("output")
+        if _is_number(end) and isinstance(out, list) and all(_is_number(v) for v in out):
+            tol = 1e-12 * abs(end)
+            kept = [v for v in out if v <= end + tol]
+            if len(kept) < len(out):
+                dropped = [v for v in out if v > end + tol]
+                time["output"] = kept
+                notes.append(f"time.output: {len(dropped)} output time(s) beyond time.end = {end:g} dropped "
+                             f"({', '.join(f'{v:g}' for v in dropped[:6])}{', ...' if len(dropped) > 6 else ''})")
+    return notes
 
 
 def _toml_key(key: str) -> str:
@@ -486,6 +534,14 @@ def _checkpoint_every(v: Any, field: str) -> tuple[float | None, int | None]:
                        f"got {_describe(v)}")
 
 
+class _ExactDoesNotFit(InputError):
+    """An inferred exact solution that an edited case no longer satisfies."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
 class CaseFile:
     """A validated case file.
 
@@ -499,10 +555,14 @@ class CaseFile:
     ``data`` (the effective case dictionary), ``text`` (text to store as ``case.toml``).
     """
 
-    def __init__(self, data: dict, text: str, origin: str = "<string>", default_name: str = "case"):
+    def __init__(self, data: dict, text: str, origin: str = "<string>", default_name: str = "case",
+                 lenient_exact: bool = False):
         self.data = data
         self.text = text
         self.origin = origin
+        #: what an edit (``--set`` / ``--unset``) changed beyond the keys it named, one line each
+        self.notes: list[str] = []
+        self._lenient_exact = lenient_exact
         self._validate(data, default_name)
 
     # -- construction --------------------------------------------------------------------
@@ -519,12 +579,21 @@ class CaseFile:
             raise InputError(f"invalid case file: arrays or inline tables nested more than "
                              f"{MAX_NESTING} levels deep") from None
         _check_nesting(data)
-        if overrides:
-            data = apply_overrides(data, overrides)
-            stored = dump_toml(data, header=f"case {origin} with --set {' --set '.join(overrides)}")
-        else:
-            stored = text
-        return cls(data, stored, origin, default_name)
+        if not overrides:
+            return cls(data, text, origin, default_name)
+        data = apply_overrides(data, overrides)
+        notes = _reconcile(data, overrides)
+        header = f"case {origin} with {_override_text(overrides)}"
+        edits_exact = any((o[len(UNSET):] if o.startswith(UNSET) else o).strip().startswith("exact")
+                          for o in overrides)
+        try:
+            case = cls(data, dump_toml(data, header=header), origin, default_name, lenient_exact=not edits_exact)
+        except _ExactDoesNotFit as lapse:  # an edit the exact solution does not survive: it lapses
+            notes.append(f"exact: no longer fits the edited case ({lapse.reason}); not compared")
+            data.pop("exact", None)
+            case = cls(data, dump_toml(data, header=header), origin, default_name)
+        case.notes = notes
+        return case
 
     @classmethod
     def load(cls, source: str | Path, overrides: Sequence[str] = ()) -> "CaseFile":
@@ -996,7 +1065,12 @@ class CaseFile:
         builder, dims, _ = EXACT_SOLUTIONS[name]
         if self.dim not in dims:
             raise _fail("exact", f"{name!r} is a {'/'.join(map(str, dims))}D solution; this case is {self.dim}D")
-        func, steady = builder(params, self, "exact")
+        try:
+            func, steady = builder(params, self, "exact")
+        except InputError as err:
+            if self._lenient_exact:
+                raise _ExactDoesNotFit(str(err)) from None
+            raise
         self.exact = ExactSolution(name, func, steady)
 
     # -- assembly ------------------------------------------------------------------------
