@@ -173,7 +173,9 @@ def test_parallel_equals_serial_2d_3d(ranks, assembly, tmp_path):
 def test_linear_problems_step_on_the_compiled_operator(ranks, tmp_path):
     """Linear problems (constant anisotropic k, every wall type, per-particle capacity, sources):
     each rank steps the owned rows of the pre-composed rate with the compiled kernels and one halo
-    exchange per rate evaluation (none of the two-pass path); equal to the serial compiled run."""
+    exchange per rate evaluation (none of the two-pass path); equal to the serial compiled run.
+    FO-SSPH, SPH and the positive stencils (these also with k(T): the generic rate on the wide
+    halo, one exchange a rate, stable step from the Gershgorin bound as serially)."""
     from fossph.assembly import HAVE_NUMBA
 
     if not HAVE_NUMBA:
@@ -182,11 +184,12 @@ def test_linear_problems_step_on_the_compiled_operator(ranks, tmp_path):
     proc = _launch(ranks, [sys.executable, "linear.py", str(out)], cwd=SCRIPTS)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
-    assert report["ranks"] == ranks and len(report["cases"]) == 6
+    assert report["ranks"] == ranks and len(report["cases"]) == 9
     for name, case in report["cases"].items():
         assert case["max_rel_diff"] <= 1e-12, name
         assert case["steps"][0] == case["steps"][1], name
         assert case["backend"] == ("compiled-mpi" if case["stepper"] else None), name
+        assert case["operator"] == (name != "2d-rk4-positive-kT"), name
         assert case["exchanges_per_step"] == [case["expected_per_step"]] * ranks, name
         assert case["two_pass_exchanges"] == [0] * ranks, name
         assert case["halo_wide"] > case["halo_narrow"], name

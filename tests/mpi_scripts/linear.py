@@ -1,4 +1,5 @@
-"""Linear problems on the compiled per-rank operator (fossph.parallel.operator) vs the serial run.
+"""Linear problems on the compiled per-rank operator (fossph.parallel.operator) vs the serial run,
+and the positive stencils (linear and k(T)), which run on the wide halo with one exchange a rate.
 
 Run under mpiexec: ``mpiexec -n P python linear.py OUT.json``. Every case is linear (constant,
 anisotropic k; per-particle heat capacity; an array source; Dirichlet, flux, Robin and convection
@@ -31,7 +32,7 @@ def run(name, make_model, serial_particles, material, walls, source, integrator,
     model = make_model()
     sim = ParallelSimulation(model, lambda x: 0.2 * np.sin(3 * x[:, 0]) + 0.1, dt=dt, integrator=integrator,
                              check_every=7)
-    op = model.operator
+    op = model.wide
     e0, h0 = op.exchanges, model.halo.exchanges
     res = sim.run(list(times), gather=True)
     rate_exchanges = comm.allgather(op.exchanges - e0)
@@ -48,7 +49,8 @@ def run(name, make_model, serial_particles, material, walls, source, integrator,
             "backend": res.info.get("backend"), "serial_backend": serial.info.get("backend"),
             "exchanges_per_step": [e / res.steps for e in rate_exchanges], "expected_per_step": PER_STEP[integrator],
             "two_pass_exchanges": two_pass, "dt_limit": [sim.dt_limit, serial.info["dt_limit"]],
-            "halo_wide": int(op.halo_size), "halo_narrow": int(model.domain.halo.size), "stepper": stepper}
+            "halo_wide": int(op.halo_size), "halo_narrow": int(model.domain.halo.size), "stepper": stepper,
+            "operator": model.operator is not None}
 
 
 # 2D, replicated particles (jittered: CSR rows), pc
@@ -81,6 +83,23 @@ run("3d-rk4", lambda: DistributedModel(comm, p3, mat3, walls3, source=2.0), p3, 
 # time-dependent Dirichlet values: no fused stepper, but every rate is the compiled operator's
 run("2d-pc-time-dirichlet", lambda: DistributedModel(comm, p2, mat2, walls2d(True), source=src2), p2, mat2,
     walls2d(True), src2, "pc", 2e-4, stepper=False)
+# the positive (M-matrix) stencils: strongly jittered particles (FO-SSPH refuses those), every
+# wall type; linear (compiled operator) and k(T) (generic rate on the wide halo)
+pj = fs.rectangle(25, smoothing=1.1, jitter=0.6, seed=5)
+matj = fs.Material(k=[1.0, 0.8], rho=1.0, cp=np.linspace(1.0, 1.5, pj.n))
+run("2d-pc-positive", lambda: DistributedModel(comm, pj, matj, walls2d(), source=1.0,
+                                             scheme="positive"), pj, matj, walls2d(), 1.0, "pc", 1e-4,
+    scheme="positive")
+kT = fs.Conductivity.polynomial(theta=[1.0, 0.8], beta=[0.3, 0.24], gamma=0.0)
+matk = fs.Material(k=kT, rho=1.0, cp=1.2)
+run("2d-rk4-positive-kT", lambda: DistributedModel(comm, pj, matk, walls2d(), scheme="positive"), pj, matk,
+    walls2d(), None, "rk4", 1e-4, stepper=False, scheme="positive")
+# lattice generated per rank, jittered (on uniform lattices the serial stencils themselves depend on
+# which particle represents a class of equal neighbourhoods: see the closing note of issue 11)
+plj = lattice(coords, smoothing=1.1, jitter=0.3, seed=2)
+run("2d-euler-positive-lattice", lambda: DistributedModel.from_lattice(comm, coords, mat_l, walls2d(), smoothing=1.1,
+                                                                     jitter=0.3, seed=2, scheme="positive"),
+    plj, mat_l, walls2d(), None, "euler", 2e-5, scheme="positive")
 if comm.rank == 0:
     with open(sys.argv[1], "w") as fh:
         json.dump(report, fh, indent=1)

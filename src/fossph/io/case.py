@@ -495,7 +495,7 @@ class OutputOptions:
     animation: bool = False
     checkpoint_seconds: float | None = 300.0
     checkpoint_steps: int | None = None
-    probe_every: int = 0
+    probe_every: int | None = None  # None: dense (about 2000 rows over the run)
 
 
 @dataclass(frozen=True)
@@ -1046,7 +1046,8 @@ class CaseFile:
             animation=animation,
             checkpoint_seconds=seconds,
             checkpoint_steps=steps,
-            probe_every=_integer(o.get("probe_every", 0), "output.probe_every", minimum=0),
+            probe_every=(None if o.get("probe_every", "auto") == "auto"
+                         else _integer(o["probe_every"], "output.probe_every", minimum=0)),
         )
 
     def _exact(self, spec: Any) -> None:

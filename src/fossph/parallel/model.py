@@ -47,7 +47,7 @@ from .halo import HaloExchange, connect, local_layout, radius_layout
 from .partition import rcb_partition
 
 #: schemes a DistributedModel assembles (the others need the self terms of all local particles)
-PARALLEL_SCHEMES = ("fo-ssph", "sph")
+PARALLEL_SCHEMES = ("fo-ssph", "sph", "positive")
 TAG_T, TAG_Q = 21, 22
 #: largest problem whose stability eigenvalue is computed from the dense operator (as in serial)
 DENSE_LIMIT = 400
@@ -81,8 +81,10 @@ class DistributedModel:
 
     def __init__(self, comm, particles: Particles, material: Material, boundaries: dict[str, Condition],
                  source=None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
-                 owner: np.ndarray | None = None, overlap: bool = True, compiled: bool = True):
+                 owner: np.ndarray | None = None, overlap: bool = True, compiled: bool = True,
+                 positive: dict | None = None):
         self.comm = comm
+        self.positive_options = dict(positive or {})
         self.rank, self.size = comm.rank, comm.size
         self.threads = share_cores(comm)
         self.failure: tuple[int, BaseException] | None = None
@@ -122,7 +124,8 @@ class DistributedModel:
     def from_lattice(cls, comm, coords, material, boundaries: dict[str, Condition], source=None, *,
                      smoothing: float = 1.0, jitter: float = 0.0, seed: int | None = 0,
                      scheme: str = "fo-ssph", kernel: str | Kernel = "cubic", overlap: bool = True,
-                     properties: Callable | None = None, compiled: bool = True) -> "DistributedModel":
+                     properties: Callable | None = None, compiled: bool = True,
+                     positive: dict | None = None) -> "DistributedModel":
         """A model on the lattice of ``coords`` (one coordinate array per axis, as
         :func:`fossph.geometry.lattice`) whose particles are generated distributed: each rank builds
         only its owned index block and its halo (:class:`~fossph.parallel.lattice.LatticePartition`),
@@ -138,6 +141,7 @@ class DistributedModel:
 
         self = cls.__new__(cls)
         self.comm = comm
+        self.positive_options = dict(positive or {})
         self.rank, self.size = comm.rank, comm.size
         self.threads = share_cores(comm)
         self.failure = None
@@ -178,10 +182,17 @@ class DistributedModel:
         return self
 
     def _check_scheme(self, scheme):
+        from ..operators import model_gradient_scheme
+
         if scheme not in PARALLEL_SCHEMES:
             raise InputError(f"scheme: parallel runs support the schemes {', '.join(PARALLEL_SCHEMES)}; "
                              f"{scheme!r} runs serially")
+        if self.positive_options and scheme != "positive":
+            raise InputError(f"positive-stencil options given for scheme {scheme!r}")
         self.scheme = scheme
+        #: the gradient rows every rank assembles (heat-flux output, probes, the two-pass rate):
+        #: the scheme's own, FO-SSPH for the positive stencils
+        self.gscheme = model_gradient_scheme(scheme)
 
     def counts(self) -> list[int]:
         """Owned particles per rank (collective)."""
@@ -240,23 +251,31 @@ class DistributedModel:
     def _build_operator(self, compiled: bool, wide: Callable, hmax: float, dmax: float) -> None:
         """For a linear problem, each rank's owned rows of the pre-composed rate ``L`` on the wide
         halo (``wide(radius) -> (layout, local particles)``) and the constant part (collective)."""
-        from .operator import RATE_ROWS, LocalOperator
+        from .operator import LocalOperator, rate_rows
 
         self.operator = None
+        self.local_conduction = None  # the positive stencils on the wide local particles
+        self.wide = None
         self.operator_why = self.operator_reason(compiled)
-        if self.operator_why is not None:
+        # the positive stencils reach beyond the kernel support: their generic (k(T)) rate runs
+        # on the wide halo too, one exchange a rate
+        if self.operator_why is not None and self.scheme != "positive":
             return
-        spec = RATE_ROWS[self.scheme]
+        spec = rate_rows(self)
         with collective(self.comm):
             layout, particles = wide(spec.reach(self.kernel.support, hmax, dmax))
             if not np.array_equal(layout.gid[layout.owned], self.gid):
                 raise FossphError("the wide halo layout does not own this rank's particles")  # a bug
+            self.wide_gid = layout.gid
         layout = connect(self.comm, layout)
         with collective(self.comm):
             L, c = spec.build(self, particles, layout.owned)
             op = LocalOperator(self.comm, layout, L, self.free, self.overlap)
             del L
             op.particles_n = particles.n
+        self.wide = op
+        if self.operator_why is not None:  # positive stencils, nonlinear: the exchange only
+            return
         if c is None and not self.boundaries.time_dependent()[0]:
             c = self.generic_rate(0.0, np.zeros(self.n))  # the serial model's constant part, to rounding
             self.raise_failures()
@@ -287,7 +306,7 @@ class DistributedModel:
         n, dim = self.n, self.dim
         from .. import assembly
 
-        if assembly.HAVE_NUMBA and self.scheme in assembly.SCHEMES:
+        if assembly.HAVE_NUMBA and self.gscheme in assembly.SCHEMES:
             G, touches = self._assemble_compiled()
             comps = _axis_blocks(G, dim)
         else:
@@ -308,7 +327,7 @@ class DistributedModel:
         self._row_part, self._row_pos = part_of, pos
 
     def _check_counts(self, counts: np.ndarray) -> None:
-        need = _MIN_NEIGHBOURS[self.scheme](self.dim)
+        need = _MIN_NEIGHBOURS[self.gscheme](self.dim)
         if counts.min() < need:
             w = int(np.argmin(counts))
             pos = ", ".join(f"{c:.6g}" for c in self.particles.x[w])
@@ -317,7 +336,12 @@ class DistributedModel:
 
     def _global_particle(self, err: ParticleError) -> ParticleError:
         """The error with its (owned-row) particle number replaced by the global index."""
-        msg = re.sub(r"particle (\d+)", lambda m: f"particle {self.gid[int(m.group(1))]}", str(err), count=1)
+        return self.global_particle(err, self.gid)
+
+    @staticmethod
+    def global_particle(err: ParticleError, gid: np.ndarray) -> ParticleError:
+        """The error with its first particle number ``i`` replaced by ``gid[i]``."""
+        msg = re.sub(r"particle (\d+)", lambda m: f"particle {gid[int(m.group(1))]}", str(err), count=1)
         return ParticleError(msg)
 
     def _halo_touch(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -337,7 +361,7 @@ class DistributedModel:
         indptr, indices = assembly.restrict_rows(indptr, indices, owned)
         counts = np.diff(indptr)
         self._check_counts(counts)
-        if self.scheme == "sph":
+        if self.gscheme == "sph":
             w = assembly.pair_kernel_values(local, self.kernel, indptr, indices, derivative=True, rows=owned)
             G = assembly.gradient_matrix(local, indptr, indices, w, None, rows=owned)
         else:
@@ -360,7 +384,7 @@ class DistributedModel:
         rows = SimpleNamespace(n=n, dim=dim, x=self.particles.x, h=self.particles.h,
                                spacing=self.particles.spacing, volume=self.local_particles.volume)
         try:
-            g = pair_vectors(rows, pairs, self.kernel, self.scheme)
+            g = pair_vectors(rows, pairs, self.kernel, self.gscheme)
         except ParticleError as err:  # name the particle by its global index
             raise self._global_particle(err) from None
         vg = self.local_particles.volume[pairs.j][:, None] * g
@@ -481,7 +505,10 @@ class DistributedModel:
         return self.generic_rate(t, T)
 
     def generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """Seed eq. (19) in two passes: T exchange, gradient, flux, q exchange, divergence (collective)."""
+        """Seed eq. (19) in two passes: T exchange, gradient, flux, q exchange, divergence (collective);
+        for the positive stencils one exchange of T on the wide halo and the direct stencils."""
+        if self.local_conduction is not None:
+            return self._positive_rate(t, T)
         q = self.flux(t, T)
         div = self._divergence(q)
 
@@ -492,6 +519,27 @@ class DistributedModel:
             return dT
 
         return self._safe(finish, self.n)
+
+    def _positive_rate(self, t: float, T: np.ndarray, k=None, homogeneous: bool = False,
+                       source: bool = True) -> np.ndarray:
+        """The positive-stencil rate on the owned rows from the exchanged wide local field: ``k``
+        None for ``k(T)`` of the local temperatures, else frozen values (dim,)."""
+        op, cond = self.wide, self.local_conduction
+        self._calls += 1
+        x = np.zeros(op.n_loc)
+        x[op.own] = T
+        op.exchange(x)
+
+        def local():
+            kl = self.k.values(x) if k is None else np.broadcast_to(np.asarray(k, dtype=float), (op.n_loc, self.dim))
+            dT = cond.apply(x, kl, t, homogeneous)[op.own]
+            if source:
+                dT = dT + self.source_values(t, T)
+            dT *= self.inv_capacity
+            dT[self._dirichlet if source else ~self.free] = 0.0
+            return dT
+
+        return self._safe(local, self.n)
 
     def source_values(self, t: float, T: np.ndarray):
         if self.source is None:
@@ -542,6 +590,10 @@ class DistributedModel:
     # -- stability -----------------------------------------------------------------------------
     def _frozen_matvec(self, kk: np.ndarray, t: float) -> Callable[[np.ndarray], np.ndarray]:
         """The linear rate with conductivity frozen at ``kk`` (n, dim), homogeneous wall data."""
+        if self.local_conduction is not None:
+            return lambda v: self._positive_rate(t, np.ravel(v).astype(float), k=kk[0], homogeneous=True,
+                                                 source=False)
+
         def matvec(v):
             v = np.ravel(v).astype(float)
             q = self.flux(t, v, k=kk, homogeneous=True)
@@ -566,6 +618,11 @@ class DistributedModel:
         from .eigen import dominant_eigenvalue, largest_eigenvalue
 
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
+        if self.local_conduction is not None:
+            # positive stencils: the Gershgorin enclosure, as the serial model (no eigenvalue solve)
+            a = self.local_conduction.diagonal_bound(kk[0], t)[self.wide.own] * self.inv_capacity
+            top = self.allreduce(float(np.max(a[self.free])) if np.any(self.free) else 0.0, "max")
+            return complex(-2.0 * top, 0.0)
         op = self._frozen_matvec(kk, t)
         if self.operator is not None and np.allclose(kk[0], self.k.constant):
             op = self.operator.matvec  # the same operator, compiled, one exchange a product

@@ -116,6 +116,49 @@ def gradient_rate_rows(model, particles, owned):
     return L, None
 
 
+def positive_rate_rows(model, particles, owned):
+    """The positive (M-matrix) stencils of :mod:`fossph.positive` on the owned rows.
+
+    Built from the wide local particles (which hold every candidate within the widest stencil
+    radius of an owned particle, so each owned row finds the serial stencil), with the wall
+    conditions of the local particles; ``L = diag(cfree) W(k)`` as :class:`fossph.HeatModel`
+    composes it. The local :class:`~fossph.positive.PositiveConduction` is kept on the model
+    (``model.local_conduction``) for the generic rate (``k(T)``: pair conductivities from the
+    exchanged temperatures). Returns ``(None, None)`` for a nonlinear problem.
+    """
+    from ..boundary import BoundarySet
+    from ..errors import ParticleError
+    from ..positive import PositiveConduction
+
+    n_loc = particles.n
+    owned = np.asarray(owned, dtype=np.int64)
+    free = np.zeros(n_loc, dtype=bool)
+    free[owned] = model.free
+    bounds = BoundarySet(particles, model.conditions)
+    try:
+        cond = PositiveConduction(particles, bounds, model.k, free, rows=owned, **model.positive_options)
+    except ParticleError as err:  # name the particle by its global index
+        raise model.global_particle(err, model.wide_gid) from None
+    model.local_conduction = cond
+    if model.operator_why is not None:
+        return None, None
+    cfree = np.zeros(n_loc)
+    cfree[owned] = np.where(model.free, model.inv_capacity, 0.0)
+    L = sp.csr_matrix(sp.diags(cfree) @ cond.matrix(model.k.constant))
+    L.sum_duplicates()
+    L.eliminate_zeros()
+    return L, None
+
+
+def _positive_reach(options: dict) -> Callable[[float, float, float], float]:
+    def reach(support: float, hmax: float, dmax: float) -> float:
+        from ..positive import RADIUS, WIDER
+
+        # candidates within radius (d_i + d_j) / 2, widened rows within WIDER[-1] d_i
+        return max(float(options.get("radius", RADIUS)), *WIDER) * dmax * (1 + 1e-9)
+    return reach
+
+
 def _two_supports(support: float, hmax: float, dmax: float) -> float:
     # a column j of row i: a neighbour k of i with j a neighbour of k, so
     # |x_i - x_j| < support (h_ik + h_kj) <= 2 support hmax; the moment matrix of k looks no further
@@ -126,7 +169,17 @@ def _two_supports(support: float, hmax: float, dmax: float) -> float:
 RATE_ROWS: dict[str, RateRows] = {
     "fo-ssph": RateRows(_two_supports, gradient_rate_rows),
     "sph": RateRows(_two_supports, gradient_rate_rows),
+    # reach from the model's stencil options: see rate_rows()
+    "positive": RateRows(None, positive_rate_rows),
 }
+
+
+def rate_rows(model) -> RateRows:
+    """The :class:`RateRows` of ``model.scheme`` (the positive stencils' reach from its options)."""
+    spec = RATE_ROWS[model.scheme]
+    if model.scheme == "positive" and spec.reach is None:
+        return RateRows(_positive_reach(model.positive_options), spec.build)
+    return spec
 
 
 def register(scheme: str, reach: Callable[[float, float, float], float], build: Callable) -> None:
@@ -164,6 +217,12 @@ class LocalOperator:
         self.n_loc = int(domain.gid.size)
         self.own = np.ascontiguousarray(domain.owned, dtype=np.int64)
         self.n = self.own.size
+        self._init_exchange(domain)
+        self.c = None
+        if L is None:  # the exchange only (a nonlinear problem's generic rate on the wide halo)
+            self.L, self.nnz, self._parts, self.stencil_rows = None, 0, [], 0
+            self.rows = self.interior = self.border = np.zeros(0, dtype=np.int64)
+            return
         L = sp.csr_matrix(L)
         L.sort_indices()
         self.L = L
@@ -186,9 +245,10 @@ class LocalOperator:
                 split = fast.StencilSplit(L, rows, merge_gap=gap)
                 self._parts.append((split, _stencil_args(split)))
         self.stencil_rows = sum(s.stencil_rows for s, _ in self._parts)
-        self.c = None
         self._c_loc = np.zeros(self.n_loc)
         self._zero = np.zeros(self.n_loc)
+
+    def _init_exchange(self, domain):
         # the exchange: owned values (local positions) to each neighbour, halo slots from each
         self._send = {int(r): np.ascontiguousarray(self.own[p]) for r, p in domain.send.items()}
         self._recv = {int(r): np.ascontiguousarray(p, dtype=np.int64) for r, p in domain.recv.items()}
@@ -218,6 +278,10 @@ class LocalOperator:
         pos = np.empty(self.n_loc, dtype=np.int64)
         pos[self.own] = np.arange(self.n)
         return pos[self.rows]
+
+    def exchange(self, x: np.ndarray) -> None:
+        """Fill the halo slots of the local vector ``x`` (n_loc,) from the owners (collective)."""
+        self._finish(x, self._start(x))
 
     # -- one rate evaluation -------------------------------------------------------------------
     def _start(self, x):

@@ -77,29 +77,49 @@ class ParallelProbes:
 
 
 class ParallelProbeRecorder(Observer):
-    """``probes.csv`` (written by rank 0): a row at every output time and, with ``every > 0``,
-    every ``every`` steps."""
+    """``probes.csv`` (written by rank 0): a row at every output time and, between them, as the
+    serial :class:`fossph.io.observers.ProbeRecorder`: ``every = None`` dense (about ``ROWS`` rows
+    over the run to ``end``), ``every = N > 0`` every N steps, ``every = 0`` output times only.
+    Every rank takes the same decisions (they depend on the time and step only)."""
 
-    def __init__(self, path: str | Path, model, probes: Mapping[str, Sequence[float]], every: int = 0,
-                 resume_time: float | None = None):
+    ROWS = 2000
+
+    def __init__(self, path: str | Path, model, probes: Mapping[str, Sequence[float]], every: int | None = 0,
+                 resume_time: float | None = None, end: float | None = None):
         names = list(probes)
         self.model = model
         self.interpolate = ParallelProbes(model, [probes[k] for k in names])
-        self.every = int(every)
+        self.every = None if every is None else int(every)
+        self.end = end
+        self._spacing = 0.0
+        self._last = -np.inf
         self.table = None
         with collective(model.comm):
             if model.rank == 0:
                 self.table = (ProbeTable(path, names) if resume_time is None
                               else ProbeTable.resume(path, resume_time, names))
+        last = self.table.last_time if self.table is not None else None
+        last = model.comm.bcast(last, root=0)
+        if last is not None:
+            self._last = float(last)
 
     def record(self, sim) -> None:
         values = self.interpolate(sim.T, root=0)
+        self._last = sim.t
         with collective(self.model.comm):
             if self.table is not None:
                 self.table.append(sim.t, values)
 
+    def on_start(self, sim) -> None:
+        if self.every is None:
+            end = self.end if self.end is not None else sim.t
+            self._spacing = max(end, sim.t) / self.ROWS
+
     def on_step(self, sim) -> None:
-        if self.every and sim.steps % self.every == 0:
+        if self.every is None:
+            if self._spacing > 0 and sim.t - self._last >= self._spacing * (1 - 1e-9):
+                self.record(sim)
+        elif self.every and sim.steps % self.every == 0:
             self.record(sim)
 
     def on_output(self, sim) -> None:

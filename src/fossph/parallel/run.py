@@ -92,10 +92,11 @@ def run_case(comm, case, outdir: Path, *, quiet: bool = False, resume: bool = Fa
             model = DistributedModel.from_lattice(comm, case.lattice_coordinates(), None, case.conditions,
                                                   smoothing=case.smoothing, jitter=case.jitter, seed=case.seed,
                                                   scheme=case.scheme, kernel=case.kernel,
-                                                  properties=case.material_and_source)
+                                                  properties=case.material_and_source,
+                                                  positive=getattr(case, "positive", None))
         else:
             model = DistributedModel(comm, p, material, case.conditions, source=source, scheme=case.scheme,
-                                     kernel=case.kernel)
+                                     kernel=case.kernel, positive=getattr(case, "positive", None))
         initial = case.initial_value()
         with collective(comm):
             case._check_conductivity_range(model, model.initial(initial))
@@ -143,7 +144,7 @@ def run_case(comm, case, outdir: Path, *, quiet: bool = False, resume: bool = Fa
             attached.append(ParallelVTKWriter(outdir, model, resume_time=resume_time))
     if case.probes:
         attached.append(ParallelProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,
-                                              resume_time))
+                                              resume_time, end=case.end))
     attached.append(_GlobalLog(log, model))
     if rank0:  # progress on rank 0 only: the bar communicates nothing
         attached.append(ProgressBar(case.end, enabled=not quiet and sys.stderr.isatty()))
