@@ -124,8 +124,11 @@ def test_run_1d_profile_against_exact(tmp_path, run_cli):
     d = tmp_path / "out"
     assert (d / "profiles.png").is_file()
     times, probes = read_probes(d / "probes.csv")
-    np.testing.assert_allclose(times, [0.0, 0.05, 0.1])
-    err = np.abs(probes["centre"][1:] - fs.exact.linear_1d(0.5, times[1:]))
+    assert times.size > 500 and np.all(np.diff(times) > 0)  # a dense history by default
+    at = [int(np.flatnonzero(np.isclose(times, t, rtol=0, atol=1e-12))[0]) for t in (0.0, 0.05, 0.1)]
+    assert times[at[1]] == 0.05 and times[at[2]] == 0.1  # output times land exactly
+    assert "0.05," in (d / "probes.csv").read_text().splitlines()[at[1] + 1]  # written without float noise
+    err = np.abs(probes["centre"][at[1:]] - fs.exact.linear_1d(0.5, times[at[1:]]))
     assert err[0] < 1e-3 and err[1] < 1e-4  # seed Table 1 at N = 41: 2.3e-4, 3.2e-4
     mesh = read_series(d)[-1][1]
     np.testing.assert_allclose(mesh.point_data["temperature"], fs.exact.linear_1d(mesh.points[:, 0], 0.1),
@@ -412,7 +415,7 @@ def test_missing_case_and_restart_errors(tmp_path, run_cli):
                            "--restart", out)
     assert code == 2 and "other.toml is not the case of that run" in one_line_error(err)
     code, _, err = run_cli("run", "--restart", out, "--set", "time.end=1")
-    assert code == 2 and "--set cannot be used with --restart" in one_line_error(err)
+    assert code == 2 and "--set / --unset cannot be used with --restart" in one_line_error(err)
     (out / "case.toml").write_text((out / "case.toml").read_text().replace("end = 0.02", "end = 0.03"))
     code, _, err = run_cli("run", "--restart", out)
     assert code == 2 and "case.toml changed after the checkpoint" in one_line_error(err)

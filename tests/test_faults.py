@@ -210,22 +210,26 @@ def test_stale_temporaries_are_removed_on_restart(tmp_path, run_cli, capsys):
 
 
 def test_disk_full_names_the_file_and_the_summary_says_failed(tmp_path, run_cli, monkeypatch):
-    import fossph.io.atomic as atomic
-
-    real = os.fsync
-    calls = {"probes": 0}
-
-    def fsync(fd):
-        name = os.readlink(f"/proc/self/fd/{fd}") if os.path.exists(f"/proc/self/fd/{fd}") else ""
-        if ".probes.tmp" in name:
-            calls["probes"] += 1
-            if calls["probes"] > 2:
-                raise OSError(errno.ENOSPC, "No space left on device")
-        return real(fd)
+    import fossph.io.tables as tables
 
     if not os.path.isdir("/proc/self/fd"):
         pytest.skip("needs /proc")
-    monkeypatch.setattr(atomic.os, "fsync", fsync)
+    real = os.write
+    rows = {"probes": 0}
+
+    class FullDisk:  # os, but a write to probes.csv fails after a few rows (ENOSPC)
+        def __getattr__(self, name):
+            return getattr(os, name)
+
+        @staticmethod
+        def write(fd, data):
+            if os.readlink(f"/proc/self/fd/{fd}").endswith("probes.csv"):
+                rows["probes"] += 1
+                if rows["probes"] > 5:
+                    raise OSError(errno.ENOSPC, "No space left on device")
+            return real(fd, data)
+
+    monkeypatch.setattr(tables, "os", FullDisk())
     path = write_case(tmp_path, ROD.replace("[output]", "[output]\nprobe_every = 10"))
     line = error_of(run_cli, "run", path, "-o", tmp_path / "out")
     assert f"cannot write {tmp_path / 'out' / 'probes.csv'}: No space left on device" in line

@@ -299,7 +299,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             attached.append(VTKWriter(outdir, model, resume_time))
         if case.probes:
             attached.append(ProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,
-                                          resume_time))
+                                          resume_time, end=case.end))
         progress = ProgressBar(case.end, enabled=not quiet and sys.stderr.isatty())
         attached += [LogObserver(log), checkpointer, progress, *observers]
         guard.immediate = False  # stepping: stop at the next step boundary, with a checkpoint

@@ -78,13 +78,26 @@ class VTKWriter(Observer):
 
 
 class ProbeRecorder(Observer):
-    """``probes.csv``: a row at every output time and, with ``every > 0``, every ``every`` steps."""
+    """``probes.csv``: a row at every output time and between them
+
+    * ``every = None`` (the default): dense, about :attr:`ROWS` rows over the run to ``end``
+      (a row after each step that is at least ``end / ROWS`` past the last row);
+    * ``every = N > 0``: every N steps; ``every = 0``: output times only.
+
+    Rows are appended and flushed (:class:`~fossph.io.tables.ProbeTable`), fsynced at outputs.
+    """
+
+    #: rows of a dense history over a whole run
+    ROWS = 2000
 
     def __init__(self, path: str | Path, model: HeatModel, probes: Mapping[str, Sequence[float]],
-                 every: int = 0, resume_time: float | None = None):
+                 every: int | None = None, resume_time: float | None = None, end: float | None = None):
         names = list(probes)
         self.interpolate = ProbeInterpolator(model, [probes[k] for k in names])
-        self.every = int(every)
+        self.every = None if every is None else int(every)
+        self.end = end
+        self._spacing = 0.0
+        self._last = -np.inf
         if resume_time is None:
             self.table = ProbeTable(path, names)
         else:
@@ -92,13 +105,28 @@ class ProbeRecorder(Observer):
 
     def record(self, sim: Simulation) -> None:
         self.table.append(sim.t, self.interpolate(sim.T))
+        self._last = sim.t
+
+    def on_start(self, sim: Simulation) -> None:
+        if self.every is None:
+            end = self.end if self.end is not None else sim.t
+            self._spacing = max(end, sim.t) / self.ROWS
+            if self.table.last_time is not None:
+                self._last = self.table.last_time
 
     def on_step(self, sim: Simulation) -> None:
-        if self.every and sim.steps % self.every == 0:
+        if self.every is None:
+            if self._spacing > 0 and sim.t - self._last >= self._spacing * (1 - 1e-9):
+                self.record(sim)
+        elif self.every and sim.steps % self.every == 0:
             self.record(sim)
 
     def on_output(self, sim: Simulation) -> None:
         self.record(sim)
+        self.table.sync()
+
+    def on_finish(self, sim: Simulation, completed: bool) -> None:
+        self.table.close()
 
 
 class RunLog:

@@ -1,10 +1,13 @@
 """Probe time histories (CSV) and JSON summaries.
 
 * :class:`ProbeTable` -- ``time,<name1>,<name2>,...`` CSV, one row per
-  recorded time, values written with ``%.17g`` so they read back bit-exact.
-  Every :meth:`ProbeTable.append` rewrites the table atomically (temporary file,
-  then rename), so there is nothing to close and a crash never leaves a
-  half-written row.  :meth:`ProbeTable.resume` re-opens a table for a restarted run.
+  recorded time, values written as the shortest text that reads back bit-exact
+  (``repr``), times without float noise (``0.05``).  :meth:`ProbeTable.append`
+  appends one whole line with a single ``write`` and flushes it (no rewrite, no
+  ``fsync`` per row: dense histories cost microseconds a row); a crash can at worst
+  leave a torn last line, which the reader drops.  :meth:`ProbeTable.close` (also
+  at every :meth:`ProbeTable.sync`) fsyncs.  :meth:`ProbeTable.resume` re-opens a
+  table for a restarted run (an atomic rewrite).
 * :func:`read_probes` -- read such a table back.
 * :func:`write_json` / :func:`read_json` -- atomic, pretty-printed JSON that
   understands numpy scalars and arrays and refuses NaN/inf.
@@ -38,7 +41,11 @@ _NAME_RE = re.compile(r"[^,\s\"'][^,\"'\n\r]*")
 
 
 def _fmt(v: float) -> str:
-    return "%.17g" % v
+    """The shortest text that reads back as the same double (``0.05``, not ``0.050000000000000003``)."""
+    return repr(float(v))
+
+
+_fmt_time = _fmt  # times too: exact, and without the noise of %.17g
 
 
 def _check_names(names: Sequence[str]) -> list[str]:
@@ -158,7 +165,7 @@ class ProbeTable:
             fvals = [float(v) for v in vals]
         except (TypeError, ValueError):
             raise InputError("probe values must be real numbers") from None
-        line = ",".join([_fmt(t), *(_fmt(v) for v in fvals)]) + "\n"
+        line = ",".join([_fmt_time(t), *(_fmt(v) for v in fvals)]) + "\n"
         data = line.encode("utf-8")
 
         if self._last_time is not None and same_time(t, self._last_time):
@@ -169,22 +176,59 @@ class ProbeTable:
             )
         else:
             offset = self._size
-        # the whole table is rewritten atomically (temporary file, then rename), so an interrupted
-        # run never leaves a half-written row; the cost is linear in the table's size per row
         try:
-            if getattr(self, "_content", None) is None or len(self._content) != self._size:
-                self._content = self.path.read_bytes()[: self._size]
-            content = self._content[:offset] + data
-            with atomic_write(self.path, "wb") as fh:
-                fh.write(content)
+            fd = self._descriptor()
+            if offset != self._size:  # replace the last row
+                os.ftruncate(fd, offset)
+            os.lseek(fd, offset, os.SEEK_SET)
+            if os.write(fd, data) != len(data):
+                raise OSError(28, "short write (disk full?)")
         except FileNotFoundError:
             raise InputError(f"probe table {self.path} disappeared while the run was writing it") from None
         except OSError as exc:
-            raise InputError(f"cannot write probe table {self.path}: {exc.strerror or exc}") from None
-        self._content = content
+            self.close(sync=False)
+            raise InputError(f"cannot write {self.path}: {exc.strerror or exc}") from None
         self._last_row_offset = offset
         self._size = offset + len(data)
         self._last_time = t
+
+    def _descriptor(self) -> int:
+        fd = getattr(self, "_fd", None)
+        if fd is None:
+            if not self.path.is_file():
+                raise FileNotFoundError(self.path)
+            fd = self._fd = os.open(self.path, os.O_WRONLY)
+            if os.fstat(fd).st_size != self._size:
+                os.ftruncate(fd, self._size)
+        return fd
+
+    def sync(self) -> None:
+        """Make the rows written so far durable (fsync)."""
+        fd = getattr(self, "_fd", None)
+        if fd is not None:
+            try:
+                os.fsync(fd)
+            except OSError as exc:
+                raise InputError(f"cannot write {self.path}: {exc.strerror or exc}") from None
+
+    def close(self, sync: bool = True) -> None:
+        """fsync (unless ``sync=False``) and close the file; a later :meth:`append` reopens it."""
+        fd = getattr(self, "_fd", None)
+        if fd is not None:
+            try:
+                if sync:
+                    self.sync()
+            finally:
+                self._fd = None
+                os.close(fd)
+
+    def __del__(self):  # pragma: no cover - garbage collection
+        fd = getattr(self, "_fd", None)
+        if fd is not None:
+            try:
+                os.close(fd)
+            except OSError:
+                pass
 
 
 def _parse(path: Path) -> tuple[list[str], list[tuple[float, str]]]:
