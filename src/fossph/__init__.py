@@ -23,6 +23,7 @@ from .model import HeatModel
 from .operators import GradientOperator, gradient_operator
 from .particles import Particles, Wall
 from .runner import Observer, Result, Simulation
+from .io.results import RunResults, load
 
 __version__ = "0.1.0"
 
@@ -32,4 +33,5 @@ __all__ = [
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",
     "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "HeatModel",
     "GradientOperator", "gradient_operator", "Particles", "Wall", "Observer", "Result", "Simulation",
+    "load", "RunResults",
 ]

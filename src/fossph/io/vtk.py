@@ -28,7 +28,7 @@ from fossph.errors import FossphError, InputError
 from fossph.io.atomic import atomic_save, atomic_write, ensure_directory
 from fossph.io.tables import same_time
 
-__all__ = ["VTKSeries", "read_pvd", "read_series"]
+__all__ = ["VTKSeries", "read_pvd", "read_series", "read_pvtu"]
 
 def _meshio() -> Any:
     try:
@@ -292,9 +292,46 @@ def read_series(
         f = d / file
         if not f.is_file():
             raise InputError(f"VTK file {f} listed in {pvd} does not exist")
-        try:
-            mesh = meshio.read(f)
-        except Exception as exc:  # meshio raises assorted types on bad files
-            raise InputError(f"cannot read VTK file {f}: {exc}") from None
-        out.append((t, mesh))
+        out.append((t, read_pvtu(f) if f.suffix == ".pvtu" else _read_vtu(meshio, f)))
     return out
+
+
+def _read_vtu(meshio, f: Path):
+    try:
+        return meshio.read(f)
+    except Exception as exc:  # meshio raises assorted types on bad files
+        raise InputError(f"cannot read VTK file {f}: {exc}") from None
+
+
+def read_pvtu(path: str | os.PathLike[str]):
+    """A parallel ``.pvtu`` (an MPI run's pieces, one per rank) as one ``meshio.Mesh``.
+
+    The pieces are concatenated and, when they carry ``global_index``, put in that order
+    (the serial particle order), so a parallel run reads back like a serial one.
+    """
+    meshio = _meshio()
+    p = Path(path)
+    try:
+        root = ET.parse(p).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError(f"VTK file {p} is not valid XML: {exc}") from None
+    sources = [piece.get("Source") for piece in root.iter("Piece")]
+    if root.tag != "VTKFile" or root.get("type") != "PUnstructuredGrid" or not sources or None in sources:
+        raise InputError(f"VTK file {p} is not a parallel unstructured grid (.pvtu) with pieces")
+    pts, data = [], {}
+    for src in sources:
+        f = p.parent / src
+        if not f.is_file():
+            raise InputError(f"VTK piece {f} listed in {p} does not exist")
+        mesh = _read_vtu(meshio, f)
+        pts.append(np.asarray(mesh.points))
+        for k, v in mesh.point_data.items():
+            data.setdefault(k, []).append(np.asarray(v))
+    points = np.concatenate(pts)
+    fields = {k: np.concatenate(v) for k, v in data.items() if len(v) == len(pts)}
+    if "global_index" in fields:
+        order = np.argsort(fields["global_index"], kind="stable")
+        points = points[order]
+        fields = {k: v[order] for k, v in fields.items()}
+    n = points.shape[0]
+    return meshio.Mesh(points, [("vertex", np.arange(n, dtype=np.int64).reshape(-1, 1))], point_data=fields)

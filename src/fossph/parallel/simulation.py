@@ -10,6 +10,8 @@ so all ranks raise together.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..boundary import Dirichlet
@@ -83,6 +85,27 @@ class ParallelSimulation(Simulation):
         the global ones (n_global columns, on every rank)."""
         result = super().run(times, observers)
         result.info["ranks"] = self.model.size
+        result = ParallelResult(**vars(result), owned=result.temperatures)
         if gather:
             result.temperatures = np.array([self.model.gather(T, None) for T in result.temperatures])
         return result
+
+
+@dataclass
+class ParallelResult(Result):
+    """A :class:`fossph.runner.Result` of a parallel run: ``temperatures`` are the owned ones, or
+    the global ones after ``run(..., gather=True)``; :meth:`probe` works either way (collective:
+    call it on every rank; every rank gets the values)."""
+
+    owned: np.ndarray | None = None  # (m, n_owned): each rank's own temperatures at the outputs
+
+    def probe(self, points, time: float | None = None) -> np.ndarray:
+        from .output import ParallelProbes
+
+        probes = ParallelProbes(self.model, points)
+        if time is not None:
+            k = np.flatnonzero(np.isclose(self.times, time, rtol=1e-12, atol=1e-15))
+            if k.size == 0:
+                raise InputError(f"no output at t = {time!r}; outputs are {self.times.tolist()}")
+            return probes(self.owned[k[0]], root=None)
+        return np.array([probes(T, root=None) for T in self.owned])

@@ -1,0 +1,109 @@
+"""A run's output directory back into Python: ``fossph.load(DIR)``.
+
+Reads what ``fossph run`` wrote, serial or MPI (``fields.pvd`` listing ``.vtu`` files or
+``.pvtu`` pieces; the pieces are put back in the serial particle order), into numpy arrays::
+
+    r = fossph.load("results/plate")
+    r.times                 # (m,) output times
+    r.x                     # (n, dim) particle positions
+    r.temperature           # (m, n)
+    r.heat_flux             # (m, n, dim)
+    r.at(0.1)               # temperature (n,) at the output time nearest 0.1
+    r.probe_times, r.probes # (k,) and {name: (k,)}: probes.csv (dense history)
+    r.summary, r.case       # summary.json (dict) and the case.toml text
+
+A directory without VTK output (``output.vtk = false``) loads with ``times`` from the probes'
+output rows and empty fields.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .tables import read_json, read_probes
+
+__all__ = ["RunResults", "load"]
+
+
+@dataclass(frozen=True)
+class RunResults:
+    """The arrays of one run directory (see :func:`load`)."""
+
+    directory: Path
+    times: np.ndarray
+    x: np.ndarray
+    temperature: np.ndarray
+    heat_flux: np.ndarray
+    wall_tag: np.ndarray | None
+    normal: np.ndarray | None
+    probe_times: np.ndarray
+    probes: dict[str, np.ndarray]
+    summary: dict = field(repr=False)
+    case: str = field(repr=False)
+
+    @property
+    def dim(self) -> int:
+        return int(self.x.shape[1]) if self.x.ndim == 2 else 0
+
+    @property
+    def status(self) -> str | None:
+        return self.summary.get("status")
+
+    def at(self, time: float) -> np.ndarray:
+        """The temperature field (n,) at the output time nearest ``time``."""
+        if self.times.size == 0 or self.temperature.size == 0:
+            raise InputError(f"{self.directory} has no fields (the run wrote no VTK output)")
+        i = int(np.argmin(np.abs(self.times - float(time))))
+        return self.temperature[i]
+
+    def probe(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(times, values)`` of one probe's history."""
+        if name not in self.probes:
+            raise InputError(f"no probe {name!r} in {self.directory}; probes: {', '.join(self.probes) or 'none'}")
+        return self.probe_times, self.probes[name]
+
+
+def load(directory: str | os.PathLike[str]) -> RunResults:
+    """Read the run in ``directory`` (written by ``fossph run``, serial or under ``mpiexec``)."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise InputError(f"{d} is not a directory")
+    if not (d / "summary.json").is_file():
+        raise InputError(f"{d} is not a fossph run directory (no summary.json)")
+    summary = read_json(d / "summary.json")
+    if not isinstance(summary, dict):
+        raise InputError(f"{d / 'summary.json'} is not a fossph summary")
+    case = (d / "case.toml").read_text(encoding="utf-8") if (d / "case.toml").is_file() else ""
+    dim = int(summary.get("dim") or 0)
+    times = np.zeros(0)
+    x = np.zeros((0, max(dim, 1)))
+    temperature = np.zeros((0, 0))
+    heat_flux = np.zeros((0, 0, max(dim, 1)))
+    wall_tag = normal = None
+    if (d / "fields.pvd").is_file():
+        from .vtk import read_series
+
+        series = read_series(d)
+        if series:
+            first = series[0][1]
+            dim = dim or 3
+            times = np.array([t for t, _ in series], dtype=float)
+            x = np.asarray(first.points, dtype=float)[:, :dim].copy()
+            temperature = np.stack([np.asarray(m.point_data["temperature"], dtype=float) for _, m in series])
+            if all("heat_flux" in m.point_data for _, m in series):
+                heat_flux = np.stack([np.asarray(m.point_data["heat_flux"], dtype=float)[:, :dim] for _, m in series])
+            if "wall_tag" in first.point_data:
+                wall_tag = np.asarray(first.point_data["wall_tag"])
+            if "normal" in first.point_data:
+                normal = np.asarray(first.point_data["normal"], dtype=float)[:, :dim]
+    probe_times, probes = np.zeros(0), {}
+    if (d / "probes.csv").is_file():
+        probe_times, probes = read_probes(d / "probes.csv")
+    if times.size == 0 and summary.get("output_times"):
+        times = np.array([0.0, *summary["output_times"]], dtype=float)
+    return RunResults(d, times, x, temperature, heat_flux, wall_tag, normal, probe_times, probes, summary, case)
