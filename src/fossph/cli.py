@@ -217,7 +217,7 @@ class _Run:
 
 
 def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple[dict, dict] | None = None,
-             observers=()) -> int:
+             observers=(), skip_mode_check: bool = False) -> int:
     """Run a case into ``outdir`` (already prepared); returns the exit code.
 
     ``resume`` is ``(state, meta)`` of a checkpoint.  ``observers`` are attached after the
@@ -258,8 +258,15 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
                     sim.restore(run.state)
                 except InputError as err:
                     raise InputError(f"checkpoint {outdir / 'checkpoint.npz'}: {err}") from None
-            with phases("growing-mode check"):
-                sim.growth_rate(max(case.end - sim.t, 0.0))
+            if skip_mode_check:
+                sim.check_modes = False
+                log(f"growing-mode check skipped (--skip-mode-check): {SKIP_RISK}")
+                run.info["mode_check"] = "skipped"
+                if not quiet:
+                    print(f"fossph: note: growing-mode check skipped: {SKIP_RISK}", file=sys.stderr)
+            else:
+                with phases("growing-mode check"):
+                    sim.growth_rate(max(case.end - sim.t, 0.0))
         except (StopRequested, KeyboardInterrupt) as stop:
             guard.shield()
             code = stop.exit_code if isinstance(stop, StopRequested) else 130
@@ -307,7 +314,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
         try:
             if times:
                 info = sim.run(times, attached).info
-                run.info = {**info, "setup_s": run.info.get("setup_s")}
+                run.info = {**info, **{k: v for k, v in run.info.items() if k in ("setup_s", "mode_check")}}
         except (StopRequested, KeyboardInterrupt) as stop:
             guard.shield()  # a second signal must not cut the checkpoint and summary short
             code = stop.exit_code if isinstance(stop, StopRequested) else 130
@@ -487,7 +494,7 @@ def cmd_run(args) -> int:
     _print_notes(case, args.quiet)
     with DirectoryLock() as lock:
         outdir = prepare_output(args.output, case.name, args.force, lock)
-        return run_case(case, outdir, quiet=args.quiet)
+        return run_case(case, outdir, quiet=args.quiet, skip_mode_check=args.skip_mode_check)
 
 
 def _print_notes(case: CaseFile, quiet: bool) -> None:
@@ -533,7 +540,7 @@ def _restart(args) -> int:
         if removed and not args.quiet:
             print(f"fossph: removed {len(removed)} temporary file(s) of an interrupted write: {', '.join(removed)}",
                   file=sys.stderr)
-        return run_case(case, d, quiet=args.quiet, resume=(state, meta))
+        return run_case(case, d, quiet=args.quiet, resume=(state, meta), skip_mode_check=args.skip_mode_check)
 
 
 def _checked_meta(meta, path: Path) -> dict:
@@ -605,6 +612,10 @@ def _nbytes(m) -> int:
     return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes)
 
 
+#: what skipping the growing-mode check risks (said wherever it is skipped)
+SKIP_RISK = ("a growing mode of the operator would go unnoticed until the temperature leaves the range of "
+             "the initial and boundary data, and could spoil the answer before that")
+
 #: ``fossph check`` assembles the model only up to this many (estimated) particles unless --build
 CHECK_BUILD_LIMIT = 1_000_000
 
@@ -642,16 +653,21 @@ def cmd_check(args) -> int:
               "time step, modes and run time are not estimated (fossph check --build does it)")
         print("case OK (validated, not assembled)")
         return 0
-    t0 = time.perf_counter()
-    built = case.build()
+    phases = SetupPhases(sys.stderr)
+    built = case.build(phases)
     model = built.model
-    try:
-        sim = case.simulation(built)
-        stable = True
-    except StabilityError:  # report the limit, time the steps at the automatic dt, then fail
-        sim = Simulation(model, built.initial, dt=None, integrator=case.integrator, safety=case.safety)
-        stable = False
-    setup = time.perf_counter() - t0
+    with phases("stable time step" + ("" if _KERNELS_COMPILED else " (and compiling kernels, first run only)")):
+        try:
+            sim = case.simulation(built)
+            stable = True
+        except StabilityError:  # report the limit, time the steps at the automatic dt, then fail
+            sim = Simulation(model, built.initial, dt=None, integrator=case.integrator, safety=case.safety)
+            stable = False
+    if not args.skip_mode_check:
+        with phases("growing-mode check"):
+            sim.growth_rate(case.end)
+    _mark_compiled()
+    setup = sum(phases.times.values())
     adaptive = bool(getattr(sim, "adaptive", False))
     dt = sim.dt
     # time a few real steps (the first one apart: it may compile kernels)
@@ -701,7 +717,8 @@ def cmd_check(args) -> int:
         ("memory", f"~{_size(operators + fields)} estimated (operators {_size(operators)}, fields "
                    f"{_size(fields)}); this check peaked at {_peak_memory_mib() or 0:.0f} MiB"),
         ("run time", (f"~{setup + steps * per_step:.3g} s estimated" if steps is not None else "not estimated")
-                     + f" ({per_step * 1e3:.3g} ms per step over {n_steps} steps, + {setup:.2g} s set-up; "
+                     + f" ({per_step * 1e3:.3g} ms per step over {n_steps} steps, + {setup:.2g} s set-up: "
+                       f"{phases.text()}; "
                        "outputs not included)"),
         ("outputs", ", ".join(filter(None, [
             "VTK" if case.output.vtk else "", "plots" if case.output.plots else "",
@@ -709,8 +726,10 @@ def cmd_check(args) -> int:
             f"probes {', '.join(case.probes)}" if case.probes else "",
             f"exact {case.exact.name}" if case.exact else ""])) or "summary only"),
     ]
-    growth = sim.growth_rate(case.end)
-    if growth is None:
+    growth = None if args.skip_mode_check else sim.growth_rate(case.end)
+    if args.skip_mode_check:
+        modes = f"not checked (--skip-mode-check): {SKIP_RISK}"
+    elif growth is None:
         modes = "not checked (nonlinear k(T) or a very large problem)"
     elif getattr(sim, "growth_method", "") == "M-matrix":
         modes = "none possible (positive stencils: an M-matrix, every eigenvalue in a Gershgorin disc left of 0)"
@@ -819,6 +838,7 @@ def _parser() -> _Parser:
     run.add_argument("--restart", metavar="DIR", help="continue the interrupted run in DIR")
     run.add_argument("--set", **overrides)
     run.add_argument("--unset", **unset)
+    run.add_argument("--skip-mode-check", action="store_true", help=f"skip the growing-mode check ({SKIP_RISK})")
     run.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     run.set_defaults(func=cmd_run)
 
@@ -826,6 +846,7 @@ def _parser() -> _Parser:
     check.add_argument("case", help="case file or example name")
     check.add_argument("--set", **overrides)
     check.add_argument("--unset", **unset)
+    check.add_argument("--skip-mode-check", action="store_true", help=f"skip the growing-mode check ({SKIP_RISK})")
     check.add_argument("--build", action="store_true",
                        help=f"assemble the model even above {CHECK_BUILD_LIMIT:.0e} particles (slow)")
     check.set_defaults(func=cmd_check)

@@ -316,7 +316,12 @@ class Simulation:
         self._growth = cache[detect]
         return self._growth
 
+    #: look for growing modes before a run (False skips the check: see ``fossph run --skip-mode-check``)
+    check_modes = True
+
     def _refuse_growing_modes(self, t_end: float) -> None:
+        if not self.check_modes:
+            return
         g = self.growth_rate(max(t_end - self.t, 0.0))
         if g is None or g <= 0:
             return
