@@ -159,8 +159,21 @@ def test_quadratic_basis_third_order_steady():
     assert fitted_order((11, 21), errs2) > 2.7, errs2
 
 
+def test_3d_box_dirichlet():
+    # T = x + exp(-3 pi^2 t) sin(pi x) sin(pi y) sin(pi z) on the unit cube, 4^3 and 5^3 nodes
+    # (measured L2 error 5.9e-3 and 1.2e-3)
+    f = (lambda x, t: x[:, 0] + np.exp(-3 * PI ** 2 * t) * np.prod(np.sin(PI * x), axis=1))
+    errs = []
+    for n in (4, 5):
+        p = geometry.box(n)
+        P = EFGProblem(p, Material(), {w: Dirichlet(lambda x, t: x[:, 0]) for w in p.walls})
+        res = P.run(lambda x: f(x, 0.0), [0.02], dt=0.001)
+        errs.append(l2_error(res, 0.02, f, 3, m=1000))
+    assert errs[1] < 2e-3 and errs[1] < 0.4 * errs[0], errs
+
+
 # -- patch test, quadrature, Nitsche -----------------------------------------------------------
-def patch_error(order, conditions_kind="dirichlet", n=7, jitter=0.3, cells=None):
+def patch_error(order, conditions_kind="dirichlet", n=5, jitter=0.3, cells=None):
     p = geometry.lattice([np.linspace(0, 1, n)] * 2, jitter=jitter, seed=4)
     lin = (lambda x, t=0.0: 1.0 + 2.0 * x[:, 0] - 3.0 * x[:, 1])
     if conditions_kind == "dirichlet":
@@ -176,15 +189,15 @@ def patch_error(order, conditions_kind="dirichlet", n=7, jitter=0.3, cells=None)
 
 def test_patch_test_linear_field_reproduced_with_enough_quadrature():
     # MLS functions are rational: Gauss quadrature is never exact, so the linear field is reproduced
-    # up to the integration error, which vanishes as the quadrature is refined (measured: 1.7e-3 with
-    # 3 points per axis on the 6 x 6 lattice cells, 2.1e-5 with 8, 5e-8 with 8 on 36 x 36 cells)
-    rules = [(2, None), (3, None), (8, None), (8, 36)]
+    # up to the integration error, which vanishes as the quadrature is refined (measured: 2.3e-3 with
+    # 2 points per axis on the 4 x 4 lattice cells, 6.8e-4 with 3, 1.1e-5 with 8, 5.5e-8 with 8 on 24 x 24 cells)
+    rules = [(2, None), (3, None), (8, None), (8, 24)]
     errs = [patch_error(q, cells=c) for q, c in rules]
     assert all(b < a for a, b in zip(errs, errs[1:])), errs
     assert errs[-1] < 1e-7, errs
     assert errs[0] > 1e3 * errs[-1]  # too few points: the integration error is visible
-    assert patch_error(8, jitter=0.0, cells=36) < 1e-7  # regular lattice
-    assert patch_error(8, "mixed", cells=36) < 1e-7  # flux walls as boundary integrals
+    assert patch_error(8, jitter=0.0, cells=24) < 1e-8  # regular lattice
+    assert patch_error(8, "mixed", cells=24) < 1e-7  # flux walls as boundary integrals
 
 
 def test_transient_patch_constant_field_stays_constant():

@@ -129,7 +129,8 @@ def shape_functions(nodes: np.ndarray, radius: np.ndarray, index: np.ndarray, ce
     R = radius[idx][:, None, :]
     w, dwdq = cubic_weight(r / R)
     w = w * valid[:, None, :]
-    A = np.einsum("gqn,gnm,gnk->gqmk", w, Pn, Pn)
+    PnT = np.swapaxes(Pn, 1, 2)[:, None]  # (G, 1, m, nb)
+    A = PnT @ (w[..., None] * Pn[:, None])  # (G, q, m, m)
     m = A.shape[-1]
     cond_ok = _check_moments(A)
     if not cond_ok.all():
@@ -139,18 +140,18 @@ def shape_functions(nodes: np.ndarray, radius: np.ndarray, index: np.ndarray, ce
             f"well-placed nodes in its supports); increase the support radius (support = R / d)")
     if not gradient:
         gam = np.linalg.solve(A, Px[..., None])[..., 0]  # (G, q, m)
-        return np.einsum("gqm,gnm,gqn->gqn", gam, Pn, w), None
+        return (gam @ np.swapaxes(Pn, 1, 2)) * w, None
     with np.errstate(invalid="ignore", divide="ignore"):
         dw = np.where(r[..., None] > 0, (dwdq / (R * np.where(r > 0, r, 1.0)))[..., None] * diff, 0.0)
     dw = dw * valid[:, None, :, None]  # (G, q, nb, dim)
-    dA = np.einsum("gqnd,gnm,gnk->gqdmk", dw, Pn, Pn)  # (G, q, dim, m, m)
+    dA = PnT[:, :, None] @ (np.moveaxis(dw, 3, 2)[..., None] * Pn[:, None, None])  # (G, q, dim, m, m)
     Ainv = np.linalg.inv(A)
     gam = np.einsum("gqmk,gqk->gqm", Ainv, Px)
     rhs = dPx - np.einsum("gqdmk,gqk->gqdm", dA, gam)
     dgam = np.einsum("gqmk,gqdk->gqdm", Ainv, rhs)
-    gP = np.einsum("gqm,gnm->gqn", gam, Pn)  # gamma^T p_I
+    gP = gam @ np.swapaxes(Pn, 1, 2)  # gamma^T p_I, (G, q, nb)
     phi = gP * w
-    dphi = np.einsum("gqdm,gnm->gqdn", dgam, Pn) * w[:, :, None, :] + gP[:, :, None, :] * np.moveaxis(dw, 3, 2)
+    dphi = (dgam @ PnT) * w[:, :, None, :] + gP[:, :, None, :] * np.moveaxis(dw, 3, 2)
     return phi, dphi
 
 

@@ -42,6 +42,29 @@ DEFAULT_ORDER = {"linear": {1: 6, 2: 3, 3: 3}, "quadratic": {1: 8, 2: 4, 3: 4}}
 DEFAULT_NITSCHE = 20.0
 
 
+def _one_blas_thread():
+    """Limit BLAS to one thread (threadpoolctl) while assembling: the blocks are many small matrix
+    products, for which BLAS threads only contend (measured 2-3x slower on this 2-core machine)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api="blas")
+
+
+def _single_threaded(method):
+    import functools
+
+    @functools.wraps(method)
+    def wrapper(*args, **kw):
+        with _one_blas_thread():
+            return method(*args, **kw)
+
+    return wrapper
+
+
 class _Field:
     """Shape functions of one set of point groups: ``index`` (G, nb), ``phi`` (G, q, nb), ``dphi`` (G, q, dim, nb)."""
 
@@ -89,6 +112,7 @@ class EFGProblem:
     nitsche : the stabilisation factor a_N of the Dirichlet walls.
     """
 
+    @_single_threaded
     def __init__(self, particles: Particles, material: Material, conditions: dict, source=None,
                  basis: str = "linear", support: float | None = None, order: int | None = None, cells=None,
                  nitsche: float = DEFAULT_NITSCHE):
@@ -131,8 +155,8 @@ class EFGProblem:
         self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
         beta_t = self.boundaries.time_dependent()[1]
         self.linear = self.k.is_constant and not beta_t and not self._source_T
-        self.M = self.domain.matrix(np.einsum("gq,gqn,gqk->gnk", self.domain.weights * self.capacity,
-                                              self.domain.phi, self.domain.phi, optimize=True), self.n)
+        self.M = self.domain.matrix(_gram(self.domain.weights * self.capacity, self.domain.phi, self.domain.phi),
+                                    self.n)
         self.K = self.stiffness(0.0) if self.linear else None
 
     # -- helpers ------------------------------------------------------------------------
@@ -190,7 +214,7 @@ class EFGProblem:
         """The stiffness K (constant k): domain, flux-wall beta terms and Nitsche terms."""
         D = self.domain
         k = np.broadcast_to(self.k.constant, (self.dim,))
-        K = D.matrix(np.einsum("gq,d,gqdn,gqdk->gnk", D.weights, k, D.dphi, D.dphi, optimize=True), self.n)
+        K = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi), self.n)
         return K + self._wall_matrix(t, np.broadcast_to(k, self.wall.weights.shape + (self.dim,)))
 
     def _wall_matrix(self, t, k_b):
@@ -202,9 +226,9 @@ class EFGProblem:
         dmask = self._dirichlet_b[:, None]
         Fn = self._normal_flux_operator(k_b) * dmask[..., None]
         pen = np.where(dmask, self.penalty[:, None], 0.0) + beta
-        blocks = (np.einsum("gq,gqn,gqk->gnk", W * pen, B.phi, B.phi, optimize=True)
-                  - np.einsum("gq,gqn,gqk->gnk", W, B.phi, Fn, optimize=True))
-        blocks -= np.swapaxes(np.einsum("gq,gqn,gqk->gnk", W, B.phi, Fn, optimize=True), 1, 2)
+        blocks = (_gram(W * pen, B.phi, B.phi)
+                  - _gram(W, B.phi, Fn))
+        blocks -= np.swapaxes(_gram(W, B.phi, Fn), 1, 2)
         return B.matrix(blocks, self.n)
 
     def load(self, t: float, a: np.ndarray | None = None) -> np.ndarray:
@@ -238,6 +262,7 @@ class EFGProblem:
         return f
 
     # -- nonlinear residual ------------------------------------------------------------
+    @_single_threaded
     def residual(self, t: float, a: np.ndarray, jacobian: bool = True):
         """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR)."""
         if self.linear:
@@ -250,8 +275,8 @@ class EFGProblem:
         J = None
         if jacobian:
             kp = self._dk_at(T)
-            blk = (np.einsum("gq,gqd,gqdn,gqdk->gnk", D.weights, k, D.dphi, D.dphi, optimize=True)
-                   + np.einsum("gq,gqdn,gqd,gqk->gnk", D.weights, D.dphi, kp * gT, D.phi, optimize=True))
+            blk = (_gram_grad(D.weights[..., None] * k, D.dphi)
+                   + _gram(D.weights, np.einsum("gqdn,gqd->gqn", D.dphi, kp * gT), D.phi))
             J = D.matrix(blk, n)
         if callable(self.source):
             pts = D.groups.points.reshape(-1, self.dim)
@@ -261,8 +286,7 @@ class EFGProblem:
                 d = 1e-6 * (1.0 + np.abs(T.ravel()))
                 dG = (np.asarray(self.source(pts, t, T.ravel() + d), dtype=float)
                       - np.asarray(self.source(pts, t, T.ravel() - d), dtype=float)) / (2 * d)
-                J = J - D.matrix(np.einsum("gq,gqn,gqk->gnk", D.weights * dG.reshape(T.shape), D.phi, D.phi,
-                                           optimize=True), n)
+                J = J - D.matrix(_gram(D.weights * dG.reshape(T.shape), D.phi, D.phi), n)
         elif self._source_g is not None:
             r -= D.vector(np.einsum("gq,gqn->gn", D.weights * self._source_g, D.phi), n)
         if B.weights.size:
@@ -294,13 +318,14 @@ class EFGProblem:
         dflux = Fv + np.einsum("gd,gqd->gq", nrm, kp * gT)[..., None] * B.phi  # d(n.K grad T)/da_k
         dFv = np.einsum("gd,gqd,gqdn->gqn", nrm, kp, B.dphi, optimize=True)  # d(n.K grad phi_n)/dT
         dmf = dm.astype(float)
-        blk = (np.einsum("gq,gqn,gqk->gnk", W * (pen + beta), B.phi, B.phi, optimize=True)
-               - np.einsum("gq,gqn,gqk->gnk", W * dmf, B.phi, dflux, optimize=True)
-               - np.einsum("gq,gqn,gqk->gnk", W * dmf, Fv, B.phi, optimize=True)
-               - np.einsum("gq,gqn,gqk->gnk", W * e, dFv, B.phi, optimize=True))
+        blk = (_gram(W * (pen + beta), B.phi, B.phi)
+               - _gram(W * dmf, B.phi, dflux)
+               - _gram(W * dmf, Fv, B.phi)
+               - _gram(W * e, dFv, B.phi))
         return r, B.matrix(blk, n)
 
     # -- fields ------------------------------------------------------------------------
+    @_single_threaded
     def shape_matrix(self, points) -> sp.csr_matrix:
         """(m, n) matrix of the shape functions at ``points`` (m, dim): ``T(points) = S @ a``."""
         pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
@@ -316,7 +341,7 @@ class EFGProblem:
             D = self.domain
             pts = D.groups.points.reshape(-1, self.dim)
             v = np.broadcast_to(np.asarray(value(pts), dtype=float), (pts.shape[0],)).reshape(D.weights.shape)
-            M1 = D.matrix(np.einsum("gq,gqn,gqk->gnk", D.weights, D.phi, D.phi, optimize=True), self.n)
+            M1 = D.matrix(_gram(D.weights, D.phi, D.phi), self.n)
             rhs = D.vector(np.einsum("gq,gqn->gn", D.weights * v, D.phi), self.n)
             return _solve(M1, rhs)
         arr = np.asarray(value, dtype=float)
@@ -329,6 +354,18 @@ class EFGProblem:
     @property
     def quadrature_points(self) -> int:
         return int(self.domain.weights.size)
+
+
+def _gram(w: np.ndarray, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``sum_q w[g, q] X[g, q, n] Y[g, q, k]`` -> (G, nb, nb), as one batched matrix product (BLAS)."""
+    return np.swapaxes(X * w[..., None], 1, 2) @ Y
+
+
+def _gram_grad(wk: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+    """``sum_{q, d} wk[g, q, d] dphi[g, q, d, n] dphi[g, q, d, k]`` (the stiffness blocks)."""
+    G, q, d, nb = dphi.shape
+    X = dphi.reshape(G, q * d, nb)
+    return _gram(np.broadcast_to(wk, (G, q, d)).reshape(G, q * d), X, X)
 
 
 def _solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:

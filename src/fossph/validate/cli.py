@@ -47,6 +47,12 @@ def main(argv: list[str] | None = None) -> int:
               f"report in {args.output / 'report.md'}")
         print(f"  Table 1 smallest fitted order {results['table1']['order']:.3f}; plate centre error at 0.1 s "
               f"{t2['error']['0.1']:+.4f} C")
+        if "efg" in t2:
+            t3 = results.get("table3", {})
+            ratio = t3.get("ratio_efg_fossph", {}).get("81")
+            print(f"  EFG plate centre error at 0.1 s {t2['efg_error']['0.1']:+.4f} C"
+                  + (f"; EFG / FO-SSPH cost per step at 81 x 81: {ratio:.3g} (paper "
+                     f"{t3['paper_ratio_efg_fossph']['81']:.3g})" if ratio is not None else ""))
         if not results["meta"]["fem"]:
             print("  scikit-fem is not installed: FEM references left out (pip install 'fossph[validate]')")
     return 0
