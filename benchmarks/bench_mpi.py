@@ -5,7 +5,8 @@
 For each size and repeat, one after the other in this invocation:
 
 * serial: ``NUMBA_NUM_THREADS=2 fossph run plate --set domain.n=N --set time.end=0.002
-  --set "time.output=[0.002]" --set time.dt=4e-6 -q`` (numba's threads = the machine's 2 cores,
+  --set "time.output=[0.002]" --set time.dt=4e-6 -q`` at N = 641 (at N = 1001: dt = 1.64e-6,
+  end = 8.2e-4: 4e-6 is above the stable limit there) (numba's threads = the machine's 2 cores,
   used by the compiled assembly; the explicit steps are single-threaded kernels);
 * parallel: ``NUMBA_NUM_THREADS=1 mpiexec -n P fossph run plate ...`` (the same case; each rank
   one thread; ``fossph.parallel`` would also pick cores / ranks-per-node threads by itself).
@@ -29,8 +30,17 @@ import tempfile
 import time
 from pathlib import Path
 
-CASE = ["plate", "--set", "time.end=0.002", "--set", "time.output=[0.002]", "--set", "time.dt=4e-6",
-        "--set", "output.vtk=false", "--set", "output.plots=false", "-q"]
+STEPS = 500
+
+
+def case_args(n: int) -> list[str]:
+    """The plate at n^2, 500 steps: dt = 4e-6 at 641^2 (the issue's command), scaled with d^2 above
+    (dt = 4e-6 exceeds the stable limit 1.9e-6 at 1001^2)."""
+    dt = 4e-6 * min(1.0, (640 / (n - 1)) ** 2)
+    dt = float(f"{dt:.3g}")
+    end = float(f"{STEPS * dt:.6g}")
+    return ["plate", "--set", f"domain.n={n}", "--set", f"time.end={end!r}", "--set", f"time.output=[{end!r}]",
+            "--set", f"time.dt={dt!r}", "--set", "output.vtk=false", "--set", "output.plots=false", "-q"]
 
 
 def _fossph() -> list[str]:
@@ -48,7 +58,7 @@ def _mpiexec() -> str:
 def run_one(n: int, ranks: int, out: Path) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "OMPI_"))}
     env["NUMBA_NUM_THREADS"] = "2" if ranks == 1 else "1"
-    cmd = [*_fossph(), "run", *CASE, "--set", f"domain.n={n}", "-o", str(out), "--force"]
+    cmd = [*_fossph(), "run", *case_args(n), "-o", str(out), "--force"]
     if ranks > 1:
         cmd = [_mpiexec(), "-n", str(ranks), *cmd]
     t0 = time.perf_counter()

@@ -29,6 +29,7 @@ i lies within about 2.2-3.5 local spacings d_i) returns its owned rows directly 
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -36,6 +37,9 @@ import numpy as np
 import scipy.sparse as sp
 
 TAG_WIDE = 23
+#: a halo wait polls this long, then sleeps SLEEP_SECONDS between polls
+SPIN_SECONDS = 2e-4
+SLEEP_SECONDS = 5e-5
 
 
 @dataclass
@@ -257,6 +261,7 @@ class LocalOperator:
         from .comm import mpi
 
         self._waitall = mpi().Request.Waitall
+        self._testall = mpi().Request.Testall
         self.exchanges = 0
         self.messages = 0
         self.bytes_sent = 0
@@ -297,7 +302,13 @@ class LocalOperator:
         return reqs
 
     def _finish(self, x, reqs):
-        self._waitall(reqs)
+        # poll, then sleep between polls: a rank spinning in Waitall holds a core that, on a node
+        # with more runnable processes than cores, the rank it waits for may need
+        if not self._testall(reqs):
+            t0 = time.perf_counter()
+            while not self._testall(reqs):
+                if time.perf_counter() - t0 > SPIN_SECONDS:
+                    time.sleep(SLEEP_SECONDS)
         for r, idx in self._recv.items():
             x[idx] = self._rbuf[r]
 
