@@ -383,3 +383,48 @@ def test_case_file_efg_errors_name_the_field(edit, field):
 
     with pytest.raises(InputError, match=f"^{field}"):
         CaseFile.from_text(EFG_CASE.replace(*edit))
+
+
+# -- more conditions: T-dependent source, time-dependent Robin, k(T) with a flux wall, from_model ----------
+def test_temperature_dependent_source_newton():
+    # T_t = T_xx - T: T = exp(-(pi^2 + 1) t) sin(pi x); G = -T goes through Newton (dG/dT = -1)
+    f = (lambda x, t: np.exp(-(PI ** 2 + 1) * t) * np.sin(PI * x[:, 0]))
+    p = geometry.interval(21)
+    P = EFGProblem(p, Material(), {"xmin": Dirichlet(0.0), "xmax": Dirichlet(0.0)}, source=lambda x, t, T: -T)
+    assert not P.linear
+    res = P.run(lambda x: f(x, 0.0), [0.2], dt=1e-3)
+    assert l2_error(res, 0.2, f, 1) < 5e-6  # measured 1.8e-6
+    assert res.info["newton_iterations"] >= 200
+
+
+def test_time_dependent_robin_and_particle_capacity_match_the_linear_run():
+    a, c = 1.0, 0.3
+    f = (lambda x, t: np.exp(-a * a * t) * np.cos(a * x[:, 0] + c))
+    flux = Flux(lambda x, t: a * np.sin(c) * np.exp(-a * a * t))
+    p = geometry.interval(15)
+    lin = EFGProblem(p, Material(), {"xmin": flux, "xmax": Robin(a * np.tan(a + c))})
+    var = EFGProblem(p, Material(rho=np.full(15, 2.0), cp=0.5),
+                     {"xmin": flux, "xmax": Robin(lambda t: a * np.tan(a + c))})
+    assert lin.linear and not var.linear
+    r1 = lin.run(lambda x: f(x, 0.0), [0.3], dt=2e-3)
+    r2 = var.run(lambda x: f(x, 0.0), [0.3], dt=2e-3)
+    assert np.max(np.abs(r1.temperatures - r2.temperatures)) < 1e-9
+
+
+def test_nonlinear_conductivity_with_flux_wall_steady():
+    # k = 1 + b T, T(0) = 0, k dT/dx = q at x = 1: Kirchhoff u = T + b T^2 / 2 = q x
+    b, q = 0.5, 2.0
+    p = geometry.interval(41)
+    P = EFGProblem(p, Material(k=Conductivity.polynomial(1.0, b)), {"xmin": Dirichlet(0.0), "xmax": Flux(q)})
+    x = p.x[:, 0]
+    assert np.max(np.abs(P.steady_state() - (np.sqrt(1 + 2 * b * q * x) - 1) / b)) < 2e-5  # measured 6.5e-6
+
+
+def test_from_model_solves_the_particle_case():
+    from fossph import cases
+
+    case = cases.linear_1d(21)
+    P = EFGProblem.from_model(case.model)
+    res = P.run(case.initial, [0.1], dt=1e-3)
+    x = case.model.particles.x[:, 0]
+    assert np.max(np.abs(res.at(0.1)[1:-1] - exact.linear_1d(x[1:-1], 0.1))) < 1e-4  # measured 1.7e-5

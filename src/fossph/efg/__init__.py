@@ -58,6 +58,8 @@ Example::
                       "ymin": Dirichlet(100.0), "ymax": Dirichlet(500.0)})
     res = efg.run(0.0, [0.05, 0.1], dt=1e-3, dt_min=1e-6)
     res.probe([[0.5, 0.5]], 0.1)
+
+or, for any particle-scheme model or case: ``EFGProblem.from_model(fossph.cases.plate(41).model)``.
 """
 
 from __future__ import annotations
@@ -77,6 +79,12 @@ def _steady(self, t=0.0, guess=None):
     return self.shape_matrix(self.nodes) @ steady_state(self, t, guess)
 
 
+def _from_model(cls, model, **kw):
+    """The EFG problem of a :class:`fossph.model.HeatModel`: its particles, material, walls and source."""
+    return cls(model.particles, model.material, model.boundaries.conditions, source=model.source, **kw)
+
+
+EFGProblem.from_model = classmethod(_from_model)
 EFGProblem.run = _run
 EFGProblem.steady_state = _steady
 EFGProblem.steady_coefficients = steady_state
