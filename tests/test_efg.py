@@ -246,10 +246,10 @@ def test_nonlinear_conductivity_reaches_kirchhoff_steady_state(beta, gamma):
                    {"xmin": Dirichlet(0.0), "xmax": Dirichlet(1.0)})
     x = p.x[:, 0]
     steady = exact.kirchhoff_steady_1d(x, 1.0, beta, gamma)
-    assert np.max(np.abs(P.steady_state() - steady)) < 2e-4
+    assert np.max(np.abs(P.steady_state() - steady)) < 5e-5  # measured 2.2e-5 and 1.3e-5
     res = P.run(0.0, [0.05, 2.0], dt=[1e-3, 2e-2])
     assert res.info["newton_iterations"] > 0
-    assert np.max(np.abs(res.at(2.0) - steady)) < 2e-4
+    assert np.max(np.abs(res.at(2.0) - steady)) < 5e-5
 
 
 def test_nonlinear_transient_matches_fem_reference():
@@ -265,7 +265,7 @@ def test_nonlinear_transient_matches_fem_reference():
                   dk=lambda T: beta + 2 * gamma * T, order=2).run(0.0, [0.05, 0.1], dt_max=1e-3, dt_min=1e-7)
     xs = np.linspace(0.05, 0.95, 19)[:, None]
     for t in (0.05, 0.1):
-        assert np.max(np.abs(res.evaluate(xs, t) - fem.evaluate(xs, t))) < 2e-3
+        assert np.max(np.abs(res.evaluate(xs, t) - fem.evaluate(xs, t))) < 5e-4  # measured 1.1e-4, 5.3e-5
 
 
 # -- the paper's plate (Table 2) ----------------------------------------------------------------

@@ -9,12 +9,13 @@ its segments are the faces of the cells on it, each with ``order^(dim-1)`` Gauss
 point with weight 1 in 1D).
 
 **Too few points.** MLS shape functions are rational, not polynomial, and their supports do
-not align with the cells, so no Gauss rule integrates the weak form exactly; the integration
-error is a consistency error that does not vanish as the particles are refined at a fixed
-number of points per support. With 1 or 2 points per axis per lattice cell, fewer points than
-unknowns in a support make the discrete stiffness rank-deficient or inaccurate (spurious
-zero-energy modes, order loss); ``order >= 3`` on lattice cells is the default, and the patch
-test (``tests/test_efg.py``) shows the linear-field error falling with the order.
+not align with the cells, so no Gauss rule integrates the weak form exactly: the linear patch
+test is passed only up to an integration error, which vanishes as the rule is refined (more
+points per axis, or more cells). Measured (``benchmarks/bench_efg.py``, jittered 7 x 7 nodes,
+linear field): max error 0.86 / 2.5e-3 / 8.5e-4 / 4.5e-5 with 1 / 2 / 3 / 6 points per axis per
+lattice cell, 5e-8 with 8 points on 36 x 36 cells. One point per axis leaves spurious zero-energy
+modes (the 41 x 41 plate diverges); in 1D three points lower the L2 order to ~1.8 at 81 nodes.
+Defaults: 3 points per axis in 2D/3D, 6 in 1D (4 and 8 for the quadratic basis).
 """
 
 from __future__ import annotations
