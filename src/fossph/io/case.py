@@ -66,7 +66,9 @@ BOUNDARY_KEYS = {
     "convection": ("type", "h", "t_inf"),
 }
 SECTIONS = ("name", "description", "exact", "domain", "particles", "scheme", "efg", "material", "source",
-            "initial", "boundary", "time", "probes", "reference", "output")
+            "initial", "boundary", "time", "probes", "reference", "output", "units")
+#: keys of the optional ``[units]`` table (plain text for axis labels, e.g. length = "m")
+UNIT_KEYS = ("length", "time", "temperature")
 GRADINGS = ("uniform", "sine")
 VOLUMES = ("spacing", "number_density")
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]*")
@@ -660,6 +662,10 @@ class CaseFile:
         self._probes(_table(data.get("probes", {}), "probes"))
         self._references(_table(data.get("reference", {}), "reference"))
         self._output(_table(data.get("output", {}), "output"))
+        units = _table(data.get("units", {}), "units")
+        _check_keys(units, "units", UNIT_KEYS)
+        #: unit names for labels (``[units]``): length, time, temperature; absent keys are not shown
+        self.units = {k: _plain_text(v, f"units.{k}") for k, v in units.items()}
         self._exact(data.get("exact"))
         self._check_size()
 

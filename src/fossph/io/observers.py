@@ -28,11 +28,12 @@ import scipy.sparse as sp
 from ..model import HeatModel
 from ..runner import Observer, Simulation
 from .checkpoint import save_checkpoint
-from .tables import ProbeTable
+from .atomic import atomic_write
+from .tables import ProbeTable, same_time
 from .vtk import VTKSeries
 
 __all__ = ["ProbeInterpolator", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
-           "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases"]
+           "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter"]
 
 
 class ProbeInterpolator:
@@ -127,6 +128,35 @@ class ProbeRecorder(Observer):
 
     def on_finish(self, sim: Simulation, completed: bool) -> None:
         self.table.close()
+
+
+class ProfileWriter(Observer):
+    """``profiles.csv`` for a 1D run without VTK output: ``x`` and the temperature at each output time
+    (columns ``x,t=0,t=0.05,...``), rewritten atomically at every output (a 1D field is small)."""
+
+    def __init__(self, path: str | Path, model: HeatModel, resume_time: float | None = None):
+        self.path = Path(path)
+        self.x = model.particles.x[:, 0]
+        self.columns: list[tuple[float, np.ndarray]] = []
+        if resume_time is not None and self.path.is_file():
+            try:
+                lines = self.path.read_text(encoding="utf-8").splitlines()
+                times = [float(c.split("=", 1)[1]) for c in lines[0].split(",")[1:]]
+                data = np.array([[float(v) for v in line.split(",")] for line in lines[1:] if line.strip()])
+                self.columns = [(t, data[:, j + 1]) for j, t in enumerate(times)
+                                if t < resume_time and not same_time(t, resume_time)]
+            except (OSError, ValueError, IndexError):
+                self.columns = []
+
+    def on_output(self, sim: Simulation) -> None:
+        if self.columns and same_time(self.columns[-1][0], sim.t):
+            self.columns.pop()
+        self.columns.append((sim.t, np.array(sim.T, dtype=float)))
+        with atomic_write(self.path) as fh:
+            fh.write(",".join(["x", *(f"t={t!r}" for t, _ in self.columns)]) + "\n")
+            data = np.column_stack([self.x, *(T for _, T in self.columns)])
+            for row in data:
+                fh.write(",".join(repr(float(v)) for v in row) + "\n")
 
 
 class RunLog:

@@ -157,13 +157,15 @@ def plot_profiles_1d(
     title: str | None = "Temperature profiles",
     xlabel: str = "x",
     ylabel: str = "temperature T",
+    steady: Callable[[np.ndarray], Any] | None = None,
 ) -> Path:
     """Temperature against ``x`` at several times, one coloured line per time.
 
     ``x`` is ``(n,)`` (or ``(n, 1)``), in any order (it is sorted for
     drawing); ``temperatures`` is a list of ``(n,)`` arrays (or a ``(k, n)``
     array) matching ``times``.  ``exact(x, t)`` -- vectorised over ``x`` --
-    is drawn dashed in the same colour on a fine grid.  Returns the path.
+    is drawn dashed in the same colour on a fine grid; ``steady(x)`` (an exact
+    steady profile) black and dotted.  Returns the path.
     """
     xv = _vector(x, "x")
     fields = _fields(temperatures, xv.size)
@@ -174,12 +176,17 @@ def plot_profiles_1d(
     ax = fig.add_subplot()
     colors = _colors(len(fields))
     marker = "o" if xv.size <= 60 else None
-    xfine = np.linspace(xs[0], xs[-1], max(400, 4 * xv.size)) if exact is not None else None
+    xfine = np.linspace(xs[0], xs[-1], max(400, 4 * xv.size))
     for i, (t, T) in enumerate(zip(tv, fields)):
         ax.plot(xs, T[order], color=colors[i], marker=marker, markersize=3, lw=1.6, label=_time_label(t))
         if exact is not None:
             ye = np.broadcast_to(np.asarray(exact(xfine, float(t)), dtype=np.float64), xfine.shape)
-            ax.plot(xfine, ye, color=colors[i], ls="--", lw=1.0, label="exact" if i == 0 else None)
+            ax.plot(xfine, ye, color=colors[i], ls="--", lw=1.0)
+    if exact is not None:  # one legend entry for the line style, not one per time
+        ax.plot([], [], color="0.3", ls="--", lw=1.0, label="exact")
+    if steady is not None:
+        ys = np.broadcast_to(np.asarray(steady(xfine), dtype=np.float64), xfine.shape)
+        ax.plot(xfine, ys, color="black", ls=":", lw=1.4, label="steady state (exact)")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
@@ -346,19 +353,44 @@ def plot_probes(
     title: str | None = "Probe temperatures",
     xlabel: str = "time t",
     ylabel: str = "temperature T",
+    exact: Mapping[str, tuple[Any, Any]] | None = None,
+    references: Mapping[str, tuple[str, Any, Any]] | None = None,
+    output_times: Sequence[float] | None = None,
 ) -> Path:
-    """Time histories: one line per probe (``probes`` maps name -> values at ``times``)."""
+    """Time histories: one line per probe (``probes`` maps name -> values at ``times``).
+
+    ``exact`` maps a probe to ``(times, values)`` of the exact solution (drawn dashed in the
+    probe's colour), ``references`` to ``(label, times, values)`` (published values, drawn as
+    crosses); ``output_times`` get a marker on each line.  The legend has one entry per probe
+    (its colour) and one per line style.
+    """
     tv = _vector(times, "times")
     if not probes:
         raise InputError("no probes to plot")
     fig = _figure(6.4, 4.4)
     ax = fig.add_subplot()
     colors = _colors(len(probes), "tab10" if len(probes) <= 10 else "viridis")
+    styles: dict[str, dict] = {}
     for i, (name, vals) in enumerate(probes.items()):
         v = _vector(vals, f"probe {name!r}")
         if v.size != tv.size:
             raise InputError(f"probe {name!r} has {v.size} values for {tv.size} times")
         ax.plot(tv, v, color=colors[i], lw=1.5, label=str(name))
+        if output_times is not None and len(output_times) and tv.size:
+            idx = np.unique(np.clip(np.searchsorted(tv, np.asarray(output_times, dtype=float)), 0, tv.size - 1))
+            ax.plot(tv[idx], v[idx], ls="none", marker="o", markersize=4, color=colors[i])
+            styles["fossph at output times"] = dict(ls="none", marker="o", markersize=4)
+        if exact and name in exact:
+            te, ve = exact[name]
+            ax.plot(_vector(te, "exact times"), _vector(ve, "exact values"), color=colors[i], ls="--", lw=1.0)
+            styles["exact"] = dict(ls="--", lw=1.0)
+        if references and name in references:
+            label, tr, vr = references[name]
+            ax.plot(_vector(tr, "reference times"), _vector(vr, "reference values"), ls="none", marker="x",
+                    markersize=7, mew=1.5, color=colors[i])
+            styles[str(label)] = dict(ls="none", marker="x", markersize=7, mew=1.5)
+    for label, style in styles.items():  # style entries drawn in grey: the colour is the probe's
+        ax.plot([], [], color="0.3", label=label, **style)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
