@@ -68,26 +68,5 @@ from .mls import BASES, cubic_weight, shape_functions
 from .problem import DEFAULT_NITSCHE, DEFAULT_ORDER, DEFAULT_SUPPORT, EFGProblem
 from .stepping import METHODS, EFGResult, integrate, steady_state
 
-
-def _run(self, initial, times, dt, method="bdf2", dt_min=None, growth=1.15, newton_tol=1e-10):
-    """Integrate from ``initial`` through ``times`` (see :func:`fossph.efg.stepping.integrate`)."""
-    return integrate(self, initial, times, dt, method, dt_min, growth, newton_tol)
-
-
-def _steady(self, t=0.0, guess=None):
-    """The steady field at the particles (see :func:`fossph.efg.stepping.steady_state`)."""
-    return self.shape_matrix(self.nodes) @ steady_state(self, t, guess)
-
-
-def _from_model(cls, model, **kw):
-    """The EFG problem of a :class:`fossph.model.HeatModel`: its particles, material, walls and source."""
-    return cls(model.particles, model.material, model.boundaries.conditions, source=model.source, **kw)
-
-
-EFGProblem.from_model = classmethod(_from_model)
-EFGProblem.run = _run
-EFGProblem.steady_state = _steady
-EFGProblem.steady_coefficients = steady_state
-
 __all__ = ["EFGProblem", "EFGResult", "integrate", "steady_state", "shape_functions", "cubic_weight",
            "BASES", "METHODS", "DEFAULT_SUPPORT", "DEFAULT_ORDER", "DEFAULT_NITSCHE"]

@@ -355,6 +355,29 @@ class EFGProblem:
     def quadrature_points(self) -> int:
         return int(self.domain.weights.size)
 
+    # -- running -------------------------------------------------------------------------
+    @classmethod
+    def from_model(cls, model, **kw) -> "EFGProblem":
+        """The EFG problem of a :class:`fossph.model.HeatModel`: its particles, material, walls and source."""
+        return cls(model.particles, model.material, model.boundaries.conditions, source=model.source, **kw)
+
+    def run(self, initial, times, dt, method: str = "bdf2", dt_min: float | None = None, growth: float = 1.15,
+            newton_tol: float = 1e-10):
+        """Integrate from ``initial`` through ``times`` (:func:`fossph.efg.stepping.integrate`)."""
+        from .stepping import integrate
+
+        return integrate(self, initial, times, dt, method, dt_min, growth, newton_tol)
+
+    def steady_coefficients(self, t: float = 0.0, guess=None) -> np.ndarray:
+        """Nodal parameters of the steady field (:func:`fossph.efg.stepping.steady_state`)."""
+        from .stepping import steady_state
+
+        return steady_state(self, t, guess)
+
+    def steady_state(self, t: float = 0.0, guess=None) -> np.ndarray:
+        """The steady temperature at the particles."""
+        return self.shape_matrix(self.nodes) @ self.steady_coefficients(t, guess)
+
 
 def _gram(w: np.ndarray, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """``sum_q w[g, q] X[g, q, n] Y[g, q, k]`` -> (G, nb, nb), as one batched matrix product (BLAS)."""
