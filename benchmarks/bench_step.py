@@ -2,6 +2,7 @@
 
     python benchmarks/bench_step.py                      # 2D 81^2 ... 1001^2, 3D 21^3 ... 101^3
     python benchmarks/bench_step.py --sizes2d 81 321 --sizes3d 21 --steps 200 --backend sparse
+    python benchmarks/bench_step.py --schemes fo-ssph positive --sizes2d 1001 --sizes3d 101   # side by side
 
 Each size runs in a fresh subprocess so that its peak memory (ru_maxrss) is its own. Columns:
 setup = neighbours + operators + pre-composed rate (``HeatModel``); stab = the stability
@@ -24,7 +25,7 @@ import sys
 import time
 
 
-def one(dim: int, n: int, steps: int, repeat: int, backend: str) -> dict:
+def one(dim: int, n: int, steps: int, repeat: int, backend: str, scheme: str = "fo-ssph") -> dict:
     import numpy as np
 
     import fossph as fs
@@ -34,7 +35,7 @@ def one(dim: int, n: int, steps: int, repeat: int, backend: str) -> dict:
     p = fs.block(n, dim=dim, smoothing=1.1)
     walls = {w: fs.Dirichlet(100.0) for w in p.walls}
     walls["ymax" if dim == 2 else "zmax"] = fs.Dirichlet(500.0)
-    model = fs.HeatModel(p, fs.Material(k=10.0, rho=1.0, cp=10.0), walls)
+    model = fs.HeatModel(p, fs.Material(k=10.0, rho=1.0, cp=10.0), walls, scheme=scheme)
     t1 = time.perf_counter()
     sim = fs.Simulation(model, 0.0, backend=backend)
     sim.run([sim.dt * 3])  # warm-up (compiles on first use; cached on disk afterwards)
@@ -47,7 +48,7 @@ def one(dim: int, n: int, steps: int, repeat: int, backend: str) -> dict:
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     assert np.all(np.isfinite(sim.T))
     st = sim._stepper
-    return {"dim": dim, "n": n, "particles": model.n, "setup_s": t1 - t0, "sim_s": t2 - t1,
+    return {"scheme": scheme, "dim": dim, "n": n, "particles": model.n, "setup_s": t1 - t0, "sim_s": t2 - t1,
             "ms_step": per * 1e3, "mps": model.n / per / 1e6, "bytes_per_particle": peak * 1024 / model.n,
             "base_mib": base / 1024, "backend": st.backend if st else "reference",
             "stencil_rows": (st.split.stencil_rows / st.rows.size) if st is not None and st.split else 0.0,
@@ -72,27 +73,28 @@ def main():
     ap.add_argument("--steps", type=int, default=0, help="steps per timing run (default: about 2e7 / particles)")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--backend", default="auto")
+    ap.add_argument("--schemes", nargs="*", default=["fo-ssph"], help="schemes run side by side at each size")
     ap.add_argument("--one", nargs=2, type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
         dim, n = args.one
         steps = args.steps or max(10, int(2e7 / n ** dim))
-        print(json.dumps(one(dim, n, steps, args.repeat, args.backend)))
+        print(json.dumps(one(dim, n, steps, args.repeat, args.backend, args.schemes[0])))
         return
-    print(f"{'lattice':>12} {'particles':>10} {'setup s':>8} {'stab s':>7} {'ms/step':>9} {'Mps/s':>7} "
+    print(f"{'scheme':>9} {'lattice':>12} {'particles':>10} {'setup s':>8} {'stab s':>7} {'ms/step':>9} {'Mps/s':>7} "
           f"{'B/part':>7} {'marginal':>8} {'nnz/row':>7} {'stencil':>7} backend")
     for dim, sizes in ((2, args.sizes2d), (3, args.sizes3d)):
         base = baseline(dim) if sizes else 0.0
-        for n in sizes:
+        for n, scheme in ((n, s) for n in sizes for s in args.schemes):
             cmd = [sys.executable, __file__, "--one", str(dim), str(n), "--repeat", str(args.repeat),
-                   "--backend", args.backend, "--steps", str(args.steps)]
+                   "--backend", args.backend, "--steps", str(args.steps), "--schemes", scheme]
             out = subprocess.run(cmd, capture_output=True, text=True, env=os.environ)
             if out.returncode != 0:
                 print(f"{n}^{dim}: failed: {out.stderr.strip().splitlines()[-1:]}")
                 continue
             r = json.loads(out.stdout.strip().splitlines()[-1])
             lat = " x ".join([str(n)] * dim)
-            print(f"{lat:>12} {r['particles']:>10} {r['setup_s']:8.2f} {r['sim_s']:7.2f} {r['ms_step']:9.4f} "
+            print(f"{scheme:>9} {lat:>12} {r['particles']:>10} {r['setup_s']:8.2f} {r['sim_s']:7.2f} {r['ms_step']:9.4f} "
                   f"{r['mps']:7.1f} {r['bytes_per_particle']:7.0f} "
                   f"{(r['bytes_per_particle'] * r['particles'] - base) / r['particles']:8.0f} {r['nnz_row']:7.1f} "
                   f"{r['stencil_rows']:7.0%} {r['backend']}", flush=True)

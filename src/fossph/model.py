@@ -138,7 +138,8 @@ class HeatModel:
         kaxis = np.broadcast_to(np.asarray(self.k.constant, dtype=float), (self.dim,))
         cfree = np.where(self.free, self.inv_capacity, 0.0)
         if self.conduction is not None:
-            L = sp.diags(cfree) @ self.conduction.matrix(self.k.constant)
+            L = self.conduction.matrix(self.k.constant)  # rows scaled in place by C^-1 (0 on Dirichlet rows)
+            L.data *= np.repeat(cfree, np.diff(L.indptr))
         else:
             # the flux operator B (q = -B T + inhomogeneous parts), so that L = C D B
             if self.boundaries.has_flux:
@@ -149,7 +150,7 @@ class HeatModel:
                 B, bscale = self._G, kaxis
             L = self._divergence_product(B, bscale, cfree)
         L = sp.csr_matrix(L)
-        if not (self.gradient.compiled and self.conduction is None):  # the compiled product is canonical
+        if not (self.conduction is None and self.gradient.compiled):  # the compiled product is canonical
             L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
             L.eliminate_zeros()
         if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE and self._gradient is not None:

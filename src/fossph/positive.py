@@ -205,20 +205,23 @@ class PositiveConduction:
         counts = np.diff(indptr)
         rowp = np.repeat(np.arange(self.n, dtype=np.int64), counts)
         mask = keep_row[rowp] & (data > 0.0)
-        r_all = [rowp[mask]]
-        c_all = [indices[mask]]
-        v_all = [data[mask]]
-        for i, (cand, w) in extra.items():
-            nz = w != 0.0
-            r_all.append(np.full(np.count_nonzero(nz), i, dtype=np.int64))
-            c_all.append(cand[nz])
-            v_all.append(w[nz])
-        r = np.concatenate(r_all)
-        c = np.concatenate(c_all)
-        v = np.concatenate(v_all) / s[r] ** 2
-        W = sp.csr_matrix((v, (r, c)), shape=(self.n, self.n))
-        W.sum_duplicates()
+        if not extra:  # the candidates' CSR pattern, zeros dropped (already sorted by column)
+            kept = np.zeros(self.n + 1, dtype=np.int64)
+            np.cumsum(np.bincount(rowp[mask], minlength=self.n), out=kept[1:])
+            W = sp.csr_matrix((data[mask] / s[rowp[mask]] ** 2, indices[mask], kept), shape=(self.n, self.n))
+        else:
+            r_all, c_all, v_all = [rowp[mask]], [indices[mask]], [data[mask]]
+            for i, (cand, w) in extra.items():
+                nz = w != 0.0
+                r_all.append(np.full(np.count_nonzero(nz), i, dtype=np.int64))
+                c_all.append(cand[nz])
+                v_all.append(w[nz])
+            r = np.concatenate(r_all)
+            v = np.concatenate(v_all) / s[r] ** 2
+            W = sp.csr_matrix((v, (r, np.concatenate(c_all))), shape=(self.n, self.n))
+            W.sum_duplicates()
         W.sort_indices()
+        del rowp, mask, data
         self.W = W
         self._rowp = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(W.indptr))
         self._rowsum = np.asarray(W.sum(axis=1)).ravel()

@@ -36,7 +36,7 @@ class Config:
     table3_sizes: tuple[int, ...] = paper.TABLE3_SIZES
     table3_end: float = 0.1
     #: scheme table: schemes, sizes, and how many steps the cost per step is timed over
-    schemes: tuple[str, ...] = ("sph", "fo-ssph", "cspm", "fpm", "msph", "brookshaw")
+    schemes: tuple[str, ...] = ("sph", "fo-ssph", "cspm", "fpm", "msph", "brookshaw", "positive")
     scheme_time: float = 0.1
     timing_steps: int = 200
     timing_repeats: int = 3

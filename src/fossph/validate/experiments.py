@@ -228,6 +228,12 @@ def run_plate(cfg: Config):
         "l2": {key(t): plate_l2(model, res.at(t), t) for t in tk if t > 0.001},
         "n": cfg.plate_n, "dt": sim.dt, "dt_kind": dt_kind, "steps": res.steps, "seconds": wall,
     }
+    # the positive stencils beside FO-SSPH, at their own explicit bound (below the paper's dt)
+    psim, _ = simulation(plate_model(cfg.plate_n, "positive"), 0.0, None)
+    pc = psim.run(tk).probe([[0.5, 0.5]])[:, 0]
+    out["positive"] = {key(t): float(pc[i]) for i, t in enumerate(tk)}
+    out["positive_error"] = {key(t): out["positive"][key(t)] - out["exact"][key(t)] for t in tk}
+    out["positive_dt"] = psim.dt
     efg, efg_setup = efg_plate(cfg.plate_n, tk)
     ec = efg.probe([[0.5, 0.5]])[:, 0]
     out["efg"] = {key(t): float(ec[i]) for i, t in enumerate(tk)}
@@ -249,9 +255,10 @@ def run_plate(cfg: Config):
 
 
 # -- case 4 ------------------------------------------------------------------------------------
-def nonlinear_model(beta: float, gamma: float, n: int = paper.CASE4["n"]) -> HeatModel:
+def nonlinear_model(beta: float, gamma: float, n: int = paper.CASE4["n"], scheme: str = "fo-ssph") -> HeatModel:
     p = geometry.interval(n, smoothing=paper.CASE4["smoothing"])
-    return HeatModel(p, Material(k=Conductivity.polynomial(1.0, beta, gamma)), _dirichlet({"xmin": 0.0, "xmax": 1.0}))
+    return HeatModel(p, Material(k=Conductivity.polynomial(1.0, beta, gamma)), _dirichlet({"xmin": 0.0, "xmax": 1.0}),
+                     scheme=scheme)
 
 
 def run_nonlinear(cfg: Config):
@@ -288,6 +295,14 @@ def run_nonlinear(cfg: Config):
             # odd-even (checkerboard) part of the difference: |e_{i-1} - 2 e_i + e_{i+1}| / 4 is a for (+a, -a, ...)
             diff0 = res.at(cfg.nonlinear_times[0]) - fem.evaluate(x[:, None], cfg.nonlinear_times[0])
             run["odd_even_vs_fem_first_time"] = float(np.max(np.abs(diff0[:-2] - 2 * diff0[1:-1] + diff0[2:])) / 4)
+            psim, _ = simulation(nonlinear_model(beta, gamma, scheme="positive"), 0.0, paper.CASE4["dt"])
+            pres = psim.run(times)
+            run["positive_dt"] = psim.dt
+            run["positive_max_vs_fem_by_time"] = {
+                key(t): float(np.max(np.abs(pres.at(t) - fem.evaluate(x[:, None], t)))) for t in cfg.nonlinear_times}
+            pdiff = pres.at(cfg.nonlinear_times[0]) - fem.evaluate(x[:, None], cfg.nonlinear_times[0])
+            run["positive_odd_even_vs_fem_first_time"] = float(
+                np.max(np.abs(pdiff[:-2] - 2 * pdiff[1:-1] + pdiff[2:])) / 4)
             run["fem"] = fem.info
             run["fem_seconds"] = fem.seconds
             run["fem_late_vs_steady"] = float(np.max(np.abs(fem.evaluate(x[:, None], cfg.nonlinear_late) - steady)))

@@ -6,13 +6,14 @@ columns labelled "paper"; everything else is formatted from the results of the r
 
 from __future__ import annotations
 
+from .. import positive as positive_module
 from .. import schemes as scheme_module
 from ..operators import CONDUCTION_SCHEMES
 from . import paper
 from .experiments import key
 
 SCHEME_NAMES = {"sph": "SPH (eq. 10)", "fo-ssph": "FO-SSPH (eqs. 16-17)", "cspm": "CSPM", "fpm": "FPM",
-                "msph": "MSPH", "brookshaw": "Brookshaw / Cleary-Monaghan"}
+                "msph": "MSPH", "brookshaw": "Brookshaw / Cleary-Monaghan", "positive": "positive stencils (M-matrix)"}
 SCHEME_SOURCES = {
     "sph": "the seed's eqs. (10)-(12), conventional SPH gradient applied twice",
     "fo-ssph": "the seed's eqs. (16)-(19), symmetric corrected gradient applied twice",
@@ -20,6 +21,7 @@ SCHEME_SOURCES = {
     "fpm": scheme_module.fpm_pair_vectors.__doc__.strip().splitlines()[0],
     "msph": scheme_module.MSPHConduction.__doc__.strip().splitlines()[0],
     "brookshaw": scheme_module.BrookshawConduction.__doc__.strip().splitlines()[0],
+    "positive": positive_module.__doc__.strip().splitlines()[0],
 }
 
 
@@ -157,6 +159,9 @@ def _plate(L, r):
     header = ["method"] + [f"{t} s" for t in times]
     rows = [[f"paper: {name}"] + [str(row[t]) for t in times] for name, row in r["paper"].items()]
     rows.append(["fossph FO-SSPH"] + [_g(r["fossph"][t], 6) for t in times])
+    if "positive" in r:
+        rows.append([f"fossph positive stencils (dt = {r['positive_dt']:.3g} s, its own bound)"]
+                    + [_g(r["positive"][t], 6) for t in times])
     if "efg" in r:
         rows.append([f"fossph EFG ({r['efg_info']['basis']} MLS, {r['n']}^2 nodes, BDF2)"]
                     + [_g(r["efg"][t], 6) for t in times])
@@ -166,6 +171,8 @@ def _plate(L, r):
                     + [_g(r["fem"][t], 6) for t in times])
     rows.append(["exact"] + [_g(r["exact"][t], 6) for t in times])
     rows.append(["fossph - exact"] + [f"{r['error'][t]:+.4f}" for t in times])
+    if "positive" in r:
+        rows.append(["fossph positive - exact"] + [f"{r['positive_error'][t]:+.4f}" for t in times])
     if "efg" in r:
         rows.append(["fossph EFG - exact"] + [f"{r['efg_error'][t]:+.4f}" for t in times])
     if "fem" in r:
@@ -207,6 +214,12 @@ def _nonlinear(L, r):
                     + [_e(d.get("odd_even_vs_fem_first_time")),
                        _e(r["late_vs_steady"][name]), _e(d.get("fem_late_vs_steady")),
                        f"{d['mid_late']:.5f} / {d['mid_steady']:.5f}", d["sag"]])
+    for name in names:
+        d = r["runs"][name]
+        if "positive_max_vs_fem_by_time" in d:
+            rows.append([f"({name}) positive stencils", f"{d['positive_dt']:.3g}"]
+                        + [_e(d["positive_max_vs_fem_by_time"][t]) for t in times]
+                        + [_e(d.get("positive_odd_even_vs_fem_first_time")), "", "", "", ""])
     L += _table(header, rows)
     if "fem" in first:
         fi = first["fem"]
