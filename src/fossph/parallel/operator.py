@@ -266,6 +266,7 @@ class LocalOperator:
         self.messages = 0
         self.bytes_sent = 0
         self._buffers: list[np.ndarray] = []
+        self._last_out, self._last_t, self._last_method = None, None, None
 
     @property
     def halo_size(self) -> int:
@@ -355,8 +356,11 @@ class LocalOperator:
         while len(self._buffers) < (8 if method == "rk4" else 3):
             self._buffers.append(np.zeros(self.n_loc))
         cur, s, nxt = self._buffers[:3]
-        for buf in (cur, s, nxt):  # Dirichlet entries (never written) hold the constrained values
-            buf[self.own] = T
+        if T is not self._last_out or t != self._last_t or method != self._last_method:
+            for buf in (cur, s, nxt):  # Dirichlet entries (never written) hold the constrained values
+                buf[self.own] = T
+        # else: the buffers still hold the field this stepper returned last (runs of one step each,
+        # when observers watch every step, skip three copies of the owned field a step)
         ap, rows = self._apply, self.rows
         if method == "rk4":
             zero, r1, r2, r3, r4 = self._buffers[3:8]
@@ -382,4 +386,6 @@ class LocalOperator:
             cur, nxt = nxt, cur
             t = tn
         self._buffers[0], self._buffers[2] = cur, nxt
-        return cur[self.own].copy(), t
+        out = cur[self.own]
+        self._last_out, self._last_t, self._last_method = out, t, method
+        return out, t

@@ -80,9 +80,17 @@ class ParallelProbeRecorder(Observer):
     """``probes.csv`` (written by rank 0): a row at every output time and, between them, as the
     serial :class:`fossph.io.observers.ProbeRecorder`: ``every = None`` dense (about ``ROWS`` rows
     over the run to ``end``), ``every = N > 0`` every N steps, ``every = 0`` output times only.
-    Every rank takes the same decisions (they depend on the time and step only)."""
+    Every rank takes the same decisions (they depend on the time and step only).
+
+    Rows between outputs are *batched*: a row stores, on each rank, the few owned temperatures
+    that some rank's probe interpolation reads (no communication); :meth:`flush` (at outputs,
+    every :attr:`BATCH` rows, before a checkpoint and at the end) exchanges them once and reduces
+    the block of rows to rank 0 -- two collectives per batch instead of a halo exchange and a
+    reduction per row, which on a loaded machine cost more than the steps between them."""
 
     ROWS = 2000
+    #: rows kept before a flush
+    BATCH = 256
 
     def __init__(self, path: str | Path, model, probes: Mapping[str, Sequence[float]], every: int | None = 0,
                  resume_time: float | None = None, end: float | None = None):
@@ -102,13 +110,58 @@ class ParallelProbeRecorder(Observer):
         last = model.comm.bcast(last, root=0)
         if last is not None:
             self._last = float(last)
+        self._setup_batches()
+
+    def _setup_batches(self) -> None:
+        """The owned temperatures each row must keep: those any rank's probe rows read."""
+        model, ip = self.model, self.interpolate
+        rows = ip._rows.tocsr()
+        self._cols = np.unique(rows.indices).astype(np.int64)  # local (narrow-halo) columns of my probe rows
+        self._R = rows[:, self._cols].toarray() if self._cols.size else np.zeros((rows.shape[0], 0))
+        wanted = np.unique(np.concatenate(model.comm.allgather(model.domain.gid[self._cols])))
+        mine = np.isin(wanted, model.gid, assume_unique=True)
+        self._keep_gid = wanted[mine]
+        self._keep_pos = np.searchsorted(model.gid, self._keep_gid)
+        self._times: list[float] = []
+        self._snaps: list[np.ndarray] = []
+        self._selfT: list[np.ndarray] = []
 
     def record(self, sim) -> None:
-        values = self.interpolate(sim.T, root=0)
+        self._times.append(sim.t)
+        self._snaps.append(sim.T[self._keep_pos])
+        self._selfT.append(sim.T[self.interpolate._idx])
         self._last = sim.t
-        with collective(self.model.comm):
+        if len(self._times) >= self.BATCH:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the rows kept so far (collective)."""
+        model, ip = self.model, self.interpolate
+        count = len(self._times)
+        if model.comm.allreduce(count, op=mpi().MAX) == 0:
+            return
+        snaps = np.array(self._snaps).reshape(count, self._keep_gid.size)
+        parts = model.comm.allgather((self._keep_gid, snaps))
+        gid = np.concatenate([g for g, _ in parts])
+        vals = np.concatenate([v for _, v in parts], axis=1) if gid.size else np.zeros((count, 0))
+        order = np.argsort(gid)
+        pos = order[np.searchsorted(gid[order], model.domain.gid[self._cols])]
+        Tcols = vals[:, pos]  # (rows, my probe columns)
+        local = np.zeros((count, ip._m))
+        if ip.mine.size:
+            for r in range(count):  # one row at a time: the same arithmetic whatever the batch
+                grad = (self._R @ Tcols[r]).reshape(model.dim, ip.mine.size).T  # axis-major rows
+                local[r, ip.mine] = self._selfT[r] + np.einsum("md,md->m", grad, ip.offset)
+        out = np.zeros_like(local)
+        model.comm.Reduce(local, out, op=mpi().SUM, root=0)
+        with collective(model.comm):
             if self.table is not None:
-                self.table.append(sim.t, values)
+                for t, row in zip(self._times, out):
+                    self.table.append(t, row)
+        self._times, self._snaps, self._selfT = [], [], []
+
+    def on_finish(self, sim, completed: bool) -> None:
+        self.flush()
 
     def on_start(self, sim) -> None:
         if self.every is None:
@@ -124,6 +177,7 @@ class ParallelProbeRecorder(Observer):
 
     def on_output(self, sim) -> None:
         self.record(sim)
+        self.flush()
 
 
 # --------------------------------------------------------------------------- VTK
@@ -269,21 +323,40 @@ class ParallelCheckpointer(Observer):
         self.last_output = last_output
         self.log = log
         self._last = time.monotonic()
+        #: called (collectively) before every save, e.g. to flush batched probe rows
+        self.before_save: list[Callable[[], None]] = []
+        self._due = None  # a pending non-blocking broadcast of rank 0's "due" flag
+        self._flag = np.zeros(1, dtype=np.int64)
 
     def on_step(self, sim) -> None:
         if self.steps:
             if sim.steps % self.steps == 0:
                 self.save(sim)
         elif self.seconds and sim.steps % self.poll == 0:
-            due = time.monotonic() - self._last >= self.seconds if self.model.rank == 0 else None
-            if self.model.comm.bcast(due, root=0):
+            # rank 0's clock, broadcast without waiting: the flag posted at one poll is read at the
+            # next, so no rank waits for another between outputs
+            due = False
+            if self._due is not None:
+                self._due.Wait()
+                due = bool(self._flag[0])
+            if self.model.rank == 0:
+                self._flag[0] = int(time.monotonic() - self._last >= self.seconds)
+            self._due = self.model.comm.Ibcast(self._flag, root=0)
+            if due:
                 self.save(sim)
+
+    def on_finish(self, sim, completed: bool) -> None:
+        if self._due is not None:
+            self._due.Wait()
+            self._due = None
 
     def on_output(self, sim) -> None:
         self.last_output = sim.t
 
     def save(self, sim, status: str = "running") -> Path:
         model = self.model
+        for hook in self.before_save:
+            hook()
         path = checkpoint_path(self.directory, model.rank)
         with collective(model.comm):
             meta = dict(self.meta())
@@ -302,15 +375,35 @@ class ParallelInterruptGuard(Observer):
 
     def __init__(self, guard, comm, every: int = 10):
         self.guard, self.comm, self.every = guard, comm, max(1, int(every))
+        self._req = None  # a pending non-blocking reduction of the flags
+        self._send = np.zeros(1, dtype=np.int64)
+        self._recv = np.zeros(1, dtype=np.int64)
+
+    def _complete(self) -> int:
+        if self._req is None:
+            return 0
+        self._req.Wait()
+        self._req = None
+        return int(self._recv[0])
 
     def _poll(self) -> None:
+        pending = self._complete()
         signum = self.comm.allreduce(int(self.guard.signum or 0), op=mpi().MAX)
-        if signum:
-            raise StopRequested(signum)
+        if signum or pending:
+            raise StopRequested(signum or pending)
 
     def on_step(self, sim) -> None:
+        # the flags reduced at one poll are read at the next: every rank stops at the same step,
+        # and none waits for another between outputs
         if sim.steps % self.every == 0:
-            self._poll()
+            signum = self._complete()
+            if signum:
+                raise StopRequested(signum)
+            self._send[0] = int(self.guard.signum or 0)
+            self._req = self.comm.Iallreduce(self._send, self._recv, op=mpi().MAX)
 
     def on_output(self, sim) -> None:
         self._poll()
+
+    def on_finish(self, sim, completed: bool) -> None:
+        self._complete()

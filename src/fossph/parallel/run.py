@@ -143,8 +143,10 @@ def run_case(comm, case, outdir: Path, *, quiet: bool = False, resume: bool = Fa
         if case.output.vtk:
             attached.append(ParallelVTKWriter(outdir, model, resume_time=resume_time))
     if case.probes:
-        attached.append(ParallelProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,
-                                              resume_time, end=case.end))
+        recorder = ParallelProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,
+                                         resume_time, end=case.end)
+        checkpointer.before_save.append(recorder.flush)
+        attached.append(recorder)
     attached.append(_GlobalLog(log, model))
     if rank0:  # progress on rank 0 only: the bar communicates nothing
         attached.append(ProgressBar(case.end, enabled=not quiet and sys.stderr.isatty()))
