@@ -155,7 +155,21 @@ def _field_error(case: CaseFile, model, T: np.ndarray, t: float) -> dict | None:
            "relative_l2": float(np.linalg.norm(diff) / norm) if norm > 0 else None}
     if free.size < total:
         out["subset_of"] = int(total)  # an evenly spread subset of the free particles
+    # away from the walls: where walls with different values meet (the plate's 500 / 100 C corners)
+    # the exact solution is discontinuous and the error next to them says little about the field
+    x = model.particles.x[free]
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    margin = INTERIOR_MARGIN * float(np.min(hi - lo)) if x.shape[0] > 1 else 0.0
+    inner = np.all((x >= lo + margin) & (x <= hi - margin), axis=1)
+    if np.any(inner) and margin > 0:
+        k = int(np.argmax(np.abs(diff) * inner))
+        out.update(interior_margin=margin, interior_max_abs=float(abs(diff[k])), interior_max_at=x[k].tolist())
     return out
+
+
+#: the field error is also given over the particles at least this fraction of the domain's width
+#: away from its bounding box (away from corner singularities of the boundary data)
+INTERIOR_MARGIN = 0.1
 
 
 #: the field error against an exact solution is evaluated on an evenly spread subset of at most
@@ -421,6 +435,10 @@ def _report(run: _Run, plots: list[str]) -> None:
                  if "subset_of" in err else f"{err['particles']} particles off Dirichlet walls")
         print(f"field at t = {sim.t:g} ({which}): "
               f"max |T - {case.exact.label}| = {err['max_abs']:.3e} at ({where}){rel}")
+        if "interior_max_abs" in err and err["interior_max_abs"] < err["max_abs"]:
+            inner = ", ".join(f"{c:.4g}" for c in err["interior_max_at"])
+            print(f"  (largest next to the walls, where the boundary data may jump, e.g. at a corner; "
+                  f"{INTERIOR_MARGIN:.0%} of the width or more inside: max {err['interior_max_abs']:.3e} at ({inner}))")
     extra = f"; plots {', '.join(plots)}" if plots else ""
     pvd = "; ParaView: fields.pvd" if case.output.vtk else ""
     print(f"results in {run.outdir}/ (summary.json, probes.csv{pvd}{extra})" if case.probes
@@ -848,6 +866,35 @@ def cmd_examples(args) -> int:
     return 0
 
 
+def _docs_dir():
+    """The shipped documents: ``fossph/docs`` in a built wheel, the checkout's ``docs/`` otherwise."""
+    from importlib import resources
+
+    shipped = resources.files("fossph") / "docs"
+    if shipped.is_dir():
+        return shipped
+    checkout = Path(__file__).resolve().parents[2] / "docs"
+    return checkout if checkout.is_dir() else None
+
+
+def cmd_docs(args) -> int:
+    d = _docs_dir()
+    names = sorted(e.name[:-3] for e in d.iterdir() if e.name.endswith(".md")) if d is not None else []
+    if not names:
+        raise InputError("this build of fossph has no documents (docs/*.md)")
+    if args.name is None:
+        for name in names:
+            print(name)
+        print("\nprint one with: fossph docs NAME (e.g. fossph docs case-format)")
+        return 0
+    if args.name not in names:
+        from .io.expressions import suggest
+
+        raise InputError(f"unknown document {args.name!r}{suggest(args.name, names)}; documents: {', '.join(names)}")
+    sys.stdout.write((d / f"{args.name}.md").read_text(encoding="utf-8"))
+    return 0
+
+
 def _validate(argv: list[str]) -> int:
     try:
         from .validate import cli as validate_cli
@@ -864,7 +911,7 @@ def _validate(argv: list[str]) -> int:
 
 def _parser() -> _Parser:
     parser = _Parser(prog="fossph", description="Meshless transient heat conduction with FO-SSPH. "
-                     "Case files are described in docs/case-format.md.")
+                     "Case files are described by: fossph docs case-format.")
     parser.add_argument("--version", action="version", version=f"fossph {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     overrides = dict(action="append", default=[], metavar="KEY=VALUE",
@@ -902,6 +949,10 @@ def _parser() -> _Parser:
     ex.add_argument("dir", nargs="?", help="directory to copy the example into")
     ex.add_argument("--force", action="store_true", help="replace an existing file")
     ex.set_defaults(func=cmd_examples)
+
+    docs = sub.add_parser("docs", help="print a shipped document: case-format (every case-file key), method")
+    docs.add_argument("name", nargs="?", help="document name (lists them when not given)")
+    docs.set_defaults(func=cmd_docs)
 
     sub.add_parser("validate", help="the validation suite (fossph validate --help)", add_help=False)
     return parser
