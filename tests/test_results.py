@@ -86,3 +86,23 @@ def test_parallel_simulation_gather_then_probe():
     proc = launch(2, [sys.executable, str(HERE / "mpi_scripts" / "gather_probe.py")])
     assert proc.returncode == 0, proc.stderr + proc.stdout
     assert "gather-probe OK" in proc.stdout
+
+
+def test_docs_command_prints_the_case_format(capsys):
+    assert cli.main(["docs"]) == 0
+    assert "case-format" in capsys.readouterr().out
+    assert cli.main(["docs", "case-format"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# fossph case files") and "`probe_every`" in text
+    assert cli.main(["docs", "case-fromat"]) == 2
+    assert "did you mean 'case-format'" in capsys.readouterr().err
+
+
+def test_field_error_away_from_the_corners(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert cli.main(["run", "plate", "--set", "domain.n=21", "--set", "time.end=0.2", "--set", "time.output=[0.2]",
+                     "--set", "output.plots=false", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    err = json.loads((out / "summary.json").read_text())["field_error"]
+    assert err["interior_max_abs"] < 0.1 * err["max_abs"]  # the corner dominates the maximum
+    assert "10% of the width or more inside: max" in text
