@@ -192,6 +192,14 @@ class BoundarySet:
     def has_flux(self) -> bool:
         return bool(self.groups)
 
+    @property
+    def flux_particles(self) -> np.ndarray:
+        """Sorted indices of the particles that carry a flux-type condition (not held by Dirichlet):
+        the rows for :func:`fossph.gradient_operator`'s ``fitted`` option."""
+        if not self.groups:
+            return np.zeros(0, dtype=np.int64)
+        return np.sort(np.concatenate([g[0] for g in self.groups]))
+
     def dirichlet_values(self, t: float) -> np.ndarray:
         """Values at ``self.dirichlet`` particles at time t (mean where walls meet)."""
         if self._dirichlet_constant is not None:

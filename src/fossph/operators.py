@@ -76,6 +76,8 @@ class GradientOperator:
         self.compiled = pairs is None
         self._particles, self._support = particles, support
         self._kernel: Kernel | None = None  # set by the compiled assembly (to rebuild after release())
+        #: particles whose rows are the intercept-fitted gradient (:func:`fitted_rows`), or None
+        self.fitted: np.ndarray | None = None
         self.counts = pairs.count(self.n) if counts is None else counts
         self._blocks: list[sp.csr_matrix] | None = None
         self._side_cache: sp.csr_matrix | None = None
@@ -125,7 +127,7 @@ class GradientOperator:
 
     def _matrix(self) -> sp.csr_matrix:
         if self._stacked is None:
-            self._stacked = _compiled_gradient(self._particles, self.scheme, self._kernel)._stacked
+            self._stacked = _compiled_gradient(self._particles, self.scheme, self._kernel, self.fitted)._stacked
         return self._stacked
 
     def release_divergence(self) -> None:
@@ -206,12 +208,18 @@ def moment_error(particles: Particles, counts: np.ndarray, worst: int, scheme: s
 
 
 def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
-                      pairs: Pairs | None = None, compiled: bool | None = None) -> GradientOperator:
+                      pairs: Pairs | None = None, compiled: bool | None = None,
+                      fitted: np.ndarray | None = None) -> GradientOperator:
     """Assemble the gradient operator of ``scheme`` (one of :data:`SCHEMES`) on ``particles``.
 
     ``compiled`` (default: when numba is installed, no ``pairs`` are given and the scheme is
     FO-SSPH or SPH) uses the compiled assembly of :mod:`fossph.assembly` (same matrix to
     rounding, a fraction of the time and memory); False forces the reference path.
+
+    ``fitted`` (FO-SSPH only; particle indices, e.g. the flux-wall particles
+    ``BoundarySet.flux_particles``): those rows use the intercept-fitted gradient of
+    :func:`fitted_rows` instead of the plane pinned through the particle's own value (see
+    docs/method.md, "Flux walls at re-entrant corners").
     """
     if scheme not in SCHEMES:
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
@@ -223,7 +231,7 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
     if compiled:
         if pairs is not None or scheme not in assembly.SCHEMES:
             raise InputError(f"the compiled assembly builds {' and '.join(assembly.SCHEMES)} from the particles only")
-        return _compiled_gradient(particles, scheme, k)
+        return _compiled_gradient(particles, scheme, k, fitted)
     if pairs is None:
         pairs = find_pairs(particles, k.support)
     counts = pairs.count(particles.n)
@@ -240,7 +248,10 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
         G = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
         G.eliminate_zeros()  # pairs aligned with another axis contribute exact zeros
         comps.append(G)
-    return GradientOperator(sp.vstack(comps, format="csr"), scheme, pairs, counts=counts)
+    op = GradientOperator(_with_fitted(sp.vstack(comps, format="csr"), particles, k, scheme, fitted),
+                          scheme, pairs, counts=counts)
+    op.fitted = _fitted_index(fitted)
+    return op
 
 
 def _check_counts(particles: Particles, counts: np.ndarray, scheme: str) -> None:
@@ -254,7 +265,7 @@ def _check_counts(particles: Particles, counts: np.ndarray, scheme: str) -> None
         )
 
 
-def _compiled_gradient(particles: Particles, scheme: str, k: Kernel) -> GradientOperator:
+def _compiled_gradient(particles: Particles, scheme: str, k: Kernel, fitted=None) -> GradientOperator:
     """FO-SSPH or SPH through :mod:`fossph.assembly`; only the neighbour counts are kept."""
     from . import assembly
 
@@ -269,9 +280,84 @@ def _compiled_gradient(particles: Particles, scheme: str, k: Kernel) -> Gradient
         A = assembly.moment_matrices(particles, indptr, indices, w)
         check_moments(particles, counts, A)
         G = assembly.gradient_matrix(particles, indptr, indices, w, np.linalg.inv(A))
+    G = _with_fitted(G, particles, k, scheme, fitted)
     op = GradientOperator(G, scheme, particles=particles, support=k.support, counts=counts)
     op._kernel = k
+    op.fitted = _fitted_index(fitted)
     return op
+
+
+def _fitted_index(fitted) -> np.ndarray | None:
+    if fitted is None:
+        return None
+    idx = np.unique(np.asarray(fitted, dtype=np.int64).ravel())
+    return idx if idx.size else None
+
+
+def _with_fitted(G: sp.csr_matrix, particles: Particles, kernel: Kernel, scheme: str, fitted) -> sp.csr_matrix:
+    """The stacked gradient ``G`` with the rows of the ``fitted`` particles replaced by :func:`fitted_rows`."""
+    idx = _fitted_index(fitted)
+    if idx is None:
+        return G
+    if scheme != "fo-ssph":
+        raise InputError(f"fitted gradient rows are an FO-SSPH option (scheme {scheme!r})")
+    if idx[0] < 0 or idx[-1] >= particles.n:
+        raise InputError(f"fitted rows must index particles 0..{particles.n - 1}")
+    n, dim = particles.n, particles.dim
+    keep = np.ones(dim * n)
+    keep[(np.arange(dim)[:, None] * n + idx[None, :]).ravel()] = 0.0
+    out = sp.csr_matrix(sp.diags(keep) @ G + fitted_rows(particles, kernel, idx))
+    out.eliminate_zeros()
+    out.sort_indices()
+    return out
+
+
+def fitted_rows(particles: Particles, kernel: Kernel, idx: np.ndarray) -> sp.csr_matrix:
+    """Intercept-fitted FO-SSPH gradient rows of particles ``idx`` as a stacked ``(dim n, n)`` CSR
+    (zero elsewhere).
+
+    FO-SSPH's gradient is the weighted least-squares plane through ``(x_i, T_i)`` (eqs. 16-17).
+    Here the plane's value is fitted too, over the neighbours and particle i itself (weights
+    ``V_j W_ij`` and ``V_i W(0, h_i)``, the FPM choice): with ``S = sum w``, the weighted mean
+    offset ``m = sum_j w_j (x_j - x_i) / S`` and ``A_c = A - S m m^T``,
+    ``(grad T)_i = A_c^-1 sum_j w_j (x_j - x_i - m) (T_j - T_i)``. It still reproduces every
+    linear field; on a symmetric neighbourhood (``m = 0``) it is FO-SSPH's row.
+    """
+    from scipy.spatial import cKDTree
+
+    idx = np.asarray(idx, dtype=np.int64)
+    n, dim = particles.n, particles.dim
+    x, h, vol = particles.x, particles.h, particles.volume
+    reach = kernel.support * 0.5 * (h[idx] + h.max())
+    near = cKDTree(x).query_ball_point(x[idx], reach)
+    rows, cols, vals = [], [], []
+    for i, cand in zip(idx, near):
+        j = np.asarray(cand, dtype=np.int64)
+        j = j[j != i]
+        dx = x[j] - x[i]
+        r = np.linalg.norm(dx, axis=1)
+        hij = 0.5 * (h[i] + h[j])
+        inside = r < kernel.support * hij
+        j, dx, r, hij = j[inside], dx[inside], r[inside], hij[inside]
+        w = vol[j] * kernel.W(r, hij)
+        total = w.sum() + vol[i] * float(kernel.W(0.0, h[i]))
+        m = (w[:, None] * dx).sum(axis=0) / total
+        dc = dx - m
+        Ac = np.einsum("m,ma,mb->ab", w, dc, dc) + (total - w.sum()) * np.outer(m, m)
+        ev = np.linalg.eigvalsh(Ac)
+        if not ev[-1] > 0 or ev[0] / ev[-1] < MIN_MOMENT_RATIO:
+            counts = np.zeros(n, dtype=np.int64)
+            counts[i] = j.size
+            raise moment_error(particles, counts, int(i), "fitted FO-SSPH", f"eigenvalue ratio {max(ev[0] / ev[-1], 0.0):.3g}")
+        c = np.linalg.solve(Ac, (w[:, None] * dc).T)  # (dim, m): coefficients on T_j
+        for a in range(dim):
+            rows.append(np.full(j.size + 1, a * n + i))
+            cols.append(np.concatenate([j, [i]]))
+            vals.append(np.concatenate([c[a], [-c[a].sum()]]))
+    cat = (lambda parts, dt: np.concatenate(parts).astype(dt) if parts else np.zeros(0, dt))
+    out = sp.csr_matrix((cat(vals, float), (cat(rows, np.int64), cat(cols, np.int64))), shape=(dim * n, n))
+    out.sum_duplicates()
+    return out
 
 
 def model_gradient_scheme(scheme: str) -> str:
