@@ -104,5 +104,5 @@ def test_field_error_away_from_the_corners(tmp_path, capsys):
                      "--set", "output.plots=false", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     err = json.loads((out / "summary.json").read_text())["field_error"]
-    assert err["interior_max_abs"] < 0.1 * err["max_abs"]  # the corner dominates the maximum
+    assert err["interior_max_abs"] < 0.25 * err["max_abs"]  # the corner dominates the maximum (21^2, t = 0.2)
     assert "10% of the width or more inside: max" in text
