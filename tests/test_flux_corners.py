@@ -21,11 +21,15 @@ numbers; docs/method.md ("Flux walls at re-entrant corners") explains why: the t
 schemes' odd-even modes are excited by the corner and flux walls do not absorb them.
 """
 
+import functools
+
 import numpy as np
 import pytest
 
 import fossph as fs
+import fossph.model
 from fossph.analysis import observed_order
+from fossph.boundary import BoundarySet
 
 pytest.importorskip("shapely")
 skfem = pytest.importorskip("skfem")
@@ -99,6 +103,17 @@ def walls(condition):
             "top": fs.Flux(0.0), "hole": hole}
 
 
+def model_of(p, condition, scheme):
+    """The model; ``"fo-ssph+fitted"``: FO-SSPH with intercept-fitted gradient rows on the flux-wall
+    particles (``gradient_operator(..., fitted=BoundarySet.flux_particles)``)."""
+    if scheme != "fo-ssph+fitted":
+        return fs.HeatModel(p, fs.Material(k=1.0), walls(condition), scheme=scheme)
+    fitted = BoundarySet(p, walls(condition)).flux_particles
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fossph.model, "gradient_operator", functools.partial(fs.gradient_operator, fitted=fitted))
+        return fs.HeatModel(p, fs.Material(k=1.0), walls(condition))
+
+
 def errors(domain, condition, lattice, scheme, reference):
     """Per spacing: (RMS error at each time, max error within 0.1 of a hole corner at each time)."""
     basis, ref = reference(domain, condition)
@@ -106,7 +121,7 @@ def errors(domain, condition, lattice, scheme, reference):
     out = []
     for d in (SQUARE_SPACINGS if domain == "square" else DISC_SPACINGS):
         p = shapes.generate(dom, d, lattice=lattice, smoothing=1.1)
-        model = fs.HeatModel(p, fs.Material(k=1.0), walls(condition), scheme=scheme)
+        model = model_of(p, condition, scheme)
         res = fs.Simulation(model, 0.0, dt=DT, integrator="crank-nicolson").run(TIMES)
         at = p.x - 1e-7 * p.normals() + np.array([3.7e-9, 6.1e-9])   # wall points just inside one element
         near = np.min(np.linalg.norm(p.x[:, None, :] - CORNERS[None], axis=2), axis=1) < 0.1
@@ -141,6 +156,14 @@ REENTRANT = [
     pytest.param("fpm", "square", "convective", marks=_xfail("near-corner max 0.0090 -> 0.0116 at t = 0.05")),
     pytest.param("sph", "square", "convective",
                  marks=_xfail("5.4e-2/3.6e-2 -> 2.8e-2/2.1e-2 (0.94/0.83): SPH is first order at any wall")),
+    # intercept-fitted rows on the flux-wall particles (opt-in): 1/40 -> 1/80 in docs/method.md
+    pytest.param("fo-ssph+fitted", "square", "convective",
+                 marks=_xfail("order 1.48/1.65 but near-corner max 0.0098 -> 0.0118 at t = 0.05")),
+    pytest.param("fo-ssph+fitted", "square", "insulated"),
+    pytest.param("fo-ssph+fitted", "square", "heated"),
+    pytest.param("fo-ssph+fitted", "hexagonal", "convective",
+                 marks=_xfail("2.8e-3/1.6e-2 -> 1.3e-3/7.3e-3 (1.15/1.13); near-corner max 0.015 -> 0.016 at t = 0.05")),
+    pytest.param("fo-ssph+fitted", "hexagonal", "insulated"),
     pytest.param("positive", "square", "convective"),
     pytest.param("positive", "square", "insulated"),
     pytest.param("positive", "square", "heated"),
@@ -165,7 +188,8 @@ def test_square_hole_at_dirichlet_converges_at_the_corner_order(reference):
 
 
 DISC = [pytest.param("fo-ssph", "square", "convective"), pytest.param("fo-ssph", "square", "heated"),
-        pytest.param("fo-ssph", "hexagonal", "insulated"), pytest.param("positive", "square", "convective"),
+        pytest.param("fo-ssph", "hexagonal", "insulated"), pytest.param("fo-ssph+fitted", "square", "heated"),
+        pytest.param("fo-ssph+fitted", "hexagonal", "convective"), pytest.param("positive", "square", "convective"),
         pytest.param("positive", "hexagonal", "insulated")]
 
 
@@ -174,3 +198,25 @@ def test_disc_hole_flux_walls_converge_at_second_order(scheme, lattice, conditio
     errs = errors("disc", condition, lattice, scheme, reference)
     order, rms = orders(errs, DISC_SPACINGS)
     assert min(order) >= 1.8, (order, rms.tolist())
+
+
+def test_fitted_rows_reproduce_linear_fields_and_equal_fo_ssph_on_symmetric_neighbourhoods():
+    p = shapes.generate(square_hole_domain(), 1 / 20, lattice="hexagonal", smoothing=1.1)
+    bs = BoundarySet(p, walls("convective"))
+    fitted = bs.flux_particles
+    assert fitted.size and np.all(np.diff(fitted) > 0) and not np.any(bs.dirichlet_mask[fitted])
+    plain = fs.gradient_operator(p, "fo-ssph")
+    fit = fs.gradient_operator(p, "fo-ssph", fitted=fitted)
+    ref = fs.gradient_operator(p, "fo-ssph", fitted=fitted, compiled=False)
+    assert abs(fit.matrix() - ref.matrix()).max() < 1e-9
+    f = 0.3 + 1.7 * p.x[:, 0] - 0.6 * p.x[:, 1]
+    assert np.abs(fit.apply(f) - [1.7, -0.6]).max() < 1e-9
+    other = np.setdiff1d(np.arange(p.n), fitted)
+    assert abs(fit.matrix()[other] - plain.matrix()[other]).max() == 0.0
+    assert abs(fit.matrix()[fitted] - plain.matrix()[fitted]).max() > 1.0   # walls: a different row
+    # a full, symmetric neighbourhood (an interior particle) gives FO-SSPH's row
+    i = int(np.argmin(np.linalg.norm(p.x - [0.15, 0.5], axis=1)))
+    one = fs.gradient_operator(p, "fo-ssph", fitted=[i])
+    assert abs(one.matrix()[[i, p.n + i]] - plain.matrix()[[i, p.n + i]]).max() < 1e-9
+    with pytest.raises(fs.errors.InputError):
+        fs.gradient_operator(p, "sph", fitted=fitted)
