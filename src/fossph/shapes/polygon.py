@@ -30,7 +30,9 @@ short edges. At break vertices:
   wall with the bisector normal (pointing out of the domain, into the notch), so a
   flux condition fixes one component only. Fixing both there forces ``q = 0`` where
   the true flux is singular (``r^(-1/3)`` at a 270-degree corner): on an L-shaped
-  domain this doubled the error next to the corner (measured against scikit-fem).
+  domain this doubled the error next to the corner (measured against scikit-fem; on a square
+  hole too, issue 15: the largest error 0.022 -> 0.049 at d = 1/80). That the two-pass schemes
+  lose order at re-entrant flux corners is not this rule's doing (docs/method.md).
   A re-entrant corner between *different* walls is treated as a convex corner, so
   that Dirichlet still wins there;
 * a **smooth vertex where the name changes** belongs to the wall of the edge
