@@ -251,7 +251,7 @@ class DistributedModel:
     def _build_operator(self, compiled: bool, wide: Callable, hmax: float, dmax: float) -> None:
         """For a linear problem, each rank's owned rows of the pre-composed rate ``L`` on the wide
         halo (``wide(radius) -> (layout, local particles)``) and the constant part (collective)."""
-        from .operator import LocalOperator, rate_rows
+        from .operator import LocalOperator, rate_rows, stencil_rtol
 
         self.operator = None
         self.local_conduction = None  # the positive stencils on the wide local particles
@@ -270,7 +270,7 @@ class DistributedModel:
         layout = connect(self.comm, layout)
         with collective(self.comm):
             L, c = spec.build(self, particles, layout.owned)
-            op = LocalOperator(self.comm, layout, L, self.free, self.overlap)
+            op = LocalOperator(self.comm, layout, L, self.free, self.overlap, rtol=stencil_rtol(particles))
             del L
             op.particles_n = particles.n
         self.wide = op

@@ -198,6 +198,20 @@ def register(scheme: str, reach: Callable[[float, float, float], float], build: 
     RATE_ROWS[scheme] = RateRows(reach, build)
 
 
+def stencil_rtol(particles) -> float:
+    """The tolerance under which lattice rows count as one stencil class: the serial
+    :data:`fossph.fast.STENCIL_RTOL`, or the rounding of the pair offsets ``x_j - x_i`` relative
+    to the spacing where coordinates are large against it (``4 eps max|x| / min d``: a rank whose
+    particles lie at x in [1, 2] with d = 1/640 has values equal to 3e-13 only, and its rows
+    would all fall to CSR)."""
+    from .. import fast
+
+    if particles.n == 0:
+        return fast.STENCIL_RTOL
+    scale = float(np.max(np.abs(particles.x))) / max(float(np.min(particles.spacing)), 1e-300)
+    return max(fast.STENCIL_RTOL, 4.0 * np.finfo(float).eps * scale)
+
+
 def _stencil_args(split):
     s = split
     return (s.chunk_start, s.chunk_count, s.chunk_stride, s.class_ptr, s.offsets, s.coefs, s.sizes, s.exc_rows,
@@ -213,7 +227,8 @@ class LocalOperator:
     :meth:`set_constant` (None: the constant part depends on time, no stepper).
     """
 
-    def __init__(self, comm, domain, L: sp.csr_matrix, free: np.ndarray, overlap: bool = True):
+    def __init__(self, comm, domain, L: sp.csr_matrix, free: np.ndarray, overlap: bool = True,
+                 rtol: float | None = None):
         from .. import fast
 
         self.comm = comm
@@ -246,7 +261,7 @@ class LocalOperator:
         self._k = fast._kernels()
         for rows, gap in ((self.interior, fast.MERGE_GAP), (self.border, 0)):
             if rows.size:
-                split = fast.StencilSplit(L, rows, merge_gap=gap)
+                split = fast.StencilSplit(L, rows, merge_gap=gap, rtol=max(fast.STENCIL_RTOL, rtol or 0.0))
                 self._parts.append((split, _stencil_args(split)))
         self.stencil_rows = sum(s.stencil_rows for s, _ in self._parts)
         self._c_loc = np.zeros(self.n_loc)
