@@ -78,8 +78,7 @@ def _candidates(particles: Particles, radius: float) -> tuple[np.ndarray, np.nda
 
     wide = particles.with_smoothing(radius / 2.0)
     if assembly.HAVE_NUMBA:
-        indptr, indices = assembly.neighbour_csr(wide, 2.0)
-        return indptr, np.ascontiguousarray(indices, dtype=np.int64)
+        return assembly.neighbour_csr(wide, 2.0)  # int32 column indices below 2^31 particles
     from .neighbors import find_pairs
 
     pairs = find_pairs(wide, 2.0)
@@ -203,7 +202,7 @@ class PositiveConduction:
         keep_row[rows] = True
         keep_row[failed] = False
         counts = np.diff(indptr)
-        rowp = np.repeat(np.arange(self.n, dtype=np.int64), counts)
+        rowp = np.repeat(np.arange(self.n, dtype=indices.dtype), counts)
         mask = keep_row[rowp] & (data > 0.0)
         if not extra:  # the candidates' CSR pattern, zeros dropped (already sorted by column)
             kept = np.zeros(self.n + 1, dtype=np.int64)
@@ -223,7 +222,7 @@ class PositiveConduction:
         W.sort_indices()
         del rowp, mask, data
         self.W = W
-        self._rowp = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(W.indptr))
+        self._rowp_cache: np.ndarray | None = None
         self._rowsum = np.asarray(W.sum(axis=1)).ravel()
         # wall weights in the group-major order of BoundarySet.coefficients
         owner = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(nptr))
@@ -291,6 +290,13 @@ class PositiveConduction:
         more = f" and {fb.size - limit} more" if fb.size > limit else ""
         return (f"{fb.size} row(s) found no positive stencil within {WIDER[-1]:g} spacings and use "
                 f"least-squares weights (not an M-matrix there): {where}{more}")
+
+    @property
+    def _rowp(self) -> np.ndarray:
+        """The row of every stored weight (built on first use: only a varying conductivity needs it)."""
+        if self._rowp_cache is None:
+            self._rowp_cache = np.repeat(np.arange(self.n, dtype=self.W.indices.dtype), np.diff(self.W.indptr))
+        return self._rowp_cache
 
     # -- the operator -----------------------------------------------------------------------
     def _wall_coefficients(self, t: float):
