@@ -28,6 +28,7 @@ import importlib.util
 import numpy as np
 import scipy.sparse as sp
 
+from .neighbors import EDGE_RTOL
 from .kernels import CubicSpline, Kernel, QuinticSpline, WendlandC2
 from .particles import Particles
 
@@ -58,7 +59,8 @@ def _prefix(ptr: np.ndarray) -> np.ndarray:
 
 def neighbour_csr(particles: Particles, support: float) -> tuple[np.ndarray, np.ndarray]:
     """``(indptr int64 (n+1,), indices int32)``: the neighbours ``j != i`` with
-    ``|x_j - x_i| < support (h_i + h_j) / 2`` of each particle, sorted by j."""
+    ``|x_j - x_i| < support (h_i + h_j) / 2 (1 - EDGE_RTOL)`` of each particle, sorted by j
+    (:data:`fossph.neighbors.EDGE_RTOL`: pairs on the support's edge carry zero entries)."""
     K = _k()
     x = np.ascontiguousarray(particles.x, dtype=float)
     h = np.ascontiguousarray(particles.h, dtype=float)
@@ -78,10 +80,11 @@ def neighbour_csr(particles: Particles, support: float) -> tuple[np.ndarray, np.
     del key
     indptr = np.zeros(n + 1, dtype=np.int64)
     chunks = _threads()
-    K.neighbours(x, h, float(support), order, skeys, ncell, indptr, np.empty(0, np.int32), False, chunks)
+    member = float(support) * (1.0 - EDGE_RTOL)  # as fossph.neighbors.find_pairs: robust at the edge
+    K.neighbours(x, h, member, order, skeys, ncell, indptr, np.empty(0, np.int32), False, chunks)
     _prefix(indptr)
     indices = np.empty(int(indptr[-1]), dtype=np.int32 if n < np.iinfo(np.int32).max else np.int64)
-    K.neighbours(x, h, float(support), order, skeys, ncell, indptr, indices, True, chunks)
+    K.neighbours(x, h, member, order, skeys, ncell, indptr, indices, True, chunks)
     return indptr, indices
 
 

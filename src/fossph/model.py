@@ -57,6 +57,34 @@ def checked_source(source, n: int, shape_text: str = "shape"):
     return np.ascontiguousarray(arr) if np.any(arr) else None
 
 
+#: entries of the composed rate below this fraction of their row's largest are cancellations of
+#: terms that are zero in exact arithmetic (e.g. at h = 1.0 d on a lattice ~1e-32 relative): dropped,
+#: so that rows equal in exact arithmetic share one sparsity pattern (and the stencil split)
+PRUNE_RTOL = 1e-14
+
+
+def _prune_cancelled(L):
+    """``L`` (canonical CSR) without the entries below :data:`PRUNE_RTOL` of their row's largest |value|."""
+    import scipy.sparse as sp
+
+    if L.nnz == 0:
+        return L
+    a = np.abs(L.data)
+    counts = np.diff(L.indptr)
+    rows = np.flatnonzero(counts)
+    rowmax = np.zeros(L.shape[0])
+    rowmax[rows] = np.maximum.reduceat(a, L.indptr[rows])
+    small = a < PRUNE_RTOL * np.repeat(rowmax, counts)
+    if not small.any():
+        return L
+    keep = ~small
+    kept = np.zeros(L.shape[0], dtype=np.int64)
+    kept[rows] = np.add.reduceat(keep.astype(np.int64), L.indptr[rows])
+    indptr = np.zeros(L.shape[0] + 1, dtype=L.indptr.dtype)
+    np.cumsum(kept, out=indptr[1:])
+    return sp.csr_matrix((L.data[keep], L.indices[keep], indptr), shape=L.shape)
+
+
 class HeatModel:
     """Assembled heat-conduction problem on a fixed particle set.
 
@@ -153,6 +181,7 @@ class HeatModel:
         if not (self.conduction is None and self.gradient.compiled):  # the compiled product is canonical
             L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
             L.eliminate_zeros()
+        L = _prune_cancelled(L)
         if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE and self._gradient is not None:
             self.gradient.release()  # the pre-composed rate does not need it
         return L

@@ -29,15 +29,22 @@ class Pairs:
         return np.bincount(self.i, minlength=n)
 
 
-def find_pairs(particles: Particles, support: float) -> Pairs:
-    """All pairs with ``|x_i - x_j| < support * h_ij`` (KD-tree query, then exact filter)."""
+#: pairs closer to the edge of the support than this (relative) are not neighbours. Every kernel
+#: and its derivative vanish at the edge, so such a pair's entries are zero in exact arithmetic
+#: (~1e-40 in floating point, at h = 1.0 d on a lattice the pairs at exactly 2 d) and keeping them
+#: or not by rounding would scatter the sparsity patterns of otherwise identical rows.
+EDGE_RTOL = 1e-8
+
+
+def find_pairs(particles: Particles, support: float, edge_rtol: float = EDGE_RTOL) -> Pairs:
+    """All pairs with ``|x_i - x_j| < support * h_ij * (1 - edge_rtol)`` (KD-tree query, then exact filter)."""
     x, h = particles.x, particles.h
     tree = cKDTree(x)
     half = tree.query_pairs(r=support * h.max() * (1 + 1e-12), output_type="ndarray")
     a, b = half[:, 0], half[:, 1]
     hij = 0.5 * (h[a] + h[b])
     r = np.linalg.norm(x[b] - x[a], axis=1)
-    keep = r < support * hij
+    keep = r < support * hij * (1.0 - edge_rtol)
     a, b, hij, r = a[keep], b[keep], hij[keep], r[keep]
     i = np.concatenate([a, b])
     j = np.concatenate([b, a])
