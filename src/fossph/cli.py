@@ -358,6 +358,10 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             _try_summary(run, "failed", message)
             raise InputError(message) from None
         guard.shield()
+        if run.info.get("growth_warning"):
+            log(f"warning: {run.info['growth_warning']}")
+            if not quiet:
+                print(f"fossph: warning: {run.info['growth_warning']}", file=sys.stderr)
         checkpointer.save(sim, "completed")
         run.write_summary("completed")
     files = []
@@ -799,8 +803,12 @@ def cmd_check(args) -> int:
     elif growth <= 0:
         modes = f"no growing mode (rightmost eigenvalue real part {growth:.4g} 1/s)"
     else:
-        modes = (f"GROWING mode, real part +{growth:.4g} 1/s: x{math.exp(min(growth * case.end, 700)):.3g} "
-                 f"by t = {case.end:g} (runs growing more than x100 are refused)")
+        verdict = sim.growth_verdict(case.end)
+        against = (f" on the answer, which decays at {verdict['answer_decay']:.4g} 1/s"
+                   if verdict["answer_decay"] > 0 else "")
+        modes = (f"GROWING mode, real part +{growth:.4g} 1/s: x{math.exp(min(verdict['log_factor'], 700)):.3g}"
+                 f"{against} by t = {case.end:g} (runs where a mode gains more than x{sim.GROWTH_LIMIT:g} on the "
+                 f"answer are refused{'' if verdict['refused'] else '; this one is accepted, with a warning'})")
     rows.insert(3, ("modes", modes))
     if model.n <= 200_000:
         from .shapes.quality import quality_report
@@ -812,8 +820,11 @@ def cmd_check(args) -> int:
         rows.insert(4 + i, ("stencils" if i == 0 else "", line))
     for key, text in rows:
         print(f"  {key:<11} {text}")
-    if growth is not None and growth > 0 and growth * case.end > math.log(100.0):
-        raise NumericalError(f"the discretised operator has a growing mode (real part +{growth:.4g} 1/s); "
+    if growth is not None and growth > 0 and (verdict := sim.growth_verdict(case.end))["refused"]:
+        against = (f"relative to the answer, which decays at {verdict['answer_decay']:.4g} 1/s, "
+                   if verdict["answer_decay"] > 0 else "")
+        raise NumericalError(f"the discretised operator has a growing mode (real part +{growth:.4g} 1/s): "
+                             f"{against}it would grow by exp({verdict['log_factor']:.3g}) by t = {case.end:g}; "
                              "use scheme 'positive' (no growing modes on any particle set), a more uniform or "
                              "relaxed particle set, or scheme 'msph'")
     if not stable:

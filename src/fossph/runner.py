@@ -322,18 +322,64 @@ class Simulation:
     def _refuse_growing_modes(self, t_end: float) -> None:
         if not self.check_modes:
             return
-        g = self.growth_rate(max(t_end - self.t, 0.0))
-        if g is None or g <= 0:
+        verdict = self.growth_verdict(max(t_end - self.t, 0.0))
+        if verdict is None:
             return
-        factor = g * max(t_end - self.t, 0.0)
-        if factor > math.log(100.0):
+        if verdict["refused"]:
+            g, decay, factor = verdict["rate"], verdict["answer_decay"], verdict["log_factor"]
+            against = (f"relative to the answer, which decays at {decay:.4g} 1/s, it would grow by exp({factor:.3g})"
+                       if decay > 0 else f"it would grow by exp({factor:.3g})")
             raise NumericalError(
-                f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): it would "
-                f"grow by exp({factor:.3g}) until t = {t_end:.6g}. The '{self.model.scheme}' scheme is unstable "
+                f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
+                f"until t = {t_end:.6g}. The '{self.model.scheme}' scheme is unstable "
                 f"on this particle set: strong grading or jitter, or a wide kernel support (h/d = "
                 f"{self._smoothing_text()}; on lattices cubic h/d >= 1.4 has growing modes next to Dirichlet "
-                f"walls); use a more uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
+                f"walls); use scheme 'positive' (positive stencils: no growing modes on any particle set), a more "
+                f"uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
             )
+
+    #: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
+    GROWTH_LIMIT = 100.0
+
+    def growth_verdict(self, duration: float) -> dict | None:
+        """How a growing mode compares with the answer over ``duration``; None without one.
+
+        The rule (docs/method.md, "Growing modes"): a mode growing at rate ``g`` is judged against
+        what it does to the answer, not against itself. When the data are homogeneous (zero
+        boundary values and sources, no time-dependent walls) the answer decays, at first at the
+        rate ``d`` of the initial field's Rayleigh quotient ``-T0.L T0 / T0.T0`` on the free particles,
+        and the mode gains ``exp((g + d) duration)`` on it; otherwise the answer keeps the scale of
+        the data and the mode gains ``exp(g duration)``. A run on which it gains more than
+        :attr:`GROWTH_LIMIT` is refused; one with any positive rate accepted carries a warning
+        (``warning``; in the run's ``info``, the log and ``summary.json``).
+        """
+        g = self.growth_rate(duration)
+        if g is None or g <= 0:
+            self.growth_warning = None
+            return None
+        decay = self._answer_decay()
+        log_factor = (g + decay) * float(duration)
+        refused = log_factor > math.log(self.GROWTH_LIMIT)
+        warning = None if refused else (
+            f"accepted a growing mode (eigenvalue real part +{g:.4g} 1/s): it may gain up to "
+            f"x{math.exp(min(log_factor, 700)):.3g} on the answer by the end of the run (limit x{self.GROWTH_LIMIT:g})"
+            + (f", which decays at {decay:.4g} 1/s" if decay > 0 else ""))
+        self.growth_warning = warning
+        return {"rate": g, "answer_decay": decay, "log_factor": log_factor, "refused": refused, "warning": warning}
+
+    def _answer_decay(self) -> float:
+        """Decay rate of the answer when the data are homogeneous (0 when the answer keeps a scale)."""
+        model = self.model
+        L = model.linear
+        c = getattr(model, "_const_rate", None)
+        free = model.free
+        if L is None or c is None or np.any(c[free] != 0.0) or np.any(self.T[~free] != 0.0):
+            return 0.0
+        T = np.where(free, self.T, 0.0)
+        norm = float(T @ T)
+        if not norm > 0:
+            return 0.0
+        return max(0.0, -float(T @ (L @ T)) / norm)
 
     def _smoothing_text(self) -> str:
         p = self.model.particles
@@ -543,6 +589,8 @@ class Simulation:
                 o.on_finish(self, completed)
         info = {"dt_limit": self.dt_limit, "integrator": self.integrator.name,
                 "growth_rate": getattr(self, "_growth", None)}
+        if getattr(self, "growth_warning", None):
+            info["growth_warning"] = self.growth_warning
         if self.implicit:
             info.update(adaptive=self.adaptive, rejected=self.rejected,
                         newton_iterations=self.integrator.newton_iterations)

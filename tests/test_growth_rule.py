@@ -1,0 +1,109 @@
+"""The growing-mode acceptance rule judged against the answer (issue 13, item 16)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import fossph as fs
+
+
+def _sine(x):
+    return np.sin(np.pi * x[:, 0]) * np.sin(np.pi * x[:, 1])
+
+
+@pytest.fixture(scope="module")
+def jittered():
+    p = fs.rectangle(81, jitter=0.2, seed=0)
+    return p, fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+
+
+def test_a_mode_that_ruins_the_answer_is_refused(jittered):
+    p, model = jittered
+    sim = fs.Simulation(model, _sine, dt=5e-5)
+    g = sim.growth_rate(0.12)
+    assert g > 0 and g * 0.12 < math.log(100)  # judged against itself it passed (x85): the old rule accepted it
+    with pytest.raises(fs.NumericalError, match="relative to the answer, which decays at 19.6"):
+        sim.run([0.02, 0.06, 0.12])  # the run's error reached 17 % of the amplitude by t = 0.12
+
+
+def test_a_short_run_is_accepted_with_a_warning(jittered):
+    p, model = jittered
+    sim = fs.Simulation(model, _sine, dt=5e-5)
+    result = sim.run([0.02])
+    assert "accepted a growing mode" in result.info["growth_warning"]
+    exact = _sine(p.x) * np.exp(-2 * np.pi**2 * 0.02)
+    assert np.abs(result.at(0.02) - exact).max() < 0.005 * np.abs(exact).max()
+    v = sim.growth_verdict(0.02)
+    assert not v["refused"] and v["answer_decay"] == pytest.approx(2 * np.pi**2, rel=0.01)
+
+
+def test_with_a_data_scale_the_mode_is_judged_on_its_own_growth(jittered):
+    p, _ = jittered
+    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(1.0) for w in p.walls})
+    sim = fs.Simulation(model, 0.0, dt=5e-5)
+    v = sim.growth_verdict(0.12)
+    assert v["answer_decay"] == 0.0 and v["log_factor"] == pytest.approx(v["rate"] * 0.12)
+    assert not v["refused"] and "limit x100" in v["warning"]
+
+
+def test_no_warning_without_a_growing_mode():
+    p = fs.rectangle(21, smoothing=1.1)
+    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    result = fs.Simulation(model, _sine, dt=1e-4).run([0.01])
+    assert "growth_warning" not in result.info
+
+
+CASE = """
+name = "jittered-sine"
+[domain]
+type = "rectangle"
+n = 81
+[particles]
+jitter = 0.2
+seed = 0
+[material]
+k = 1.0
+rho = 1.0
+cp = 1.0
+[initial]
+T = "sin(pi*x)*sin(pi*y)"
+[boundary.xmin]
+type = "dirichlet"
+value = 0.0
+[boundary.xmax]
+type = "dirichlet"
+value = 0.0
+[boundary.ymin]
+type = "dirichlet"
+value = 0.0
+[boundary.ymax]
+type = "dirichlet"
+value = 0.0
+[time]
+end = END
+dt = 5e-5
+[output]
+vtk = false
+plots = false
+"""
+
+
+def test_the_warning_reaches_the_log_the_summary_and_the_terminal(tmp_path, capsys):
+    import json
+
+    from fossph import cli
+
+    path = tmp_path / "case.toml"
+    path.write_text(CASE.replace("END", "0.02"))
+    assert cli.main(["run", str(path), "-o", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert "fossph: warning: accepted a growing mode" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert "accepted a growing mode" in summary["run_info"]["growth_warning"]
+    assert "warning: accepted a growing mode" in (tmp_path / "out" / "fossph.log").read_text()
+    path.write_text(CASE.replace("END", "0.12"))
+    assert cli.main(["check", str(path)]) == 1
+    assert "relative to the answer" in capsys.readouterr().err
