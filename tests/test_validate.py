@@ -143,3 +143,14 @@ def test_cli_reports_a_bad_output_directory(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--help"])
     assert exc.value.code == 0
+
+
+def test_report_md_explains_itself(run):
+    """Issue 13, item 6: the odd-even column explained, a verdict after the ratio range, one line per cell."""
+    _, r, md = run
+    assert "The odd-even part is the largest" in md
+    assert "**Verdict:** fossph's error" in md
+    assert "SPH / FO-SSPH relative L2 error, uniform particles:" in md
+    for line in md.splitlines():
+        if line.startswith("|"):
+            assert line.rstrip().endswith("|"), line  # no table row broken over lines

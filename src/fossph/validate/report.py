@@ -46,9 +46,14 @@ def _paper(v) -> str:
     return f"{v:.8f}" if abs(v) < 0.01 else str(v)
 
 
+def _cell(text) -> str:
+    """One table cell: a single line (a multi-line error message is joined), '|' escaped."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
+    out = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in rows]
     return out + [""]
 
 
@@ -104,6 +109,12 @@ def _case1(L, r):
     if ratios:
         L += [f"fossph / paper ratio of the x = 0.5 error (lattice volumes), over all N and times of the table: "
               f"{min(ratios):.3g} to {max(ratios):.3g}.", ""]
+        off = [(n, t, v) for n, row in r["ratio_to_paper"].items() for t, v in row.items() if not 0.5 <= v <= 2.0]
+        L += [("**Verdict:** fossph's error is within a factor 2 of the paper's at every N and time of Table 1."
+               if not off else
+               f"**Verdict:** fossph's error differs from the paper's by more than a factor 2 at {len(off)} of "
+               f"{len(ratios)} entries (" + ", ".join(f"N = {n}, t = {t}: {v:.3g}" for n, t, v in off[:4])
+               + (", ..." if len(off) > 4 else "") + ")."), ""]
     f1 = r["fig1"]
     L += [f"**Fig. 1** ({f1['n']} particles; non-uniform: sine grading amplitude {f1['grading']:g}, spacing ratio "
           f"{f1['spacing_ratio']:.3g}). Relative L2 error E2 per time:", ""]
@@ -114,6 +125,11 @@ def _case1(L, r):
             d = f1[label][s]
             rows.append([label, SCHEME_NAMES[s], f"{d['dt']:.3g} ({d['dt_kind']})"] + [_e(v) for v in d["l2"].values()])
     L += _table(header, rows)
+    for label in ("uniform", "nonuniform"):
+        sph, fo = f1[label]["sph"]["l2"], f1[label]["fo-ssph"]["l2"]
+        q = [sph[t] / fo[t] for t in fo if t in sph and fo[t] and sph[t] is not None and fo[t] is not None]
+        if q:
+            L += [f"SPH / FO-SSPH relative L2 error, {label} particles: {min(q):.3g} to {max(q):.3g} over the times.", ""]
     L += [_img("fig1a.png", "Fig. 1a"), _img("fig1b.png", "Fig. 1b"), ""]
     L += ["**Fig. 2** relative L2 error against N; fitted order per time: "
           + ", ".join(f"t = {t}: {p:.3f}" for t, p in r["l2_order_by_time"].items()) + ".", ""]
@@ -221,6 +237,9 @@ def _nonlinear(L, r):
                         + [_e(d["positive_max_vs_fem_by_time"][t]) for t in times]
                         + [_e(d.get("positive_odd_even_vs_fem_first_time")), "", "", "", ""])
     L += _table(header, rows)
+    L += ["The odd-even part is the largest `abs(e[i-1] - 2 e[i] + e[i+1]) / 4` of the difference `e` = fossph - FEM "
+          "at the first time: the amplitude of a checkerboard (+a, -a, +a, ...) component. Far below the maximum "
+          "difference, it says the difference is smooth rather than a particle-to-particle sawtooth.", ""]
     if "fem" in first:
         fi = first["fem"]
         L += [f"FEM reference: scikit-fem P{fi['order']}, {fi['elements']} elements, BDF2 with Newton's method "
