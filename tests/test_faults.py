@@ -339,3 +339,25 @@ def test_garbage_stl_is_one_line(tmp_path, run_cli, content):
     text = text.replace("[boundary.outer]", "[boundary.surface]")
     line = error_of(run_cli, "check", write_case(tmp_path, text))
     assert "part.stl" in line and "charset_normalizer" not in line
+
+
+def test_an_unexpected_error_is_one_line_not_a_traceback(run_cli, monkeypatch):
+    def boom(*args, **kwargs):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(cli.CaseFile, "load", classmethod(boom))
+    code, _, err = run_cli("check", "plate")
+    assert code == 1 and len(err.strip().splitlines()) == 1
+    assert err.startswith("fossph: internal error (a bug") and "ZeroDivisionError" in err
+    monkeypatch.setenv("FOSSPH_TRACEBACK", "1")
+    with pytest.raises(ZeroDivisionError):
+        cli.main(["check", "plate"])
+
+
+def test_out_of_memory_is_one_line(run_cli, monkeypatch):
+    def oom(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(cli.CaseFile, "load", classmethod(oom))
+    code, _, err = run_cli("check", "plate")
+    assert code == 2 and err.startswith("fossph: error: out of memory") and len(err.strip().splitlines()) == 1

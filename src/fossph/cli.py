@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -1002,6 +1003,17 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("fossph: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("fossph: error: out of memory: the problem does not fit in this machine's memory; use fewer "
+              "particles or a smaller smoothing factor (FOSSPH_MEMORY_LIMIT makes the check before allocating "
+              "stricter)", file=sys.stderr)
+        return 2
+    except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("FOSSPH_TRACEBACK"):
+            raise
+        print(f"fossph: internal error (a bug, please report it; FOSSPH_TRACEBACK=1 shows where): "
+              f"{type(err).__name__}: {_one_line(err)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
