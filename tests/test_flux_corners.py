@@ -19,6 +19,8 @@ corners and >= 1.8 for the disc, at t = 0.05 and 0.2, and the largest error with
 hole corner shrinking with d. Cases that miss a bound are strict xfails carrying the measured
 numbers; docs/method.md ("Flux walls at re-entrant corners") explains why: the two-pass
 schemes' odd-even modes are excited by the corner and flux walls do not absorb them.
+``"fo-ssph+fitted"`` is FO-SSPH with the opt-in intercept-fitted gradient rows on the flux-wall
+particles (``gradient_operator(..., fitted=BoundarySet.flux_particles)``), patched into the model.
 """
 
 import functools
