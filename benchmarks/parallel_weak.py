@@ -68,7 +68,8 @@ def main(argv=None) -> int:
         byt = [r[3] for r in rows]
         import numba
 
-        print(f"| {dim}D {args.scheme} | {P} | {model.n_global:,} | {min(own):,}-{max(own):,} | {min(halo):,}-{max(halo):,} "
+        print(f"| {dim}D {args.scheme} | {P} | {model.n_global:,} | {min(own):,}-{max(own):,} "
+              f"| {min(halo):,}-{max(halo):,} "
               f"| {min(msgs):.0f}-{max(msgs):.0f} | {min(byt) / 1e3:.1f}-{max(byt) / 1e3:.1f} | {rows[0][4]:.0f} "
               f"| {rows[0][5]:.1f} | {t1 - t0:.2f} | {step * 1e3:.2f} | {model.n_global / step / 1e6:.1f} |{serial} "
               f"numba threads {numba.get_num_threads()} |", flush=True)

@@ -41,7 +41,8 @@ def run(name, make_model, serial_particles, material, walls, source, integrator,
         p = serial_particles
         smat = material(p) if callable(material) else material
         ssrc = source(p) if callable(source) else source
-        serial = fs.Simulation(fs.HeatModel(p, smat, walls, source=ssrc, scheme=scheme), lambda x: 0.2 * np.sin(3 * x[:, 0]) + 0.1,
+        serial = fs.Simulation(fs.HeatModel(p, smat, walls, source=ssrc, scheme=scheme),
+                               lambda x: 0.2 * np.sin(3 * x[:, 0]) + 0.1,
                                dt=dt, integrator=integrator, check_every=7).run(list(times))
         diff = np.abs(res.temperatures - serial.temperatures) / np.abs(serial.temperatures).max()
         report["cases"][name] = {

@@ -108,11 +108,16 @@ def run_case(comm, case, outdir: Path, *, quiet: bool = False, resume: bool = Fa
                 _summary(outdir, case, None, None, "failed", str(err), t_start, comm.size)
         raise
     bal = balance(None, comm.size, model.counts())
-    halo = comm.gather(int(model.domain.halo.size), root=0)
+    wide = model.wide
+    halo = comm.gather(int((wide.domain if wide is not None else model.domain).halo.size), root=0)
+    rate = ("compiled per-rank operator, one halo exchange a rate" if model.operator is not None else
+            "positive stencils, one halo exchange a rate" if wide is not None else
+            f"two-pass, two halo exchanges a rate ({model.operator_why})")
     log(f"{model.n_global} particles ({case.domain_type} {case.domain_text()}) on {comm.size} ranks "
         f"(owned {min(bal['counts'])}-{max(bal['counts'])}, balance {bal['max_deviation']:.2%}, halo "
         f"{min(halo) if halo else 0}-{max(halo) if halo else 0}; particles generated "
-        f"{'per rank' if model.lattice is not None else 'on every rank'}), scheme {case.scheme}, integrator "
+        f"{'per rank' if model.lattice is not None else 'on every rank'}; rate: {rate}), scheme {case.scheme}, "
+        f"integrator "
         f"{case.integrator}, dt = {sim.dt:.6g} (stable limit {sim.dt_limit:.6g})")
     times = [0.0, *case.times]
     resume_time = last_output = None
