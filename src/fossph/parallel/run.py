@@ -214,7 +214,12 @@ def _summary(outdir, case, model, sim, status, message, t_start, ranks, prior_wa
         out["run_info"] = {k: v for k, v in info.items() if isinstance(v, (str, int, bool, float))}
     out.update(wall_time_s=prior_wall + time.perf_counter() - t_start, output_times=list(case.times))
     if sim is not None and case.probes and (outdir / "probes.csv").is_file():
-        t, values = read_probes(outdir / "probes.csv")
+        try:  # the rows at the output times (probes.csv may hold a dense history), as the serial summary
+            from ..cli import _output_rows
+
+            t, values = _output_rows(outdir, case)
+        except ImportError:  # pragma: no cover - an older cli
+            t, values = read_probes(outdir / "probes.csv")
         out["probes"] = {k: {"point": list(pt), "times": t.tolist(), "values": values[k].tolist()}
                          for k, pt in case.probes.items()}
     out["files"] = sorted(f.name for f in outdir.iterdir() if f.is_file() and ".tmp" not in f.name
