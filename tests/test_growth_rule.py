@@ -25,7 +25,7 @@ def test_a_mode_that_ruins_the_answer_is_refused(jittered):
     sim = fs.Simulation(model, _sine, dt=5e-5)
     g = sim.growth_rate(0.12)
     assert g > 0 and g * 0.12 < math.log(100)  # judged against itself it passed (x85): the old rule accepted it
-    with pytest.raises(fs.NumericalError, match="relative to the answer, which decays at 19.6"):
+    with pytest.raises(fs.NumericalError, match="relative to the answer, which decays at 23.4"):
         sim.run([0.02, 0.06, 0.12])  # the run's error reached 17 % of the amplitude by t = 0.12
 
 
@@ -37,7 +37,7 @@ def test_a_short_run_is_accepted_with_a_warning(jittered):
     exact = _sine(p.x) * np.exp(-2 * np.pi**2 * 0.02)
     assert np.abs(result.at(0.02) - exact).max() < 0.005 * np.abs(exact).max()
     v = sim.growth_verdict(0.02)
-    assert not v["refused"] and v["answer_decay"] == pytest.approx(2 * np.pi**2, rel=0.01)
+    assert not v["refused"] and 2 * np.pi**2 <= v["answer_decay"] <= 1.25 * 2 * np.pi**2  # the slowest mode
 
 
 def test_with_a_data_scale_the_mode_is_judged_on_its_own_growth(jittered):

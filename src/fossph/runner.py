@@ -346,9 +346,10 @@ class Simulation:
 
         The rule (docs/method.md, "Growing modes"): a mode growing at rate ``g`` is judged against
         what it does to the answer, not against itself. When the data are homogeneous (zero
-        boundary values and sources, no time-dependent walls) the answer decays, at first at the
-        rate ``d`` of the initial field's Rayleigh quotient ``-T0.L T0 / T0.T0`` on the free particles,
-        and the mode gains ``exp((g + d) duration)`` on it; otherwise the answer keeps the scale of
+        boundary values and sources, no time-dependent walls) the answer decays, at least at the
+        rate ``d`` of the slowest physical mode (estimated by the Rayleigh quotient ``-v.L v / v.v`` of
+        the distance ``v`` to the nearest Dirichlet particle), and the mode gains ``exp((g + d) duration)``
+        on it; otherwise the answer keeps the scale of
         the data and the mode gains ``exp(g duration)``. A run on which it gains more than
         :attr:`GROWTH_LIMIT` is refused; one with any positive rate accepted carries a warning
         (``warning``; in the run's ``info``, the log and ``summary.json``).
@@ -375,11 +376,24 @@ class Simulation:
         free = model.free
         if L is None or c is None or np.any(c[free] != 0.0) or np.any(self.T[~free] != 0.0):
             return 0.0
-        T = np.where(free, self.T, 0.0)
-        norm = float(T @ T)
+        if not np.any(self.T[free] != 0.0):
+            return 0.0
+        # the slowest physical mode, by the Rayleigh quotient of a smooth one-signed trial field: the
+        # distance to the nearest Dirichlet particle (a tent vanishing on those walls, flat towards the
+        # others; 12 / pi^2 = 1.2 times the exact rate on an interval, 1.01 times on a ball)
+        pinned = ~free
+        if np.any(pinned):
+            from scipy.spatial import cKDTree
+
+            x = model.particles.x
+            v = np.zeros(model.n)
+            v[free] = cKDTree(x[pinned]).query(x[free])[0]
+        else:
+            v = np.ones(model.n)
+        norm = float(v @ v)
         if not norm > 0:
             return 0.0
-        return max(0.0, -float(T @ (L @ T)) / norm)
+        return max(0.0, -float(v @ (L @ v)) / norm)
 
     def _smoothing_text(self) -> str:
         p = self.model.particles
