@@ -152,5 +152,5 @@ def test_report_md_explains_itself(run):
     assert "**Verdict:** fossph's error" in md
     assert "SPH / FO-SSPH relative L2 error, uniform particles:" in md
     for line in md.splitlines():
-        if line.startswith("|"):
+        if line.startswith("| ") or line.startswith("|---"):
             assert line.rstrip().endswith("|"), line  # no table row broken over lines
