@@ -976,6 +976,18 @@ def _one_line(err: BaseException) -> str:
 
 def main(argv=None) -> int:
     """Entry point of the ``fossph`` command; returns the exit code."""
+    code = _main(argv)
+    if argv is None and code in (130, 143):
+        # the command was interrupted and has written what it had: a late repeated signal must not
+        # turn its exit into a KeyboardInterrupt during shutdown
+        import signal
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+    return code
+
+
+def _main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["validate"]:
         return _validate(argv[1:])
