@@ -28,6 +28,14 @@ def configs(quick: bool):
         ("fossph crank-nicolson adaptive 81^2, rtol 3e-5", run_fossph,
          dict(n=81, integrator="crank-nicolson", rtol=3e-5)),
         ("fossph bdf2 adaptive 91^2, rtol 1e-5", run_fossph, dict(n=91, integrator="bdf2", rtol=1e-5)),
+        # the positive stencils: monotone in n, so smaller lattices reach 0.05 C
+        ("fossph positive pc 61^2, dt auto", run_fossph, dict(n=61, integrator="pc", scheme="positive")),
+        ("fossph positive CN adaptive 57^2, rtol 3e-5", run_fossph,
+         dict(n=57, integrator="crank-nicolson", rtol=3e-5, scheme="positive")),
+        ("fossph positive CN adaptive 61^2, rtol 3e-5", run_fossph,
+         dict(n=61, integrator="crank-nicolson", rtol=3e-5, scheme="positive")),
+        ("fossph positive bdf2 adaptive 61^2, rtol 1e-5", run_fossph,
+         dict(n=61, integrator="bdf2", rtol=1e-5, scheme="positive")),
     ]
     skfem = [
         ("scikit-fem P1 81^2 nodes, CN dt 1e-3", run_skfem, dict(n=81, dt=1e-3)),
@@ -55,7 +63,11 @@ def main():
     for tool, rows in configs(args.quick):
         for label, fn, kw in rows:
             reps = 1 if tool == "FiPy" else args.repeat
-            wall, centre, _ = best_of(fn, reps, **kw)
+            try:
+                wall, centre, _ = best_of(fn, reps, **kw)
+            except ImportError as err:  # a peer that is not installed (pip install -e ".[bench]")
+                print(f"{label:<48} skipped: {err}")
+                continue
             err = judged_error(centre)
             ok = err <= TARGET
             print(f"{label:<48} {wall:8.3f} {err:14.4f} {'yes' if ok else 'no':>7}", flush=True)

@@ -35,11 +35,12 @@ def judged_error(values, times=TABLE2) -> float:
 
 
 # --------------------------------------------------------------------------- fossph
-def run_fossph(n: int = 81, integrator: str = "pc", dt: float | None = None, times=TABLE2, **kw):
+def run_fossph(n: int = 81, integrator: str = "pc", dt: float | None = None, times=TABLE2, scheme: str = "fo-ssph",
+               **kw):
     import fossph as fs
 
     t0 = time.perf_counter()
-    case = fs.cases.plate(n=n, dt=dt, times=times)
+    case = fs.cases.plate(n=n, dt=dt, times=times, scheme=scheme)
     sim = case.simulation(integrator=integrator, **kw)
     res = sim.run(times)
     centre = res.probe([[0.5, 0.5]])[:, 0]

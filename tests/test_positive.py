@@ -120,11 +120,30 @@ def test_widening_and_fallback_are_reported():
         PositiveConduction(line, BoundarySet(line, {}), Material().k.for_dim(2))
 
 
-def test_refuses_temperature_dependent_anisotropy_ratio():
-    p = fs.rectangle(9)
-    k = Conductivity.polynomial([1.0, 2.0], beta=[0.1, 0.0])
-    with pytest.raises(InputError, match="ratios do not depend on T"):
-        fs.HeatModel(p, Material(k=k), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="positive")
+@pytest.mark.parametrize("axis", [0, 1])
+def test_anisotropy_ratio_moving_with_temperature(axis):
+    """k_x and k_y with different T dependence (the ratio spans 1 to 2.5 over the run): corner tables
+    blended per pair. T varies along one axis only, so the steady state is the 1D Kirchhoff profile."""
+    beta = [0.0, 0.0]
+    beta[axis] = 1.5
+    k = Conductivity.polynomial([1.0, 1.0], beta=beta)
+    lo, hi = ("xmin", "xmax") if axis == 0 else ("ymin", "ymax")
+    errs, models = [], []
+    for n in (41, 81):
+        p = fs.rectangle(n, jitter=0.6, seed=2)
+        walls = {w: fs.Flux(0.0) for w in p.walls}
+        walls[lo], walls[hi] = fs.Dirichlet(0.0), fs.Dirichlet(1.0)
+        model = fs.HeatModel(p, Material(k=k), walls, scheme="positive")
+        assert model.conduction.stats["tables"] == 2 and model.conduction.m_matrix
+        want = exact.kirchhoff_steady_1d(p.x[:, axis], 1.0, 1.5, 0.0)
+        errs.append(np.abs(fs.steady_state(model) - want).max())
+        models.append(model)
+    assert errs[1] < 1e-4 and _order(errs[0], errs[1], 41, 81) >= 1.9
+    # an explicit run at the bound of the largest corner's diagonal agrees with an implicit one
+    model = models[0]
+    r1 = fs.Simulation(model, initial=0.0, dt=None).run([0.002]).at(0.002)
+    r2 = fs.Simulation(model, initial=0.0, dt=2e-5, integrator="bdf2").run([0.002]).at(0.002)
+    assert np.abs(r1 - r2).max() < 5e-3
 
 
 def test_lattice_classes_are_solved_once():
@@ -278,3 +297,17 @@ def test_case_file_selects_positive_scheme(tmp_path):
     assert model.scheme == "positive" and model.conduction.decay == 4.0
     with pytest.raises(InputError, match="scheme.radius"):
         CaseFile.load(fs.io.case._examples_dir() / "plate.toml", ["scheme.radius=2"])
+
+
+def test_stencils_do_not_depend_on_which_rows_are_built():
+    """A row built alone (as a parallel rank builds its owned rows) equals the same row built with
+    all others, whose class representative may be another particle with the same neighbourhood."""
+    p = fs.rectangle((31, 17), upper=(1.5, 1.0))
+    walls = {w: fs.Dirichlet(0.0) for w in p.walls}
+    walls["ymax"] = fs.Robin(2.0)
+    b = BoundarySet(p, walls)
+    full = PositiveConduction(p, b, Material().k.for_dim(2), ~b.dirichlet_mask)
+    rows = np.array([50, 100, 356, 480, 500])
+    part = PositiveConduction(p, b, Material().k.for_dim(2), ~b.dirichlet_mask, rows=rows)
+    assert (abs(part.W[rows] - full.W[rows])).max() == 0.0
+    assert np.array_equal(part.apply(p.x[:, 0] ** 2, 1.0)[rows], full.apply(p.x[:, 0] ** 2, 1.0)[rows])

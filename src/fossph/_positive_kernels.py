@@ -40,6 +40,8 @@ else:  # pragma: no cover - exercised only without numba
 MAX_ITERATIONS = 80
 #: converged when every moment condition holds to this (scaled units: targets are O(1))
 TOLERANCE = 1e-12
+#: scaled offsets are rounded to multiples of 1 / OFFSET_GRID before a stencil is solved
+OFFSET_GRID = 2.0**40
 #: status codes per row
 OK, INFEASIBLE, FALLBACK, SKIPPED = 0, 1, 2, 3
 
@@ -292,7 +294,9 @@ def stencil(x, spacing, i, cand, normals, khat, decay, w, fallback):
     for c in range(m):
         rr = 0.0
         for a in range(dim):
-            v = (x[cand[c], a] - x[i, a]) / s_i
+            # scaled offsets rounded to 2^-40: equal neighbourhoods give bitwise-equal problems (and
+            # stencils) wherever they sit, whichever particle solves a class (serial or parallel)
+            v = np.floor((x[cand[c], a] - x[i, a]) / s_i * OFFSET_GRID + 0.5) / OFFSET_GRID
             d[c, a] = v
             rr += v * v
         phi[c] = rr ** (-0.5 * decay)

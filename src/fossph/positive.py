@@ -22,7 +22,9 @@ spacing ``d_i``, the moment conditions
 
 so the stencil is exact for every quadratic field (the normal-derivative column of a wall
 particle takes the place of the missing neighbours outside; the known flux moves to the
-constant part, a Robin or convection coefficient to the diagonal). Among the non-negative
+constant part, a Robin or convection coefficient to the diagonal). Where the per-axis ratios of
+``K`` move with T, weights are computed at the corners of the range of ratios and blended per pair
+(:meth:`PositiveConduction._weights`; docs/method.md). Among the non-negative
 solutions over the candidates within ``radius * d_i`` the one of least weighted norm
 ``sum_j w_ij^2 |x_j - x_i|^decay / d_i^decay`` is taken (a small quadratic programme per
 particle, solved through its dual by a semismooth Newton method; on lattices once per class of
@@ -155,12 +157,13 @@ class PositiveConduction:
         self.n, self.dim = particles.n, particles.dim
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
         self.radius, self.decay = float(radius), float(decay)
+        self.conductivity = conductivity
         khat = conductivity_shape(conductivity, self.dim)
-        if khat is None:
-            raise InputError(
-                "scheme 'positive' needs per-axis conductivities whose ratios do not depend on T "
-                "(k_a(T) = c_a k(T)); use one temperature dependence for every axis")
-        self.khat = np.ascontiguousarray(khat)
+        self._box: tuple[np.ndarray, np.ndarray] | None = None
+        if khat is None:  # the anisotropy ratio moves with T: stencils at the corners of its range
+            self._box = self._ratio_box(self._ratios(self._sample_temperatures()))
+        self.tables = [np.ascontiguousarray(khat)] if khat is not None else self._corner_tables()
+        self.khat = self.tables[0]
         want = self.free.copy()
         if rows is not None:
             sel = np.zeros(self.n, dtype=bool)
@@ -170,13 +173,10 @@ class PositiveConduction:
         self._build()
 
     # -- stencils ---------------------------------------------------------------------------
-    def _build(self) -> None:
-        p = self.particles
-        x = np.ascontiguousarray(p.x, dtype=float)
-        s = np.ascontiguousarray(p.spacing, dtype=float)
-        indptr, indices = _candidates(p, self.radius)
-        nptr, nrm, order = _wall_normals(p, self.boundaries)
-        self._wall_order = order
+    def _solve_table(self, khat, geo, indptr, indices):
+        """Weights of every row for one conductivity shape ``khat`` over the CSR candidates:
+        ``(data, wn, status, classes)``; rows with equal neighbourhoods are solved once."""
+        x, s, nptr, nrm = geo
         data = np.zeros(indices.size)
         wn = np.zeros(nrm.shape[0])
         status = np.full(self.n, _pk.SKIPPED, dtype=np.int64)
@@ -187,51 +187,92 @@ class PositiveConduction:
             _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
             reps = rows[first]
             classes = reps.size
-            _pk.solve_rows(x, s, indptr, indices, reps, nptr, nrm, self.khat, self.decay, data, wn, status)
+            _pk.solve_rows(x, s, indptr, indices, reps, nptr, nrm, khat, self.decay, data, wn, status)
             if reps.size < rows.size:
                 _pk.copy_classes(x, s, indptr, indices, rows, reps[inverse.ravel()], nptr, nrm, data, wn,
                                  status, 1e3 * CLASS_QUANTUM)
                 lone = rows[status[rows] == _pk.SKIPPED]
                 if lone.size:
                     classes += lone.size
-                    _pk.solve_rows(x, s, indptr, indices, lone, nptr, nrm, self.khat, self.decay, data, wn, status)
+                    _pk.solve_rows(x, s, indptr, indices, lone, nptr, nrm, khat, self.decay, data, wn, status)
+        return data, wn, status, classes
+
+    def _build(self) -> None:
+        p = self.particles
+        x = np.ascontiguousarray(p.x, dtype=float)
+        s = np.ascontiguousarray(p.spacing, dtype=float)
+        indptr, indices = _candidates(p, self.radius)
+        nptr, nrm, order = _wall_normals(p, self.boundaries)
+        geo = (x, s, nptr, nrm)
+        rows = self.rows
+        solved = [self._solve_table(np.ascontiguousarray(k), geo, indptr, indices) for k in self.tables]
+        datas = [d for d, _, _, _ in solved]
+        wns = [w for _, w, _, _ in solved]
+        status = np.full(self.n, _pk.OK, dtype=np.int64)
+        for _, _, st, _ in solved:
+            status = np.maximum(status, np.where(st == _pk.SKIPPED, _pk.OK, st))
+        classes = solved[0][3]
         failed = rows[status[rows] != _pk.OK]
-        extra = self._widen(failed, x, s, nptr, nrm, wn, status)
-        # final pattern: base candidates of the rows that succeeded there, wider sets elsewhere
+        extra = self._widen(failed, geo, wns, status)
+        # final pattern: base candidates of the rows that succeeded there, wider sets elsewhere; a
+        # column stays where any table weights it
         keep_row = np.zeros(self.n, dtype=bool)
         keep_row[rows] = True
         keep_row[failed] = False
-        counts = np.diff(indptr)
-        rowp = np.repeat(np.arange(self.n, dtype=indices.dtype), counts)
-        mask = keep_row[rowp] & (data > 0.0)
+        rowp = np.repeat(np.arange(self.n, dtype=indices.dtype), np.diff(indptr))
+        mask = keep_row[rowp] & np.logical_or.reduce([d > 0.0 for d in datas])
         if not extra:  # the candidates' CSR pattern, zeros dropped (already sorted by column)
             kept = np.zeros(self.n + 1, dtype=np.int64)
             np.cumsum(np.bincount(rowp[mask], minlength=self.n), out=kept[1:])
-            W = sp.csr_matrix((data[mask] / s[rowp[mask]] ** 2, indices[mask], kept), shape=(self.n, self.n))
+            scale = 1.0 / s[rowp[mask]] ** 2
+            W = sp.csr_matrix((datas[0][mask] * scale, indices[mask], kept), shape=(self.n, self.n))
+            tables = [d[mask] * scale for d in datas]
         else:
-            r_all, c_all, v_all = [rowp[mask]], [indices[mask]], [data[mask]]
-            for i, (cand, w) in extra.items():
-                nz = w != 0.0
+            r_all, c_all = [rowp[mask]], [indices[mask]]
+            v_all = [[d[mask]] for d in datas]
+            for i, (cand, ws) in extra.items():
+                nz = np.logical_or.reduce([w != 0.0 for w in ws])
                 r_all.append(np.full(np.count_nonzero(nz), i, dtype=np.int64))
                 c_all.append(cand[nz])
-                v_all.append(w[nz])
+                for t, w in enumerate(ws):
+                    v_all[t].append(w[nz])
             r = np.concatenate(r_all)
-            v = np.concatenate(v_all) / s[r] ** 2
-            W = sp.csr_matrix((v, (r, np.concatenate(c_all))), shape=(self.n, self.n))
-            W.sum_duplicates()
+            # one conversion gives the permutation into CSR order (no duplicates: the columns of a
+            # row are distinct), applied to every table
+            P = sp.csr_matrix((np.arange(1, r.size + 1, dtype=float), (r, np.concatenate(c_all))),
+                              shape=(self.n, self.n))
+            P.sort_indices()
+            perm = P.data.astype(np.int64) - 1
+            scale = 1.0 / s[r[perm]] ** 2
+            tables = [np.concatenate(v)[perm] * scale for v in v_all]
+            W = sp.csr_matrix((tables[0].copy(), P.indices, P.indptr), shape=(self.n, self.n))
+        del rowp, mask, datas
         W.sort_indices()
-        del rowp, mask, data
         self.W = W
+        self._table_data = tables
         self._rowp_cache: np.ndarray | None = None
-        self._rowsum = np.asarray(W.sum(axis=1)).ravel()
+        self._rowsums = [np.bincount(self._rowp, weights=t, minlength=self.n) for t in tables]
+        self._rowsum = self._rowsums[0]
         # wall weights in the group-major order of BoundarySet.coefficients
         owner = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(nptr))
-        wn_group = np.empty_like(wn)
-        wn_group[order] = wn / s[owner]
         self._wall_rows = np.empty(owner.size, dtype=np.int64)
         self._wall_rows[order] = owner
         keep_wall = np.isin(self._wall_rows, rows)
-        self._wall_w = np.where(keep_wall, wn_group, 0.0)
+        self._wall_tables = []
+        for wn in wns:
+            wg = np.empty_like(wn)
+            wg[order] = wn / s[owner]
+            self._wall_tables.append(np.where(keep_wall, wg, 0.0))
+        self._wall_w = self._wall_tables[0]
+        self._wall_axis = None
+        if len(self.tables) > 1 and owner.size:
+            normals = np.empty_like(nrm)
+            normals[order] = nrm
+            axis = np.argmax(np.abs(normals), axis=1)
+            if np.any(np.abs(np.abs(normals[np.arange(axis.size), axis]) - 1.0) > 1e-9):
+                raise InputError("scheme 'positive' with per-axis conductivities of different temperature "
+                                 "dependence supports flux-type walls normal to an axis only")
+            self._wall_axis = axis
         hopeless = rows[status[rows] == _pk.INFEASIBLE]
         if hopeless.size:  # fewer candidates than conditions even at the widest radius
             raise positive_error(p, int(hopeless[0]), hopeless.size)
@@ -240,21 +281,25 @@ class PositiveConduction:
         self.stats = {
             "rows": int(rows.size),
             "classes": int(classes),
+            "tables": len(self.tables),
             "nnz_per_row": float(nnz.mean()) if nnz.size else 0.0,
             "nnz_max": int(nnz.max()) if nnz.size else 0,
             "radius": self.radius,
             "widened": int(failed.size - fallback.size),
             "fallback": fallback,
-            "negative_weights": int(np.count_nonzero(W.data < 0.0) + np.count_nonzero(self._wall_w < 0.0)),
+            "negative_weights": int(sum(np.count_nonzero(t < 0.0) for t in tables)
+                                    + sum(np.count_nonzero(w < 0.0) for w in self._wall_tables)),
         }
         _, beta = self._wall_coefficients(0.0)
         self.m_matrix = (fallback.size == 0 and self.stats["negative_weights"] == 0
                          and not np.any((self._wall_w > 0.0) & (beta < 0.0))
                          and not self.boundaries.time_dependent()[1])
 
-    def _widen(self, failed, x, s, nptr, nrm, wn, status):
-        """Stencils of the rows ``failed`` over wider candidate sets (then least squares, reported)."""
-        extra: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    def _widen(self, failed, geo, wns, status):
+        """Stencils of the rows ``failed`` over wider candidate sets, for every table (least squares
+        at the widest radius where one still has no positive stencil: reported)."""
+        x, s, nptr, nrm = geo
+        extra: dict[int, tuple[np.ndarray, list[np.ndarray]]] = {}
         if failed.size == 0:
             return extra
         from scipy.spatial import cKDTree
@@ -266,15 +311,20 @@ class PositiveConduction:
             for i in failed:
                 cand = np.asarray(tree.query_ball_point(x[i], rad * s[i]), dtype=np.int64)
                 cand = np.sort(cand[cand != i])
-                nr = nrm[nptr[i]:nptr[i + 1]]
-                w = np.empty(cand.size + nr.shape[0])
-                st = _pk.stencil(x, s, int(i), cand, np.ascontiguousarray(nr), self.khat, self.decay, w, last)
-                if st == _pk.INFEASIBLE and not last:
+                nr = np.ascontiguousarray(nrm[nptr[i]:nptr[i + 1]])
+                ws, worst = [], _pk.OK
+                for khat in self.tables:
+                    w = np.empty(cand.size + nr.shape[0])
+                    st = _pk.stencil(x, s, int(i), cand, nr, np.ascontiguousarray(khat), self.decay, w, last)
+                    worst = max(worst, st)
+                    ws.append(w)
+                if worst == _pk.INFEASIBLE and not last:
                     still.append(i)
                     continue
-                status[i] = st
-                extra[int(i)] = (cand, w[:cand.size].copy())
-                wn[nptr[i]:nptr[i + 1]] = w[cand.size:]
+                status[i] = worst
+                extra[int(i)] = (cand, [w[:cand.size].copy() for w in ws])
+                for t, w in enumerate(ws):
+                    wns[t][nptr[i]:nptr[i + 1]] = w[cand.size:]
             failed = np.asarray(still, dtype=np.int64)
             if failed.size == 0:
                 break
@@ -290,6 +340,74 @@ class PositiveConduction:
         more = f" and {fb.size - limit} more" if fb.size > limit else ""
         return (f"{fb.size} row(s) found no positive stencil within {WIDER[-1]:g} spacings and use "
                 f"least-squares weights (not an M-matrix there): {where}{more}")
+
+    # -- a temperature-dependent anisotropy ratio --------------------------------------------
+    def _sample_temperatures(self) -> np.ndarray:
+        rng = self.boundaries.value_range(0.0)
+        lo, hi = (0.0, 0.0) if rng is None else (min(rng[0], 0.0), max(rng[1], 0.0))
+        return np.linspace(lo, hi, 65)
+
+    def _ratios(self, T: np.ndarray) -> np.ndarray:
+        """``k_a(T) / k_0(T)`` for a = 1 .. dim-1, (len(T), dim-1)."""
+        k = self.conductivity.values(np.asarray(T, dtype=float))
+        return k[:, 1:] / k[:, :1]
+
+    @staticmethod
+    def _ratio_box(rho: np.ndarray, old=None):
+        lo, hi = rho.min(axis=0), rho.max(axis=0)
+        if old is not None:
+            lo, hi = np.minimum(lo, old[0]), np.maximum(hi, old[1])
+        pad = 0.05 * (hi - lo) + 1e-3 * hi
+        return np.maximum(lo - pad, 0.5 * lo), hi + pad
+
+    def _corner_tables(self) -> list[np.ndarray]:
+        """``Khat`` at the 2^(dim-1) corners of the ratio box (bit a of the corner: the upper end of axis a+1)."""
+        lo, hi = self._box
+        out = []
+        for c in range(2 ** (self.dim - 1)):
+            diag = [1.0] + [hi[a] if (c >> a) & 1 else lo[a] for a in range(self.dim - 1)]
+            out.append(np.diag(diag))
+        return out
+
+    def _corner_weights(self, lam: np.ndarray) -> np.ndarray:
+        """Multilinear weights (m, corners) of the corners at box coordinates ``lam`` (m, dim-1)."""
+        theta = np.ones((lam.shape[0], len(self.tables)))
+        for c in range(len(self.tables)):
+            for a in range(self.dim - 1):
+                theta[:, c] *= lam[:, a] if (c >> a) & 1 else 1.0 - lam[:, a]
+        return theta
+
+    def _weights(self, k: np.ndarray):
+        """Pair weights (nnz,) and wall weights for conductivity values ``k`` (n, dim): the table's, or
+        for a moving anisotropy ratio the multilinear blend of the corner tables at the pair's mean
+        box coordinate (the pair mean keeps the stencil consistent where the ratio varies in space)."""
+        if len(self.tables) == 1:
+            return self.W.data, self._wall_w
+        k = np.broadcast_to(k, (self.n, self.dim))
+        rho = k[:, 1:] / k[:, :1]
+        lo, hi = self._box
+        if np.any(rho < lo) or np.any(rho > hi):  # rare: T left the range seen so far
+            self._box = self._ratio_box(rho, self._box)
+            self.tables = self._corner_tables()
+            self._build()
+            lo, hi = self._box
+        lam = (rho - lo) / (hi - lo)
+        i, j = self._rowp, self.W.indices
+        theta = self._corner_weights(0.5 * (lam[i] + lam[j]))
+        w = np.zeros(j.size)
+        for c, t in enumerate(self._table_data):
+            w += theta[:, c] * t
+        wall = np.zeros_like(self._wall_w)
+        if wall.size:
+            r = self._wall_rows
+            th = self._corner_weights(lam[r])
+            axis = self._wall_axis
+            rho_all = np.column_stack([np.ones(self.n), lo + lam * (hi - lo)])
+            for c, t in enumerate(self._wall_tables):
+                corner = np.concatenate([[1.0], np.diag(self.tables[c])[1:]])
+                wall += th[:, c] * t * corner[axis]
+            wall /= rho_all[r, axis]
+        return w, wall
 
     @property
     def _rowp(self) -> np.ndarray:
@@ -336,44 +454,56 @@ class PositiveConduction:
         on rows not built. ``homogeneous`` drops the known fluxes (the linearised operator)."""
         kref = self._kref(k, self.n)
         W = self.W
-        if self._is_uniform(kref):
+        data, wall = self._weights(np.asarray(k, dtype=float) if np.ndim(k) == 2 else k)
+        if len(self.tables) == 1 and self._is_uniform(kref):
             out = float(kref[0]) * (W @ T - self._rowsum * T)
         else:
-            cols = W.indices
-            pair = W.data * (0.5 * (kref[self._rowp] + kref[cols])) * (T[cols] - T[self._rowp])
-            out = np.bincount(self._rowp, weights=pair, minlength=self.n)
-        if self._wall_w.size:
+            cols, rows = W.indices, self._rowp
+            pair = data * (0.5 * (kref[rows] + kref[cols])) * (T[cols] - T[rows])
+            out = np.bincount(rows, weights=pair, minlength=self.n)
+        if wall.size:
             alpha, beta = self._wall_coefficients(t)
             v = beta * T[self._wall_rows]
             if not homogeneous:
                 v = v + alpha
-            out -= np.bincount(self._wall_rows, weights=self._wall_w * v, minlength=self.n)
+            out -= np.bincount(self._wall_rows, weights=wall * v, minlength=self.n)
         return out
 
     def jacobian(self, T: np.ndarray, k, kp, t: float = 0.0) -> sp.csr_matrix:
-        """``d apply(T) / dT`` (n, n) for conductivity values ``k`` and derivatives ``kp`` (n, dim)."""
+        """``d apply(T) / dT`` (n, n) for conductivity values ``k`` and derivatives ``kp`` (n, dim)
+        (weights held at their current blend where the anisotropy ratio moves with T)."""
         kref, dref = self._kref(k, self.n), self._kref(kp, self.n)
         W = self.W
+        data, wall = self._weights(np.asarray(k, dtype=float))
         i, j = self._rowp, W.indices
         dT = T[j] - T[i]
-        off = W.data * (0.5 * (kref[i] + kref[j]) + 0.5 * dref[j] * dT)
-        diag = np.bincount(i, weights=W.data * (-0.5 * (kref[i] + kref[j]) + 0.5 * dref[i] * dT), minlength=self.n)
-        if self._wall_w.size:
+        off = data * (0.5 * (kref[i] + kref[j]) + 0.5 * dref[j] * dT)
+        diag = np.bincount(i, weights=data * (-0.5 * (kref[i] + kref[j]) + 0.5 * dref[i] * dT), minlength=self.n)
+        if wall.size:
             _, beta = self._wall_coefficients(t)
-            diag -= np.bincount(self._wall_rows, weights=self._wall_w * beta, minlength=self.n)
+            diag -= np.bincount(self._wall_rows, weights=wall * beta, minlength=self.n)
         J = sp.csr_matrix((off, j, W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
         return sp.csr_matrix(J)
 
     def diagonal_bound(self, k, t: float = 0.0) -> np.ndarray:
-        """``-L_ii >= 0`` (n,) for conductivity ``k``: every eigenvalue of the operator lies in a
-        disc of this radius centred at ``L_ii`` (Gershgorin)."""
+        """An upper bound of ``-L_ii >= 0`` (n,) for conductivity ``k`` (per axis, at its largest):
+        every eigenvalue of the operator lies in a disc of this radius centred at ``L_ii``
+        (Gershgorin); exact for one table, the largest corner for a moving anisotropy ratio."""
         kref = np.broadcast_to(self._kref(k, self.n), (self.n,))
-        out = np.asarray(self.W @ kref, dtype=float) * 0.5 + 0.5 * kref * self._rowsum
+        rowsum = np.max(self._rowsums, axis=0) if len(self.tables) > 1 else self._rowsum
         if self._is_uniform(kref):
-            out = float(kref[0]) * self._rowsum
+            out = float(kref[0]) * rowsum
+        else:
+            out = np.asarray(self.W @ kref, dtype=float) * 0.5 + 0.5 * kref * rowsum
         if self._wall_w.size:
             _, beta = self._wall_coefficients(t)
-            out = out + np.bincount(self._wall_rows, weights=self._wall_w * np.maximum(beta, 0.0), minlength=self.n)
+            wall = self._wall_w
+            if len(self.tables) > 1:
+                lo = np.concatenate([[1.0], self._box[0]])
+                corner = np.array([np.diag(kh) for kh in self.tables])  # (corners, dim)
+                wall = np.max([w * corner[c][self._wall_axis] for c, w in enumerate(self._wall_tables)], axis=0)
+                wall = wall / lo[self._wall_axis]
+            out = out + np.bincount(self._wall_rows, weights=wall * np.maximum(beta, 0.0), minlength=self.n)
         return out
 
 
