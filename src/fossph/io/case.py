@@ -646,8 +646,17 @@ class CaseFile:
         self._domain(_table(data["domain"], "domain"))
         self._particles(_table(data.get("particles", {}), "particles"))
         scheme = _table(data.get("scheme", {}), "scheme")
-        _check_keys(scheme, "scheme", ("name",))
+        _check_keys(scheme, "scheme", ("name", "radius", "decay"))
         self.scheme = _string(scheme.get("name", "fo-ssph"), "scheme.name", _choices()["scheme"])
+        #: options of the positive stencils (scheme "positive"): candidate radius, decay
+        self.positive: dict[str, float] = {}
+        for key in ("radius", "decay"):
+            if key in scheme:
+                if self.scheme != "positive":
+                    raise _fail(f"scheme.{key}", f"is an option of scheme 'positive', not of {self.scheme!r}")
+                self.positive[key] = _number(scheme[key], f"scheme.{key}", positive=True)
+        if self.positive.get("radius", 2.0) <= 1.0:
+            raise _fail("scheme.radius", f"must be > 1 (local spacings), got {self.positive['radius']!r}")
         self._material(_table(data["material"], "material"))
         self._source(_table(data.get("source", {}), "source"))
         initial = _table(data["initial"], "initial")
@@ -1139,9 +1148,11 @@ class CaseFile:
         p = self.particles() if particles is None else particles
         material, source = self.material_and_source(p)
         try:
-            return HeatModel(p, material, self.conditions, source=source, scheme=self.scheme, kernel=self.kernel)
+            return HeatModel(p, material, self.conditions, source=source, scheme=self.scheme, kernel=self.kernel,
+                             positive=self.positive or None)
         except ParticleError as err:
-            raise InputError(f"particles.smoothing: {err}") from None
+            field = "particles" if self.scheme == "positive" else "particles.smoothing"
+            raise InputError(f"{field}: {err}") from None
 
     def initial_value(self):
         """``initial.T`` as the core expects it: a number or ``T0(x)`` (n, dim) -> (n,)."""
