@@ -89,6 +89,26 @@ def fill_moments(d, normals, khat, A, b):
 
 
 @njit
+def _gram(A, phi, active, H, ridge):
+    """``H = A_S diag(phi_S) A_S^T`` over the active columns S, plus ``ridge`` times its trace on
+    the diagonal (and a floor); returns the trace."""
+    K, m = A.shape
+    for p in range(K):
+        for q in range(K):
+            v = 0.0
+            for c in range(m):
+                if active[c]:
+                    v += A[p, c] * phi[c] * A[q, c]
+            H[p, q] = v
+    tr = 0.0
+    for p in range(K):
+        tr += H[p, p]
+    for p in range(K):
+        H[p, p] += ridge * tr + 1e-300
+    return tr
+
+
+@njit
 def _dual_value(A, b, phi, y):
     K, m = A.shape
     g = 0.0
@@ -112,17 +132,8 @@ def solve_qp(A, b, phi, w):
     y = np.empty(K)
     s = np.empty(m)
     # start from the unconstrained weighted minimal-norm solution
-    for p in range(K):
-        for q in range(K):
-            v = 0.0
-            for c in range(m):
-                v += A[p, c] * phi[c] * A[q, c]
-            H[p, q] = v
-    tr = 0.0
-    for p in range(K):
-        tr += H[p, p]
-    for p in range(K):
-        H[p, p] += 1e-13 * tr + 1e-300
+    everyone = np.ones(m, dtype=np.bool_)
+    tr = _gram(A, phi, everyone, H, 1e-13)
     y[:] = np.linalg.solve(H, b)
     scale = 1.0
     for p in range(K):
@@ -143,13 +154,7 @@ def solve_qp(A, b, phi, w):
             worst = max(worst, abs(v))
         if worst <= TOLERANCE * scale:
             return OK
-        for p in range(K):
-            for q in range(K):
-                v = 0.0
-                for c in range(m):
-                    if s[c] > 0.0:
-                        v += A[p, c] * phi[c] * A[q, c]
-                H[p, q] = v
+        _gram(A, phi, s > 0.0, H, 0.0)
         for p in range(K):
             H[p, p] += 1e-11 * tr + 1e-300
         dy = np.linalg.solve(H, r)
@@ -262,16 +267,7 @@ def least_squares(A, b, phi, w):
     """The weighted minimal-norm solution of ``A w = b`` without the sign constraint."""
     K, m = A.shape
     H = np.empty((K, K))
-    tr = 0.0
-    for p in range(K):
-        for q in range(K):
-            v = 0.0
-            for c in range(m):
-                v += A[p, c] * phi[c] * A[q, c]
-            H[p, q] = v
-        tr += H[p, p]
-    for p in range(K):
-        H[p, p] += 1e-12 * tr + 1e-300
+    _gram(A, phi, np.ones(m, dtype=np.bool_), H, 1e-12)
     y = np.linalg.solve(H, b)
     for c in range(m):
         v = 0.0
