@@ -243,23 +243,64 @@ def sparse_stencil(A, b, phi, w):
         return INFEASIBLE
     for c in range(m):
         w[c] = sq[c] * u[c]
-    sup = np.flatnonzero(u > 0.0)
-    As = np.ascontiguousarray(A[:, sup])
-    ws = np.empty(sup.size)
-    least_squares(As, b, phi[sup], ws)
-    ok = ws.min() >= 0.0
-    worst = 0.0
-    for p in range(K):
-        v = b[p]
-        for c in range(sup.size):
-            v -= As[p, c] * ws[c]
-        worst = max(worst, abs(v))
-    if ok and worst <= TOLERANCE * scale:
-        for c in range(m):
-            w[c] = 0.0
-        for c in range(sup.size):
-            w[sup[c]] = ws[c]
+    refine_qp(A, b, phi, w)
     return OK
+
+
+@njit
+def refine_qp(A, b, phi, w):
+    """Primal active-set iterations from a feasible ``w`` (``A w = b``, ``w >= 0``) to the minimiser
+    of ``sum w_j^2 / phi_j`` on that set: the stencil the dual Newton method finds when it converges,
+    so the result does not depend on which method got there. Keeps ``w`` if they do not settle."""
+    K, m = A.shape
+    scale = max(1.0, np.abs(b).max())
+    free = w > 0.0
+    H = np.empty((K, K))
+    trial = w.copy()
+    for it in range(3 * m + 10):
+        _gram(A, phi, free, H, 1e-14)
+        y = np.linalg.lstsq(H, b)[0]
+        worst = 0.0
+        for c in range(m):
+            if free[c]:
+                v = 0.0
+                for p in range(K):
+                    v += A[p, c] * y[p]
+                trial[c] = phi[c] * v
+            else:
+                trial[c] = 0.0
+        for p in range(K):
+            v = b[p]
+            for c in range(m):
+                v -= A[p, c] * trial[c]
+            worst = max(worst, abs(v))
+        if worst > 1e-10 * scale:
+            return  # the free columns lost rank: keep the feasible stencil
+        if trial.min() >= 0.0:
+            for c in range(m):
+                w[c] = trial[c]
+            best, jbest = 1e-12 * scale, -1
+            for c in range(m):
+                if not free[c]:
+                    v = 0.0
+                    for p in range(K):
+                        v += A[p, c] * y[p]
+                    if v > best:
+                        best, jbest = v, c
+            if jbest < 0:
+                return  # KKT: optimal
+            free[jbest] = True
+            continue
+        alpha = 1.0
+        for c in range(m):
+            if free[c] and trial[c] < 0.0:
+                alpha = min(alpha, w[c] / (w[c] - trial[c]))
+        for c in range(m):
+            if free[c]:
+                w[c] += alpha * (trial[c] - w[c])
+                if w[c] <= 1e-15:
+                    w[c] = 0.0
+                    free[c] = False
 
 
 @njit

@@ -73,6 +73,13 @@ def run_case1(cfg: Config):
         variants[volumes] = runs
     default = variants["lattice"]
     out["fossph"] = {key(n): r["point"] for n, r in default.items()}
+    # the positive stencils beside FO-SSPH (in 1D the 3-point difference with lattice spacings)
+    positive = {n: _case1_run(n, "positive", 0.0, "lattice", times)[0] for n in cfg.table1_sizes}
+    out["positive"] = {key(n): r["point"] for n, r in positive.items()}
+    out["positive_l2"] = {key(n): r["l2"] for n, r in positive.items()}
+    pdx = [1.0 / (n - 1) for n in cfg.table1_sizes]
+    out["positive_order_by_time"] = {key(t): observed_order(pdx, [positive[n]["point"][key(t)] for n in cfg.table1_sizes])
+                                     for t in times}
     out["fossph_number_density"] = {key(n): r["point"] for n, r in variants["number-density"].items()}
     out["l2"] = {key(n): r["l2"] for n, r in default.items()}
     out["l2_number_density"] = {key(n): r["l2"] for n, r in variants["number-density"].items()}

@@ -89,8 +89,10 @@ def _case1(L, r):
     L += ["## Case 1: 1D linear transient (Table 1, Figs. 1-2)", ""]
     L += [f"|error| at x = 0.5 against the exact series; dt = {paper.CASE1['dt']:g} (the paper's), h = d0. "
           f"fossph's default volumes are the lattice volumes (product of local spacings, column **lattice**); "
-          f"the seed's number-density volumes V = 1/sum_j W_ij are column **nd**.", ""]
-    header = ["N", "dx"] + [f"t = {t}: {c}" for t in times for c in ("paper", "lattice", "nd")]
+          f"the seed's number-density volumes V = 1/sum_j W_ij are column **nd**; column **positive** is the "
+          f"positive-stencil scheme (docs/method.md) at its own explicit bound where 1e-4 is above it.", ""]
+    cols = ("paper", "lattice", "nd") + (("positive",) if "positive" in r else ())
+    header = ["N", "dx"] + [f"t = {t}: {c}" for t in times for c in cols]
     rows = []
     for n in sorted({int(k) for k in r["paper"]} | {int(k) for k in r["fossph"]}):
         row = [str(n), f"{1 / (n - 1):.5g}"]
@@ -98,10 +100,13 @@ def _case1(L, r):
             row.append(_paper(r["paper"].get(str(n), {}).get(t)))
             row.append(_e(r["fossph"].get(str(n), {}).get(t)))
             row.append(_e(r["fossph_number_density"].get(str(n), {}).get(t)))
+            if "positive" in r:
+                row.append(_e(r["positive"].get(str(n), {}).get(t)))
         rows.append(row)
     rows.append(["order", "fit"] + [c for t in times for c in (
         _g(r["paper_order_by_time"][t], 3) + " (paper's numbers)", _g(r["order_by_time"][t], 3),
-        _g(r["order_by_time_number_density"][t], 3))])
+        _g(r["order_by_time_number_density"][t], 3))
+        + ((_g(r["positive_order_by_time"][t], 3),) if "positive" in r else ())])
     L += _table(header, rows)
     L += [f"Smallest fitted order of the x = 0.5 error over the four times: {r['order']:.3f} (lattice volumes), "
           f"{r['order_number_density']:.3f} (number-density volumes).", ""]
