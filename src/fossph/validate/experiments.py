@@ -103,7 +103,7 @@ def run_case1(cfg: Config):
     fig1 = {}
     for label, grading in (("uniform", 0.0), ("nonuniform", cfg.grading_1d)):
         panel = {}
-        for scheme in ("sph", "fo-ssph"):
+        for scheme in ("sph", "fo-ssph", "positive"):
             r, (x, T) = _case1_run(cfg.fig1_n, scheme, grading, "lattice", cfg.fig1_times)
             panel[scheme] = {"x": x, "T": T, "l2": r["l2"], "dt": r["dt"], "dt_kind": r["dt_kind"]}
         fig1[label] = panel
@@ -114,7 +114,8 @@ def run_case1(cfg: Config):
     out["fig1"]["spacing_ratio"] = (1 + cfg.grading_1d) / (1 - cfg.grading_1d)
     data = {"fig1": fig1, "fig1_times": cfg.fig1_times, "sizes": cfg.table1_sizes, "times": times,
             "l2": {n: [default[n]["l2"][key(t)] for t in times] for n in cfg.table1_sizes},
-            "l2_orders": out["l2_order_by_time"]}
+            "l2_orders": out["l2_order_by_time"],
+            "positive_l2": {n: [positive[n]["l2"][key(t)] for t in times] for n in cfg.table1_sizes}}
     return out, data
 
 
@@ -159,6 +160,11 @@ def run_square(cfg: Config):
                  "centre": {key(t): float(res.probe([[0.5, 0.5]], t)[0]) for t in cfg.square_times}}
         figdata = {"x": p.x, "T": res.temperatures, "line_x": p.x[on_line, 0],
                    "line_T": res.temperatures[:, on_line], "line_y": line_y}
+        # the positive stencils on the same particles, at their own explicit bound
+        psim, _ = simulation(HeatModel(p, Material(k=1.0), bcs, scheme="positive"), -1.0, paper.CASE2["dt"])
+        pres = psim.run(cfg.square_times)
+        figdata["positive_line_T"] = pres.temperatures[:, on_line]
+        entry["positive_dt"] = psim.dt
         if fem_available():
             fem = _fem(2, fem_walls, elements, dt_max, cfg.square_times, -1.0)
             xs = np.linspace(0.0, 1.0, 201)
@@ -166,6 +172,8 @@ def run_square(cfg: Config):
             diff = {key(t): float(np.max(np.abs(res.at(t) - fem.evaluate(p.x, t)))) for t in cfg.square_times}
             line = {key(t): float(np.max(np.abs(res.at(t)[on_line] - fem.evaluate(p.x[on_line], t))))
                     for t in cfg.square_times}
+            entry["positive_max_diff_vs_fem"] = {key(t): float(np.max(np.abs(pres.at(t) - fem.evaluate(p.x, t))))
+                                                 for t in cfg.square_times}
             entry.update({"fem": fem.info, "fem_seconds": fem.seconds, "max_diff_vs_fem": diff,
                           "line_max_diff_vs_fem": line,
                           "fem_centre": {key(t): float(fem.evaluate([[0.5, 0.5]], t)[0]) for t in cfg.square_times}})

@@ -10,7 +10,7 @@ from ..io.atomic import atomic_save
 from ..io.plots import DPI, plot_contours_2d
 from . import paper
 
-SCHEME_STYLE = {"sph": ("SPH", "s"), "fo-ssph": ("FO-SSPH", "o")}
+SCHEME_STYLE = {"sph": ("SPH", "s"), "fo-ssph": ("FO-SSPH", "o"), "positive": ("positive stencils", "^")}
 
 
 def _figure(width: float, height: float, ncols: int = 1, nrows: int = 1):
@@ -48,6 +48,8 @@ def fig1(outdir: Path, data: dict) -> list[Path]:
         for k, t in enumerate(times):
             ax.plot(xf, exact.linear_1d(xf, t), color=colors[k], lw=1.0, label=f"exact, t = {t:g}")
             for scheme, (name, marker) in SCHEME_STYLE.items():
+                if scheme not in panel:
+                    continue
                 x, T = panel[scheme]["x"], panel[scheme]["T"][k]
                 ax.plot(x, T, ls="none", marker=marker, ms=4, mfc="none" if scheme == "sph" else colors[k],
                         color=colors[k], label=name if k == 0 else None)
@@ -72,9 +74,13 @@ def fig2(outdir: Path, data: dict) -> Path:
         e = np.array([data["l2"][n][k] for n in data["sizes"]])
         p = data["l2_orders"][repr(float(t))]
         ax.loglog(sizes, e, marker="o", color=colors[k], label=f"t = {t:g} (order {p:.2f})")
+        if "positive_l2" in data:
+            ep = np.array([data["positive_l2"][n][k] for n in data["sizes"]])
+            ax.loglog(sizes, ep, marker="^", ls="--", color=colors[k], label="positive stencils" if k == 0 else None)
     ax.set_xlabel("number of particles N")
     ax.set_ylabel("relative L2 error E2")
-    ax.set_title("Fig. 2: FO-SSPH, case 1")
+    ax.set_title("Fig. 2: FO-SSPH (solid) and positive stencils (dashed), case 1"
+                 if "positive_l2" in data else "Fig. 2: FO-SSPH, case 1")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
     return _save(fig, outdir / "fig2.png")
@@ -92,6 +98,9 @@ def fig3(outdir: Path, data: dict) -> list[Path]:
         for k, t in enumerate(times):
             ax.plot(d["line_x"], d["line_T"][k], ls="none", marker="o", ms=3.5, color=colors[k],
                     label=f"FO-SSPH, t = {t:g}")
+            if "positive_line_T" in d:
+                ax.plot(d["line_x"], d["positive_line_T"][k], ls="none", marker="^", ms=3.5, mfc="none",
+                        color=colors[k], label="positive stencils" if k == 0 else None)
             if "fem_line" in d:
                 ax.plot(d["fem_x"], d["fem_line"][k], color=colors[k], lw=1.0, label="FEM (P2)" if k == 0 else None)
         ax.set_xlabel("x")

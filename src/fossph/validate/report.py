@@ -126,7 +126,7 @@ def _case1(L, r):
     header = ["particles", "scheme", "dt"] + [f"t = {t}" for t in f1["uniform"]["fo-ssph"]["l2"]]
     rows = []
     for label in ("uniform", "nonuniform"):
-        for s in ("sph", "fo-ssph"):
+        for s in [k for k in ("sph", "fo-ssph", "positive") if k in f1[label]]:
             d = f1[label][s]
             rows.append([label, SCHEME_NAMES[s], f"{d['dt']:.3g} ({d['dt_kind']})"] + [_e(v) for v in d["l2"].values()])
     L += _table(header, rows)
@@ -159,6 +159,9 @@ def _square(L, r):
         for label, name in (("set1", "1) T = 1 on all walls"), ("set2", "2) dT/dy = 0 on y = 1")):
             d = r[label]
             rows.append([name, "max over particles abs(fossph - FEM)"] + [_e(d["max_diff_vs_fem"][t]) for t in times])
+            if "positive_max_diff_vs_fem" in d:
+                rows.append([name, f"positive stencils (dt {d['positive_dt']:.3g}): max abs(positive - FEM)"]
+                            + [_e(d["positive_max_diff_vs_fem"][t]) for t in times])
             rows.append([name, f"max on the line y = {d['line_y']:g}"]
                         + [_e(d["line_max_diff_vs_fem"][t]) for t in times])
             rows.append([name, "centre T, fossph"] + [_g(d["centre"][t], 6) for t in times])
