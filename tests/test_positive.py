@@ -311,3 +311,25 @@ def test_stencils_do_not_depend_on_which_rows_are_built():
     part = PositiveConduction(p, b, Material().k.for_dim(2), ~b.dirichlet_mask, rows=rows)
     assert (abs(part.W[rows] - full.W[rows])).max() == 0.0
     assert np.array_equal(part.apply(p.x[:, 0] ** 2, 1.0)[rows], full.apply(p.x[:, 0] ** 2, 1.0)[rows])
+
+
+@pytest.mark.parametrize("integrator", ["euler", "pc", "rk4", "backward-euler", "bdf2"])
+def test_every_integrator_and_a_bit_identical_restart(integrator):
+    """Time-dependent Dirichlet and flux walls on a jittered set: each integrator at the scheme's own
+    explicit bound (or a fixed implicit step) matches a fine Crank-Nicolson run, and a run restarted
+    from its state halfway equals the uninterrupted one bit for bit."""
+    p = fs.rectangle(15, jitter=0.6, seed=8)
+    walls = {"xmin": fs.Dirichlet(lambda x, t: np.sin(np.pi * x[:, 1]) * (1 + t)), "xmax": fs.Dirichlet(0.0),
+             "ymin": fs.Flux(lambda x, t: 0.5 * t), "ymax": fs.Convection(h=2.0, t_inf=0.3)}
+    model = fs.HeatModel(p, Material(), walls, scheme="positive")
+    implicit = integrator in ("backward-euler", "bdf2")
+    dt = 1e-4 if implicit else None
+    sim = fs.Simulation(model, initial=0.0, dt=dt, integrator=integrator)
+    full = sim.run([0.02, 0.04]).at(0.04)
+    first = fs.Simulation(model, initial=0.0, dt=dt, integrator=integrator)
+    first.run([0.02])
+    again = fs.Simulation(model, initial=0.0, dt=dt, integrator=integrator)
+    again.restore(first.state())
+    assert np.array_equal(again.run([0.04]).at(0.04), full)
+    ref = fs.Simulation(model, initial=0.0, dt=2e-5, integrator="crank-nicolson").run([0.04]).at(0.04)
+    assert np.abs(full - ref).max() < (5e-3 if integrator in ("backward-euler", "euler") else 2e-3)
