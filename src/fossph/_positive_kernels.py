@@ -174,6 +174,22 @@ def solve_qp(A, b, phi, w):
 
 
 @njit
+def _most_correlated(M, v, taken, floor):
+    """The column ``c`` not ``taken`` with the largest ``M[:, c] . v`` above ``floor`` (-1 if none):
+    the candidate NNLS adds, or the zero weight whose KKT multiplier has the wrong sign."""
+    K, m = M.shape
+    best, jbest = floor, -1
+    for c in range(m):
+        if not taken[c]:
+            s = 0.0
+            for p in range(K):
+                s += M[p, c] * v[p]
+            if s > best:
+                best, jbest = s, c
+    return jbest
+
+
+@njit
 def nnls(M, f, x):
     """Lawson-Hanson non-negative least squares ``min |M x - f|, x >= 0`` (x (m,) out); returns
     the residual norm. Finite and exact: zero residual whenever a non-negative solution exists."""
@@ -184,14 +200,7 @@ def nnls(M, f, x):
     r = f.copy()
     tol = 1e-14 * max(1.0, np.abs(f).max())
     for outer in range(3 * m + 10):
-        best, jbest = tol, -1
-        for c in range(m):
-            if not P[c]:
-                v = 0.0
-                for p in range(K):
-                    v += M[p, c] * r[p]
-                if v > best:
-                    best, jbest = v, c
+        jbest = _most_correlated(M, r, P, tol)
         if jbest < 0:
             break
         P[jbest] = True
@@ -279,14 +288,7 @@ def refine_qp(A, b, phi, w):
         if trial.min() >= 0.0:
             for c in range(m):
                 w[c] = trial[c]
-            best, jbest = 1e-12 * scale, -1
-            for c in range(m):
-                if not free[c]:
-                    v = 0.0
-                    for p in range(K):
-                        v += A[p, c] * y[p]
-                    if v > best:
-                        best, jbest = v, c
+            jbest = _most_correlated(A, y, free, 1e-12 * scale)
             if jbest < 0:
                 return  # KKT: optimal
             free[jbest] = True
