@@ -11,12 +11,14 @@ Typical use::
     result.probe([[0.5, 0.5]])
 """
 
-from . import cases, exact, fast, implicit, ordering
+from . import cases, ordering
+from .reference import exact
+from .stepping import compiled as fast  # fs.fast: the old name of the compiled steppers
+from .stepping import implicit
 from .boundary import Convection, Dirichlet, Flux, Robin
 from .errors import FossphError, InputError, NumericalError, ParticleError, StabilityError
 from .geometry import block, box, interval, lattice, number_density_volume, rectangle, sine_grading
-from .implicit import steady_state
-from .integrators import get_integrator
+from .stepping import get_integrator, steady_state
 from .kernels import CubicSpline, QuinticSpline, WendlandC2, get_kernel
 from .material import Conductivity, Material
 from .model import HeatModel

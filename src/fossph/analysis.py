@@ -1,16 +1,9 @@
-"""Error measures and observed orders of accuracy."""
+"""Deprecated: moved to :mod:`fossph.reference.norms`; this name stays importable (it is that module)."""
 
-from __future__ import annotations
+import importlib
+import sys
 
-import numpy as np
+from ._deprecated import moved
 
-
-def observed_order(spacing, errors) -> float:
-    """Least-squares slope of ``log(error)`` against ``log(spacing)``: the measured order."""
-    spacing = np.asarray(spacing, dtype=float)
-    errors = np.asarray(errors, dtype=float)
-    if spacing.shape != errors.shape or spacing.size < 2:
-        raise ValueError("need matching spacing and error arrays of at least 2 entries")
-    if np.any(errors <= 0) or np.any(spacing <= 0):
-        raise ValueError("spacings and errors must be positive to fit an order")
-    return float(np.polyfit(np.log(spacing), np.log(errors), 1)[0])
+moved("fossph.analysis", "fossph.reference.norms")
+sys.modules[__name__] = importlib.import_module("fossph.reference.norms")

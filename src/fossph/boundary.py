@@ -200,6 +200,11 @@ class BoundarySet:
             return np.zeros(0, dtype=np.int64)
         return np.sort(np.concatenate([g[0] for g in self.groups]))
 
+    @property
+    def time_dependent_dirichlet(self) -> bool:
+        """Whether any Dirichlet value depends on time (or position and time: a callable)."""
+        return self._dirichlet_constant is None and bool(self.dirichlet.size)
+
     def dirichlet_values(self, t: float) -> np.ndarray:
         """Values at ``self.dirichlet`` particles at time t (mean where walls meet)."""
         if self._dirichlet_constant is not None:

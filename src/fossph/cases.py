@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import exact, geometry
+from .reference import exact
+from . import geometry
 from .boundary import Dirichlet, Flux
 from .material import Conductivity, Material
 from .model import HeatModel

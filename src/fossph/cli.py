@@ -21,9 +21,9 @@ import numpy as np
 from . import __version__
 from .errors import FossphError, InputError, NumericalError, StabilityError
 from .io.atomic import DirectoryLock, atomic_write, ensure_directory
-from .io.case import UNSET, CaseFile, example_path, list_examples
-from .io.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeRecorder, ProgressBar, RunLog,
-                           ProfileWriter, SetupPhases, StopRequested, VTKWriter)
+from .app.case import UNSET, CaseFile, example_path, list_examples
+from .app.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeRecorder, ProgressBar, RunLog,
+    ProfileWriter, SetupPhases, StopRequested, VTKWriter)
 from .io.tables import read_json, read_probes, same_time, write_json
 
 RUN_FORMAT = "fossph-run"
@@ -686,11 +686,13 @@ CHECK_BUILD_LIMIT = 1_000_000
 
 
 def _stencil_lines(model, dt_bound: bool = False) -> list[str]:
-    """What the positive stencils of a model are like (none for other schemes)."""
+    """What the stencils of a direct scheme (positive, fourth-order) are like (none for others)."""
     op = model.conduction
     st = getattr(op, "stats", None)
     if st is None:
         return []
+    if getattr(op, "name", "") == "fourth-order":
+        return [fourth_order_text(st)]
     text = (f"positive: {st['nnz_per_row']:.1f} nonzeros per row (max {st['nnz_max']}), {st['classes']} distinct "
             f"stencils over {st['rows']} rows, radius {st['radius']:g} d, {st['widened']} rows widened, "
             f"{st['fallback'].size} least-squares fallback rows")
@@ -702,6 +704,22 @@ def _stencil_lines(model, dt_bound: bool = False) -> list[str]:
     if st["fallback"].size:
         lines.append("warning: " + op.fallback_text())
     return lines
+
+
+def fourth_order_text(st: dict) -> str:
+    """One line on the stencils of scheme "fourth-order" (from its ``stats``)."""
+    parts = [f"fourth-order: {st['nnz_per_row']:.1f} nonzeros per row (max {st['nnz_max']})"]
+    if st["mehrstellen_rows"]:
+        parts.append(f"{st['mehrstellen_rows']} compact Mehrstellen rows (with a mass operator)")
+    if st["rbf_rows"]:
+        rbf = st["rbf"]
+        kind = f"PHS r^{rbf['power']}" if rbf.get("power") else rbf["method"]
+        text = (f"{st['rbf_rows']} RBF-FD rows ({kind} + degree-{rbf['degree']} polynomials, "
+                f"{rbf['stencil']} particles, {rbf['hermite_rows']} with the wall flux in the stencil")
+        if rbf.get("hyperviscosity"):
+            text += f", hyperviscosity {rbf['hyperviscosity']:g} of order {rbf['hyper_order']}"
+        parts.append(text + ")")
+    return ", ".join(parts)
 
 
 def cmd_check(args) -> int:
@@ -900,7 +918,7 @@ def cmd_docs(args) -> int:
         print("\nprint one with: fossph docs NAME (e.g. fossph docs case-format)")
         return 0
     if args.name not in names:
-        from .io.expressions import suggest
+        from .app.expressions import suggest
 
         raise InputError(f"unknown document {args.name!r}{suggest(args.name, names)}; documents: {', '.join(names)}")
     sys.stdout.write((d / f"{args.name}.md").read_text(encoding="utf-8"))

@@ -1,128 +1,14 @@
-"""Explicit one-step integrators for ``dT/dt = F(t, T)`` with Dirichlet constraints.
+"""Deprecated: the integrators moved to :mod:`fossph.stepping` (explicit ones in
+:mod:`fossph.stepping.explicit`, the registry in :mod:`fossph.stepping.registry`)."""
 
-Implicit ones (backward Euler, Crank-Nicolson, BDF2) live in :mod:`fossph.implicit`.
+from ._deprecated import moved
+from .stepping.base import Integrator
+from .stepping.explicit import EXPLICIT, ForwardEuler, PredictorCorrector, RungeKutta4
+from .stepping.registry import get_integrator
 
-Each integrator advances one step and knows its stability polynomial ``R(z)``,
-from which :meth:`Integrator.stable_dt` gives the largest stable step for an
-eigenvalue of the rate's Jacobian. Dirichlet values are imposed at every stage
-through ``model.constrain`` (boundary logic stays in the model).
-"""
+moved("fossph.integrators", "fossph.stepping")
 
-from __future__ import annotations
+#: the explicit integrators (as this module always listed them)
+INTEGRATORS = EXPLICIT
 
-import numpy as np
-
-from .errors import InputError
-
-
-class Integrator:
-    """Base class: ``step(model, t, T, dt) -> T_new`` and the stability polynomial ``R(z)``."""
-
-    name = ""
-    order = 0
-    #: implicit methods (fossph.implicit) have no stability limit on dt
-    implicit = False
-    #: coefficients of R(z) = sum c_k z^k
-    stability_poly: tuple[float, ...] = ()
-
-    def step(self, model, t: float, T: np.ndarray, dt: float) -> np.ndarray:
-        raise NotImplementedError
-
-    def amplification(self, z):
-        return np.polyval(self.stability_poly[::-1], z)
-
-    def stable_dt(self, lam: complex) -> float:
-        """Largest dt with ``|R(s lam)| <= 1`` for all ``0 < s <= dt`` (inf for lam = 0)."""
-        if abs(lam) == 0.0:
-            return np.inf
-        if abs(lam.imag) <= 1e-12 * abs(lam) and lam.real < 0:
-            return self.real_limit / abs(lam)
-        s = np.linspace(0.0, 4.0, 4001)[1:] / abs(lam)
-        bad = np.abs(self.amplification(s * lam)) > 1.0 + 1e-12
-        if not bad.any():
-            return float(s[-1])
-        if bad[0]:
-            return 0.0
-        lo, hi = s[np.argmax(bad) - 1], s[np.argmax(bad)]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if abs(self.amplification(mid * lam)) <= 1.0 + 1e-12 else (lo, mid)
-        return float(lo)
-
-    real_limit = 2.0
-
-
-class ForwardEuler(Integrator):
-    """``T^{n+1} = T^n + dt F(t^n, T^n)``; first order, stable for ``dt |lam| <= 2`` on the negative axis."""
-
-    name = "euler"
-    order = 1
-    stability_poly = (1.0, 1.0)
-    real_limit = 2.0
-
-    def step(self, model, t, T, dt):
-        out = T + dt * model.rate(t, T)
-        model.constrain(t + dt, out)
-        return out
-
-
-class PredictorCorrector(Integrator):
-    """The seed's second-order predictor-corrector (Liu & Liu 2003, sec. 4.3; Monaghan 1989).
-
-    predictor ``T* = T^n + dt/2 F(t^n, T^n)``; corrector ``T** = T^n + dt/2 F(t^n + dt/2, T*)``;
-    final ``T^{n+1} = 2 T** - T^n = T^n + dt F(t^n + dt/2, T*)`` -- the explicit midpoint rule.
-    ``R(z) = 1 + z + z^2/2``, stable for ``dt |lam| <= 2`` on the negative real axis.
-    """
-
-    name = "pc"
-    order = 2
-    stability_poly = (1.0, 1.0, 0.5)
-    real_limit = 2.0
-
-    def step(self, model, t, T, dt):
-        half = T + 0.5 * dt * model.rate(t, T)
-        model.constrain(t + 0.5 * dt, half)
-        out = T + dt * model.rate(t + 0.5 * dt, half)
-        model.constrain(t + dt, out)
-        return out
-
-
-class RungeKutta4(Integrator):
-    """Classical fourth-order Runge-Kutta; stable for ``dt |lam| <= 2.7853`` on the negative axis."""
-
-    name = "rk4"
-    order = 4
-    stability_poly = (1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0)
-    real_limit = 2.785293563405282
-
-    def step(self, model, t, T, dt):
-        def stage(base, k, c):
-            y = base + c * dt * k
-            model.constrain(t + c * dt, y)
-            return y
-
-        k1 = model.rate(t, T)
-        k2 = model.rate(t + 0.5 * dt, stage(T, k1, 0.5))
-        k3 = model.rate(t + 0.5 * dt, stage(T, k2, 0.5))
-        k4 = model.rate(t + dt, stage(T, k3, 1.0))
-        out = T + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        model.constrain(t + dt, out)
-        return out
-
-
-INTEGRATORS: dict[str, type[Integrator]] = {c.name: c for c in (PredictorCorrector, ForwardEuler, RungeKutta4)}
-
-
-def get_integrator(name: str | Integrator) -> Integrator:
-    """An integrator by name: explicit ``pc`` (default, the seed's), ``euler``, ``rk4``;
-    implicit ``backward-euler``, ``crank-nicolson``, ``bdf2`` (:mod:`fossph.implicit`)."""
-    if isinstance(name, Integrator):
-        return name
-    from .implicit import IMPLICIT
-
-    if name in INTEGRATORS:
-        return INTEGRATORS[name]()
-    if name in IMPLICIT:
-        return IMPLICIT[name]()
-    names = ", ".join([*INTEGRATORS, *IMPLICIT])
-    raise InputError(f"integrator: unknown integrator {name!r}; choose one of {names}")
+__all__ = ["Integrator", "ForwardEuler", "PredictorCorrector", "RungeKutta4", "INTEGRATORS", "get_integrator"]

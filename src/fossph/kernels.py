@@ -1,4 +1,4 @@
-"""Smoothing kernels W(r, h) and their radial derivatives dW/dr.
+"""Smoothing kernels W(r, h) and their radial derivatives dW/dr, d2W/dr2.
 
 Every kernel is radial, compactly supported on ``r < support * h`` and
 normalised so that its integral over R^dim is 1, for dim = 1, 2, 3.
@@ -44,12 +44,22 @@ class Kernel:
         q = r / h
         return self.norm / h**self.dim * np.where(q < self.support, self._f(q), 0.0)
 
+    def _d2f(self, q: np.ndarray) -> np.ndarray:
+        raise InputError(f"MSPH needs the second derivative of the kernel; none is known for {self!r}")
+
     def dW(self, r, h):
         """Radial derivative ``dW/dr`` (<= 0 for these kernels)."""
         r = np.asarray(r, dtype=float)
         h = np.asarray(h, dtype=float)
         q = r / h
         return self.norm / h ** (self.dim + 1) * np.where(q < self.support, self._df(q), 0.0)
+
+    def d2W(self, r, h):
+        """Second radial derivative ``d^2 W / dr^2`` (the MSPH second derivatives use it)."""
+        r = np.asarray(r, dtype=float)
+        h = np.asarray(h, dtype=float)
+        q = r / h
+        return self.norm / h ** (self.dim + 2) * np.where(q < self.support, self._d2f(q), 0.0)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(dim={self.dim})"
@@ -73,6 +83,9 @@ class CubicSpline(Kernel):
     def _df(self, q):
         return np.where(q < 1.0, -3.0 * q + 2.25 * q**2, -0.75 * np.clip(2.0 - q, 0.0, None) ** 2)
 
+    def _d2f(self, q):
+        return np.where(q < 1.0, -3.0 + 4.5 * q, 1.5 * np.clip(2.0 - q, 0.0, None))
+
 
 class QuinticSpline(Kernel):
     """Quintic B-spline of Morris, Fox & Zhu (1997); support radius 3h.
@@ -93,6 +106,10 @@ class QuinticSpline(Kernel):
     def _df(self, q):
         a, b, c = (np.clip(s - q, 0.0, None) for s in (3.0, 2.0, 1.0))
         return -5.0 * a**4 + 30.0 * b**4 - 75.0 * c**4
+
+    def _d2f(self, q):
+        a, b, c = (np.clip(s - q, 0.0, None) for s in (3.0, 2.0, 1.0))
+        return 20.0 * a**3 - 120.0 * b**3 + 300.0 * c**3
 
 
 class WendlandC2(Kernel):
@@ -118,6 +135,13 @@ class WendlandC2(Kernel):
         if self.dim == 1:
             return 0.5 * (-12.0 * s * (1.0 - s) ** 2)
         return 0.5 * (-20.0 * s * (1.0 - s) ** 3)
+
+    def _d2f(self, q):
+        s = np.clip(0.5 * q, 0.0, 1.0)
+        # d2/dq2 = 1/4 d2/ds2
+        if self.dim == 1:
+            return 0.25 * (-12.0 * (1.0 - s) * (1.0 - 3.0 * s))
+        return 0.25 * (-20.0 * (1.0 - s) ** 2 * (1.0 - 4.0 * s))
 
 
 KERNELS: dict[str, type[Kernel]] = {k.name: k for k in (CubicSpline, QuinticSpline, WendlandC2)}

@@ -17,9 +17,11 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
-from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator, model_gradient_scheme
+from .operators import (CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator,
+    model_gradient_scheme)
 from .particles import Particles
-from .positive import PositiveConduction
+from .operators.fourth import FOURTH, FourthOrderConduction
+from .operators.positive import PositiveConduction
 
 Source = float | np.ndarray | Callable | None
 
@@ -102,13 +104,17 @@ class HeatModel:
         no growing modes on any particle set).
     kernel : kernel name or instance (default cubic spline, the seed's); for ``"positive"`` it is
         used only by the gradient of the flux output and of :meth:`interpolate`.
+    fourth : options of ``scheme="fourth-order"`` (``stencil``: ``"auto"``, ``"mehrstellen"`` or
+        ``"rbf-fd"``; ``rbf``: RBF-FD options; see :class:`fossph.operators.fourth.FourthOrderConduction`).
+        That scheme has a mass operator: the system is ``M C dT/dt = F(t, T)`` (:attr:`mass`,
+        :meth:`mass_rate`), and :meth:`rate` solves with ``M C``.
     positive : options of the positive stencils (``radius``, ``decay``; see
         :class:`fossph.positive.PositiveConduction`).
     """
 
     def __init__(self, particles: Particles, material: Material, boundaries: dict[str, Condition],
                  source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
-                 positive: dict | None = None):
+                 positive: dict | None = None, fourth: dict | None = None):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
         if not isinstance(material, Material):
@@ -132,7 +138,22 @@ class HeatModel:
         # direct-Laplacian schemes (fossph.schemes, fossph.positive) replace div(k grad T); None for
         # gradient schemes
         self.conduction = None
-        if scheme == POSITIVE:
+        #: the mass operator ``M C`` (n, n) of a compact scheme (``scheme="fourth-order"``), else None
+        self.mass = None
+        #: linear problems with a mass operator: ``F = stiffness @ T + F(t, 0)`` (n, n), else None
+        self.stiffness = None
+        self._mass_solver = None
+        if fourth and scheme != FOURTH:
+            raise InputError(f"fourth-order options given for scheme {scheme!r}")
+        if scheme == FOURTH:
+            model_gradient_scheme(scheme)
+            if positive:
+                raise InputError(f"positive-stencil options given for scheme {scheme!r}")
+            self.conduction = FourthOrderConduction(particles, self.boundaries, self.k, self.free, **(fourth or {}))
+            import scipy.sparse as sp
+
+            self.mass = sp.csr_matrix(self.conduction.mass @ sp.diags(np.broadcast_to(self.capacity, (self.n,))))
+        elif scheme == POSITIVE:
             model_gradient_scheme(scheme)
             self.conduction = PositiveConduction(particles, self.boundaries, self.k, self.free,
                                                  **(positive or {}))
@@ -155,6 +176,13 @@ class HeatModel:
         """
         alpha_t, beta_t = self.boundaries.time_dependent()
         if not self.k.is_constant or beta_t or callable(self.source):
+            return None
+        if self.mass is not None:  # M C dT/dt = stiffness T + F(t, 0): no pre-composed dT/dt
+            self._const_rate = None
+            L = self.conduction.matrix(self.k.constant)
+            L.data *= np.repeat(self.free.astype(float), np.diff(L.indptr))
+            L.eliminate_zeros()
+            self.stiffness = L
             return None
         import scipy.sparse as sp
 
@@ -207,7 +235,7 @@ class HeatModel:
         import scipy.sparse as sp
 
         if self.gradient.compiled:  # compiled assembly: numba is there
-            from .assembly import divergence_product
+            from .operators.assembly import divergence_product
 
             B = B if B.has_sorted_indices else B.sorted_indices()
             return divergence_product(self._G, B, bscale, rowscale)
@@ -247,7 +275,10 @@ class HeatModel:
             raise InputError(f"initial temperature must have shape ({self.n},), got {T.shape}")
         if not np.all(np.isfinite(T)):
             raise InputError("initial temperature contains NaN or inf")
+        before = T.copy() if self.mass is not None else None
         self.constrain(0.0, T)
+        if before is not None:
+            self.consistent_start(before, T)
         return T
 
     def flux(self, t: float, T: np.ndarray, k: np.ndarray | None = None, homogeneous: bool = False) -> np.ndarray:
@@ -269,6 +300,8 @@ class HeatModel:
 
     def _generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """Seed eq. (19): gradient, flux with wall conditions, divergence, source."""
+        if self.mass is not None:
+            return self._mass_solve(t, self.mass_rate(t, T))
         if self.conduction is not None:
             dT = self.conduction.apply(T, self.k.values(T), t) + self.source_values(t, T)
             dT *= self.inv_capacity
@@ -280,6 +313,67 @@ class HeatModel:
         dT *= self.inv_capacity
         dT[self._dirichlet] = 0.0
         return dT
+
+    # -- models with a mass operator (scheme "fourth-order") -----------------------------------------
+    def mass_rate(self, t: float, T: np.ndarray) -> np.ndarray:
+        """``F(t, T)`` (n,) of ``M C dT/dt = F`` (scheme ``"fourth-order"``): conduction, wall fluxes
+        and the source through the mass operator, ``L Phi(T) + B g + M s``; zero on Dirichlet rows."""
+        F = self.conduction.apply(T, self.k.values(T), t)
+        s = self.source_values(t, T)
+        if np.ndim(s) == 0:
+            F += float(s)  # the rows of M sum to one
+        else:
+            F += self.conduction.mass @ np.asarray(s, dtype=float)
+        F[self._dirichlet] = 0.0
+        return F
+
+    def mass_jacobian(self, t: float, T: np.ndarray):
+        """``dF/dT`` (n, n) of :meth:`mass_rate`, zero rows on Dirichlet particles."""
+        import scipy.sparse as sp
+
+        J = self.conduction.jacobian(T, self.k.values(T), None, t)
+        if callable(self.source):
+            dT = 1e-6 * (1.0 + np.abs(T))
+            ds = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
+                  - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
+            J = J + self.conduction.mass @ sp.diags(np.broadcast_to(ds, (self.n,)))
+        return sp.csr_matrix(sp.diags(self.free.astype(float)) @ J)
+
+    def _mass_blocks(self):
+        """``(LU of (M C)_ff, (M C)_fd)``, built on first use."""
+        if self._mass_solver is None:
+            import scipy.sparse as sp
+
+            f, d = np.flatnonzero(self.free), self._dirichlet
+            M = self.mass
+            self._mass_solver = (spla.splu(sp.csc_matrix(M[f][:, f])), sp.csr_matrix(M[f][:, d]))
+        return self._mass_solver
+
+    def _mass_solve(self, t: float, F: np.ndarray, homogeneous: bool = False) -> np.ndarray:
+        """``dT/dt`` (n,) from ``M C dT/dt = F``: ``(M C)_ff^-1 (F_f - (M C)_fd dg/dt)`` (the rate of
+        time-dependent Dirichlet values by a central difference in time)."""
+        lu, M_fd = self._mass_blocks()
+        rhs = F[self.free]
+        if not homogeneous and self._dirichlet.size and self.boundaries.time_dependent_dirichlet:
+            dt = 1e-6 * max(1.0, abs(t))
+            lo = max(t - dt, 0.0) if t >= 0.0 else t - dt
+            gdot = (self.boundaries.dirichlet_values(t + dt) - self.boundaries.dirichlet_values(lo)) / (t + dt - lo)
+            rhs = rhs - M_fd @ gdot
+        out = np.zeros(self.n)
+        out[self.free] = lu.solve(rhs)
+        return out
+
+    def consistent_start(self, T_before: np.ndarray, T: np.ndarray) -> None:
+        """Models with a mass operator: the free values of T (in place) after the Dirichlet values
+        jumped from those of ``T_before`` to those of T, ``(M C)_ff dT_f = -(M C)_fd dT_d``
+        (integrating ``M C dT/dt = F`` over the jump; docs/method.md)."""
+        if self.mass is None or not self._dirichlet.size:
+            return
+        jump = T[self._dirichlet] - T_before[self._dirichlet]
+        if not np.any(jump):
+            return
+        lu, M_fd = self._mass_blocks()
+        T[self.free] -= lu.solve(M_fd @ jump)
 
     def jacobian_radius(self, k: np.ndarray, t: float = 0.0, matvec=None) -> complex:
         """Eigenvalue of largest modulus of the linear rate with conductivity frozen at ``k`` (dim,).
@@ -300,6 +394,10 @@ class HeatModel:
 
         def matvec(v):
             v = np.ravel(v).astype(float)
+            if self.mass is not None:
+                out = self.conduction.apply(v, kk, t, homogeneous=True)
+                out[~free] = 0.0
+                return self._mass_solve(t, out, homogeneous=True)
             if self.conduction is not None:
                 out = self.conduction.apply(v, kk, t, homogeneous=True) * self.inv_capacity
                 out[~free] = 0.0
@@ -319,7 +417,7 @@ class HeatModel:
             ev = np.linalg.eigvals(dense)
             return complex(ev[np.argmax(np.abs(ev))])
         if self.n > ARPACK_MAX:
-            from .spectrum import dominant_eigenvalue
+            from .stability import dominant_eigenvalue
 
             return dominant_eigenvalue(matvec, self.n)
         rng = np.random.default_rng(0)
@@ -353,6 +451,9 @@ class HeatModel:
         from the nearest particle i (exact for linear fields)."""
         pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
         i = self.particles.nearest(pts)
+        offset = pts - self.particles.x[i]
+        if np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None]):  # at particles: their values
+            return T[i].astype(float)
         grad = self.gradient.apply(T)
         return T[i] + np.einsum("md,md->m", grad[i], pts - self.particles.x[i])
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError, NumericalError, StabilityError
-from .integrators import Integrator, get_integrator
+from .stepping import Integrator, get_integrator
 from .model import HeatModel
 
 
@@ -103,7 +103,7 @@ class Simulation:
                  integrator: str | Integrator = "pc", safety: float = 0.9, t0: float = 0.0,
                  check_every: int = 100, backend: str = "auto", adaptive: bool | None = None,
                  rtol: float = 1e-4, atol: float | None = None, solver: str = "auto"):
-        from . import fast
+        from .stepping import compiled as fast
 
         self.model = model
         self.integrator = get_integrator(integrator)
@@ -144,7 +144,7 @@ class Simulation:
             self._require_stable()
 
     def _init_implicit(self, dt, adaptive, rtol, atol, solver) -> None:
-        from .implicit import StepController
+        from .stepping.implicit import StepController
 
         integ = self.integrator
         if solver != "auto":
@@ -157,9 +157,10 @@ class Simulation:
             self.dt = float(dt)
             return
         atol = rtol * self._scale if atol is None else atol
-        linear = self.model.linear is not None
+        linear = self.model.linear is not None or getattr(self.model, "stiffness", None) is not None
         self.dt = float(dt) if dt is not None else self._first_step(rtol, atol)
-        self._controller = StepController(integ.order, rtol, atol, ladder=self.dt if linear else None)
+        self._controller = StepController(getattr(integ, "error_order", integ.order), rtol, atol,
+                                          ladder=self.dt if linear else None)
 
     def _first_step(self, rtol: float, atol: float) -> float:
         """Initial adaptive step: ``0.01 |T| / |F(T)|`` in the error weights (Hairer et al.)."""
@@ -179,7 +180,7 @@ class Simulation:
         return None if stepper is None else stepper.matvec
 
     def _fast_stepper(self):
-        from . import fast
+        from .stepping import compiled as fast
 
         if self._stepper is None and self.backend != "reference" and not self.implicit \
                 and self.integrator.name in fast.EXPLICIT_METHODS \
@@ -190,7 +191,7 @@ class Simulation:
 
     def _product_stepper(self):
         """A compiled stepper of the linear operator (products only) when numba is there, else None."""
-        from . import fast
+        from .stepping import compiled as fast
 
         if self.backend != "compiled" or fast.fast_path_reason(self.model, explicit=False) is not None:
             return None
@@ -293,7 +294,7 @@ class Simulation:
         detect = None if duration is None or not duration > 0 else math.log(100.0) / float(duration)
         cache = self.__dict__.setdefault("_growth_cache", {})
         if detect not in cache:
-            from .spectrum import MAX_PARTICLES, growth_rate, uses_screen
+            from .stability import MAX_PARTICLES, growth_rate, uses_screen
 
             L = self.model.linear
             g = None
@@ -304,6 +305,13 @@ class Simulation:
                 self.growth_method = "M-matrix"
                 self.growth_threshold = 0.0
                 g = 0.0
+            elif L is None and getattr(self.model, "stiffness", None) is not None and nfree <= MAX_PARTICLES:
+                # a mass operator (scheme "fourth-order"): eigenvalues of (M C)^-1 L, by shift-invert
+                model = self.model
+                radius = abs(model.jacobian_radius(np.broadcast_to(model.k.constant, (model.dim,)), 0.0))
+                g = growth_rate(model.stiffness, model.free, radius, mass=model.mass)
+                self.growth_method = "eigenvalues"
+                self.growth_threshold = 1e-5 * radius if detect is None else detect
             elif L is not None and nfree <= MAX_PARTICLES:
                 radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
                 stepper = self._product_stepper()

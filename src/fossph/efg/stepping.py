@@ -28,7 +28,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
-from ..implicit import OMEGA_MAX
+from ..stepping.implicit import OMEGA_MAX
 
 METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 
@@ -72,7 +72,7 @@ def _plan(times: np.ndarray, dt, dt_min: float | None, growth: float) -> list[fl
     if dts.shape != times.shape or not np.all((dts > 0) & np.isfinite(dts)):
         raise InputError(f"EFG dt must be a positive number or one per output time, got {dt!r}")
     if dt_min is not None:
-        from ..fem import HeatFEM
+        from ..reference.fem import HeatFEM
 
         if np.ndim(dt) != 0:
             raise InputError("EFG: a ramp (dt_min) takes a single largest step dt")

@@ -40,7 +40,7 @@ from ..kernels import Kernel, get_kernel
 from ..material import Material
 from ..model import checked_source
 from ..neighbors import Pairs, find_pairs
-from ..operators import _MIN_NEIGHBOURS, pair_vectors
+from ..operators import MIN_NEIGHBOURS, pair_vectors
 from ..particles import Particles, Wall
 from .comm import agree, collective, mpi, share_cores
 from .halo import HaloExchange, connect, local_layout, radius_layout
@@ -231,7 +231,8 @@ class DistributedModel:
     def operator_reason(self, compiled: bool = True) -> str | None:
         """None when this model's rate runs as a compiled per-rank operator, else why not (the
         same answer on every rank: it depends on the problem data only)."""
-        from .. import assembly, fast
+        from ..operators import assembly
+        from ..stepping import compiled as fast
         from .operator import RATE_ROWS
 
         if not compiled:
@@ -304,7 +305,7 @@ class DistributedModel:
 
     def _assemble(self) -> None:
         n, dim = self.n, self.dim
-        from .. import assembly
+        from ..operators import assembly
 
         if assembly.HAVE_NUMBA and self.gscheme in assembly.SCHEMES:
             G, touches = self._assemble_compiled()
@@ -327,7 +328,7 @@ class DistributedModel:
         self._row_part, self._row_pos = part_of, pos
 
     def _check_counts(self, counts: np.ndarray) -> None:
-        need = _MIN_NEIGHBOURS[self.gscheme](self.dim)
+        need = MIN_NEIGHBOURS[self.gscheme](self.dim)
         if counts.min() < need:
             w = int(np.argmin(counts))
             pos = ", ".join(f"{c:.6g}" for c in self.particles.x[w])
@@ -353,7 +354,7 @@ class DistributedModel:
     def _assemble_compiled(self):
         """The stacked gradient rows ``(dim n, n_local)`` of the owned particles through
         :mod:`fossph.assembly` (no pair arrays), and which rows touch the halo."""
-        from .. import assembly
+        from ..operators import assembly
         from ..operators import check_moments
 
         local, owned = self.local_particles, np.asarray(self.domain.owned, dtype=np.int64)

@@ -73,7 +73,7 @@ def gradient_rate_rows(model, particles, owned):
     (:func:`fossph.assembly.divergence_product`, zero ``rowscale`` elsewhere). Local particles
     are numbered in increasing global index, so every sum runs in the serial order.
     """
-    from .. import assembly
+    from ..operators import assembly
     from ..boundary import BoundarySet
 
     n_loc, dim = particles.n, particles.dim
@@ -132,7 +132,7 @@ def positive_rate_rows(model, particles, owned):
     """
     from ..boundary import BoundarySet
     from ..errors import ParticleError
-    from ..positive import PositiveConduction
+    from ..operators.positive import PositiveConduction
 
     n_loc = particles.n
     owned = np.asarray(owned, dtype=np.int64)
@@ -156,7 +156,7 @@ def positive_rate_rows(model, particles, owned):
 
 def _positive_reach(options: dict) -> Callable[[float, float, float], float]:
     def reach(support: float, hmax: float, dmax: float) -> float:
-        from ..positive import RADIUS, WIDER
+        from ..operators.positive import RADIUS, WIDER
 
         # candidates within radius (d_i + d_j) / 2, widened rows within WIDER[-1] d_i
         return max(float(options.get("radius", RADIUS)), *WIDER) * dmax * (1 + 1e-9)
@@ -204,7 +204,7 @@ def stencil_rtol(particles) -> float:
     to the spacing where coordinates are large against it (``4 eps max|x| / min d``: a rank whose
     particles lie at x in [1, 2] with d = 1/640 has values equal to 3e-13 only, and its rows
     would all fall to CSR)."""
-    from .. import fast
+    from ..stepping import compiled as fast
 
     if particles.n == 0:
         return fast.STENCIL_RTOL
@@ -229,7 +229,7 @@ class LocalOperator:
 
     def __init__(self, comm, domain, L: sp.csr_matrix, free: np.ndarray, overlap: bool = True,
                  rtol: float | None = None):
-        from .. import fast
+        from ..stepping import compiled as fast
 
         self.comm = comm
         self.domain = domain
@@ -363,7 +363,7 @@ class LocalOperator:
         """Steps ``k0..k1-1`` of the runner segment ``(a, b, m, k0)`` from the owned field ``T``
         at time ``t``; returns ``(T_new, t_new)`` (collective: every rank takes the same steps)."""
         from ..errors import InputError
-        from ..fast import EXPLICIT_METHODS
+        from ..stepping.compiled import EXPLICIT_METHODS
 
         if method not in EXPLICIT_METHODS:
             raise InputError(f"no fast path for integrator {method!r}")

@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from ..io.atomic import atomic_save, atomic_write
 from ..io.checkpoint import load_checkpoint, save_checkpoint
-from ..io.observers import StopRequested
+from ..app.observers import StopRequested
 from ..io.tables import ProbeTable, same_time
 from ..io.vtk import read_pvd
 from ..runner import Observer

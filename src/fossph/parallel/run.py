@@ -26,12 +26,12 @@ import numpy as np
 from .. import __version__
 from ..errors import FossphError, InputError, NumericalError, StabilityError
 from ..io.atomic import atomic_write
-from ..io.observers import InterruptGuard, LogObserver, ProgressBar, RunLog, StopRequested
+from ..app.observers import InterruptGuard, LogObserver, ProgressBar, RunLog, StopRequested
 from ..io.tables import read_json, write_json
 from .comm import collective, world
 from .model import DistributedModel
 from .output import (ParallelCheckpointer, ParallelInterruptGuard, ParallelProbeRecorder, ParallelVTKWriter,
-                     checkpoint_ranks, load_rank_checkpoint)
+    checkpoint_ranks, load_rank_checkpoint)
 from .partition import balance
 from .simulation import ParallelSimulation
 
@@ -232,7 +232,7 @@ def _summary(outdir, case, model, sim, status, message, t_start, ranks, prior_wa
 def _prepare(comm, args):
     """(case, outdir, resume) from the command line (rank 0 touches the directory; collective)."""
     from ..cli import prepare_output
-    from ..io.case import CaseFile
+    from ..app.case import CaseFile
 
     outdir = None
     with collective(comm):

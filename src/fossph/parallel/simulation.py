@@ -16,7 +16,8 @@ import numpy as np
 
 from ..boundary import Dirichlet
 from ..errors import InputError, NumericalError
-from ..integrators import INTEGRATORS, get_integrator
+from ..stepping import EXPLICIT, get_integrator
+from ..stepping.compiled import EXPLICIT_METHODS
 from ..runner import Result, Simulation
 from .model import DistributedModel
 
@@ -35,7 +36,7 @@ class ParallelSimulation(Simulation):
         integ = get_integrator(integrator)
         if getattr(integ, "implicit", False):
             raise InputError(f"integrator: {integ.name!r} is implicit; parallel runs support the explicit "
-                             f"integrators {', '.join(INTEGRATORS)} (implicit ones run serially)")
+                             f"integrators {', '.join(EXPLICIT)} (implicit ones run serially)")
         super().__init__(model, initial, dt=dt, integrator=integ, safety=safety, t0=t0,
                          check_every=check_every, backend="reference")
         lo, hi = model.temperature_range(self.T, self.t)
@@ -47,8 +48,6 @@ class ParallelSimulation(Simulation):
         None (the integrator's steps on the model's rate). Agreed over the ranks, decided once."""
         if getattr(self, "_stepper_decided", False):
             return self._stepper
-        from ..fast import EXPLICIT_METHODS
-
         model, integ = self.model, self.integrator
         op = model.operator
         ok = (op is not None and op.c is not None and not self.implicit and integ.name in EXPLICIT_METHODS

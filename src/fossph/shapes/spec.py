@@ -51,7 +51,7 @@ PARTICLE_KEYS = {"spacing", "lattice", "smoothing", "clearance", "jitter", "seed
 
 
 def _suggest(name, options) -> str:
-    from ..io.expressions import suggest
+    from ..app.expressions import suggest
 
     return suggest(name, sorted(options))
 
@@ -135,7 +135,7 @@ def particles_from_spec(spec: Mapping, base=None, field: str = "domain") -> Part
         raise InputError(f"{field}.spacing: missing (a number, or an expression of x, y, z)")
     spacing = spec["spacing"]
     if isinstance(spacing, str):
-        from ..io.expressions import Expression
+        from ..app.expressions import Expression
 
         names = ("x", "y") if domain.dim == 2 else ("x", "y", "z")
         expr = Expression(spacing, variables=names, field=f"{field}.spacing")

@@ -12,8 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import exact, geometry
-from ..analysis import observed_order
+from ..reference import exact
+from .. import geometry
+from ..reference.norms import observed_order
 from ..boundary import Dirichlet, Flux
 from ..errors import FossphError, StabilityError
 from ..material import Conductivity, Material
@@ -129,7 +130,7 @@ def fem_available() -> bool:
 
 
 def _fem(dim, walls, elements, dt_max, times, initial, k=1.0, dk=None, capacity=1.0):
-    from ..fem import HeatFEM
+    from ..reference.fem import HeatFEM
 
     problem = HeatFEM(dim, elements, walls, k=k, dk=dk, capacity=capacity, order=2)
     res = problem.run(initial, times, dt_max=dt_max, dt_min=min(1e-7, dt_max * 1e-4))
@@ -364,7 +365,7 @@ def run_table3(cfg: Config):
     out["paper_ratio_efg_fossph"] = {key(n): paper.TABLE3["EFG"][n] / paper.TABLE3["FO-SSPH"][n]
                                      for n in cfg.table3_sizes if n in paper.TABLE3["EFG"]}
     if fem_available():
-        from ..fem import HeatFEM
+        from ..reference.fem import HeatFEM
 
         for order, name in ((1, "fem"), (2, "fem_p2")):
             out[name], out[name + "_setup_s"], out[name + "_centre_error"], out[name + "_ndofs"] = {}, {}, {}, {}

@@ -35,7 +35,7 @@ def _colors(k: int):
 
 def fig1(outdir: Path, data: dict) -> list[Path]:
     """Fig. 1a/1b: case 1 profiles, SPH and FO-SSPH against the exact series."""
-    from .. import exact
+    from ..reference import exact
 
     paths = []
     times = data["fig1_times"]

@@ -6,8 +6,9 @@ columns labelled "paper"; everything else is formatted from the results of the r
 
 from __future__ import annotations
 
-from .. import positive as positive_module
-from .. import schemes as scheme_module
+from ..operators import positive as positive_module
+from ..operators import corrected as scheme_module
+from ..operators import laplacian as laplacian_module
 from ..operators import CONDUCTION_SCHEMES
 from . import paper
 from .experiments import key
@@ -19,8 +20,8 @@ SCHEME_SOURCES = {
     "fo-ssph": "the seed's eqs. (16)-(19), symmetric corrected gradient applied twice",
     "cspm": scheme_module.cspm_pair_vectors.__doc__.strip().splitlines()[0],
     "fpm": scheme_module.fpm_pair_vectors.__doc__.strip().splitlines()[0],
-    "msph": scheme_module.MSPHConduction.__doc__.strip().splitlines()[0],
-    "brookshaw": scheme_module.BrookshawConduction.__doc__.strip().splitlines()[0],
+    "msph": laplacian_module.MSPHConduction.__doc__.strip().splitlines()[0],
+    "brookshaw": laplacian_module.BrookshawConduction.__doc__.strip().splitlines()[0],
     "positive": positive_module.__doc__.strip().splitlines()[0],
 }
 

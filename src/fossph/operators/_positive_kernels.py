@@ -17,11 +17,9 @@ Written as plain loops over small arrays so that the same functions run compiled
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 
-HAVE_NUMBA = importlib.util.find_spec("numba") is not None
+from .._numba import HAVE_NUMBA
 
 if HAVE_NUMBA:
     import numba as nb

@@ -22,38 +22,13 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import InputError, ParticleError
-from .kernels import Kernel, get_kernel
-from .neighbors import Pairs, find_pairs
-from .particles import Particles
-from . import schemes as _schemes
-
-#: gradient schemes: name -> pair-vector function ``(particles, pairs, kernel) -> g (m, dim)``
-#: (``fo-ssph`` and ``sph`` are built in :func:`pair_vectors`)
-PAIR_VECTORS = {
-    "fo-ssph": None,
-    "sph": None,
-    "cspm": _schemes.cspm_pair_vectors,
-    "fpm": _schemes.fpm_pair_vectors,
-    "msph": _schemes.msph_pair_vectors,
-}
-SCHEMES = tuple(PAIR_VECTORS)
-
-#: direct-Laplacian schemes: name -> :class:`fossph.schemes.Conduction` subclass. A model with one
-#: of these uses it for ``div(k grad T)`` and FO-SSPH for its gradient (interpolation, flux output).
-CONDUCTION_SCHEMES = dict(_schemes.CONDUCTION)
-#: the positive-stencil scheme (:mod:`fossph.positive`): a direct conduction operator with every
-#: wall type, built from the particles, the wall conditions and the conductivity
-POSITIVE = "positive"
-MODEL_SCHEMES = tuple(dict.fromkeys(SCHEMES + tuple(CONDUCTION_SCHEMES) + (POSITIVE,)))
-
-#: fewest neighbours a particle needs, per scheme, as a function of the dimension
-_MIN_NEIGHBOURS = {"fo-ssph": lambda d: d, "sph": lambda d: 1, "cspm": lambda d: d, "fpm": lambda d: d,
-                   "msph": lambda d: d + d * (d + 1) // 2}
-
-#: smallest admissible ratio of eigenvalues of the FO-SSPH moment matrix
-MIN_MOMENT_RATIO = 1e-8
-
+from ..errors import InputError, ParticleError
+from ..kernels import Kernel, get_kernel
+from ..neighbors import Pairs, find_pairs
+from ..particles import Particles
+from . import assembly
+from .moments import MIN_MOMENT_RATIO, check_moments, moment_error
+from .registry import MIN_NEIGHBOURS, PAIR_VECTORS, SCHEMES
 
 class GradientOperator:
     """A particle gradient as ``dim`` sparse ``(n, n)`` matrices ``G_a``, stored once, stacked.
@@ -186,27 +161,6 @@ def pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel, scheme: str
     return np.einsum("mab,mb->ma", Ainv[pairs.i], pairs.dx) * kernel.W(pairs.r, pairs.h)[:, None]
 
 
-def check_moments(particles: Particles, counts: np.ndarray, A: np.ndarray) -> None:
-    """Raise :class:`ParticleError` at the worst particle whose moment matrix is singular or ill-conditioned."""
-    ev = np.linalg.eigvalsh(A)
-    ratio = np.where(ev[:, -1] > 0, ev[:, 0] / np.where(ev[:, -1] > 0, ev[:, -1], 1.0), -np.inf)
-    worst = int(np.argmin(ratio))
-    if ratio[worst] < MIN_MOMENT_RATIO:
-        raise moment_error(particles, counts, worst, "FO-SSPH", f"eigenvalue ratio {max(ratio[worst], 0.0):.3g}")
-
-
-def moment_error(particles: Particles, counts: np.ndarray, worst: int, scheme: str, measure: str) -> ParticleError:
-    """The one-line error for a singular moment matrix: particle, position, neighbours (``counts``
-    per particle), remedy."""
-    count = int(counts[worst])
-    pos = ", ".join(f"{c:.6g}" for c in particles.x[worst])
-    return ParticleError(
-        f"{scheme} moment matrix of particle {worst} at ({pos}) is singular or ill-conditioned "
-        f"({measure}, {count} neighbours); "
-        f"increase the smoothing factor h/d (now {particles.h[worst] / particles.spacing[worst]:.3g})"
-    )
-
-
 def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
                       pairs: Pairs | None = None, compiled: bool | None = None,
                       fitted: np.ndarray | None = None) -> GradientOperator:
@@ -224,8 +178,6 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
     if scheme not in SCHEMES:
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     k = get_kernel(kernel, particles.dim)
-    from . import assembly
-
     if compiled is None:
         compiled = assembly.HAVE_NUMBA and pairs is None and scheme in assembly.SCHEMES
     if compiled:
@@ -255,7 +207,7 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
 
 
 def _check_counts(particles: Particles, counts: np.ndarray, scheme: str) -> None:
-    need = _MIN_NEIGHBOURS[scheme](particles.dim)
+    need = MIN_NEIGHBOURS[scheme](particles.dim)
     if counts.min() < need:
         worst = int(np.argmin(counts))
         pos = ", ".join(f"{c:.6g}" for c in particles.x[worst])
@@ -267,8 +219,6 @@ def _check_counts(particles: Particles, counts: np.ndarray, scheme: str) -> None
 
 def _compiled_gradient(particles: Particles, scheme: str, k: Kernel, fitted=None) -> GradientOperator:
     """FO-SSPH or SPH through :mod:`fossph.assembly`; only the neighbour counts are kept."""
-    from . import assembly
-
     indptr, indices = assembly.neighbour_csr(particles, k.support)
     counts = np.diff(indptr).astype(np.int32)
     _check_counts(particles, counts, scheme)
@@ -358,26 +308,3 @@ def fitted_rows(particles: Particles, kernel: Kernel, idx: np.ndarray) -> sp.csr
     out = sp.csr_matrix((cat(vals, float), (cat(rows, np.int64), cat(cols, np.int64))), shape=(dim * n, n))
     out.sum_duplicates()
     return out
-
-
-def model_gradient_scheme(scheme: str) -> str:
-    """The gradient scheme a :class:`fossph.HeatModel` with ``scheme`` assembles (its own, or
-    FO-SSPH for a direct-Laplacian scheme)."""
-    if scheme in CONDUCTION_SCHEMES or scheme == POSITIVE:
-        return "fo-ssph"
-    if scheme not in SCHEMES:
-        raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(MODEL_SCHEMES)}")
-    return scheme
-
-
-def conduction_operator(particles: Particles, scheme: str, kernel: str | Kernel, pairs: Pairs,
-                        free: np.ndarray | None = None, has_flux: bool = False):
-    """The direct conduction operator of a direct-Laplacian ``scheme``; None for a gradient scheme.
-
-    ``free`` (bool (n,)) marks the particles whose rate is computed (non-Dirichlet);
-    ``has_flux`` True (flux-type walls present) raises :class:`InputError` for these schemes.
-    """
-    cls = CONDUCTION_SCHEMES.get(scheme)
-    if cls is None:
-        return None
-    return cls(particles, pairs, get_kernel(kernel, particles.dim), free, has_flux)

@@ -1,0 +1,3 @@
+"""The application layer, shared by the ``fossph`` command and MPI runs: case files
+(:mod:`~fossph.app.case`, :mod:`~fossph.app.expressions`), the observers that write a run's
+output (:mod:`~fossph.app.observers`) and the memory budget (:mod:`~fossph.app.budget`)."""

@@ -1,0 +1,405 @@
+"""Run observers: VTK fields, probe CSV, log, progress bar, checkpoints and interrupt handling.
+
+Each class is a :class:`fossph.runner.Observer` attached to :meth:`Simulation.run` from
+outside, so the time loop knows nothing of files.  Every file is written atomically
+(temporary file, then rename) except the two append-only files: ``probes.csv`` (one whole
+line per write; a torn last line is dropped on resume) and ``fossph.log``.
+
+Interrupts: :class:`InterruptGuard` turns SIGINT / SIGTERM into a flag and raises
+:class:`StopRequested` at the next step boundary, where ``sim.state()`` is consistent, so
+the checkpoint written then restarts bit-identically.  A second signal aborts at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from datetime import datetime
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..model import HeatModel
+from ..runner import Observer, Simulation
+from ..io.checkpoint import save_checkpoint
+from ..io.atomic import atomic_write
+from ..io.tables import ProbeTable, same_time
+from ..io.vtk import VTKSeries
+
+__all__ = ["ProbeInterpolator", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
+           "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter"]
+
+
+class ProbeInterpolator:
+    """First-order values at fixed points: ``T(p) = T_i + (grad T)_i . (p - x_i)``, i the nearest particle.
+
+    The same formula as :meth:`HeatModel.interpolate` (exact for linear fields), with the
+    nearest particles and the rows of the gradient operator found once.
+    ``points`` is (m, dim); calling with T (n,) returns (m,).
+    """
+
+    def __init__(self, model: HeatModel, points: Any):
+        p = model.particles
+        self.points = np.asarray(points, dtype=float).reshape(-1, p.dim)
+        self.nearest = p.nearest(self.points)
+        self.offset = self.points - p.x[self.nearest]
+        comps = model.gradient.components
+        self._rows = sp.vstack([c[self.nearest] for c in comps], format="csr")
+        self._m, self._dim = self.points.shape
+
+    def __call__(self, T: np.ndarray) -> np.ndarray:
+        grad = (self._rows @ T).reshape(self._dim, self._m).T
+        return T[self.nearest] + np.einsum("md,md->m", grad, self.offset)
+
+
+class VTKWriter(Observer):
+    """Fields at every output time as ``fields_NNNNNN.vtu`` + ``fields.pvd`` (ParaView time series).
+
+    Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed),
+    ``wall_tag`` (bit k set on the k-th wall) and ``normal`` (outward, 0 inside).
+    ``resume_time`` continues an existing series after a restart.
+    """
+
+    def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None):
+        self.model = model
+        self.series = VTKSeries(directory, "fields", resume_time=resume_time)
+        p = model.particles
+        self._static = {"wall_tag": p.wall_tags(), "normal": p.normals()}
+
+    def on_output(self, sim: Simulation) -> None:
+        q = self.model.flux(sim.t, sim.T)
+        self.series.write(sim.t, self.model.particles.x,
+                          {"temperature": sim.T, "heat_flux": q, **self._static})
+
+
+class ProbeRecorder(Observer):
+    """``probes.csv``: a row at every output time and between them
+
+    * ``every = None`` (the default): dense, about :attr:`ROWS` rows over the run to ``end``
+      (a row after each step that is at least ``end / ROWS`` past the last row);
+    * ``every = N > 0``: every N steps; ``every = 0``: output times only.
+
+    Rows are appended and flushed (:class:`~fossph.io.tables.ProbeTable`), fsynced at outputs.
+    """
+
+    #: rows of a dense history over a whole run
+    ROWS = 2000
+
+    def __init__(self, path: str | Path, model: HeatModel, probes: Mapping[str, Sequence[float]],
+                 every: int | None = None, resume_time: float | None = None, end: float | None = None):
+        names = list(probes)
+        self.interpolate = ProbeInterpolator(model, [probes[k] for k in names])
+        self.every = None if every is None else int(every)
+        self.end = end
+        self._spacing = 0.0
+        self._last = -np.inf
+        if resume_time is None:
+            self.table = ProbeTable(path, names)
+        else:
+            self.table = ProbeTable.resume(path, resume_time, names)
+
+    def record(self, sim: Simulation) -> None:
+        self.table.append(sim.t, self.interpolate(sim.T))
+        self._last = sim.t
+
+    def on_start(self, sim: Simulation) -> None:
+        if self.every is None:
+            end = self.end if self.end is not None else sim.t
+            self._spacing = max(end, sim.t) / self.ROWS
+            if self.table.last_time is not None:
+                self._last = self.table.last_time
+
+    def on_step(self, sim: Simulation) -> None:
+        if self.every is None:
+            if self._spacing > 0 and sim.t - self._last >= self._spacing * (1 - 1e-9):
+                self.record(sim)
+        elif self.every and sim.steps % self.every == 0:
+            self.record(sim)
+
+    def on_output(self, sim: Simulation) -> None:
+        self.record(sim)
+        self.table.sync()
+
+    def on_finish(self, sim: Simulation, completed: bool) -> None:
+        self.table.close()
+
+
+class ProfileWriter(Observer):
+    """``profiles.csv`` for a 1D run without VTK output: ``x`` and the temperature at each output time
+    (columns ``x,t=0,t=0.05,...``), rewritten atomically at every output (a 1D field is small)."""
+
+    def __init__(self, path: str | Path, model: HeatModel, resume_time: float | None = None):
+        self.path = Path(path)
+        self.x = model.particles.x[:, 0]
+        self.columns: list[tuple[float, np.ndarray]] = []
+        if resume_time is not None and self.path.is_file():
+            try:
+                lines = self.path.read_text(encoding="utf-8").splitlines()
+                times = [float(c.split("=", 1)[1]) for c in lines[0].split(",")[1:]]
+                data = np.array([[float(v) for v in line.split(",")] for line in lines[1:] if line.strip()])
+                self.columns = [(t, data[:, j + 1]) for j, t in enumerate(times)
+                                if t < resume_time and not same_time(t, resume_time)]
+            except (OSError, ValueError, IndexError):
+                self.columns = []
+
+    def on_output(self, sim: Simulation) -> None:
+        if self.columns and same_time(self.columns[-1][0], sim.t):
+            self.columns.pop()
+        self.columns.append((sim.t, np.array(sim.T, dtype=float)))
+        with atomic_write(self.path) as fh:
+            fh.write(",".join(["x", *(f"t={t!r}" for t, _ in self.columns)]) + "\n")
+            data = np.column_stack([self.x, *(T for _, T in self.columns)])
+            for row in data:
+                fh.write(",".join(repr(float(v)) for v in row) + "\n")
+
+
+class RunLog:
+    """``fossph.log``: timestamped lines, each appended and flushed at once (survives a crash)."""
+
+    def __init__(self, path: str | Path, append: bool = False):
+        self.path = Path(path)
+        if not append:
+            self.path.write_text("", encoding="utf-8")
+
+    def __call__(self, message: str) -> None:
+        stamp = datetime.now().strftime("%Y-%m-%d %H:%M:%S")
+        try:
+            with open(self.path, "a", encoding="utf-8") as fh:
+                for line in str(message).splitlines() or [""]:
+                    fh.write(f"{stamp}  {line}\n")
+        except OSError:  # a full disk must not turn the run's own error report into another error
+            pass
+
+
+class LogObserver(Observer):
+    """Writes the start, every output (time, step, T range, wall time) and the end to a :class:`RunLog`."""
+
+    def __init__(self, log: Callable[[str], None]):
+        self.log = log
+        self._t0 = time.perf_counter()
+
+    def on_start(self, sim: Simulation) -> None:
+        self._t0 = time.perf_counter()
+        self.log(f"stepping from t = {sim.t:.9g} (step {sim.steps}), dt = {sim.dt:.6g}, "
+                 f"stable limit {sim.dt_limit:.6g}")
+
+    def on_output(self, sim: Simulation) -> None:
+        self.log(f"output t = {sim.t:.9g}: step {sim.steps}, T in [{np.min(sim.T):.6g}, {np.max(sim.T):.6g}], "
+                 f"{time.perf_counter() - self._t0:.2f} s")
+
+    def on_finish(self, sim: Simulation, completed: bool) -> None:
+        state = "finished" if completed else "stopped"
+        self.log(f"{state} at t = {sim.t:.9g}, step {sim.steps}, {time.perf_counter() - self._t0:.2f} s stepping")
+
+
+class ProgressBar(Observer):
+    """A tqdm bar on simulated time with steps/s and ETA.
+
+    Shown only when ``enabled`` and only after ``delay`` seconds (short runs print nothing);
+    silently off when tqdm is not installed.
+    """
+
+    def __init__(self, end: float, enabled: bool = True, delay: float = 2.0, file: IO[str] | None = None,
+                 interval: float = 0.2):
+        self.end = float(end)
+        self.enabled = enabled
+        self.delay = delay
+        self.file = file
+        self.interval = interval
+        self.bar = None
+
+    def on_start(self, sim: Simulation) -> None:
+        if not self.enabled:
+            return
+        try:
+            from tqdm import tqdm
+        except ImportError:  # pragma: no cover - optional dependency
+            return
+        self.bar = tqdm(total=self.end, initial=sim.t, delay=self.delay, file=self.file or sys.stderr,
+                        leave=False, dynamic_ncols=True, unit="s", desc="fossph",
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| t = {n:.4g}/{total:.4g} "
+                                   "[{elapsed}<{remaining}{postfix}]")
+        self._last = self._start = time.perf_counter()
+        self._steps = self._first = sim.steps
+
+    def _show(self, sim: Simulation, since: float, steps: int) -> None:
+        rate = (sim.steps - steps) / max(time.perf_counter() - since, 1e-9)
+        self.bar.set_postfix_str(f"{rate:,.0f} steps/s", refresh=False)
+        self.bar.update(min(sim.t, self.end) - self.bar.n)
+
+    def on_step(self, sim: Simulation) -> None:
+        if self.bar is None:
+            return
+        now = time.perf_counter()
+        if now - self._last >= self.interval:
+            self._show(sim, self._last, self._steps)
+            self._last, self._steps = now, sim.steps
+
+    def on_finish(self, sim: Simulation, completed: bool) -> None:
+        if self.bar is not None:
+            self._show(sim, self._start, self._first)
+            self.bar.refresh()
+            self.bar.close()
+            self.bar = None
+
+
+class Checkpointer(Observer):
+    """``checkpoint.npz``: ``sim.state()`` plus meta, every ``seconds`` of wall time or ``steps`` steps.
+
+    ``meta()`` returns the dictionary stored with each checkpoint; ``last_output`` (the
+    time of the last output written) and ``status`` are added.  :meth:`save` is also
+    called by the command line on an interrupt and at the end of a run.
+    """
+
+    def __init__(self, path: str | Path, meta: Callable[[], dict], seconds: float | None = None,
+                 steps: int | None = None, last_output: float | None = None,
+                 log: Callable[[str], None] | None = None):
+        self.path = Path(path)
+        self.meta = meta
+        self.seconds = seconds
+        self.steps = steps
+        self.last_output = last_output
+        self.log = log
+        self._last = time.monotonic()
+
+    def on_step(self, sim: Simulation) -> None:
+        if self.steps and sim.steps % self.steps == 0:
+            self.save(sim)
+        elif self.seconds and time.monotonic() - self._last >= self.seconds:
+            self.save(sim)
+
+    def on_output(self, sim: Simulation) -> None:
+        self.last_output = sim.t
+
+    def save(self, sim: Simulation, status: str = "running") -> Path:
+        meta = dict(self.meta())
+        meta.update(status=status, last_output=self.last_output)
+        save_checkpoint(self.path, meta=meta, **sim.state())
+        self._last = time.monotonic()
+        if self.log is not None:
+            self.log(f"checkpoint at t = {sim.t:.9g}, step {sim.steps} ({status})")
+        return self.path
+
+
+class SetupPhases:
+    """Times the set-up phases (particles, operators, time step, growing-mode check).
+
+    ``with phases("neighbours and operators"):`` names the phase on ``stream`` once it has
+    lasted ``after`` seconds (so a long wait is explained while it happens) and its duration
+    when it ends; every phase is logged with its duration.  ``times`` maps name -> seconds.
+    """
+
+    def __init__(self, stream: IO[str] | None = None, after: float = 1.0,
+                 log: Callable[[str], None] | None = None):
+        self.stream = stream
+        self.after = after
+        self.log = log
+        self.times: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def __call__(self, name: str):
+        t0 = time.perf_counter()
+        shown = threading.Event()
+        timer = None
+        if self.stream is not None:
+            def announce():
+                shown.set()
+                print(f"fossph: {name} ...", file=self.stream, flush=True)
+
+            timer = threading.Timer(self.after, announce)
+            timer.daemon = True
+            timer.start()
+        try:
+            yield
+        finally:
+            if timer is not None:
+                timer.cancel()
+            dt = time.perf_counter() - t0
+            self.times[name] = self.times.get(name, 0.0) + dt
+            if shown.is_set():
+                print(f"fossph: {name}: {dt:.1f} s", file=self.stream, flush=True)
+            if self.log is not None:
+                self.log(f"set-up: {name} {dt:.3g} s")
+
+    def text(self) -> str:
+        return ", ".join(f"{k} {v:.2g} s" for k, v in self.times.items())
+
+
+class StopRequested(BaseException):
+    """Raised at a step boundary after SIGINT / SIGTERM; ``exit_code`` is 128 + signal number."""
+
+    def __init__(self, signum: int):
+        self.signum = int(signum)
+        super().__init__(signal.Signals(self.signum).name)
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum
+
+
+class InterruptGuard(Observer):
+    """Context manager and observer: the first SIGINT / SIGTERM sets a flag, raised as
+    :class:`StopRequested` at the next step (or output).
+
+    * ``immediate=True`` (set-up, where there is nothing to checkpoint): the signal raises
+      :class:`StopRequested` at once; set :attr:`immediate` to False when stepping starts.
+    * A second signal within ``grace`` seconds of the first is ignored (a double Ctrl-C must not
+      lose the checkpoint); one after that raises KeyboardInterrupt at once (a step that never
+      ends can still be aborted).
+    * After :meth:`shield` (while the checkpoint and summary are written) signals are ignored.
+
+    Handlers are installed only in the main thread and restored on exit.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, immediate: bool = False, grace: float = 5.0):
+        self.signum: int | None = None
+        self.immediate = immediate
+        self.grace = grace
+        self.shielded = False
+        self._first = 0.0
+        self._old: dict[int, Any] = {}
+
+    def shield(self) -> None:
+        """Ignore every further signal (the final writes are under way)."""
+        self.shielded = True
+
+    def _handler(self, signum, frame) -> None:
+        if self.shielded:
+            return
+        if self.signum is not None:
+            if time.monotonic() - self._first < self.grace:
+                return
+            raise KeyboardInterrupt
+        self.signum = signum
+        self._first = time.monotonic()
+        if self.immediate:
+            raise StopRequested(signum)
+
+    def __enter__(self) -> "InterruptGuard":
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+
+    def _raise_if_requested(self) -> None:
+        if self.signum is not None:
+            raise StopRequested(self.signum)
+
+    def on_step(self, sim: Simulation) -> None:
+        self._raise_if_requested()
+
+    def on_output(self, sim: Simulation) -> None:
+        self._raise_if_requested()

@@ -1,0 +1,147 @@
+"""Direct-Laplacian schemes: ``div(k grad T)`` approximated as a whole (Dirichlet walls only).
+
+* :class:`MSPHConduction` -- MSPH second derivatives (Zhang & Batra 2004);
+* :class:`BrookshawConduction` -- Brookshaw (1985) with the harmonic-mean conductivity of
+  Cleary & Monaghan (1999).
+
+The positive (M-matrix) stencils of :mod:`fossph.operators.positive` are the third direct
+scheme, with every wall type. References are listed in :mod:`fossph.operators.corrected`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import InputError
+from ..kernels import Kernel
+from ..neighbors import Pairs
+from ..particles import Particles
+from .corrected import _msph_weights
+
+#: Brookshaw's regularisation ``eta = ETA * h_ij`` in ``r^2 + eta^2`` (Monaghan's usual 0.1)
+ETA = 0.1
+
+
+# -- direct-Laplacian schemes ------------------------------------------------------------------
+def _pair_matrix(n: int, pairs: Pairs, weights: np.ndarray) -> sp.csr_matrix:
+    """Sparse ``A[i, j] = weights_ij``, ``A[i, i] = -sum_j weights_ij`` (rows sum to zero)."""
+    diag = -np.bincount(pairs.i, weights=weights, minlength=n)
+    A = sp.csr_matrix((np.concatenate([weights, diag]),
+                       (np.concatenate([pairs.i, np.arange(n)]), np.concatenate([pairs.j, np.arange(n)]))),
+                      shape=(n, n))
+    A.eliminate_zeros()
+    return A
+
+
+class Conduction:
+    """A direct approximation of the conduction term ``C(T) = div(k grad T)`` (n,).
+
+    ``matrix(k)`` is the (n, n) operator for a constant conductivity ``k`` (dim,);
+    ``apply(T, k)`` evaluates ``C(T)`` with a per-particle conductivity ``k`` (n, dim).
+    Rows of Dirichlet particles are zero. Flux-type walls are not supported.
+    """
+
+    name = ""
+
+    def __init__(self, particles: Particles, pairs: Pairs, kernel: Kernel, free: np.ndarray | None = None,
+                 has_flux: bool = False):
+        if has_flux:
+            raise InputError(
+                f"scheme {self.name!r} replaces div(k grad T) directly and supports Dirichlet walls only; "
+                f"use a gradient scheme (fo-ssph, sph, cspm, fpm) for flux, Robin or convective walls"
+            )
+        self.particles = particles
+        self.pairs = pairs
+        self.kernel = kernel
+        self.n, self.dim = particles.n, particles.dim
+        self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+
+    def matrix(self, k) -> sp.csr_matrix:
+        raise NotImplementedError
+
+    def apply(self, T: np.ndarray, k: np.ndarray, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
+        """``C(T)``; ``t`` and ``homogeneous`` matter only to schemes with flux walls."""
+        raise NotImplementedError
+
+
+class MSPHConduction(Conduction):
+    r"""MSPH conduction term (Zhang & Batra 2004): second derivatives from the MSPH system.
+
+    ``div(k grad T) = sum_a [ k_a T_{,aa} + (k_a)_{,a} T_{,a} ]`` with ``T_{,aa}`` and
+    ``T_{,a}`` the MSPH derivatives (see :func:`msph_pair_vectors`) and ``(k_a)_{,a}`` the MSPH
+    gradient of the conductivity field ``k_a(T_j)``. Exact for quadratic T and constant k.
+    Only the rows of non-Dirichlet particles are built (the others are held).
+    """
+
+    name = "msph"
+
+    def __init__(self, particles, pairs, kernel, free=None, has_flux=False):
+        super().__init__(particles, pairs, kernel, free, has_flux)
+        grad, hess = _msph_weights(particles, pairs, kernel, rows=self.free)
+        vol = particles.volume[pairs.j]
+        keep = self.free[pairs.i]
+        self._grad = [_pair_matrix(self.n, pairs, np.where(keep, vol * grad[:, a], 0.0)) for a in range(self.dim)]
+        self._hess = [_pair_matrix(self.n, pairs, np.where(keep, vol * hess[:, a, a], 0.0)) for a in range(self.dim)]
+
+    def matrix(self, k) -> sp.csr_matrix:
+        k = np.broadcast_to(np.asarray(k, dtype=float), (self.dim,))
+        out = sum(k[a] * self._hess[a] for a in range(self.dim))
+        return sp.csr_matrix(out)
+
+    def apply(self, T, k, t=0.0, homogeneous=False):
+        k = np.broadcast_to(k, (self.n, self.dim))
+        out = np.zeros(self.n)
+        for a in range(self.dim):
+            out += k[:, a] * (self._hess[a] @ T) + (self._grad[a] @ k[:, a]) * (self._grad[a] @ T)
+        return out
+
+
+class BrookshawConduction(Conduction):
+    r"""SPH Laplacian of Brookshaw (1985) with the harmonic-mean conductivity of Cleary & Monaghan (1999).
+
+    .. math::
+
+        \nabla\cdot(k\nabla T)_i = \sum_j V_j \frac{4 k_i k_j}{k_i + k_j} (T_i - T_j)
+            \frac{(x_i - x_j)\cdot\nabla_i W_{ij}}{r_{ij}^2 + \eta^2}, \qquad \eta = 0.1\, h_{ij}.
+
+    Only kernel first derivatives are used, the pair flux is antisymmetric (heat is conserved
+    exactly) and ``4 k_i k_j / (k_i + k_j)`` (twice the harmonic mean) keeps the flux
+    continuous across jumps in k; with constant k it is Brookshaw's ``2 k``. It has no
+    boundary correction: particles whose support crosses a wall see a truncated kernel.
+    Isotropic conductivity only.
+    """
+
+    name = "brookshaw"
+
+    def __init__(self, particles, pairs, kernel, free=None, has_flux=False):
+        super().__init__(particles, pairs, kernel, free, has_flux)
+        dw = kernel.dW(pairs.r, pairs.h)
+        # (x_i - x_j) . grad_i W = r W'(r)
+        self._f = particles.volume[pairs.j] * pairs.r * dw / (pairs.r**2 + (ETA * pairs.h) ** 2)
+        self._keep = self.free[pairs.i]
+
+    def _isotropic(self, k: np.ndarray) -> np.ndarray:
+        if k.ndim == 2:
+            if k.shape[1] > 1 and not np.allclose(k, k[:, :1]):
+                raise InputError("scheme 'brookshaw' needs an isotropic conductivity")
+            k = k[:, 0]
+        return k
+
+    def matrix(self, k) -> sp.csr_matrix:
+        k = np.atleast_1d(np.asarray(k, dtype=float))
+        if k.size > 1 and not np.allclose(k, k[0]):
+            raise InputError("scheme 'brookshaw' needs an isotropic conductivity")
+        # C_i = sum_j 2 k f_ij (T_i - T_j): off-diagonal -2 k f_ij (>= 0), diagonal +2k sum f_ij
+        return _pair_matrix(self.n, self.pairs, np.where(self._keep, -2.0 * float(k[0]) * self._f, 0.0))
+
+    def apply(self, T, k, t=0.0, homogeneous=False):
+        k = self._isotropic(np.broadcast_to(k, (self.n, self.dim)) if np.ndim(k) else np.full(self.n, float(k)))
+        ki, kj = k[self.pairs.i], k[self.pairs.j]
+        kbar = 4.0 * ki * kj / (ki + kj)
+        flux = np.where(self._keep, kbar * self._f * (T[self.pairs.i] - T[self.pairs.j]), 0.0)
+        return np.bincount(self.pairs.i, weights=flux, minlength=self.n)
+
+
+#: direct-Laplacian schemes by name
+CONDUCTION: dict[str, type[Conduction]] = {c.name: c for c in (MSPHConduction, BrookshawConduction)}

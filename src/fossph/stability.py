@@ -1,0 +1,177 @@
+"""Spectral checks of an assembled linear rate ``dT/dt = L T + c``.
+
+A heat-conduction discretisation must not have growing modes: every eigenvalue of
+``L`` restricted to the free (non-Dirichlet) particles should have a non-positive
+real part. The two-pass first-derivative schemes lose this on strongly irregular
+particle sets (graded lattices with large spacing ratios, strong jitter), so fossph
+looks for the rightmost eigenvalues before a run.
+
+Methods: on lattices (operators that are mostly stencil sweeps, cheap to apply), a Chebyshev
+filter that amplifies any mode growing faster than a threshold, then a few Arnoldi steps
+(:func:`screen_growth`); otherwise shift-invert Arnoldi about ``sigma`` = the Gershgorin
+radius (:func:`rightmost_eigenvalues`): every
+stable eigenvalue lies at distance ``>= sigma`` from the shift, while an unstable one with
+``|lambda - sigma| < sigma`` lies closer, so the eigenvalues nearest the shift are the
+unstable ones whenever there are any. Both start from a seeded random vector.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+#: problems above this many free particles skip the check (one sparse LU of L)
+MAX_PARTICLES = 200_000
+
+
+def rightmost_eigenvalues(L: sp.spmatrix, radius: float, k: int = 2, mass: sp.spmatrix | None = None) -> np.ndarray:
+    """Eigenvalues of ``L`` nearest the shift ``sigma = radius`` (complex, sorted by real part, descending);
+    with a ``mass`` matrix M those of ``M^-1 L`` (``L v = lambda M v``).
+
+    Shift-invert with a sparse LU (minimum-degree ordering on ``A + A^T``: 2x faster than
+    COLAMD on these stencils, same eigenvalues) and a seeded random start vector (a symmetric
+    one, e.g. all ones, is blind to the antisymmetric modes of a symmetric lattice: it missed
+    the plate's odd-even mode at 81^2).
+    """
+    n = L.shape[0]
+    if n <= 300:
+        if mass is not None:
+            import scipy.linalg as sla
+
+            ev = sla.eigvals(L.toarray(), mass.toarray())
+        else:
+            ev = np.linalg.eigvals(L.toarray())
+        return ev[np.argsort(-ev.real)][:k]
+    sigma = float(radius)
+    kk = min(k, n - 2)
+    # a loose tolerance suffices to find growing modes (they are the eigenvalues nearest the shift);
+    # a tight one costs hundreds of iterations in the cluster of slow decaying modes
+    M = sp.identity(n, format="csc") if mass is None else sp.csc_matrix(mass)
+    lu = spla.splu(sp.csc_matrix(L - sigma * M), permc_spec="MMD_AT_PLUS_A")
+    if mass is None:
+        op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+        A = L
+    else:  # (M^-1 L - sigma)^-1 = (L - sigma M)^-1 M
+        mlu = spla.splu(M, permc_spec="MMD_AT_PLUS_A")
+        op = spla.LinearOperator((n, n), matvec=lambda v: lu.solve(M @ v), dtype=float)
+        A = spla.LinearOperator((n, n), matvec=lambda v: mlu.solve(L @ v), dtype=float)
+    ev = spla.eigs(A, k=kk, sigma=sigma, OPinv=op, which="LM", return_eigenvectors=False,
+                   tol=1e-4, ncv=min(n - 1, 30), v0=np.random.default_rng(0).standard_normal(n))
+    return ev[np.argsort(-ev.real)]
+
+
+def growth_rate(L: sp.spmatrix, free: np.ndarray, radius: float, stepper=None,
+                detect: float | None = None, mass: sp.spmatrix | None = None) -> float | None:
+    """Largest real part of the eigenvalues of ``L`` on the free particles (None when too large to check).
+
+    Positive values are growing modes of the semi-discrete system: they grow at any time step.
+    On lattices -- a compiled ``stepper`` (:class:`fossph.fast.LinearStepper` of the same ``L``)
+    whose rows are mostly stencil rows -- the check is :func:`screen_growth`, which resolves any
+    mode growing faster than ``detect`` [1/s] (default ``1e-5 radius``); otherwise
+    :func:`rightmost_eigenvalues`. A value <= 0 means no growing mode was found; it is then a
+    decaying eigenvalue or (screening) a decaying Ritz value, not necessarily the slowest one.
+    """
+    idx = np.flatnonzero(free)
+    if idx.size == 0 or idx.size > MAX_PARTICLES:
+        return None
+    if uses_screen(stepper, idx.size):
+        full = np.zeros(stepper.n)
+
+        def matvec(v):
+            full[idx] = v
+            return stepper.matvec(full)[idx]
+
+        g = 1e-5 * radius if detect is None else float(detect)
+        return float(screen_growth(matvec, idx.size, radius, g).real)
+    Lf = sp.csr_matrix(L, copy=True)[idx][:, idx]  # a copy: indexing may sort the indices in place
+    Mf = None if mass is None else sp.csr_matrix(mass, copy=True)[idx][:, idx]
+    return float(rightmost_eigenvalues(Lf, radius, mass=Mf)[0].real)
+
+
+def uses_screen(stepper, n_free: int) -> bool:
+    """Whether :func:`growth_rate` screens (a compiled stepper, mostly stencil rows: a lattice)
+    rather than computing the rightmost eigenvalues by shift-invert."""
+    split = getattr(stepper, "split", None)
+    return n_free > 300 and split is not None and split.stencil_rows >= 0.5 * stepper.rows.size
+
+
+def screen_growth(matvec, n: int, radius: float, detect: float, amplification: float = 1e8,
+                  krylov: int = 10, seed: int = 0) -> complex:
+    """Screen for growing modes: the rightmost Ritz value after a Chebyshev filter.
+
+    The Chebyshev polynomial ``T_m((2 lambda + radius) / radius)`` is bounded by 1 on
+    ``[-radius, 0]`` (where a stable lattice operator has its spectrum) and grows as
+    ``cosh(m acosh(1 + 2 g / radius))`` at ``lambda = g > 0``. Its degree m is chosen so that a mode
+    growing at ``g = detect`` is amplified ``amplification``-fold: applied to a seeded random
+    vector (three-term recurrence, 3 vectors), it leaves such a mode dominant, and ``krylov``
+    Arnoldi steps from there give its Ritz value. The cost is ``m ~ sqrt(radius / detect)``
+    products and ``krylov + 1`` vectors: no factorisation, no long restarted basis (ARPACK's
+    restarts took 22 s at 321^2 to resolve the plate's odd-even mode; this screen 2.6 s, and
+    0.05 s at 81^2 for the run's own threshold). Without a growing mode the result is a decaying
+    Ritz value, not an eigenvalue.
+    """
+    radius = float(radius)
+    m = max(1, int(np.ceil(np.arccosh(amplification) / np.arccosh(1.0 + 2.0 * detect / radius))))
+    v = np.random.default_rng(seed).standard_normal(n)
+    v /= np.linalg.norm(v)
+
+    def shifted(x):  # (2 L + radius I) / radius: [-radius, 0] -> [-1, 1]
+        return (2.0 * np.asarray(matvec(x), dtype=float) + radius * x) / radius
+
+    y0, y1 = v, shifted(v)
+    for k in range(1, m):
+        y0, y1 = y1, 2.0 * shifted(y1) - y0
+        if k % 16 == 0:  # keep the magnitudes in range
+            s = np.linalg.norm(y1)
+            y0, y1 = y0 / s, y1 / s
+    ev = ritz_values(matvec, y1 / np.linalg.norm(y1), krylov)
+    return complex(ev[np.argmax(ev.real)])
+
+
+def ritz_values(matvec, v: np.ndarray, krylov: int) -> np.ndarray:
+    """Ritz values of ``krylov`` Arnoldi steps from the unit vector ``v`` (two-pass classical
+    Gram-Schmidt; fewer when an invariant subspace is found, whose Ritz values are eigenvalues)."""
+    n = v.size
+    V = np.empty((krylov + 1, n))
+    H = np.zeros((krylov + 1, krylov))
+    V[0] = v
+    m = krylov
+    for k in range(krylov):
+        w = np.array(matvec(V[k]), dtype=float)
+        for _ in range(2):  # re-orthogonalised once
+            c = V[:k + 1] @ w
+            w -= c @ V[:k + 1]
+            H[:k + 1, k] += c
+        H[k + 1, k] = np.linalg.norm(w)
+        if H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max():
+            m = k + 1
+            break
+        V[k + 1] = w / H[k + 1, k]
+    return np.linalg.eigvals(H[:m, :m])
+
+
+def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8, seed: int = 0) -> complex:
+    """Eigenvalue of largest modulus of a linear operator, cheaply: ``power_steps`` power
+    iterations from a seeded random vector, then ``krylov`` Arnoldi steps (two-pass classical
+    Gram-Schmidt) from the result; the Ritz value of largest modulus.
+
+    Used in place of ARPACK above :data:`fossph.model.ARPACK_MAX` particles, where ARPACK's
+    restarts on long vectors cost seconds: the power steps concentrate the start vector on
+    the top of the spectrum, so a short Krylov basis (``krylov + 1`` vectors of memory)
+    resolves its modulus and phase. On the plate (161^2), a jittered flux/convection square
+    (161^2), a graded square with a flux wall (61^2) and the 3D plate (21^3) it matched
+    ARPACK's ``tol = 1e-6`` modulus to 1e-4 relative or better (tests/test_assembly.py); it
+    approaches from below, which the 0.9 default safety factor of the explicit step covers.
+    """
+    rng = np.random.default_rng(seed)
+    v = rng.standard_normal(n)
+    v /= np.linalg.norm(v)
+    for _ in range(power_steps):
+        w = matvec(v)
+        nw = np.linalg.norm(w)
+        if nw == 0.0:
+            return 0j
+        v = w / nw
+    ev = ritz_values(matvec, v, krylov)
+    return complex(ev[np.argmax(np.abs(ev))])

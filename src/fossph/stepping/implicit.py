@@ -1,0 +1,593 @@
+"""Implicit time stepping, Newton's method for k(T), error-controlled steps and the steady state.
+
+Unknowns are the free (non-Dirichlet) particles; Dirichlet values enter as known
+columns at the new time. Every method is written as
+
+    x - gamma F_f(t + h, [x; g(t + h)]) = rhs        (x: free temperatures at t + h)
+
+with the rate ``F`` of :class:`fossph.model.HeatModel`:
+
+* ``backward-euler`` (order 1, L-stable): ``gamma = h``, ``rhs = T_f``;
+* ``crank-nicolson`` (order 2, A-stable): ``gamma = h/2``, ``rhs = T_f + h/2 F_f(t, T)``;
+* ``bdf2`` (order 2, L-stable, variable step ``w = h / h_prev``):
+  ``(1+2w)/(1+w) x - (1+w) T + w^2/(1+w) T_prev = h F(x)``; its first step is backward Euler.
+
+**Linear problems** (``model.linear`` = ``L``): ``(I - gamma L_ff) x = rhs + gamma (L_fd g + c_f)``;
+with numba installed (the ``fast`` extra) it is solved by Chebyshev iteration on the
+compiled operator of :mod:`fossph.fast` (no factorisation; the spectrum lies in
+``[1, 1 + gamma rho]`` with rho the rate's spectral radius, widened by 5%) while
+``1 + gamma rho <= 2500``; otherwise ``I - gamma L_ff`` is factorised once per distinct gamma
+(sparse LU, cached) or, for large problems, solved by GMRES preconditioned with algebraic
+multigrid (pyamg, the ``amg`` extra) or incomplete LU. gamma is rounded to 12 significant digits, so steps whose
+sizes differ by rounding share one factorisation and a restarted run repeats the
+same arithmetic (bit-identical restarts).
+
+**Nonlinear problems** (k(T), time-dependent Robin data, T-dependent sources): Newton's
+method with the analytic Jacobian of the assembled operator,
+``dq/dT = -(K(T) G + diag(k'(T) (G T)))`` composed with the wall-flux projection and the
+divergence (:meth:`ImplicitProblem.jacobian`); ``k'`` and a source's ``dG/dT`` (taken as
+pointwise) by central differences. Full Newton: the Jacobian is rebuilt and factorised
+at every iteration, stopping when the update is below ``newton_tol`` (relative).
+
+**Adaptive steps** (``Simulation(..., adaptive=True, rtol=..., atol=...)``): the local error
+is estimated from the difference between the implicit solution and an explicit
+predictor (Milne's device): backward Euler against ``T + h F(T)``; CN and BDF2 against
+the quadratic through ``T_prev, T, F(T)``. With ``K`` the method's error constant and
+``E`` the predictor's, ``err = K / (K + E) (x - x_pred)``. A step is accepted when the
+RMS of ``err / (atol + rtol |T|)`` is <= 1; the next step is
+``h * clip(0.9 err^(-1/(p+1)), 0.2, 2)``. For linear problems steps are taken from the
+ladder ``h0 * 2^j`` so that factorisations are reused; the last step before an output
+time is shortened to land on it exactly.
+
+:func:`steady_state` solves ``F_f = 0`` directly (Newton with backtracking for k(T)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import InputError, NumericalError
+from .adaptive import StepController
+from .base import Integrator
+from . import compiled as fast
+from .solvers import CHEBYSHEV_KAPPA, ITERATIVE_RTOL, SOLVERS, SPECTRUM_MARGIN, ShiftedSolver, have_pyamg, round_gamma
+
+# --------------------------------------------------------------------------- the problem on free particles
+class ImplicitProblem:
+    """A :class:`HeatModel` restricted to its free particles, for implicit steps.
+
+    ``linear``: True when ``model.linear`` is set; then ``L_ff``, ``L_fd`` (sparse) and
+    :meth:`forcing` give ``F_f = L_ff x + forcing(t)``. Otherwise :meth:`rate_free` and
+    :meth:`jacobian` give the nonlinear rate and its Jacobian on the free particles.
+    """
+
+    def __init__(self, model, solver: str = "auto"):
+        self.model = model
+        self.free = np.flatnonzero(model.free)
+        self.dirichlet = model.boundaries.dirichlet
+        self.solver_method = solver
+        self.linear = model.linear is not None
+        self.fast = None
+        self.chebyshev_iterations = 0
+        self.chebyshev_solves = 0
+        if self.linear:
+            L = sp.csr_matrix(model.linear)
+            self.L_ff = sp.csr_matrix(L[self.free][:, self.free])
+            self.L_fd = sp.csr_matrix(L[self.free][:, self.dirichlet])
+            self.shifted = ShiftedSolver(self.L_ff, solver)
+            if solver in ("auto", "chebyshev") and fast.HAVE_NUMBA:
+                self.fast = fast.LinearStepper(model, "compiled", explicit=False)
+                k = np.broadcast_to(model.k.constant, (model.dim,))
+                self.radius = abs(model.jacobian_radius(k, 0.0, matvec=self.fast.matvec))
+            elif solver == "chebyshev":
+                raise InputError("solver 'chebyshev' needs numba: pip install 'fossph[fast]'")
+        elif solver == "chebyshev":
+            raise InputError("solver 'chebyshev' is for linear problems (nonlinear steps use Newton + LU)")
+        self.solver_used = None
+        self._E = None
+        self._forcing = None
+        if self.linear and model._const_rate is not None and (
+                self.dirichlet.size == 0 or model.boundaries._dirichlet_constant is not None):
+            self._forcing = self.forcing(0.0)
+
+    # -- fields -----------------------------------------------------------------------------
+    #: no mass operator: the integrators' ``y`` is the free field itself
+    mass = False
+
+    def action(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``y`` of free values x at time t (here x itself; see :class:`MassImplicitProblem`)."""
+        return x
+
+    def unmass(self, e: np.ndarray) -> np.ndarray:
+        """A difference of ``y`` values as one of free temperatures (here itself)."""
+        return e
+
+    def full(self, t: float, x: np.ndarray) -> np.ndarray:
+        """The whole field (n,) from free values x at time t (Dirichlet values at t)."""
+        T = np.empty(self.model.n)
+        T[self.free] = x
+        self.model.constrain(t, T)
+        return T
+
+    def forcing(self, t: float) -> np.ndarray:
+        """Linear problems: ``L_fd g(t) + c_f(t)`` (free rows); computed once when constant."""
+        if self._forcing is not None:
+            return self._forcing
+        m = self.model
+        c = m._const_rate if m._const_rate is not None else m._generic_rate(t, np.zeros(m.n))
+        out = np.array(c[self.free], dtype=float)
+        if self.dirichlet.size:
+            out += self.L_fd @ m.boundaries.dirichlet_values(t)
+        return out
+
+    def rate_free(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``F_f(t, [x; g(t)])``."""
+        if self.linear:
+            if self.fast is not None:
+                m = self.model
+                c = m._const_rate if m._const_rate is not None else m._generic_rate(t, np.zeros(m.n))
+                return self.fast.matvec(self.full(t, x))[self.free] + c[self.free]
+            return self.L_ff @ x + self.forcing(t)
+        return self.model.rate(t, self.full(t, x))[self.free]
+
+    def jacobian(self, t: float, T: np.ndarray, full: bool = False) -> sp.csr_matrix:
+        """``dF_f / dT_f`` (n_free, n_free) at the full field T (n,), analytic in the operator
+        (``full``: ``dF / dT`` on all particles, (n, n), zero rows on Dirichlet particles).
+
+        ``q = Mq (-k(T) (G T)) + Mt T + a`` (wall projection), ``F = (src - D q) / (rho c_p)``:
+        ``dq/dT = -Mq (diag(k) G + diag(k' (G T)) E) + Mt`` with E stacking ``dim`` identities.
+        """
+        m = self.model
+        if self.linear and not full:
+            return self.L_ff
+        n, dim = m.n, m.dim
+        k = m.k.values(T)  # (n, dim)
+        dT = 1e-6 * (1.0 + np.abs(T))
+        kp = (m.k.values(T + dT) - m.k.values(T - dT)) / (2.0 * dT)[:, None]
+        if hasattr(m.conduction, "jacobian"):  # a direct conduction operator with its own derivative
+            J = m.conduction.jacobian(T, k, kp, t)
+        else:
+            G, D = m._G, m._D
+            gT = G @ T
+            kvec = k.T.ravel()
+            if self._E is None:
+                self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
+            Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
+            if m.boundaries.has_flux:
+                Mq, Mt, _ = m.boundaries.flux_matrices(t)
+                Jq = Mq @ Jq + Mt
+            J = -(D @ Jq)
+        if callable(m.source):
+            src = (np.asarray(m.source(m.particles.x, t, T + dT), dtype=float)
+                   - np.asarray(m.source(m.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
+            J = J + sp.diags(np.broadcast_to(src, (n,)))
+        J = sp.csr_matrix(sp.diags(np.where(m.free, m.inv_capacity, 0.0)) @ J)
+        if full:
+            return J
+        return sp.csr_matrix(J[self.free][:, self.free])
+
+    # -- one implicit solve ----------------------------------------------------------------
+    def solve_step(self, t_new: float, gamma: float, rhs: np.ndarray, guess: np.ndarray,
+                   newton_tol: float = 1e-10, max_newton: int = 25) -> tuple[np.ndarray, int]:
+        """Solve ``x - gamma F_f(t_new, x) = rhs``; returns (x, Newton iterations; 0 for linear)."""
+        if self.linear:
+            b = rhs + gamma * self.forcing(t_new)
+            beta = 1.0 + gamma * SPECTRUM_MARGIN * self.radius if self.fast is not None else math.inf
+            if self.fast is not None and (self.solver_method == "chebyshev" or beta <= CHEBYSHEV_KAPPA):
+                bf = np.zeros(self.model.n)
+                xf = np.zeros(self.model.n)
+                bf[self.free] = b
+                xf[self.free] = guess
+                maxit = int(20 + 2.0 * math.sqrt(beta) * math.log(2.0 / ITERATIVE_RTOL))
+                its, res = self.fast.shifted_solve(gamma, bf, xf, beta, ITERATIVE_RTOL, maxit)
+                self.chebyshev_iterations += its
+                self.chebyshev_solves += 1
+                if res <= ITERATIVE_RTOL * max(np.max(np.abs(b)), 1e-300) and np.all(np.isfinite(xf)):
+                    self.solver_used = "chebyshev"
+                    return xf[self.free], 0
+                # the spectrum left the interval (should not happen): solve directly instead
+            self.solver_used = self.shifted.method
+            return self.shifted.solve(gamma, b, guess), 0
+        x = guess.copy()
+        scale = max(1.0, float(np.max(np.abs(x))) if x.size else 1.0)
+        for it in range(1, max_newton + 1):
+            T = self.full(t_new, x)
+            r = x - gamma * self.model.rate(t_new, T)[self.free] - rhs
+            J = sp.identity(x.size, format="csc") - gamma * self.jacobian(t_new, T).tocsc()
+            try:
+                dx = spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A").solve(-r)
+            except RuntimeError as err:
+                raise NumericalError(f"Newton: singular Jacobian at t = {t_new:.6g} ({err})") from None
+            x += dx
+            if not np.all(np.isfinite(x)):
+                raise NumericalError(f"Newton iteration diverged at t = {t_new:.6g}")
+            if np.max(np.abs(dx)) <= newton_tol * scale:
+                return x, it
+        raise NumericalError(f"Newton did not converge in {max_newton} iterations at t = {t_new:.6g} "
+                             f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
+
+
+class MassImplicitProblem(ImplicitProblem):
+    """A model with a mass operator (``M C dT/dt = F``, ``scheme="fourth-order"``) on its free particles.
+
+    The integrators step ``y = (M C)_ff x + (M C)_fd g(t)``, whose rate is ``F_f`` (jumps of the
+    Dirichlet data leave y continuous), and solve ``(M C)_ff x + (M C)_fd g - gamma F_f(x) = rhs``:
+    linear problems by one factorisation of ``(M C)_ff - gamma L_ff`` per gamma (``model.stiffness``
+    = L), others by Newton with ``model.mass_jacobian``.
+    """
+
+    mass = True
+
+    def __init__(self, model, solver: str = "auto"):
+        if solver == "chebyshev":
+            raise InputError("solver 'chebyshev' does not apply to a model with a mass operator "
+                             "(scheme 'fourth-order'); use 'auto', 'direct', 'amg' or 'ilu'")
+        self.model = model
+        self.free = np.flatnonzero(model.free)
+        self.dirichlet = model.boundaries.dirichlet
+        self.solver_method = solver
+        self.fast = None
+        self.chebyshev_iterations = 0
+        self.chebyshev_solves = 0
+        self.solver_used = None
+        self._E = None
+        M = sp.csr_matrix(model.mass)
+        self.M_ff = sp.csr_matrix(M[self.free][:, self.free])
+        self.M_fd = sp.csr_matrix(M[self.free][:, self.dirichlet])
+        self._mass_lu = spla.splu(sp.csc_matrix(self.M_ff))
+        self.linear = model.stiffness is not None
+        self._forcing = None
+        if self.linear:
+            L = model.stiffness
+            self.L_ff = sp.csr_matrix(L[self.free][:, self.free])
+            self.L_fd = sp.csr_matrix(L[self.free][:, self.dirichlet])
+            self.shifted = ShiftedSolver(self.L_ff, solver, mass=self.M_ff)
+            alpha_t, _ = model.boundaries.time_dependent()
+            if not alpha_t and not callable(model.source) and not model.boundaries.time_dependent_dirichlet:
+                self._forcing = self.forcing(0.0)
+
+    def _g(self, t: float) -> np.ndarray:
+        return self.model.boundaries.dirichlet_values(t)
+
+    def action(self, t: float, x: np.ndarray) -> np.ndarray:
+        y = self.M_ff @ x
+        if self.dirichlet.size:
+            y += self.M_fd @ self._g(t)
+        return y
+
+    def unmass(self, e: np.ndarray) -> np.ndarray:
+        return self._mass_lu.solve(np.asarray(e, dtype=float))
+
+    def forcing(self, t: float) -> np.ndarray:
+        """Linear problems: ``F_f(t, [0; g(t)])``, i.e. ``L_fd g(t) + c_f(t)``."""
+        if self._forcing is not None:
+            return self._forcing
+        m = self.model
+        out = m.mass_rate(t, np.zeros(m.n))[self.free]
+        if self.dirichlet.size:
+            out += self.L_fd @ self._g(t)
+        return out
+
+    def rate_free(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``F_f(t, [x; g(t)])`` of ``M C dT/dt = F``."""
+        if self.linear:
+            return self.L_ff @ x + self.forcing(t)
+        return self.model.mass_rate(t, self.full(t, x))[self.free]
+
+    def jacobian(self, t: float, T: np.ndarray, full: bool = False) -> sp.csr_matrix:
+        if self.linear and not full:
+            return self.L_ff
+        J = self.model.mass_jacobian(t, T)
+        return J if full else sp.csr_matrix(J[self.free][:, self.free])
+
+    def solve_step(self, t_new: float, gamma: float, rhs: np.ndarray, guess: np.ndarray,
+                   newton_tol: float = 1e-10, max_newton: int = 25) -> tuple[np.ndarray, int]:
+        """Solve ``M_ff x + M_fd g(t_new) - gamma F_f(t_new, x) = rhs``."""
+        b = rhs - self.M_fd @ self._g(t_new) if self.dirichlet.size else rhs
+        if self.linear:
+            self.solver_used = self.shifted.method
+            return self.shifted.solve(gamma, b + gamma * self.forcing(t_new), guess), 0
+        x = guess.copy()
+        scale = max(1.0, float(np.max(np.abs(x))) if x.size else 1.0)
+        M = sp.csc_matrix(self.M_ff)
+        for it in range(1, max_newton + 1):
+            T = self.full(t_new, x)
+            r = self.M_ff @ x - gamma * self.model.mass_rate(t_new, T)[self.free] - b
+            J = M - gamma * self.jacobian(t_new, T).tocsc()
+            try:
+                dx = spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A").solve(-r)
+            except RuntimeError as err:
+                raise NumericalError(f"Newton: singular Jacobian at t = {t_new:.6g} ({err})") from None
+            x += dx
+            if not np.all(np.isfinite(x)):
+                raise NumericalError(f"Newton iteration diverged at t = {t_new:.6g}")
+            if np.max(np.abs(dx)) <= newton_tol * scale:
+                return x, it
+        raise NumericalError(f"Newton did not converge in {max_newton} iterations at t = {t_new:.6g} "
+                             f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
+
+
+def implicit_problem(model, solver: str = "auto") -> ImplicitProblem:
+    """The restricted problem of a model: with its mass operator where it has one."""
+    if getattr(model, "mass", None) is not None:
+        return MassImplicitProblem(model, solver)
+    return ImplicitProblem(model, solver)
+
+
+# --------------------------------------------------------------------------- integrators
+class ImplicitIntegrator(Integrator):
+    """Base of the implicit methods; ``step`` has the explicit integrators' signature.
+
+    An instance keeps, per model, the restricted problem (factorisations) and the history
+    a multistep method needs; :meth:`history` / :meth:`restore_history` save and restore it.
+    """
+
+    implicit = True
+    real_limit = math.inf
+    #: number of earlier fields the method (and its error estimate) uses
+    needs_history = 1
+
+    def __init__(self, solver: str = "auto", newton_tol: float = 1e-10):
+        if solver not in SOLVERS:
+            raise InputError(f"solver: unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
+        self.solver = solver
+        self.newton_tol = float(newton_tol)
+        self._problem = None
+        self._model = None
+        self.reset()
+        self.newton_iterations = 0
+
+    def reset(self) -> None:
+        """Forget the history (the next step starts the method afresh)."""
+        self.prev: np.ndarray | None = None  # free values at the previous step
+        self.h_prev = 0.0
+        self.last_error: float | None = None
+
+    def stable_dt(self, lam: complex) -> float:
+        return math.inf
+
+    def problem(self, model) -> ImplicitProblem:
+        if self._model is not model:
+            self._problem = implicit_problem(model, self.solver)
+            self._model = model
+        return self._problem
+
+    # -- history for restarts ---------------------------------------------------------------
+    def history(self) -> dict:
+        if self.prev is None:
+            return {"h_prev": 0.0}
+        return {"h_prev": self.h_prev, "prev": self.prev.copy()}
+
+    def restore_history(self, state: dict) -> None:
+        self.reset()
+        h = float(state.get("h_prev", 0.0))
+        if h > 0 and "prev" in state:
+            self.prev = np.asarray(state["prev"], dtype=float).copy()
+            self.h_prev = h
+
+    # -- the method -------------------------------------------------------------------------
+    def coefficients(self, model, P: ImplicitProblem, t: float, T: np.ndarray, h: float, need_rate: bool):
+        """``(gamma, rhs, K, f_n)`` for a step of size h from T at t: the system
+        ``x - gamma F_f(t + h, x) = rhs``, the error constant K of the step (error ~ K y^(p+1))
+        and the rate ``F_f(t, T)`` (None unless computed or ``need_rate``)."""
+        raise NotImplementedError
+
+    def trial(self, model, t: float, T: np.ndarray, h: float, estimate: bool = False):
+        """A step of size h from (t, T), not yet committed to the history.
+
+        Returns ``(T_new, err)``: the field (n,) and, with ``estimate``, the local error
+        estimate on the free particles (else None).
+        """
+        P = self.problem(model)
+        x0 = T[P.free]
+        # the methods step y (the free field itself unless the model has a mass operator)
+        self._y_prev = None if self.prev is None else P.action(t - self.h_prev, self.prev)
+        gamma, rhs, K, f_n = self.coefficients(model, P, t, T, h, estimate)
+        guess = x0 + h * f_n if f_n is not None and not P.mass else x0
+        x, its = P.solve_step(t + h, gamma, rhs, guess, self.newton_tol)
+        self.newton_iterations += its
+        err = None
+        if estimate:
+            err = P.unmass(self._error(P, P.action(t + h, x), P.action(t, x0), f_n, h, K))
+        out = T.copy()
+        out[P.free] = x
+        model.constrain(t + h, out)
+        return out, err
+
+    def commit(self, model, T_old: np.ndarray, h: float) -> None:
+        """Record an accepted step of size h taken from T_old (the multistep history)."""
+        self.prev, self.h_prev = T_old[self.problem(model).free].copy(), float(h)
+
+    def step(self, model, t, T, dt):
+        out, _ = self.trial(model, t, T, dt)
+        self.commit(model, T, dt)
+        return out
+
+    def _predictor(self, x0, f_n, h):
+        """(predicted x, predictor error constant E) from the history available."""
+        if self.prev is None or self.needs_history == 0:
+            return x0 + h * f_n, 0.5 * h * h
+        # quadratic through (t - hp, prev), (t, x0) with slope f_n at t, evaluated at t + h
+        hp = self.h_prev
+        c2 = ((self._y_prev - x0) + hp * f_n) / (hp * hp)
+        return x0 + h * f_n + c2 * h * h, h * h * (h + hp) / 6.0
+
+    def _error(self, P, x, x0, f_n, h, K):
+        pred, E = self._predictor(x0, f_n, h)
+        return K / (K + E) * (x - pred)
+
+
+class BackwardEuler(ImplicitIntegrator):
+    """``x = T + h F(t + h, x)``: first order, L-stable."""
+
+    name = "backward-euler"
+    order = 1
+    needs_history = 0
+
+    def coefficients(self, model, P, t, T, h, need_rate=False):
+        x0 = T[P.free]
+        f_n = P.rate_free(t, x0) if need_rate else None
+        return round_gamma(h), P.action(t, x0), 0.5 * h * h, f_n
+
+
+class CrankNicolson(ImplicitIntegrator):
+    """``x = T + h/2 (F(t, T) + F(t + h, x))``: second order, A-stable (not L-stable: stiff
+    modes of discontinuous data decay slowly with large steps)."""
+
+    name = "crank-nicolson"
+    order = 2
+
+    def coefficients(self, model, P, t, T, h, need_rate=False):
+        x0 = T[P.free]
+        f_n = P.rate_free(t, x0)
+        gamma = round_gamma(0.5 * h)
+        return gamma, P.action(t, x0) + gamma * f_n, h ** 3 / 12.0, f_n
+
+    def _error(self, P, x, x0, f_n, h, K):
+        if self.prev is None:
+            # no history yet: the backward-Euler estimate, an overestimate for CN (safe)
+            return 0.5 * (x - (x0 + h * f_n))
+        return super()._error(P, x, x0, f_n, h, K)
+
+
+#: largest step ratio h / h_prev of variable-step BDF2 (zero-stable below 1 + sqrt 2)
+OMEGA_MAX = 2.0
+
+
+class BDF2(ImplicitIntegrator):
+    """Variable-step BDF2 (``w = h / h_prev``), second order, L-stable; starts with backward Euler
+    (also after a step ratio above :data:`OMEGA_MAX`)."""
+
+    name = "bdf2"
+    order = 2
+
+    def coefficients(self, model, P, t, T, h, need_rate=False):
+        x0 = T[P.free]
+        f_n = P.rate_free(t, x0) if need_rate else None
+        if self.prev is not None and h > OMEGA_MAX * self.h_prev:
+            self.reset()  # a large step increase would break BDF2's zero-stability: restart it
+        if self.prev is None:
+            self.order_used = 1
+            return round_gamma(h), P.action(t, x0), 0.5 * h * h, f_n
+        w = h / self.h_prev
+        a2, a1, a0 = (1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w)
+        rhs = (-a1 * P.action(t, x0) - a0 * self._y_prev) / a2
+        K = (a1 * h ** 3 + a0 * (h + h / w) ** 3) / (6.0 * a2)
+        self.order_used = 2
+        return round_gamma(h / a2), rhs, K, f_n
+
+    def _error(self, P, x, x0, f_n, h, K):
+        if self.order_used == 1:
+            return 0.5 * (x - (x0 + h * f_n))
+        return super()._error(P, x, x0, f_n, h, K)
+
+
+IMPLICIT: dict[str, type[ImplicitIntegrator]] = {c.name: c for c in (BackwardEuler, CrankNicolson, BDF2)}
+
+
+# --------------------------------------------------------------------------- steady state
+def steady_state(model, t: float = 0.0, guess=None, solver: str = "auto", tol: float = 1e-10,
+                 max_iter: int = 50) -> np.ndarray:
+    """The steady field ``T`` (n,) with ``F(t, T) = 0`` on the free particles.
+
+    Boundary data (Dirichlet values, fluxes, sources) are taken at time ``t``.
+    Linear problems: one sparse solve of ``L_ff x = -(L_fd g + c_f)``. Nonlinear: Newton's
+    method from ``guess`` (default: the linear solution with k at its value for the mean
+    boundary temperature), with backtracking on the residual norm.
+    Raises :class:`InputError` when the steady problem is singular (e.g. no Dirichlet wall
+    and no convection: the temperature level is undetermined).
+    """
+    if model.boundaries.dirichlet.size == 0 and not any(
+            np.any(beta != 0) for _, beta in model.boundaries.coefficients(t)):
+        raise InputError("steady state: the steady problem is singular (no Dirichlet or convective/Robin "
+                         "wall fixes the temperature level)")
+    P = implicit_problem(model, solver)
+    if P.free.size == 0:
+        T = np.zeros(model.n)
+        model.constrain(t, T)
+        return T
+    if P.linear:
+        b = -P.forcing(t)
+        if P.shifted.method == "direct":
+            try:
+                lu = spla.splu(P.L_ff.tocsc(), permc_spec="MMD_AT_PLUS_A")
+            except RuntimeError:
+                raise InputError("steady state: the steady problem is singular (no Dirichlet or "
+                                 "convective wall fixes the temperature level)") from None
+            x = lu.solve(b)
+        else:
+            x = _iterative_steady(P, b)
+        if not np.all(np.isfinite(x)):
+            raise InputError("steady state: the steady problem is singular")
+        return P.full(t, x)
+    # nonlinear: Newton with backtracking
+    if guess is None:
+        x = _linearised_guess(model, P, t)
+    else:
+        x = model.initial(guess)[P.free].copy()
+    res = P.rate_free(t, x)
+    rn = float(np.linalg.norm(res))
+    scale = max(1.0, float(np.max(np.abs(P.full(t, x)))))
+    for _ in range(max_iter):
+        J = P.jacobian(t, P.full(t, x)).tocsc()
+        try:
+            dx = spla.splu(J, permc_spec="MMD_AT_PLUS_A").solve(-res)
+        except RuntimeError:
+            raise InputError("steady state: singular Jacobian (is the temperature level fixed?)") from None
+        lam = 1.0
+        while True:
+            xn = x + lam * dx
+            try:
+                rn_new = float(np.linalg.norm(P.rate_free(t, xn)))
+            except NumericalError:
+                rn_new = math.inf
+            if rn_new < rn or lam < 1e-4:
+                break
+            lam *= 0.5
+        x = xn
+        res = P.rate_free(t, x)
+        rn = float(np.linalg.norm(res))
+        if np.max(np.abs(lam * dx)) <= tol * scale:
+            return P.full(t, x)
+    raise NumericalError(f"steady state: Newton did not converge in {max_iter} iterations (residual {rn:.3g})")
+
+
+def _iterative_steady(P: ImplicitProblem, b: np.ndarray) -> np.ndarray:
+    A = -P.L_ff
+    if have_pyamg():
+        import pyamg
+
+        ml = pyamg.smoothed_aggregation_solver(sp.csr_matrix(A), symmetry="nonsymmetric")
+        M = ml.aspreconditioner()
+    else:
+        ilu = spla.spilu(sp.csc_matrix(A), drop_tol=1e-5, fill_factor=8)
+        M = spla.LinearOperator(A.shape, matvec=ilu.solve, dtype=float)
+    x, info = spla.gmres(A, -b, rtol=ITERATIVE_RTOL, atol=0.0, M=M, restart=50, maxiter=200)
+    if info != 0:
+        raise NumericalError("steady state: iterative solver did not converge")
+    return x
+
+
+def _linearised_guess(model, P: ImplicitProblem, t: float) -> np.ndarray:
+    """Steady solution with k frozen at its value for the mean boundary temperature.
+
+    At a uniform field ``G T = 0`` (first-order consistency), so the Jacobian there is the
+    linear operator with that conductivity; the affine part is the rate of a zero field.
+    """
+    lo, hi = model.temperature_range(P.full(t, np.zeros(P.free.size)), t)
+    J = P.jacobian(t, np.full(model.n, 0.5 * (lo + hi)), full=True)
+    if P.mass:  # F_f of the zero field with the wall values: its affine part with the walls
+        b = -P.rate_free(t, np.zeros(P.free.size))
+    else:
+        c = model._generic_rate(t, np.zeros(model.n))[P.free]
+        g = np.zeros(model.n)
+        model.constrain(t, g)
+        b = -(c + (J @ g)[P.free])
+    try:
+        return spla.splu(sp.csc_matrix(J[P.free][:, P.free]), permc_spec="MMD_AT_PLUS_A").solve(b)
+    except RuntimeError:
+        return np.zeros(P.free.size)
