@@ -1,4 +1,4 @@
-"""fossph against scikit-fem and FiPy on the seed's plate, side by side in one run (never a test).
+"""fossph against scikit-fem and FiPy on the paper's plate, side by side in one run (never a test).
 
     pip install -e ".[fast,bench]"
     python benchmarks/bench_peers.py [--repeat 3] [--quick]

@@ -7,11 +7,11 @@
 Each size runs in a fresh subprocess so that its peak memory (ru_maxrss) is its own. Columns:
 setup = neighbours + operators + pre-composed rate (``HeatModel``); stab = the stability
 estimate and stepper setup (``Simulation``); ms/step = best of ``--repeat`` runs of
-``--steps`` predictor-corrector steps (the seed's integrator) at the automatic dt; Mps/s =
+``--steps`` predictor-corrector steps (the paper's integrator) at the automatic dt; Mps/s =
 million particle-steps per second; B/part = peak resident memory / particles; marginal =
 (peak resident memory - that of a process that ran a 6^dim case, i.e. Python, numpy, scipy and
 the loaded compiled kernels) / particles: the memory that scales with the problem.
-The problem is the seed's plate (2D; Dirichlet walls) and its 3D analogue (a hot top face).
+The problem is the paper's plate (2D; Dirichlet walls) and its 3D analogue (a hot top face).
 """
 
 from __future__ import annotations

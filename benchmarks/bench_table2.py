@@ -5,7 +5,7 @@
 Wall time includes the whole setup (particles, neighbours, operators, stability estimate or
 solver setup) and the run; best of ``--repeat`` (after one warm-up run that loads the
 compiled kernels). Prints the centre error against the exact series at every Table 2 time
-and whether all of t >= 0.05 s are within 0.05 C (the target; PEERS.md judges from 0.05 s).
+and whether all of t >= 0.05 s are within 0.05 C (the target is judged from 0.05 s: before, the centre is ~0).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The seed's plate (SPEC 5.3) in fossph and in the peer tools, timed from nothing to t = 1 s.
+"""The plate of the paper (case 3; Jiang, Ouyang et al., Acta Physica Sinica 60, 090206, 2011) in fossph
+and in the peer tools, timed from nothing to t = 1 s.
 
 Each ``run_*`` function builds the problem from scratch (mesh or particles, operators,
 factorisation), steps to the Table 2 times and returns ``(wall seconds, centre values)``.
@@ -15,7 +16,7 @@ import time
 import numpy as np
 
 TABLE2 = (0.001, 0.01, 0.05, 0.1, 0.5, 1.0)
-#: the accuracy target is judged from t = 0.05 s (PEERS.md: the centre is ~0 before)
+#: the accuracy target is judged from t = 0.05 s (the centre is ~0 before)
 JUDGED = (0.05, 0.1, 0.5, 1.0)
 
 
@@ -95,7 +96,7 @@ def run_skfem(n: int = 81, dt: float = 1e-3, times=TABLE2, order: int = 1, theta
 # --------------------------------------------------------------------------- FiPy
 def run_fipy(n: int = 81, dt: float = 1e-3, times=TABLE2, scheme: str = "cn"):
     """FiPy finite volumes on n x n cells, backward Euler or Crank-Nicolson, LU solver checked
-    against the initial residual (PEERS.md: the default residual test freezes the solution).
+    against the initial residual (FiPy's default residual test freezes the solution here).
 
     Crank-Nicolson as ``T_new = 2 T_half - T_old`` with ``T_half`` a backward-Euler step of h/2
     (identical for this linear problem); FiPy's ExplicitDiffusionTerm ignores the face

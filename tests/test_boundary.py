@@ -24,7 +24,7 @@ def test_convective_wall_converges_at_second_order():
         assert observed_order(DX, e) >= 1.8, (t, e)
 
 
-def test_seed_robin_form_with_conductivity_scaling():
+def test_papers_robin_form_with_conductivity_scaling():
     # k T_x + b T = 0 at x = 1 with k = 4: equivalent to H = b / k in the unit-diffusivity series
     k, b = 4.0, 6.0
     H = b / k

@@ -1,19 +1,16 @@
-"""Seed case 1 (SPEC 5.1): 1D linear transient against the exact series and Table 1."""
+"""Case 1 of the paper (Jiang, Ouyang et al., Acta Physica Sinica 60, 090206, 2011): the 1D
+linear transient against the exact series and Table 1."""
 
 import numpy as np
 import pytest
 
 import fossph as fs
 from fossph.analysis import observed_order
+from fossph.validate import paper
 
 TIMES = (0.02, 0.05, 0.1, 0.5)
 SIZES = (21, 41, 81, 121)
-TABLE1 = {  # |error| of FO-SSPH at x = 0.5, from the paper
-    21: (0.00488063, 0.00141239, 0.00087740, 0.00017878),
-    41: (0.00139862, 0.00022943, 0.00032239, 0.00003967),
-    81: (0.00044263, 0.00002418, 0.00014297, 0.00001415),
-    121: (0.00026292, 0.00000732, 0.00007688, 0.00001022),
-}
+TABLE1 = {n: tuple(paper.TABLE1[n][t] for t in TIMES) for n in SIZES}  # the paper's |error| at x = 0.5
 
 
 def run(n, scheme="fo-ssph", grading=None, dt=1e-4):

@@ -1,11 +1,13 @@
-"""Seed case 3 (SPEC 5.3, Table 2): the dimensional plate at 81 x 81, h = 1.1 d0, dt = 1e-4."""
+"""Case 3 of the paper (Jiang, Ouyang et al., Acta Physica Sinica 60, 090206, 2011), Table 2: the
+dimensional plate at 81 x 81, h = 1.1 d0, dt = 1e-4."""
 
 import numpy as np
 import pytest
 
 import fossph as fs
+from fossph.validate import paper
 
-PAPER = {0.05: 80.69, 0.1: 154.93, 0.5: 199.96, 1.0: 199.98}
+PAPER = {t: paper.TABLE2["FO-SSPH"][t] for t in (0.05, 0.1, 0.5, 1.0)}  # the paper's FO-SSPH centre values
 
 
 @pytest.fixture(scope="module")
@@ -36,17 +38,26 @@ def test_whole_field_close_to_exact_away_from_the_hot_corners(result):
 
 
 def test_checkerboard_mode_exists_but_is_not_excited(result):
-    """The two-pass first-derivative Laplacian has a spurious odd-even mode (PEERS.md): decay rate
-    about 1.4 against the slowest physical rate 2 pi^2 = 19.7. It must exist in the operator (a
+    """The two-pass first-derivative Laplacian has a spurious odd-even mode (docs/method.md): it decays
+    far slower than the slowest physical mode 2 pi^2 = 19.7 1/s. It must exist in the operator (a
     property of the method, checked so a change to the operators is noticed) and stay negligible in
     the plate solution."""
     import scipy.sparse.linalg as spla
 
     small = fs.cases.plate(n=41).model
     L = small.linear[small.free][:, small.free].tocsc()
-    slowest = np.sort(np.abs(spla.eigs(L, k=3, sigma=0, which="LM", return_eigenvectors=False).real))
-    assert 1.2 < slowest[0] < 1.6
-    assert slowest[0] < 2 * np.pi**2 / 10
+    vals, vecs = spla.eigs(L, k=3, sigma=0, which="LM")
+    slowest = int(np.argmin(np.abs(vals.real)))
+    assert abs(vals[slowest].real) < 2 * np.pi**2 / 10
+    # its eigenvector is the odd-even pattern times a one-signed envelope (the mode the central
+    # first difference cannot see), so the decay rate is not a physical one
+    v = vecs[:, slowest].real
+    xf = small.particles.x[small.free]
+    checker41 = (-1.0) ** np.rint(xf * 40).astype(int).sum(axis=1)
+    assert abs(np.sum(v * checker41)) > 0.999 * np.sum(np.abs(v))
+    # the physical slowest mode is there too: sin(pi x) sin(pi y), -2 pi^2 to second order in d = 1/40
+    physical = spla.eigs(L, k=1, sigma=-2 * np.pi**2, return_eigenvectors=False)[0]
+    assert abs(physical.real / (-2 * np.pi**2) - 1) < 0.02
     x = result.particles.x
     checker = (-1.0) ** np.rint(x * 80).astype(int).sum(axis=1)
     inner = ~result.particles.boundary_mask()

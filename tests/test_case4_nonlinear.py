@@ -1,4 +1,5 @@
-"""Seed case 4 (SPEC 5.4): nonlinear k(T) = 1 + beta T + gamma T^2 against the exact Kirchhoff steady state."""
+"""Case 4 of the paper (Jiang, Ouyang et al., Acta Physica Sinica 60, 090206, 2011): nonlinear
+k(T) = 1 + beta T + gamma T^2 against the exact Kirchhoff steady state."""
 
 import numpy as np
 import pytest
@@ -31,4 +32,10 @@ def test_conductivity_growth_during_the_run_shrinks_the_automatic_step():
     sim = case.simulation()
     assert sim.dt <= 0.9 * 2 / (3 / 0.01**2) * (1 + 1e-9)
     res = sim.run(case.times)
-    assert np.all(np.isfinite(res.temperatures))
+    # a step that did not follow k would leave the stable range and oscillate; the exact solution obeys
+    # the maximum principle (walls 0 and 1, start 0) and stays monotone in x (monotone data, 1D)
+    assert res.temperatures.min() >= -1e-12 and res.temperatures.max() <= 1.0 + 1e-12
+    assert np.all(np.diff(res.at(0.2)) >= -1e-12)
+    # the hot wall has raised k towards k(1) = 3: the step still satisfies the limit for the largest k reached
+    k_max = 1.0 + res.temperatures.max() + res.temperatures.max() ** 2
+    assert k_max > 2.9 and sim.dt <= 0.9 * 2 / (k_max / 0.01**2) * (1 + 1e-9)

@@ -10,6 +10,7 @@ import pytest
 import fossph as fs
 from fossph.errors import InputError, NumericalError
 from fossph.io.case import CaseFile, apply_overrides, dump_toml, example_path, list_examples
+from fossph.validate import paper
 
 BASE_1D = """
 name = "rod"
@@ -199,11 +200,12 @@ def test_examples_all_load_and_have_descriptions():
         assert tomllib.loads(example_path(name).read_text())["name"] == name
 
 
-def test_plate_example_is_the_seed_case():
+def test_plate_example_is_the_papers_case():
     c = CaseFile.load("plate")
     assert c.n == [81, 81] and c.smoothing == 1.1 and c.dt == 1e-4 and c.diffusivity == 1.0
-    assert c.times == (0.001, 0.01, 0.05, 0.1, 0.5, 1.0)
-    assert c.references["centre"].at(0.05) == 80.69
+    assert c.times == paper.TABLE2_TIMES
+    for t in paper.TABLE2_TIMES:  # the example's reference row is the paper's FO-SSPH column
+        assert c.references["centre"].at(t) == paper.TABLE2["FO-SSPH"][t]
     np.testing.assert_allclose(c.exact(np.array([[0.5, 0.5]]), 1.0), 200.0, atol=1e-5)
 
 

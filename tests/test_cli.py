@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -17,6 +18,7 @@ import fossph as fs
 from fossph import cli
 from fossph.io.case import CaseFile
 from fossph.io.tables import read_probes
+from helpers import dense_eigenvalues
 
 meshio = pytest.importorskip("meshio")
 
@@ -129,7 +131,7 @@ def test_run_1d_profile_against_exact(tmp_path, run_cli):
     assert times[at[1]] == 0.05 and times[at[2]] == 0.1  # output times land exactly
     assert "0.05," in (d / "probes.csv").read_text().splitlines()[at[1] + 1]  # written without float noise
     err = np.abs(probes["centre"][at[1:]] - fs.exact.linear_1d(0.5, times[at[1:]]))
-    assert err[0] < 1e-3 and err[1] < 1e-4  # seed Table 1 at N = 41: 2.3e-4, 3.2e-4
+    assert err[0] < 1e-3 and err[1] < 1e-4  # the paper's Table 1 at N = 41: 2.3e-4, 3.2e-4
     mesh = read_series(d)[-1][1]
     np.testing.assert_allclose(mesh.point_data["temperature"], fs.exact.linear_1d(mesh.points[:, 0], 0.1),
                                atol=1e-3)
@@ -302,7 +304,7 @@ def test_examples_list_print_and_copy(tmp_path, run_cli):
     code, out, _ = run_cli("examples", "linear-1d")
     assert code == 0 and 'exact = "linear-1d"' in out
     code, out, _ = run_cli("examples", "plate", tmp_path / "mine")
-    assert code == 0 and (tmp_path / "mine" / "plate.toml").read_text().startswith("# Seed case 3")
+    assert code == 0 and (tmp_path / "mine" / "plate.toml").read_text().startswith("# Case 3 of the paper")
     code, _, err = run_cli("examples", "plate", tmp_path / "mine")
     assert code == 2 and "exists; use --force" in one_line_error(err)
     assert run_cli("examples", "plate", tmp_path / "mine", "--force")[0] == 0
@@ -315,8 +317,12 @@ def test_check_reports_the_cost(run_cli, tmp_path):
     assert code == 0, err
     for text in ("21 x 21 = 441 particles", "neighbours  min 5, mean", "smallest 0.05", "stable explicit limit",
                  "steps       10000 to t = 1", "memory", "run time", "case OK",
-                 "no growing mode (rightmost eigenvalue real part -1.4"):  # the odd-even mode
+                 "no growing mode (rightmost eigenvalue real part "):
         assert text in out, text
+    # the printed rate is the rightmost eigenvalue of a dense eigen-solve (the odd-even mode, -1.43 1/s)
+    printed = float(re.search(r"rightmost eigenvalue real part (\S+) 1/s", out).group(1))
+    rightmost = dense_eigenvalues(fs.cases.plate(n=21).model)[0].real
+    assert rightmost < 0 and printed == pytest.approx(rightmost, abs=0.006), (printed, rightmost)
     code, out, err = run_cli("check", "plate", "--set", "domain.n=41")  # a lattice large enough to screen
     assert code == 0, err
     assert "no growing mode (lattice screen: none grows faster than 4.61 1/s, x100 by t = 1)" in out

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
+from helpers import dense_eigenvalues
 
 
 def walls(value=0.0):
@@ -131,8 +132,16 @@ def test_growing_modes_of_irregular_particles_are_refused_before_the_run():
 def test_uniform_lattice_has_no_growing_mode_and_runs():
     model = fs.cases.plate(n=21).model
     sim = fs.Simulation(model, 0.0, dt=1e-4)
-    assert sim.growth_rate() < 0
-    sim.run([0.01])
+    # the rate fossph reports is the rightmost eigenvalue of a dense eigen-solve (numpy, built through
+    # model.rate): the odd-even mode at -1.43 1/s on 21 x 21
+    rightmost = dense_eigenvalues(model)[0].real
+    assert rightmost < 0
+    assert sim.growth_rate() == pytest.approx(rightmost, abs=1e-6)
+    res = sim.run([0.01])
+    # the run is stable and right: maximum principle (walls 100 / 500 C, start 0 C) and the exact centre
+    # (0.33 C; 21 x 21 particles read 1.45 C this early, when the front is two spacings wide)
+    assert res.temperatures.min() >= -1e-9 and res.temperatures.max() <= 500.0 + 1e-9
+    assert res.probe([[0.5, 0.5]], 0.01)[0] == pytest.approx(fs.exact.plate(0.5, 0.5, 0.01), abs=1.5)
 
 
 def test_solution_leaving_the_data_range_is_caught_long_before_overflow():
@@ -148,7 +157,10 @@ def test_wide_kernel_on_a_uniform_lattice_is_refused_naming_the_smoothing():
     # (cubic h/d = 1.5: +6.18 1/s at 29 x 29; docs/method.md)
     p = fs.block(29, dim=2, smoothing=1.5)
     sim = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}), 1.0)
-    assert sim.growth_rate(1.0) == pytest.approx(6.18, abs=0.05)
+    # the screen's rate against the rightmost eigenvalue of a dense eigen-solve (6.18 1/s)
+    rightmost = dense_eigenvalues(sim.model)[0].real
+    assert rightmost > 5.0
+    assert sim.growth_rate(1.0) == pytest.approx(rightmost, abs=0.02)
     with pytest.raises(fs.NumericalError, match=r"h/d = 1\.5; .*smaller smoothing factor"):
         sim.run([1.0])
     q = fs.block(29, dim=2, smoothing=1.2)

@@ -67,7 +67,7 @@ def test_linear_1d_steady_limit_and_broadcast():
 
 
 def test_linear_1d_table1_magnitudes():
-    # SPEC Table 1 is |FO-SSPH - exact| at x = 0.5; the exact value itself must be
+    # the paper's Table 1 is |FO-SSPH - exact| at x = 0.5; the exact value itself must be
     # the classical one, e.g. T(0.5, 0.1) via the sine series of x - T.
     val = linear_1d(np.array([0.5]), 0.1)[0]
     j = np.arange(1, 50)
@@ -120,12 +120,20 @@ def test_plate_steady_no_overflow_many_terms():
 
 
 # ----------------------------------------------------------------------------- plate coefficients
-@pytest.mark.parametrize("m,n", [(1, 1), (1, 2), (3, 1), (3, 4), (5, 7), (7, 2)])
-def test_sinh_sine_integral_by_quadrature(m, n):
+@pytest.mark.parametrize("m,n", [(1, 1), (1, 2), (3, 1), (3, 4), (5, 7), (7, 2), (2, 3)])
+def test_sinh_part_of_the_plate_coefficients_by_quadrature(m, n):
+    # with T_side = T_init = 0, T_top = 1 only the sinh part of b_mn remains:
+    # b_mn = 4 int int -(4 / (m pi)) sin(m pi x)^2 R_m(y) sin(n pi y) = -(8 / (m pi)) int R_m(y) sin(n pi y) dy
+    # for odd m (x-modes of even m do not appear in the top wall's series), R_m = sinh(m pi y) / sinh(m pi)
     f = lambda y: np.sinh(m * PI * y) / np.sinh(m * PI) * np.sin(n * PI * y)
     num, _ = integrate.quad(f, 0.0, 1.0, epsabs=1e-14, epsrel=1e-13, limit=200)
-    ana = n * PI * (-1.0) ** (n + 1) / ((m**2 + n**2) * PI**2)
-    assert abs(num - ana) < 1e-12
+    expected = -8.0 / (m * PI) * num if m % 2 else 0.0
+    b = exact._plate_coefficients([m], [n], t_top=1.0, t_side=0.0, t_init=0.0)[0, 0]
+    assert abs(b - expected) < 1e-12
+    # and fossph's overflow-free sinh ratio is the ratio itself
+    y = np.linspace(0.0, 1.0, 11)
+    np.testing.assert_allclose(exact._sinh_ratio(np.float64(m), y), np.sinh(m * PI * y) / np.sinh(m * PI),
+                               rtol=1e-13, atol=1e-300)
 
 
 @pytest.mark.parametrize("m,n", [(1, 1), (3, 5), (2, 1)])
@@ -197,7 +205,7 @@ def test_plate_centre_converged_in_nterms(t):
 
 
 def test_plate_centre_against_paper_table2():
-    # SPEC Table 2: FO-SSPH / EFG / FEM centre values; the exact solution must lie
+    # the paper's Table 2: FO-SSPH / EFG / FEM centre values; the exact solution must lie
     # within the spread of the numerical methods (plus their visible discretisation error)
     paper = {0.001: 0.00, 0.01: 0.358, 0.05: 80.69, 0.1: 154.93, 0.5: 199.96, 1.0: 199.98}
     tol = {0.001: 0.005, 0.01: 0.05, 0.05: 0.2, 0.1: 0.2, 0.5: 0.2, 1.0: 0.35}
@@ -217,10 +225,10 @@ def test_plate_broadcast_grid():
 
 
 # ----------------------------------------------------------------------------- kirchhoff
-SPEC_PAIRS = [(-1.0, 0.3), (1.0, 1.0), (-2.0, 3.0)]
+PAPER_PAIRS = [(-1.0, 0.3), (1.0, 1.0), (-2.0, 3.0)]
 
 
-@pytest.mark.parametrize("beta,gamma", SPEC_PAIRS + [(0.0, 0.0), (0.5, 0.0)])
+@pytest.mark.parametrize("beta,gamma", PAPER_PAIRS + [(0.0, 0.0), (0.5, 0.0)])
 @pytest.mark.parametrize("tl,tr", [(0.0, 1.0), (1.0, 0.2)])
 def test_kirchhoff_constant_flux(beta, gamma, tl, tr):
     theta = 1.0
@@ -255,13 +263,10 @@ def test_kirchhoff_sag_and_bulge():
     assert np.all(kirchhoff_steady_1d(x, 1.0, 1.0, 1.0) > x)
 
 
-def test_kirchhoff_fast_many_points():
-    import time
-
+def test_kirchhoff_many_points():
+    # (its speed, 10 000 points well under 0.5 s, is timed in benchmarks/bench_limits.py)
     x = np.random.default_rng(0).random(10_000)
-    t0 = time.perf_counter()
     T = kirchhoff_steady_1d(x, 1.0, -2.0, 3.0)
-    assert time.perf_counter() - t0 < 0.5
     kpot = T + (-2.0) * T**2 / 2 + 3.0 * T**3 / 3
     np.testing.assert_allclose(kpot, (1.0 - 1.0 + 1.0) * x, atol=1e-13)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import pickle
-import time
 
 import numpy as np
 import pytest
@@ -273,15 +272,11 @@ def test_finite_on_scalar():
         Expression("1/0").finite()
 
 
-def test_huge_power_finishes_fast():
-    start = time.perf_counter()
-    got = ev("9**9**9")
-    assert time.perf_counter() - start < 1.0
-    assert got == np.inf
-    start = time.perf_counter()
-    got = ev("x**x**x**99", x=np.full(3, 9.0))
-    assert time.perf_counter() - start < 1.0
-    assert np.all(got == np.inf)
+def test_huge_power_is_infinite():
+    # 9**9**9 has ~3.7e8 digits: evaluated in floating point it overflows to inf (the time this takes,
+    # well under 1 s, is checked by benchmarks/bench_limits.py)
+    assert ev("9**9**9") == np.inf
+    assert np.all(ev("x**x**x**99", x=np.full(3, 9.0)) == np.inf)
 
 
 def test_depth_limit_is_usable():
@@ -465,7 +460,9 @@ def test_empty(text):
 
 
 def test_null_character():
-    rejected("x\0")
+    msg = rejected("x\0")
+    # the text is shown escaped (no raw NUL reaches a terminal) and the reason is named
+    assert "\0" not in msg and "'x\\x00'" in msg and "null" in msg, msg
 
 
 def test_over_long_text():

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fossph.errors import FossphError, InputError
+from fossph.errors import InputError
 from fossph.io.atomic import atomic_save, atomic_write
 from fossph.io.checkpoint import load_checkpoint, save_checkpoint
 from fossph.io.tables import ProbeTable, read_json, read_probes, write_json
@@ -185,10 +185,13 @@ def test_vtk_errors(tmp_path):
         s.write(0.0, np.zeros((4, 2)), {"T": np.zeros(5)})
     with pytest.raises(InputError, match="finite"):
         s.write(math.nan, np.zeros((4, 2)), {})
-    (tmp_path / "bad.pvd").write_text("<VTKFile><Collection>")
-    with pytest.raises(InputError, match="bad.pvd"):
+    text = "<VTKFile><Collection>"
+    (tmp_path / "bad.pvd").write_text(text)
+    with pytest.raises(InputError, match="bad.pvd") as e:
         read_pvd(tmp_path / "bad.pvd")
-    assert isinstance(InputError("x"), FossphError)
+    # one line naming the file and where the XML ends early: the unclosed elements end at column len(text)
+    msg = str(e.value)
+    assert "\n" not in msg and f"line 1, column {len(text)}" in msg, msg
 
 
 # -- probe CSV -----------------------------------------------------------------

@@ -111,7 +111,10 @@ def test_brookshaw_on_a_uniform_lattice_is_the_three_point_laplacian_divided_by_
     lap = brookshaw(p).matrix(1.0) @ (x**2)
     # nearest neighbours only (r = h): 2 V_j r W'(r) / (r^2 + eta^2) = -1 / (d^2 (1 + eta^2 / d^2))
     assert np.allclose(lap[1:-1], 2.0 / (1.0 + schemes.ETA**2), rtol=1e-12)
-    assert d == x[1] - x[0]
+    # on any field the interior rows are (T_{i-1} - 2 T_i + T_{i+1}) / (d^2 (1 + eta^2)), computed here directly
+    T = np.random.default_rng(3).standard_normal(p.n)
+    three_point = (T[:-2] - 2 * T[1:-1] + T[2:]) / (d**2 * (1.0 + schemes.ETA**2))
+    np.testing.assert_allclose((brookshaw(p).matrix(1.0) @ T)[1:-1], three_point, rtol=1e-10, atol=1e-9)
 
 
 def test_direct_schemes_refuse_flux_walls_and_brookshaw_anisotropy():

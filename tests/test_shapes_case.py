@@ -49,20 +49,30 @@ def test_polygon_case_builds_the_same_particles_as_the_api():
     assert np.array_equal(p.x, q.x)
     sim = case.simulation(case.build())
     res = sim.run(case.times)
-    assert np.all(np.isfinite(res.temperatures)) and res.temperatures.max() <= 1.0 + 1e-12
+    # maximum principle: start 0, the left wall at 1, the hole cooled towards 0, the rest insulated
+    assert res.temperatures.min() >= -1e-12 and res.temperatures.max() <= 1.0 + 1e-12
+    assert res.at(case.times[-1])[~p.boundary_mask()].max() > 1e-3  # heat has entered from the left wall
 
 
 def test_extrusion_and_surface_cases(tmp_path):
     ext = case_text('type = "extrusion"\nvertices = [[0, 0], [1, 0], [1, 0.5], [0.5, 0.5], [0.5, 1], [0, 1]]\n'
                     'z = [0, 0.2]\nspacing = "0.1"\nlattice = "hexagonal"',
-                    {"outer": 'type = "flux"', "zmin": 'type = "dirichlet"\nvalue = 0.0', "zmax": 'type = "flux"'})
-    p = CaseFile.from_text(ext).particles()
+                    {"outer": 'type = "flux"', "zmin": 'type = "dirichlet"\nvalue = 0.0',
+                     "zmax": 'type = "dirichlet"\nvalue = 1.0'}).replace("[initial]\nT = 0.0", '[initial]\nT = "5 * z"')
+    case = CaseFile.from_text(ext)
+    p = case.particles()
     assert p.dim == 3 and set(p.walls) == {"outer", "zmin", "zmax"}
+    # the linear profile between the end faces, insulated side walls, is an exact steady solution:
+    # a first-order consistent scheme keeps it (to rounding) through the run
+    res = case.simulation(case.build()).run(case.times)
+    np.testing.assert_allclose(res.at(case.times[-1]), 5 * p.x[:, 2], rtol=0, atol=1e-12)
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "ball.stl")
     (tmp_path / "ball.toml").write_text(case_text('type = "surface"\nfile = "ball.stl"\nspacing = 0.25',
                                                   {"surface": 'type = "dirichlet"\nvalue = 0.0'}))
     case = CaseFile.load(tmp_path / "ball.toml")            # the STL path is relative to the case file
-    assert case.walls == ("surface",) and case.particles().dim == 3
+    assert case.walls == ("surface",)
+    q = shapes.generate(shapes.read_surface(tmp_path / "ball.stl"), 0.25)
+    assert np.array_equal(case.particles().x, q.x)           # the same particles as the API gives
 
 
 @pytest.mark.parametrize("domain, words", [

@@ -48,7 +48,9 @@ def test_sphere_from_a_closed_surface_cools_as_the_radial_series(tmp_path):
     stl = tmp_path / "sphere.stl"
     trimesh.creation.icosphere(subdivisions=4).export(stl)   # 5120 triangles, radius 1
     surf = shapes.read_surface(stl)
-    spacings = (0.14, 0.1, 0.07)
+    # three coarse sets (643, 1745, 4693 particles) measure the order in ~5 s; the former finest set
+    # d = 0.07 (13 054 particles, 0.0064) took ~50 s of the suite's time alone
+    spacings = (0.2, 0.14, 0.1)
     l2, worst, inner = [], [], []
     for d in spacings:
         p = shapes.generate(surf, d)
@@ -59,7 +61,7 @@ def test_sphere_from_a_closed_surface_cools_as_the_radial_series(tmp_path):
         l2.append(fs.exact.relative_l2(res.at(0.1), ex))
         worst.append(np.abs(res.at(0.1) - ex).max())
         inner.append(np.abs(res.at(0.05) - sphere_series(r, 0.05))[r < 0.8].max())
-    # measured: relative L2 at t = 0.1: 0.035, 0.015, 0.0064 (order 2.4); max 0.038, 0.024, 0.015;
-    # max over r < 0.8 at t = 0.05: 0.055, 0.030, 0.012
+    # measured: relative L2 at t = 0.1: 0.086, 0.035, 0.015 (order 2.5); max 0.080, 0.038, 0.024;
+    # max over r < 0.8 at t = 0.05: 0.071, 0.054, 0.030
     assert observed_order(spacings, l2) >= 1.5, l2
-    assert l2[-1] < 0.01 and worst[-1] < 0.03 and inner[-1] < 0.02, (l2, worst, inner)
+    assert l2[-1] < 0.02 and worst[-1] < 0.03 and inner[-1] < 0.04, (l2, worst, inner)

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 import fossph as fs
 from fossph import fast, spectrum
+from helpers import dense_eigenvalues
 
 needs_numba = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")
 
@@ -37,11 +39,13 @@ def test_stable_lattice_screens_clean_and_uses_no_factorisation(monkeypatch):
 
 
 def test_symmetric_lattice_modes_are_not_missed():
-    # a symmetric start vector cannot see the antisymmetric odd-even mode; the seeded random one does
+    # a symmetric start vector cannot see the antisymmetric odd-even mode; the random one (fixed RNG seed) does
     m = plate_model(41)
     lf = free_part(m)
     ev = spectrum.rightmost_eigenvalues(lf, radius(m))
-    assert ev[0].real == pytest.approx(-1.396, abs=2e-3)
+    # independent source: ARPACK in shift-invert mode about 0 (the odd-even mode is the slowest, -1.396)
+    slowest = spla.eigs(lf.tocsc(), k=3, sigma=0, which="LM", return_eigenvectors=False)
+    assert ev[0].real == pytest.approx(slowest.real.max(), abs=1e-6)
 
 
 def nonnormal_with_growth(n=400, growth=0.8, seed=1):
@@ -86,7 +90,8 @@ def test_simulation_refuses_with_the_screen_on_a_lattice(monkeypatch):
     with pytest.raises(fs.NumericalError, match="growing mode"):
         sim.run([10.0])
     assert calls and calls[0] == pytest.approx(np.log(100.0) / 10.0)
-    assert sim.growth_rate(10.0) == pytest.approx(3.0 - 1.405, abs=0.02)
+    # the unshifted operator's rightmost eigenvalue from a dense eigen-solve (-1.405 on 31 x 31), shifted by +3
+    assert sim.growth_rate(10.0) == pytest.approx(3.0 + dense_eigenvalues(m)[0].real, abs=0.02)
 
 
 @needs_numba

@@ -3,10 +3,13 @@
 import json
 import re
 
+import numpy as np
 import pytest
+import scipy.sparse as sp
+from scipy.integrate import solve_ivp
 
 import fossph as fs
-from fossph.validate import paper
+from fossph.validate import experiments, paper
 from fossph.validate.cli import main
 
 pytest.importorskip("skfem")
@@ -29,15 +32,30 @@ def test_report_json_has_the_issue_shape(run):
     _, r, _ = run
     for n in ("21", "41", "81"):
         assert set(r["table1"]["fossph"][n]) == set(TIMES1)
-    assert isinstance(r["table1"]["order"], float)
+    # the order is the least-squares slope of log |error| against log d, the smallest over the times:
+    # refitted here from the table's own rows
+    dx = np.log([1.0 / (int(n) - 1) for n in SIZES3])
+    slopes = [np.polyfit(dx, np.log([r["table1"]["fossph"][n][t] for n in SIZES3]), 1)[0] for t in TIMES1]
+    assert r["table1"]["order"] == pytest.approx(min(slopes), rel=1e-12)
     assert set(r["table2"]["fossph"]) == set(r["table2"]["exact"]) == set(TIMES2)
     assert set(r["table3"]["fossph"]) == set(r["table3"]["fem"]) == set(SIZES3)
-    for name in ("-1,0.3", "1,1", "-2,3"):
-        assert isinstance(r["nonlinear"][name], float)
+    for name in ("-1,0.3", "1,1", "-2,3"):  # the largest difference from FEM over the output times
+        assert r["nonlinear"][name] == max(r["nonlinear"]["runs"][name]["max_vs_fem_by_time"].values())
     for s in SCHEMES:
         row = r["schemes"][s]
-        for k in ("case1_l2_t0.1_uniform", "case1_l2_t0.1_nonuniform", "plate_centre_error_t0.1", "s_per_step_81"):
-            assert isinstance(row[k], float), (s, k)
+        for k in ("case1_l2_t0.1_uniform", "case1_l2_t0.1_nonuniform"):
+            assert 0 < row[k] < 1, (s, k)  # a relative error, and every scheme has some
+        assert row["s_per_step_81"] > 0, s
+    # the FO-SSPH row recomputed here through the public API: 31 particles, h = d, dt = 1e-4, t = 0.1
+    p = fs.interval(31, smoothing=1.0)
+    model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    T = fs.Simulation(model, 0.0, dt=1e-4).run([0.1]).at(0.1)
+    ex = fs.exact.linear_1d(p.x[:, 0], 0.1)
+    assert r["schemes"]["fo-ssph"]["case1_l2_t0.1_uniform"] == pytest.approx(
+        np.linalg.norm(T - ex) / np.linalg.norm(ex), rel=1e-9)
+    # the plate column is the Table 2 run's centre against the exact series
+    assert r["schemes"]["fo-ssph"]["plate_centre_error_t0.1"] == pytest.approx(
+        r["table2"]["fossph"]["0.1"] - float(fs.exact.plate(0.5, 0.5, 0.1)), abs=1e-9)
     assert r["meta"]["quick"] is True and r["meta"]["fem"] is True
 
 
@@ -51,11 +69,12 @@ def test_table1_numbers_come_from_the_code_and_match_the_paper(run):
     for n in ("21", "41", "81"):
         for t in ("0.02", "0.5"):  # the error keeps its sign there (lead's check: within a factor 3)
             assert 1 / 3 <= t1["fossph"][n][t] / paper.TABLE1[int(n)][float(t)] <= 3
-    for n in ("21", "41"):  # the seed's number-density volumes are closest to the paper at t = 0.02
+    for n in ("21", "41"):  # number-density volumes (the paper's) are closest to the paper at t = 0.02
         assert t1["fossph_number_density"][n]["0.02"] / paper.TABLE1[int(n)][0.02] == pytest.approx(1.0, abs=0.1)
     assert t1["order"] >= 1.9
     assert min(t1["l2_order_by_time"].values()) >= 1.9
-    assert t1["paper"]["121"]["0.02"] == 0.00026292  # the paper's row is carried, labelled
+    # the paper's rows are carried whole (every size and time of validate/paper.py), labelled
+    assert t1["paper"] == {str(n): {repr(t): v for t, v in row.items()} for n, row in paper.TABLE1.items()}
     f1 = t1["fig1"]
     for label in ("uniform", "nonuniform"):
         for t in TIMES1:
@@ -67,7 +86,12 @@ def test_table2_exact_row_and_fossph_errors(run):
     t2 = r["table2"]
     for t in TIMES2:
         assert t2["exact"][t] == pytest.approx(float(fs.exact.plate(0.5, 0.5, float(t))), rel=1e-12, abs=1e-12)
-        assert t2["paper"]["FO-SSPH"][t] == paper.TABLE2["FO-SSPH"][float(t)]
+        # the paper's columns are carried as typed in validate/paper.py, and those numbers are the
+        # plate's centre: within 0.1 C (FO-SSPH, EFG) and 0.5 C (FEM) of the exact series
+        exact = float(fs.exact.plate(0.5, 0.5, float(t)))
+        for method, tol in (("FO-SSPH", 0.1), ("EFG", 0.15), ("FEM", 0.5)):
+            assert t2["paper"][method][t] == paper.TABLE2[method][float(t)]
+            assert abs(t2["paper"][method][t] - exact) <= tol, (method, t)
     err = {t: t2["fossph"][t] - t2["exact"][t] for t in TIMES2}
     assert max(abs(err[t]) for t in ("0.05", "0.1", "0.5", "1.0")) <= 0.06  # measured +0.050 / -0.011 / +0.001
     assert abs(err["0.1"]) <= 0.02
@@ -82,7 +106,49 @@ def test_square_against_fem(run):
         assert d["0.01"] <= 0.03 and max(d["0.05"], d["0.1"], d["0.5"]) <= 6e-3, d
 
 
-def test_nonlinear_against_fem_and_kirchhoff(run):
+def fd_reference(beta, gamma, times, cells=400):
+    """1D k(T) = 1 + beta T + gamma T^2, T(0) = 0, T(1) = 1, T(x, 0) = 0 by the method of lines:
+    T_t = (K(T))_xx with the Kirchhoff potential K = T + beta T^2 / 2 + gamma T^3 / 3 (three-point
+    differences), integrated by scipy's BDF. 400 and 800 cells agree to 1e-5 at t >= 0.01."""
+    dx = 1.0 / cells
+
+    def full(u):
+        return np.concatenate(([0.0], u, [1.0]))
+
+    def rate(t, u):
+        K = full(u) + beta * full(u) ** 2 / 2 + gamma * full(u) ** 3 / 3
+        return (K[:-2] - 2 * K[1:-1] + K[2:]) / dx**2
+
+    def jac(t, u):
+        k = (1 + beta * full(u) + gamma * full(u) ** 2) / dx**2
+        return sp.diags([k[1:-2], -2 * k[1:-1], k[2:-1]], [-1, 0, 1], format="csc")
+
+    sol = solve_ivp(rate, (0.0, max(times)), np.zeros(cells - 1), method="BDF", t_eval=times, jac=jac,
+                    rtol=1e-9, atol=1e-11)
+    assert sol.success
+    return {t: full(sol.y[:, i]) for i, t in enumerate(times)}
+
+
+@pytest.fixture(scope="module")
+def nonlinear_reference():
+    """fossph's case 4 runs (as the report makes them) against :func:`fd_reference`: per pair the max
+    difference at each output time and the odd-even part of the difference at the first."""
+    times = (0.01, 0.05, 0.1, 0.5)
+    out = {}
+    for beta, gamma in paper.CASE4["pairs"]:
+        model = experiments.nonlinear_model(beta, gamma)
+        sim, _ = experiments.simulation(model, 0.0, paper.CASE4["dt"])
+        res = sim.run(times)
+        ref = fd_reference(beta, gamma, times)
+        assert np.allclose(model.particles.x[:, 0], np.linspace(0.0, 1.0, 401)[::4])  # particles on nodes
+        diff = {t: res.at(t) - ref[t][::4] for t in times}
+        d0 = diff[times[0]]
+        out[f"{beta:g},{gamma:g}"] = ({repr(t): float(np.abs(d).max()) for t, d in diff.items()},
+                                      float(np.max(np.abs(d0[:-2] - 2 * d0[1:-1] + d0[2:])) / 4))
+    return out
+
+
+def test_nonlinear_against_fem_and_kirchhoff(run, nonlinear_reference):
     _, r, _ = run
     nl = r["nonlinear"]
     assert max(nl["late_vs_steady"].values()) <= 2e-3
@@ -90,7 +156,15 @@ def test_nonlinear_against_fem_and_kirchhoff(run):
     # (-1, 0.3): k falls to 0.3 at the hot wall; the two-pass stencil leaves an odd-even pattern early on
     assert nl["-1,0.3"] <= 0.03
     run = nl["runs"]["-1,0.3"]
-    assert run["odd_even_vs_fem_first_time"] >= 0.8 * run["max_vs_fem_by_time"]["0.01"]  # measured 0.94
+    # against an independent reference (conservative finite differences on 400 cells, scipy's BDF):
+    # the report's difference from its quick FEM and its odd-even part agree with the reference's,
+    # and the odd-even part is most of the difference at t = 0.01 (the report's explanation)
+    mine, odd_even = nonlinear_reference["-1,0.3"]
+    assert odd_even >= 0.8 * mine["0.01"]
+    assert run["odd_even_vs_fem_first_time"] == pytest.approx(odd_even, abs=1e-4)
+    for name, (diffs, _) in nonlinear_reference.items():
+        for t in diffs:  # the quick FEM's own error (50 P2 elements, dt 2e-3) is ~1e-3 at t = 0.01
+            assert abs(nl["runs"][name]["max_vs_fem_by_time"][t] - diffs[t]) <= 2e-3, (name, t)
     assert nl["runs"]["1,1"]["dt_kind"] == "automatic"  # the paper's 1e-4 is unstable there
     assert nl["runs"]["-1,0.3"]["sag"] == "below the linear profile"
     assert nl["runs"]["1,1"]["sag"] == nl["runs"]["-2,3"]["sag"] == "above the linear profile"
@@ -100,9 +174,11 @@ def test_table3_timings(run):
     _, r, _ = run
     t3 = r["table3"]
     for n in SIZES3:
-        assert 0 < t3["fossph"][n] < 1 and 0 < t3["fem"][n] < 1
-        assert t3["fem_ndofs"][n] == int(n) ** 2
-    assert t3["paper"]["FEM"]["81"] == 999.211
+        # seconds per step were measured (their size is a benchmark: benchmarks/bench_limits.py)
+        assert t3["fossph"][n] > 0 and t3["fem"][n] > 0
+        assert t3["fem_ndofs"][n] == int(n) ** 2  # P1 on the particles' lattice: one node per particle
+    # the paper's table is carried whole, labelled
+    assert t3["paper"] == {m: {str(n): v for n, v in row.items()} for m, row in paper.TABLE3.items()}
 
 
 def test_scheme_table(run):
