@@ -1,0 +1,188 @@
+r"""Fourth-order conduction: ``scheme="fourth-order"``.
+
+The semi-discrete system is ``M C dT/dt = L Phi(T) + B g(t, T) + M s`` on the free particles:
+
+* ``Phi(T) = int_0^T k_ref`` is the Kirchhoff variable, ``K = k_ref(T) Khat`` with constant
+  per-axis ratios ``Khat`` (``div(K grad T) = div(Khat grad Phi)`` exactly), so a k(T) problem is
+  as accurate as a constant-k one; ``L Phi`` is evaluated pairwise,
+  ``sum_j L_ij (Phi(T_j) - Phi(T_i))`` with ``Phi(T_j) - Phi(T_i)`` by 3-point Gauss-Legendre
+  quadrature of ``k_ref`` (exact for quintic k);
+* on a uniform tensor lattice the rows of interior particles are Collatz's compact Mehrstellen
+  stencils (:mod:`fossph.operators.mehrstellen`: 3 / 9 / 19 points in 1D / 2D / 3D) with their
+  local mass operator ``M``; rows of particles on flux-type walls, and every row of a scattered set,
+  are polyharmonic-spline RBF-FD stencils exact for polynomials of degree 4
+  (:mod:`fossph.operators.rbffd`, ``M`` = identity there) with the wall's conormal derivative
+  ``g = Khat n . grad Phi = -(q . n) = -(alpha + beta T)`` inside the stencil (``B``);
+* ``C`` is the heat capacity ``rho c_p`` per particle and ``s`` the source.
+
+The mass operator couples a free row to its Dirichlet neighbours: integrating the system over a jump
+of the wall data (at t = 0, interior and wall values differ) gives the consistent start
+``(M C)_ff T_f(0+) = (M C)_ff T_f(0-) - (M C)_fw (T_w(0+) - T_w(0-))`` (:meth:`consistent_start`),
+without which the jump leaves an O(h^2) error that decays only slowly. See docs/method.md.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..boundary import BoundarySet
+from ..errors import InputError
+from ..material import Conductivity
+from ..particles import Particles
+from . import mehrstellen
+from .positive import conductivity_shape
+from .rbffd import RBFFDLaplacian
+from .registry import FOURTH
+
+#: stencil families: on a uniform lattice Mehrstellen inside and RBF-FD on flux walls ("auto"),
+#: or RBF-FD everywhere
+STENCILS = ("auto", "mehrstellen", "rbf-fd")
+#: 3-point Gauss-Legendre nodes and weights on [-1, 1]
+_GAUSS_X = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
+
+
+class FourthOrderConduction:
+    """The fourth-order conduction operator (see the module docstring).
+
+    Parameters
+    ----------
+    particles, boundaries, conductivity : as for :class:`fossph.operators.positive.PositiveConduction`.
+    free : (n,) bool, the particles whose rate is computed (non-Dirichlet).
+    stencil : ``"auto"`` (Mehrstellen on a uniform lattice, RBF-FD elsewhere), ``"mehrstellen"``
+        (refused unless the particles are a uniform lattice) or ``"rbf-fd"``.
+    rbf : options of :class:`fossph.operators.rbffd.RBFFDLaplacian` (``method``, ``stencil``,
+        ``hyperviscosity``, ...).
+
+    ``apply(T, k, t)`` is ``L Phi(T) + B g`` (n,), ``jacobian(T, k, kp, t)`` its derivative,
+    ``matrix(k, t)`` the operator for constant k (Robin coefficients on the diagonal), ``mass`` the
+    (n, n) csr mass operator ``M`` (identity on rows without a compact stencil), ``stats``.
+    """
+
+    name = FOURTH
+    m_matrix = False
+
+    def __init__(self, particles: Particles, boundaries: BoundarySet, conductivity: Conductivity,
+                 free: np.ndarray | None = None, stencil: str = "auto", rbf: dict | None = None):
+        if stencil not in STENCILS:
+            raise InputError(f"fourth-order stencil must be one of {', '.join(STENCILS)}, got {stencil!r}")
+        self.particles, self.boundaries, self.conductivity = particles, boundaries, conductivity
+        self.n, self.dim = n, dim = particles.n, particles.dim
+        self.free = np.ones(n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+        khat = conductivity_shape(conductivity, dim)
+        if khat is None:
+            raise InputError("scheme 'fourth-order' needs per-axis conductivities of one temperature "
+                             "dependence, k_a(T) = c_a k(T) (the Kirchhoff transform); use scheme 'positive'")
+        self.khat = np.diag(khat).copy()
+        self._kref_func = conductivity.funcs[0] if not conductivity.is_constant else None
+        lattice = mehrstellen.lattice_index(particles.x) if stencil != "rbf-fd" else None
+        if stencil == "mehrstellen" and lattice is None:
+            raise InputError("fourth-order stencil 'mehrstellen' needs a uniform tensor lattice of particles; "
+                             "use stencil 'auto' or 'rbf-fd'")
+        compact = np.zeros(n, dtype=bool)
+        if lattice is not None:
+            compact = self.free & mehrstellen.interior_rows(lattice[0], lattice[2])
+        rest = self.free & ~compact
+        parts_L, mass = [], sp.identity(n, format="csr")
+        self.rbf = None
+        if compact.any():
+            Lm, Mm = mehrstellen.operators(particles.x, compact, self.khat, lattice)
+            parts_L.append(Lm)
+            mass = sp.csr_matrix(Mm + sp.diags((~compact).astype(float)))
+        if rest.any():
+            self.rbf = RBFFDLaplacian(particles, boundaries, self.khat, free=rest, **(rbf or {}))
+            parts_L.append(self.rbf.matrix())
+        L = sp.csr_matrix((n, n)) if not parts_L else sp.csr_matrix(sum(parts_L[1:], parts_L[0]))
+        L.sort_indices()
+        diag = L.diagonal()
+        W = sp.csr_matrix(L - sp.diags(diag))
+        W.eliminate_zeros()
+        W.sort_indices()
+        self.W = W
+        self._rowp = np.repeat(np.arange(n), np.diff(W.indptr))
+        self.rowsum = -diag  # rows are exact for constants: the diagonal is minus the off-diagonal sum
+        self.mass = mass
+        self.compact = compact
+        if self.rbf is not None:
+            self.wall_rows, self.wall_w = self.rbf.wall_rows, self.rbf.wall_w
+        else:
+            self.wall_rows = np.zeros(0, dtype=np.int64)
+            self.wall_w = np.zeros(0)
+            if boundaries.groups:
+                q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
+                self.wall_rows = np.zeros(q, dtype=np.int64)
+                self.wall_w = np.zeros(q)
+        rows = np.flatnonzero(self.free)
+        nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(1)
+        self.stats = {
+            "rows": int(rows.size),
+            "lattice": lattice is not None,
+            "mehrstellen_rows": int(np.count_nonzero(compact)),
+            "rbf_rows": int(np.count_nonzero(rest)),
+            "nnz_per_row": float(nnz.mean()),
+            "nnz_max": int(nnz.max()),
+        }
+        if self.rbf is not None:
+            self.stats["rbf"] = dict(self.rbf.stats)
+
+    # -- conductivity --------------------------------------------------------------------------------
+    def _kref(self, T: np.ndarray) -> np.ndarray:
+        return np.asarray(self._kref_func(T), dtype=float)
+
+    def phi_differences(self, T: np.ndarray) -> np.ndarray:
+        """``Phi(T_j) - Phi(T_i)`` per stored pair of ``W`` (Gauss-Legendre in T)."""
+        i, j = self._rowp, self.W.indices
+        a, b = T[i], T[j]
+        half, mid = 0.5 * (b - a), 0.5 * (b + a)
+        k = sum(w * self._kref(mid + x * half) for x, w in zip(_GAUSS_X, _GAUSS_W))
+        return half * k
+
+    def _wall_coefficients(self, t: float):
+        coefs = self.boundaries.coefficients(t)
+        if not coefs:
+            return np.zeros(0), np.zeros(0)
+        return (np.concatenate([a.ravel() for a, _ in coefs]), np.concatenate([b.ravel() for _, b in coefs]))
+
+    @staticmethod
+    def _scalar(k) -> float:
+        return float(np.ravel(np.asarray(k, dtype=float))[0])
+
+    # -- the operator --------------------------------------------------------------------------------
+    def matrix(self, k, t: float = 0.0) -> sp.csr_matrix:
+        """(n, n) operator for a constant conductivity ``k`` (per axis; the first axis' value is
+        ``k_ref``), the Robin / convection coefficients at time t on the diagonal."""
+        kref = self._scalar(k)
+        diag = -kref * self.rowsum
+        if self.wall_w.size:
+            _, beta = self._wall_coefficients(t)
+            diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
+        L = sp.csr_matrix(kref * self.W + sp.diags(diag))
+        L.sort_indices()
+        return L
+
+    def apply(self, T: np.ndarray, k, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
+        """``L Phi(T) + B g`` (n,); ``homogeneous`` drops the known fluxes (alpha)."""
+        if self._kref_func is None:
+            out = self._scalar(k) * (self.W @ T - self.rowsum * T)
+        else:
+            out = np.bincount(self._rowp, weights=self.W.data * self.phi_differences(T), minlength=self.n)
+        if self.wall_w.size:
+            alpha, beta = self._wall_coefficients(t)
+            v = beta * T[self.wall_rows]
+            if not homogeneous:
+                v = v + alpha
+            out -= np.bincount(self.wall_rows, weights=self.wall_w * v, minlength=self.n)
+        return out
+
+    def jacobian(self, T: np.ndarray, k, kp=None, t: float = 0.0) -> sp.csr_matrix:
+        """``d apply(T) / dT`` (n, n): ``W diag(k_ref(T)) - diag(rowsum k_ref(T)) - B beta`` (exact:
+        ``d Phi / dT = k_ref``)."""
+        kref = np.broadcast_to(self._kref(T) if self._kref_func is not None else self._scalar(k), (self.n,))
+        off = self.W.data * kref[self.W.indices]
+        diag = -self.rowsum * kref
+        if self.wall_w.size:
+            _, beta = self._wall_coefficients(t)
+            diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
+        J = sp.csr_matrix((off, self.W.indices, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
+        return sp.csr_matrix(J)

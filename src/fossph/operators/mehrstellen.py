@@ -1,0 +1,128 @@
+r"""Compact fourth-order (Mehrstellen) stencils on uniform tensor lattices.
+
+On a lattice of spacings ``h_a`` the operator ``sum_a k_a d^2/dx_a^2`` (per-axis conductivity
+ratios ``k_a``) is approximated to fourth order by Collatz's compact form
+
+.. math::
+
+    \Big(\sum_a k_a \delta_a^2 + \sum_{a<b} c_{ab}\, \delta_a^2 \delta_b^2\Big) u
+        = \Big(1 + \sum_a \tfrac{h_a^2}{12} \delta_a^2\Big) f + O(h^4),
+    \qquad c_{ab} = \frac{k_b h_a^2 + k_a h_b^2}{12},
+
+with ``delta_a^2`` the second central difference along axis a: a 3-point stencil in 1D
+(Numerov), 9 points in 2D and 19 in 3D, with the *mass* operator ``M`` on the right acting on
+``f = rho c_p dT/dt - s``. Derivation: ``delta_a^2 = d_a^2 + h_a^2/12 d_a^4 + O(h^4)`` and
+``d_a^4 u = d_a^2 f - sum_{b != a} (k_b / k_a) d_a^2 d_b^2 u`` from the equation itself.
+
+Rows whose 3^dim block leaves the lattice (particles on flux-type walls) are not built here.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import scipy.sparse as sp
+
+#: relative tolerance of the lattice test (coordinates and spacings)
+LATTICE_TOL = 1e-9
+
+
+def lattice_index(x: np.ndarray):
+    """``(shape, h, index)`` when the points x (n, dim) are a complete uniform tensor lattice
+    (``index`` (n, dim) integer positions, ``h`` (dim,) spacings), else None."""
+    n, dim = x.shape
+    shape, h, index = [], [], np.empty((n, dim), dtype=np.int64)
+    for a in range(dim):
+        lo, hi = float(x[:, a].min()), float(x[:, a].max())
+        span = hi - lo
+        if span <= 0.0:
+            return None
+        u = np.unique(x[:, a])
+        # merge coordinates equal to within the tolerance
+        keep = np.concatenate([[True], np.diff(u) > LATTICE_TOL * span])
+        u = u[keep]
+        m = u.size
+        if m < 3:
+            return None
+        ha = span / (m - 1)
+        if np.max(np.abs(np.diff(u) - ha)) > 1e3 * LATTICE_TOL * ha:
+            return None
+        k = np.rint((x[:, a] - lo) / ha)
+        if np.max(np.abs(x[:, a] - lo - k * ha)) > 1e3 * LATTICE_TOL * ha:
+            return None
+        shape.append(m)
+        h.append(ha)
+        index[:, a] = k.astype(np.int64)
+    if n != int(np.prod(shape)):
+        return None
+    flat = np.ravel_multi_index(index.T, shape)
+    if np.unique(flat).size != n:
+        return None
+    return tuple(shape), np.array(h), index
+
+
+def stencil(h: np.ndarray, k: np.ndarray):
+    """Offsets (s, dim) in {-1, 0, 1}^dim and the weights of L (s,) and M (s,) (zeros dropped)."""
+    dim = h.size
+    h2 = h * h
+    offsets, wl, wm = [], [], []
+    for o in itertools.product((-1, 0, 1), repeat=dim):
+        o = np.array(o)
+        axes = np.flatnonzero(o)
+        if axes.size == 0:
+            lw = np.sum(-2.0 * k / h2)
+            mw = 1.0 - dim / 6.0
+        elif axes.size == 1:
+            a = axes[0]
+            lw = k[a] / h2[a]
+            mw = 1.0 / 12.0
+        elif axes.size == 2:
+            lw, mw = 0.0, 0.0
+        else:
+            continue
+        # the cross terms c_ab delta_a^2 delta_b^2: the product stencil (1, -2, 1) x (1, -2, 1)
+        for a, b in itertools.combinations(range(dim), 2):
+            if any(o[c] != 0 for c in range(dim) if c not in (a, b)):
+                continue
+            c_ab = (k[b] * h2[a] + k[a] * h2[b]) / 12.0
+            fa = -2.0 if o[a] == 0 else 1.0
+            fb = -2.0 if o[b] == 0 else 1.0
+            lw += c_ab * fa * fb / (h2[a] * h2[b])
+        if lw == 0.0 and mw == 0.0:
+            continue
+        offsets.append(o)
+        wl.append(lw)
+        wm.append(mw)
+    return np.array(offsets), np.array(wl), np.array(wm)
+
+
+def interior_rows(shape, index: np.ndarray) -> np.ndarray:
+    """(n,) bool: particles whose 3^dim block lies inside the lattice."""
+    inside = np.ones(index.shape[0], dtype=bool)
+    for a, m in enumerate(shape):
+        inside &= (index[:, a] >= 1) & (index[:, a] <= m - 2)
+    return inside
+
+
+def operators(x: np.ndarray, rows: np.ndarray, k: np.ndarray, lattice=None):
+    """The Mehrstellen ``L`` and ``M`` (csr, (n, n)) on the rows ``rows`` (bool (n,); each must
+    be interior, see :func:`interior_rows`), every other row zero. ``k`` (dim,) per-axis ratios."""
+    n, dim = x.shape
+    shape, h, index = lattice if lattice is not None else lattice_index(x)
+    offsets, wl, wm = stencil(np.asarray(h, dtype=float), np.broadcast_to(np.asarray(k, dtype=float), (dim,)))
+    r = np.flatnonzero(rows)
+    order = np.empty(int(np.prod(shape)), dtype=np.int64)
+    order[np.ravel_multi_index(index.T, shape)] = np.arange(n)
+    cols = np.empty((r.size, offsets.shape[0]), dtype=np.int64)
+    for s, o in enumerate(offsets):
+        cols[:, s] = order[np.ravel_multi_index((index[r] + o).T, shape)]
+    rr = np.repeat(r, offsets.shape[0])
+    cc = cols.ravel()
+    L = sp.csr_matrix((np.tile(wl, r.size), (rr, cc)), shape=(n, n))
+    keep = wm != 0.0
+    M = sp.csr_matrix((np.tile(wm[keep], r.size), (np.repeat(r, keep.sum()), cols[:, keep].ravel())),
+                      shape=(n, n))
+    L.sort_indices()
+    M.sort_indices()
+    return L, M
