@@ -5,7 +5,7 @@
 
 Each line prints the best of ``--repeat`` runs against its limit and OK or SLOW; the exit
 status is 1 if any check is slower than its limit. The tests keep the correctness of the same
-calls (tests/test_exact.py, tests/test_expressions.py, tests/test_validate.py):
+calls (tests/reference/test_exact.py, tests/app/test_expressions.py, tests/validate/test_validate.py):
 
 * ``fossph.exact.kirchhoff_steady_1d`` on 10 000 points: under 0.5 s;
 * the expression ``9**9**9`` and ``x**x**x**99`` on three points (both overflow to inf without

@@ -1,6 +1,14 @@
-"""Shared test helpers (importable from test modules: pytest puts tests/ on sys.path)."""
+"""Shared test helpers, importable from every test module as ``helpers`` (tests/conftest.py puts
+tests/ on sys.path, whichever package folder the test lives in)."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 import fossph as fs
 
@@ -40,3 +48,24 @@ def dense_eigenvalues(model) -> np.ndarray:
     """All eigenvalues of :func:`dense_free_rate_matrix` (numpy's dense solver), rightmost first."""
     ev = np.linalg.eigvals(dense_free_rate_matrix(model))
     return ev[np.argsort(-ev.real)]
+
+
+#: the scripts the MPI tests launch (tests/parallel/mpi_scripts), and their small case file
+MPI_SCRIPTS = Path(__file__).parent / "parallel" / "mpi_scripts"
+
+
+def mpiexec() -> str:
+    """Path of ``mpiexec``; skips the calling test where mpi4py or mpiexec is not installed."""
+    pytest.importorskip("mpi4py")
+    exe = shutil.which("mpiexec") or shutil.which("mpiexec", path=str(Path(sys.executable).parent))
+    if exe is None:
+        pytest.skip("mpiexec not found (pip install 'fossph[mpi]')")
+    return exe
+
+
+def launch(n: int, args: list[str], cwd: Path | None = None, timeout: float = 120, env: dict | None = None):
+    """``mpiexec -n n ARGS`` in a subprocess, without the launcher variables of an enclosing MPI job."""
+    full_env = {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "OMPI_"))}
+    full_env.update(env or {})
+    return subprocess.run([mpiexec(), "-n", str(n), *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=full_env)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ import pytest
 import fossph as fs
 from fossph import cli
 
+from helpers import MPI_SCRIPTS, launch, mpiexec
 from test_cli import ROD, write_case
 
 meshio = pytest.importorskip("meshio")
@@ -20,8 +20,7 @@ meshio = pytest.importorskip("meshio")
 from fossph.io.tables import read_probes  # noqa: E402
 from fossph.io.vtk import read_series  # noqa: E402
 
-HERE = Path(__file__).parent
-SMALL = HERE / "mpi_scripts" / "small.toml"
+SMALL = MPI_SCRIPTS / "small.toml"
 
 
 def test_load_a_serial_run(tmp_path):
@@ -57,10 +56,8 @@ def test_load_without_vtk_and_bad_directories(tmp_path):
 
 
 def _mpi():
-    from test_parallel import _launch, _mpiexec
-
-    _mpiexec()
-    return _launch
+    mpiexec()  # skips without MPI
+    return launch
 
 
 def test_load_and_plot_an_mpi_run(tmp_path):
@@ -83,7 +80,7 @@ def test_load_and_plot_an_mpi_run(tmp_path):
 
 def test_parallel_simulation_gather_then_probe():
     launch = _mpi()
-    proc = launch(2, [sys.executable, str(HERE / "mpi_scripts" / "gather_probe.py")])
+    proc = launch(2, [sys.executable, str(MPI_SCRIPTS / "gather_probe.py")])
     assert proc.returncode == 0, proc.stderr + proc.stdout
     assert "gather-probe OK" in proc.stdout
 

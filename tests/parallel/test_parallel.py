@@ -2,7 +2,7 @@
 
 The MPI tests launch ``mpiexec -n 2`` and ``-n 3`` (oversubscribed on a 2-core machine; MPICH
 needs no flag for it) in subprocesses with a timeout, running the scripts of
-``tests/mpi_scripts``. They are skipped only when mpi4py or mpiexec is not installed
+``tests/parallel/mpi_scripts``. They are skipped only when mpi4py or mpiexec is not installed
 (``pip install 'fossph[mpi]'``).
 """
 
@@ -20,8 +20,9 @@ import pytest
 
 from fossph.parallel.launch import launched_size
 from fossph.parallel.partition import balance, rcb_partition
+from helpers import MPI_SCRIPTS, launch, mpiexec
 
-SCRIPTS = Path(__file__).parent / "mpi_scripts"
+SCRIPTS = MPI_SCRIPTS
 SMALL = SCRIPTS / "small.toml"
 
 
@@ -130,21 +131,6 @@ def test_serial_run_does_not_import_mpi4py(tmp_path):
 
 
 # --------------------------------------------------------------------------- under mpiexec
-def _mpiexec():
-    pytest.importorskip("mpi4py")
-    exe = shutil.which("mpiexec") or shutil.which("mpiexec", path=str(Path(sys.executable).parent))
-    if exe is None:
-        pytest.skip("mpiexec not found (pip install 'fossph[mpi]')")
-    return exe
-
-
-def _launch(n: int, args: list[str], cwd: Path | None = None, timeout: float = 120, env: dict | None = None):
-    full_env = {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "OMPI_"))}
-    full_env.update(env or {})
-    return subprocess.run([_mpiexec(), "-n", str(n), *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=full_env)
-
-
 @pytest.mark.parametrize("ranks,assembly", [(2, "compiled"), (3, "compiled"), (2, "reference")])
 def test_parallel_equals_serial_2d_3d(ranks, assembly, tmp_path):
     """Every explicit integrator, mixed walls, nonlinear anisotropic k, a source depending on T;
@@ -154,7 +140,7 @@ def test_parallel_equals_serial_2d_3d(ranks, assembly, tmp_path):
     if assembly == "compiled" and not HAVE_NUMBA:
         pytest.skip("numba not installed")
     out = tmp_path / "report.json"
-    proc = _launch(ranks, [sys.executable, "equality.py", str(out), assembly], cwd=SCRIPTS)
+    proc = launch(ranks, [sys.executable, "equality.py", str(out), assembly], cwd=SCRIPTS)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     assert report["ranks"] == ranks
@@ -181,7 +167,7 @@ def test_linear_problems_step_on_the_compiled_operator(ranks, tmp_path):
     if not HAVE_NUMBA:
         pytest.skip("numba not installed")
     out = tmp_path / "report.json"
-    proc = _launch(ranks, [sys.executable, "linear.py", str(out)], cwd=SCRIPTS)
+    proc = launch(ranks, [sys.executable, "linear.py", str(out)], cwd=SCRIPTS)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     assert report["ranks"] == ranks and len(report["cases"]) == 9
@@ -223,7 +209,7 @@ def test_distributed_lattice_generation_equals_serial(ranks, tmp_path):
     """DistributedModel.from_lattice: a graded axis, jitter, mixed walls, nonlinear k; each rank
     generates only its block and halo (well under the global count), results equal serial."""
     out = tmp_path / "report.json"
-    proc = _launch(ranks, [sys.executable, "lattice_gen.py", str(out)], cwd=SCRIPTS)
+    proc = launch(ranks, [sys.executable, "lattice_gen.py", str(out)], cwd=SCRIPTS)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     assert report["ranks"] == ranks and set(report["cases"]) == {"2d-graded", "3d-graded-z"}
@@ -256,7 +242,7 @@ def test_case_file_on_3_ranks_equals_serial(tmp_path):
     assert main(["run", str(SMALL), "-o", str(tmp_path / "serial"), "-q"]) == 0
     fossph_exe = shutil.which("fossph", path=str(Path(sys.executable).parent)) or shutil.which("fossph")
     cmd = [fossph_exe, "run"] if fossph_exe else [sys.executable, "-m", "fossph", "run"]
-    proc = _launch(3, [*cmd, str(SMALL), "-o", str(tmp_path / "par"), "-q"])
+    proc = launch(3, [*cmd, str(SMALL), "-o", str(tmp_path / "par"), "-q"])
     assert proc.returncode == 0, proc.stderr
     par, ser = tmp_path / "par", tmp_path / "serial"
     summary = json.loads((par / "summary.json").read_text())
@@ -283,15 +269,15 @@ def test_restart_same_ranks_bit_identical(tmp_path):
     from fossph.io.tables import read_probes
 
     full, cut = tmp_path / "full", tmp_path / "cut"
-    proc = _launch(2, [sys.executable, "-m", "fossph.parallel", str(SMALL), "-o", str(full), "-q"])
+    proc = launch(2, [sys.executable, "-m", "fossph.parallel", str(SMALL), "-o", str(full), "-q"])
     assert proc.returncode == 0, proc.stderr
-    proc = _launch(2, [sys.executable, str(SCRIPTS / "interrupt.py"), str(SMALL), str(cut), "70"])
+    proc = launch(2, [sys.executable, str(SCRIPTS / "interrupt.py"), str(SMALL), str(cut), "70"])
     assert proc.returncode == 143, proc.stderr  # stopped at step 70 as by SIGTERM, checkpoint written
     assert json.loads((cut / "summary.json").read_text())["status"] == "interrupted"
-    proc = _launch(3, [sys.executable, "-m", "fossph.parallel", "--restart", str(cut), "-q"])
+    proc = launch(3, [sys.executable, "-m", "fossph.parallel", "--restart", str(cut), "-q"])
     assert proc.returncode == 2 and "same number of ranks" in proc.stderr
     assert proc.stderr.count("fossph: error") == 1  # one message, not one per rank
-    proc = _launch(2, [sys.executable, "-m", "fossph.parallel", "--restart", str(cut), "-q"])
+    proc = launch(2, [sys.executable, "-m", "fossph.parallel", "--restart", str(cut), "-q"])
     assert proc.returncode == 0, proc.stderr
     assert json.loads((cut / "summary.json").read_text())["status"] == "completed"
     for i in range(4):
@@ -309,7 +295,7 @@ def test_restart_same_ranks_bit_identical(tmp_path):
 ])
 def test_failure_on_one_rank_stops_all(mode, code, text):
     ranks = 3 if mode == "rate" else 2
-    proc = _launch(ranks, [sys.executable, "failure.py", mode], cwd=SCRIPTS, timeout=60,
+    proc = launch(ranks, [sys.executable, "failure.py", mode], cwd=SCRIPTS, timeout=60,
                    env={"FOSSPH_MPI_TIMEOUT": "3"})
     assert proc.returncode == code if mode != "bug" else proc.returncode != 0, (proc.returncode, proc.stderr)
     assert text in proc.stderr
