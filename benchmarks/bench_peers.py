@@ -36,12 +36,24 @@ def configs(quick: bool):
          dict(n=61, integrator="crank-nicolson", rtol=3e-5, scheme="positive")),
         ("fossph positive bdf2 adaptive 61^2, rtol 1e-5", run_fossph,
          dict(n=61, integrator="bdf2", rtol=1e-5, scheme="positive")),
+        # the fourth-order scheme: Mehrstellen stencils with their mass operator, 11^2 particles
+        ("fossph fourth-order sdirk4 adaptive 11^2, rtol 1e-3", run_fossph,
+         dict(n=11, integrator="sdirk4", rtol=1e-3, scheme="fourth-order")),
+        ("fossph fourth-order sdirk4 adaptive 13^2, rtol 1e-3", run_fossph,
+         dict(n=13, integrator="sdirk4", rtol=1e-3, scheme="fourth-order")),
+        ("fossph fourth-order exponential 11^2", run_fossph,
+         dict(n=11, integrator="exponential", scheme="fourth-order")),
+        ("fossph fourth-order exponential 13^2", run_fossph,
+         dict(n=13, integrator="exponential", scheme="fourth-order")),
     ]
     skfem = [
         ("scikit-fem P1 81^2 nodes, CN dt 1e-3", run_skfem, dict(n=81, dt=1e-3)),
         ("scikit-fem P1 101^2 nodes, CN dt 1e-3", run_skfem, dict(n=101, dt=1e-3)),
         ("scikit-fem P1 121^2 nodes, CN dt 1e-3", run_skfem, dict(n=121, dt=1e-3)),
+        ("scikit-fem P2 17^2 nodes, CN dt 2e-3", run_skfem, dict(n=17, dt=2e-3, order=2)),
         ("scikit-fem P2 21^2 nodes, CN dt 1e-3", run_skfem, dict(n=21, dt=1e-3, order=2)),
+        ("scikit-fem P2 21^2 nodes, CN dt 2e-3", run_skfem, dict(n=21, dt=2e-3, order=2)),
+        ("scikit-fem P2 21^2 nodes, CN dt 4e-3", run_skfem, dict(n=21, dt=4e-3, order=2)),
         ("scikit-fem P2 41^2 nodes, CN dt 1e-3", run_skfem, dict(n=41, dt=1e-3, order=2)),
     ]
     fipy = [("FiPy 81^2 cells, CN dt 1e-3", run_fipy, dict(n=81, dt=1e-3))]
@@ -58,6 +70,8 @@ def main():
     run_fossph(n=81, times=(1e-3,))  # warm-up: imports and compiled kernels
     run_fossph(n=81, integrator="bdf2", rtol=1e-5, times=(1e-3,))
     run_skfem(n=21, times=(1e-3,))
+    run_fossph(n=11, integrator="sdirk4", rtol=1e-3, scheme="fourth-order", times=(1e-3,))
+    run_fossph(n=11, integrator="exponential", scheme="fourth-order", times=(1e-3,))
     best = {}
     print(f"{'tool / configuration':<48} {'wall s':>8} {'max err t>=.05':>14} {'<= 0.05':>7}")
     for tool, rows in configs(args.quick):

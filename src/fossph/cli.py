@@ -816,6 +816,9 @@ def cmd_check(args) -> int:
         modes = "not checked (nonlinear k(T) or a very large problem)"
     elif getattr(sim, "growth_method", "") == "M-matrix":
         modes = "none possible (positive stencils: an M-matrix, every eigenvalue in a Gershgorin disc left of 0)"
+    elif getattr(sim, "growth_method", "") == "symmetric":
+        modes = ("none possible (compact stencils with Dirichlet walls: L symmetric negative definite, the mass "
+                 "symmetric positive definite, every eigenvalue real and negative)")
     elif growth <= 0 and getattr(sim, "growth_method", "") == "screen":
         modes = (f"no growing mode (lattice screen: none grows faster than {sim.growth_threshold:.3g} 1/s, "
                  f"x100 by t = {case.end:g})")

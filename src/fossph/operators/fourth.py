@@ -10,7 +10,7 @@ The semi-discrete system is ``M C dT/dt = L Phi(T) + B g(t, T) + M s`` on the fr
 * on a uniform tensor lattice the rows of interior particles are Collatz's compact Mehrstellen
   stencils (:mod:`fossph.operators.mehrstellen`: 3 / 9 / 19 points in 1D / 2D / 3D) with their
   local mass operator ``M``; rows of particles on flux-type walls, and every row of a scattered set,
-  are polyharmonic-spline RBF-FD stencils exact for polynomials of degree 4
+  are RBF-FD-type stencils exact for polynomials of degree 4 (weighted least-norm by default, polyharmonic splines as an option)
   (:mod:`fossph.operators.rbffd`, ``M`` = identity there) with the wall's conormal derivative
   ``g = Khat n . grad Phi = -(q . n) = -(alpha + beta T)`` inside the stencil (``B``);
 * ``C`` is the heat capacity ``rho c_p`` per particle and ``s`` the source.
@@ -113,6 +113,9 @@ class FourthOrderConduction:
                 q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
                 self.wall_rows = np.zeros(q, dtype=np.int64)
                 self.wall_w = np.zeros(q)
+        #: every free row compact (a lattice, no flux-type walls): ``L_ff`` is symmetric negative definite
+        #: and ``M_ff`` symmetric positive definite, so ``M^-1 L`` has real negative eigenvalues only
+        self.definite = self.rbf is None
         rows = np.flatnonzero(self.free)
         nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(1)
         self.stats = {

@@ -19,6 +19,7 @@ Rows whose 3^dim block leaves the lattice (particles on flux-type walls) are not
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -64,6 +65,12 @@ def lattice_index(x: np.ndarray):
 
 def stencil(h: np.ndarray, k: np.ndarray):
     """Offsets (s, dim) in {-1, 0, 1}^dim and the weights of L (s,) and M (s,) (zeros dropped)."""
+    return _stencil(tuple(float(v) for v in h), tuple(float(v) for v in k))
+
+
+@functools.lru_cache(maxsize=32)
+def _stencil(h: tuple, k: tuple):
+    h, k = np.array(h), np.array(k)
     dim = h.size
     h2 = h * h
     offsets, wl, wm = [], [], []
@@ -114,15 +121,20 @@ def operators(x: np.ndarray, rows: np.ndarray, k: np.ndarray, lattice=None):
     r = np.flatnonzero(rows)
     order = np.empty(int(np.prod(shape)), dtype=np.int64)
     order[np.ravel_multi_index(index.T, shape)] = np.arange(n)
-    cols = np.empty((r.size, offsets.shape[0]), dtype=np.int64)
-    for s, o in enumerate(offsets):
-        cols[:, s] = order[np.ravel_multi_index((index[r] + o).T, shape)]
-    rr = np.repeat(r, offsets.shape[0])
-    cc = cols.ravel()
-    L = sp.csr_matrix((np.tile(wl, r.size), (rr, cc)), shape=(n, n))
+    # lattice position of every (row, offset): the flat index moves by a fixed stride per offset
+    strides = np.cumprod((1,) + tuple(shape[:0:-1]))[::-1]
+    base = np.ravel_multi_index(index[r].T, shape)
+    cols = order[base[:, None] + (offsets @ strides)[None, :]]
+    s = offsets.shape[0]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    indptr[r + 1] = s
+    np.cumsum(indptr, out=indptr)
+    L = sp.csr_matrix((np.tile(wl, r.size), cols.ravel(), indptr), shape=(n, n))
     keep = wm != 0.0
-    M = sp.csr_matrix((np.tile(wm[keep], r.size), (np.repeat(r, keep.sum()), cols[:, keep].ravel())),
-                      shape=(n, n))
+    mptr = np.zeros(n + 1, dtype=np.int64)
+    mptr[r + 1] = int(keep.sum())
+    np.cumsum(mptr, out=mptr)
+    M = sp.csr_matrix((np.tile(wm[keep], r.size), cols[:, keep].ravel(), mptr), shape=(n, n))
     L.sort_indices()
     M.sort_indices()
     return L, M

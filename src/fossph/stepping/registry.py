@@ -10,16 +10,19 @@ from ..errors import InputError
 from .base import Integrator
 from .explicit import EXPLICIT
 from .implicit import IMPLICIT
+from .exponential import Exponential
 from .sdirk import SDIRK4
 
 #: every integrator by name: explicit first (``pc``, the paper's default), then implicit
-INTEGRATORS: dict[str, type[Integrator]] = {**EXPLICIT, **IMPLICIT, SDIRK4.name: SDIRK4}
+INTEGRATORS: dict[str, type[Integrator]] = {**EXPLICIT, **IMPLICIT, SDIRK4.name: SDIRK4,
+                                              Exponential.name: Exponential}
 
 
 def get_integrator(name: str | Integrator) -> Integrator:
     """An integrator by name: explicit ``pc`` (default, the paper's), ``euler``, ``rk4``;
     implicit ``backward-euler``, ``crank-nicolson``, ``bdf2`` (:mod:`fossph.stepping.implicit`) and the
-    fourth-order ``sdirk4`` (:mod:`fossph.stepping.sdirk`)."""
+    fourth-order ``sdirk4`` (:mod:`fossph.stepping.sdirk`); ``exponential``, exact in time for linear
+    problems with constant data (:mod:`fossph.stepping.exponential`)."""
     if isinstance(name, Integrator):
         return name
     if name in INTEGRATORS:

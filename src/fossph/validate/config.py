@@ -25,6 +25,8 @@ class Config:
     square_times: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5)
     #: case 3 (Fig. 5, Table 2)
     plate_n: int = paper.CASE3["n"]
+    #: lattice sizes of the fourth-order scheme's Table 2 rows
+    fourth_plate_sizes: tuple[int, ...] = (11, 21)
     fig5_times: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5)
     #: case 4 (Figs. 6-7): output times and the late time compared with the Kirchhoff steady state
     nonlinear_times: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5)

@@ -39,6 +39,16 @@ def simulation(model: HeatModel, initial, dt: float | None) -> tuple[Simulation,
         return Simulation(model, initial, dt=None), "automatic"
 
 
+#: the fourth-order scheme's runs: sdirk4 with a tolerance well below its spatial error, so the
+#: numbers show the scheme and not the time step
+FOURTH_RTOL = 1e-8
+
+
+def fourth_simulation(model: HeatModel, initial) -> Simulation:
+    """A run of a ``scheme="fourth-order"`` model: adaptive sdirk4 at :data:`FOURTH_RTOL`."""
+    return Simulation(model, initial, dt=None, integrator="sdirk4", rtol=FOURTH_RTOL, atol=FOURTH_RTOL * 1e-2)
+
+
 def _dirichlet(values: dict[str, float]) -> dict:
     return {w: Dirichlet(v) for w, v in values.items()}
 
@@ -55,7 +65,10 @@ def linear_1d_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0, volum
 
 def _case1_run(n, scheme, grading, volumes, times):
     model = linear_1d_model(n, scheme, grading, volumes)
-    sim, dt_kind = simulation(model, 0.0, paper.CASE1["dt"])
+    if scheme == "fourth-order":
+        sim, dt_kind = fourth_simulation(model, 0.0), "sdirk4"
+    else:
+        sim, dt_kind = simulation(model, 0.0, paper.CASE1["dt"])
     res = sim.run(times)
     x = model.particles.x[:, 0]
     mid = int(np.argmin(np.abs(x - 0.5)))
@@ -81,6 +94,12 @@ def run_case1(cfg: Config):
     pdx = [1.0 / (n - 1) for n in cfg.table1_sizes]
     out["positive_order_by_time"] = {key(t): observed_order(pdx, [positive[n]["point"][key(t)] for n in cfg.table1_sizes])
                                      for t in times}
+    # the fourth-order scheme (in 1D Numerov's compact form with its mass operator)
+    fourth = {n: _case1_run(n, "fourth-order", 0.0, "lattice", times)[0] for n in cfg.table1_sizes}
+    out["fourth"] = {key(n): r["point"] for n, r in fourth.items()}
+    out["fourth_l2"] = {key(n): r["l2"] for n, r in fourth.items()}
+    out["fourth_order_by_time"] = {key(t): observed_order(pdx, [fourth[n]["point"][key(t)] for n in cfg.table1_sizes])
+                                   for t in times}
     out["fossph_number_density"] = {key(n): r["point"] for n, r in variants["number-density"].items()}
     out["l2"] = {key(n): r["l2"] for n, r in default.items()}
     out["l2_number_density"] = {key(n): r["l2"] for n, r in variants["number-density"].items()}
@@ -166,6 +185,8 @@ def run_square(cfg: Config):
         pres = psim.run(cfg.square_times)
         figdata["positive_line_T"] = pres.temperatures[:, on_line]
         entry["positive_dt"] = psim.dt
+        # the fourth-order scheme on the same particles (Mehrstellen inside, RBF-FD on the insulated wall)
+        fres = fourth_simulation(HeatModel(p, Material(k=1.0), bcs, scheme="fourth-order"), -1.0).run(cfg.square_times)
         if fem_available():
             fem = _fem(2, fem_walls, elements, dt_max, cfg.square_times, -1.0)
             xs = np.linspace(0.0, 1.0, 201)
@@ -175,6 +196,8 @@ def run_square(cfg: Config):
                     for t in cfg.square_times}
             entry["positive_max_diff_vs_fem"] = {key(t): float(np.max(np.abs(pres.at(t) - fem.evaluate(p.x, t))))
                                                  for t in cfg.square_times}
+            entry["fourth_max_diff_vs_fem"] = {key(t): float(np.max(np.abs(fres.at(t) - fem.evaluate(p.x, t))))
+                                               for t in cfg.square_times}
             entry.update({"fem": fem.info, "fem_seconds": fem.seconds, "max_diff_vs_fem": diff,
                           "line_max_diff_vs_fem": line,
                           "fem_centre": {key(t): float(fem.evaluate([[0.5, 0.5]], t)[0]) for t in cfg.square_times}})
@@ -250,6 +273,12 @@ def run_plate(cfg: Config):
     out["positive"] = {key(t): float(pc[i]) for i, t in enumerate(tk)}
     out["positive_error"] = {key(t): out["positive"][key(t)] - out["exact"][key(t)] for t in tk}
     out["positive_dt"] = psim.dt
+    # the fourth-order scheme on much smaller lattices (its point: the same accuracy with few particles)
+    out["fourth"] = {}
+    for n in cfg.fourth_plate_sizes:
+        fc = fourth_simulation(plate_model(n, "fourth-order"), 0.0).run(tk).probe([[0.5, 0.5]])[:, 0]
+        out["fourth"][key(n)] = {key(t): float(fc[i]) for i, t in enumerate(tk)}
+    out["fourth_error"] = {m: {key(t): v[key(t)] - out["exact"][key(t)] for t in tk} for m, v in out["fourth"].items()}
     efg, efg_setup = efg_plate(cfg.plate_n, tk)
     ec = efg.probe([[0.5, 0.5]])[:, 0]
     out["efg"] = {key(t): float(ec[i]) for i, t in enumerate(tk)}

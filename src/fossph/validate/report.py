@@ -91,8 +91,9 @@ def _case1(L, r):
     L += [f"|error| at x = 0.5 against the exact series; dt = {paper.CASE1['dt']:g} (the paper's), h = d0. "
           f"fossph's default volumes are the lattice volumes (product of local spacings, column **lattice**); "
           f"the seed's number-density volumes V = 1/sum_j W_ij are column **nd**; column **positive** is the "
-          f"positive-stencil scheme (docs/method.md) at its own explicit bound where 1e-4 is above it.", ""]
-    cols = ("paper", "lattice", "nd") + (("positive",) if "positive" in r else ())
+          f"positive-stencil scheme (docs/method.md) at its own explicit bound where 1e-4 is above it; column "
+          f"**fourth** the fourth-order scheme (Numerov's compact form in 1D, adaptive sdirk4, rtol 1e-8).", ""]
+    cols = ("paper", "lattice", "nd") + (("positive",) if "positive" in r else ()) + (("fourth",) if "fourth" in r else ())
     header = ["N", "dx"] + [f"t = {t}: {c}" for t in times for c in cols]
     rows = []
     for n in sorted({int(k) for k in r["paper"]} | {int(k) for k in r["fossph"]}):
@@ -103,11 +104,14 @@ def _case1(L, r):
             row.append(_e(r["fossph_number_density"].get(str(n), {}).get(t)))
             if "positive" in r:
                 row.append(_e(r["positive"].get(str(n), {}).get(t)))
+            if "fourth" in r:
+                row.append(_e(r["fourth"].get(str(n), {}).get(t)))
         rows.append(row)
     rows.append(["order", "fit"] + [c for t in times for c in (
         _g(r["paper_order_by_time"][t], 3) + " (paper's numbers)", _g(r["order_by_time"][t], 3),
         _g(r["order_by_time_number_density"][t], 3))
-        + ((_g(r["positive_order_by_time"][t], 3),) if "positive" in r else ())])
+        + ((_g(r["positive_order_by_time"][t], 3),) if "positive" in r else ())
+        + ((_g(r["fourth_order_by_time"][t], 3),) if "fourth" in r else ())])
     L += _table(header, rows)
     L += [f"Smallest fitted order of the x = 0.5 error over the four times: {r['order']:.3f} (lattice volumes), "
           f"{r['order_number_density']:.3f} (number-density volumes).", ""]
@@ -163,6 +167,9 @@ def _square(L, r):
             if "positive_max_diff_vs_fem" in d:
                 rows.append([name, f"positive stencils (dt {d['positive_dt']:.3g}): max abs(positive - FEM)"]
                             + [_e(d["positive_max_diff_vs_fem"][t]) for t in times])
+            if "fourth_max_diff_vs_fem" in d:
+                rows.append([name, "fourth-order (sdirk4, rtol 1e-8): max abs(fourth - FEM)"]
+                            + [_e(d["fourth_max_diff_vs_fem"][t]) for t in times])
             rows.append([name, f"max on the line y = {d['line_y']:g}"]
                         + [_e(d["line_max_diff_vs_fem"][t]) for t in times])
             rows.append([name, "centre T, fossph"] + [_g(d["centre"][t], 6) for t in times])
@@ -187,6 +194,8 @@ def _plate(L, r):
     if "positive" in r:
         rows.append([f"fossph positive stencils (dt = {r['positive_dt']:.3g} s, its own bound)"]
                     + [_g(r["positive"][t], 6) for t in times])
+    for m, v in r.get("fourth", {}).items():
+        rows.append([f"fossph fourth-order {m}^2 (sdirk4, rtol 1e-8)"] + [_g(v[t], 6) for t in times])
     if "efg" in r:
         rows.append([f"fossph EFG ({r['efg_info']['basis']} MLS, {r['n']}^2 nodes, BDF2)"]
                     + [_g(r["efg"][t], 6) for t in times])
@@ -198,6 +207,8 @@ def _plate(L, r):
     rows.append(["fossph - exact"] + [f"{r['error'][t]:+.4f}" for t in times])
     if "positive" in r:
         rows.append(["fossph positive - exact"] + [f"{r['positive_error'][t]:+.4f}" for t in times])
+    for m, v in r.get("fourth_error", {}).items():
+        rows.append([f"fossph fourth-order {m}^2 - exact"] + [f"{v[t]:+.4f}" for t in times])
     if "efg" in r:
         rows.append(["fossph EFG - exact"] + [f"{r['efg_error'][t]:+.4f}" for t in times])
     if "fem" in r:

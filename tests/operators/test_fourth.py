@@ -110,7 +110,7 @@ def _steady_error(dim, n, jitter, kind, kax=None):
     return float(np.sqrt(np.mean(e ** 2))), model
 
 
-@pytest.mark.parametrize("dim,ns", [(1, (11, 21, 41)), (2, (11, 16, 21, 31)), (3, (7, 9, 11, 13))])
+@pytest.mark.parametrize("dim,ns", [(1, (11, 21, 41)), (2, (11, 16, 21, 31)), (3, (11, 13, 15))])
 @pytest.mark.parametrize("jitter", [0.0, 0.4])  # +-0.2 d
 @pytest.mark.parametrize("kind", ["dirichlet", "flux-robin"])
 def test_steady_orders(dim, ns, jitter, kind):
@@ -228,8 +228,9 @@ def test_nonlinear_conductivity_kirchhoff():
     pytest.importorskip("skfem")
     from fossph.reference.fem import HeatFEM
 
-    ref = HeatFEM(1, 300, {"xmin": 0.0, "xmax": 1.0}, k=lambda T: 1 + beta * T + gamma * T * T,
-                  dk=lambda T: beta + 2 * gamma * T, order=2).run(0.0, [0.1], dt_max=1e-4, dt_min=1e-8)
+    # P2 on 80 elements, BDF2 to dt 2e-4: within 8e-7 of 300 elements and dt 1e-4 at t = 0.1
+    ref = HeatFEM(1, 80, {"xmin": 0.0, "xmax": 1.0}, k=lambda T: 1 + beta * T + gamma * T * T,
+                  dk=lambda T: beta + 2 * gamma * T, order=2).run(0.0, [0.1], dt_max=2e-4, dt_min=1e-8)
     errors = []
     for n in (11, 21):
         case = fs.cases.nonlinear_1d(beta, gamma, n=n, scheme="fourth-order")
@@ -295,3 +296,63 @@ def test_options_and_refusals(tmp_path):
     with pytest.raises(InputError, match="one temperature dependence"):
         fs.HeatModel(fs.rectangle(9), Material(k=k), {w: fs.Dirichlet(0.0) for w in "xmin xmax ymin ymax".split()},
                      scheme="fourth-order")
+
+
+def test_dirichlet_lattice_pencil_is_symmetric_definite():
+    """Compact rows only (Dirichlet walls, anisotropic k): the growing-mode search is skipped, and a
+    dense solve confirms every eigenvalue of (M C)^-1 L is real and negative."""
+    import scipy.linalg as sla
+
+    p = fs.rectangle((9, 13), upper=(1.0, 1.5))
+    walls = {w: fs.Dirichlet(0.0) for w in p.walls}
+    model = fs.HeatModel(p, Material(k=Conductivity.polynomial([1.0, 3.0]), rho=2.0, cp=1.5), walls,
+                         scheme="fourth-order")
+    sim = fs.Simulation(model, initial=1.0, integrator="sdirk4", rtol=1e-5)
+    assert sim.growth_rate() == 0.0 and sim.growth_method == "symmetric"
+    f = model.free
+    ev = sla.eigvals(model.stiffness.toarray()[np.ix_(f, f)], model.mass.toarray()[np.ix_(f, f)])
+    assert np.abs(ev.imag).max() <= 1e-9 * np.abs(ev).max() and ev.real.max() < 0
+
+
+@pytest.mark.parametrize("scheme,walls", [
+    ("fourth-order", "dirichlet"),      # the modes of the symmetric-definite pencil
+    ("fourth-order", "flux"),           # RBF-FD wall rows: the augmented matrix exponential
+    ("positive", "flux"),               # no mass operator
+])
+def test_exponential_is_exact_in_time(scheme, walls):
+    p = fs.rectangle(9)
+    bcs = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0), "ymin": fs.Dirichlet(0.5),
+           "ymax": fs.Dirichlet(0.0) if walls == "dirichlet" else fs.Convection(h=2.0, t_inf=0.3)}
+    model = fs.HeatModel(p, Material(k=2.0, rho=1.0, cp=3.0), bcs, source=1.5, scheme=scheme)
+    times = [0.01, 0.1, 1.0]
+    ex = fs.Simulation(model, initial=0.0, integrator="exponential").run(times)
+    ref = fs.Simulation(model, initial=0.0, integrator="sdirk4", rtol=1e-11, atol=1e-13).run(times)
+    assert ex.steps == len(times)
+    for t in times:
+        assert np.abs(ex.at(t) - ref.at(t)).max() <= 1e-8
+
+
+def test_exponential_refuses_what_it_cannot_integrate():
+    p = fs.rectangle(7)
+    moving = {w: fs.Dirichlet(lambda x, t: t) for w in p.walls}
+    model = fs.HeatModel(p, Material(), moving, scheme="fourth-order")
+    with pytest.raises(InputError, match="time-independent data"):
+        fs.Simulation(model, initial=0.0, integrator="exponential").run([0.1])
+    nonlinear = fs.HeatModel(p, Material(k=Conductivity.polynomial(1.0, 0.5)), {w: fs.Dirichlet(1.0) for w in p.walls},
+                             scheme="fourth-order")
+    with pytest.raises(InputError, match="linear problem"):
+        fs.Simulation(nonlinear, initial=0.0, integrator="exponential").run([0.1])
+
+
+@pytest.mark.parametrize("kind", ["dirichlet", "flux-robin"])
+def test_graded_lattice_order(kind):
+    """Graded lattices (spacing ratio 3) take the RBF-FD rows; fourth order once resolved."""
+    T, grad, source = _manufactured(2, np.ones(2))
+    errors, ns = [], (31, 41, 61)
+    for n in ns:
+        p = fs.rectangle(n, grading=fs.geometry.sine_grading(0.5))
+        model = fs.HeatModel(p, Material(), _walls(p, 2, np.ones(2), T, grad, kind), source=source(p.x),
+                             scheme="fourth-order")
+        assert model.conduction.stats["mehrstellen_rows"] == 0
+        errors.append(np.sqrt(np.mean((fs.steady_state(model) - T(p.x)) ** 2)))
+    assert _slope(ns, errors) >= 3.8, errors
