@@ -356,3 +356,16 @@ def test_graded_lattice_order(kind):
         assert model.conduction.stats["mehrstellen_rows"] == 0
         errors.append(np.sqrt(np.mean((fs.steady_state(model) - T(p.x)) ** 2)))
     assert _slope(ns, errors) >= 3.8, errors
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.4])
+def test_probes_between_particles_are_high_order(jitter):
+    f = lambda x: np.exp(x[:, 0]) * np.sin(2 * x[:, 1])  # noqa: E731
+    pts = np.random.default_rng(0).random((100, 2))
+    errors = []
+    for n in (11, 21):
+        p = fs.rectangle(n, jitter=jitter, seed=1)
+        model = fs.HeatModel(p, Material(), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fourth-order")
+        errors.append(np.abs(model.interpolate(f(p.x), pts) - f(pts)).max())
+        assert np.array_equal(model.interpolate(f(p.x), p.x[:7]), f(p.x[:7]))
+    assert np.log2(errors[0] / errors[1]) >= 4.0, errors

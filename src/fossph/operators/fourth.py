@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from ..boundary import BoundarySet
 from ..errors import InputError
@@ -32,7 +33,7 @@ from ..material import Conductivity
 from ..particles import Particles
 from . import mehrstellen
 from .positive import conductivity_shape
-from .rbffd import RBFFDLaplacian
+from .rbffd import STENCIL_FACTOR, RBFFDLaplacian, exponents, gfd_weights
 from .registry import FOURTH
 
 #: stencil families: on a uniform lattice Mehrstellen inside and RBF-FD on flux walls ("auto"),
@@ -128,6 +129,25 @@ class FourthOrderConduction:
         }
         if self.rbf is not None:
             self.stats["rbf"] = dict(self.rbf.stats)
+
+    # -- values between particles ----------------------------------------------------------------------
+    def interpolate(self, T: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """T at points (m, dim) to fourth order: least-norm weights over the nearest particles, exact
+        for polynomials of degree 4 (as the RBF-FD rows; the particles' own values at particles)."""
+        pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
+        x = self.particles.x
+        exps = exponents(self.dim, 4)
+        size = min(self.n, max(int(round(STENCIL_FACTOR[self.dim] * exps.shape[0])), exps.shape[0] + 1))
+        if getattr(self, "_tree", None) is None:
+            self._tree = cKDTree(x)
+        _, idx = self._tree.query(pts, k=size)
+        idx = np.asarray(idx).reshape(pts.shape[0], size)
+        scale = self.particles.spacing[idx[:, 0]]
+        z = (x[idx] - pts[:, None, :]) / scale[:, None, None]
+        target = np.zeros(exps.shape[0])
+        target[0] = 1.0  # the value at the point: every monomial but the constant vanishes there
+        w, _ = gfd_weights(z, np.zeros((pts.shape[0], 0, self.dim)), exps, target)
+        return np.einsum("ms,ms->m", w, np.asarray(T, dtype=float)[idx])
 
     # -- conductivity --------------------------------------------------------------------------------
     def _kref(self, T: np.ndarray) -> np.ndarray:
