@@ -88,21 +88,28 @@ class FourthOrderConduction:
         parts_L, mass = [], sp.identity(n, format="csr")
         self.rbf = None
         if compact.any():
-            Lm, Mm = mehrstellen.operators(particles.x, compact, self.khat, lattice)
+            Lm, mass = mehrstellen.operators(particles.x, compact, self.khat, lattice, unit_rows=True)
             parts_L.append(Lm)
-            mass = sp.csr_matrix(Mm + sp.diags((~compact).astype(float)))
         if rest.any():
             self.rbf = RBFFDLaplacian(particles, boundaries, self.khat, free=rest, **(rbf or {}))
             parts_L.append(self.rbf.matrix())
         L = sp.csr_matrix((n, n)) if not parts_L else sp.csr_matrix(sum(parts_L[1:], parts_L[0]))
         L.sort_indices()
-        diag = L.diagonal()
-        W = sp.csr_matrix(L - sp.diags(diag))
-        W.eliminate_zeros()
-        W.sort_indices()
+        rowp = np.repeat(np.arange(n), np.diff(L.indptr))
+        on_diag = L.indices == rowp
+        diag = np.zeros(n)
+        diag[rowp[on_diag]] = L.data[on_diag]
+        off = ~on_diag & (L.data != 0.0)
+        indptr = np.zeros(n + 1, dtype=L.indptr.dtype)
+        np.cumsum(np.bincount(rowp[off], minlength=n), out=indptr[1:])
+        W = sp.csr_matrix((L.data[off], L.indices[off], indptr), shape=(n, n))
         self.W = W
-        self._rowp = np.repeat(np.arange(n), np.diff(W.indptr))
+        self._rowp = rowp[off]
         self.rowsum = -diag  # rows are exact for constants: the diagonal is minus the off-diagonal sum
+        #: the operator for unit conductivity and the position of each row's diagonal entry in it (-1: none)
+        self._L1 = L
+        self._diag_pos = np.full(n, -1, dtype=np.int64)
+        self._diag_pos[rowp[on_diag]] = np.flatnonzero(on_diag)
         self.mass = mass
         self.compact = compact
         if self.rbf is not None:
@@ -176,11 +183,15 @@ class FourthOrderConduction:
         """(n, n) operator for a constant conductivity ``k`` (per axis; the first axis' value is
         ``k_ref``), the Robin / convection coefficients at time t on the diagonal."""
         kref = self._scalar(k)
-        diag = -kref * self.rowsum
+        L = self._L1 * kref
         if self.wall_w.size:
             _, beta = self._wall_coefficients(t)
-            diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
-        L = sp.csr_matrix(kref * self.W + sp.diags(diag))
+            robin = np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
+            rows = np.flatnonzero(robin)
+            if rows.size and np.any(self._diag_pos[rows] < 0):  # (a row without a diagonal entry)
+                L = sp.csr_matrix(L - sp.diags(robin))
+            else:
+                L.data[self._diag_pos[rows]] -= robin[rows]
         L.sort_indices()
         return L
 

@@ -112,9 +112,10 @@ def interior_rows(shape, index: np.ndarray) -> np.ndarray:
     return inside
 
 
-def operators(x: np.ndarray, rows: np.ndarray, k: np.ndarray, lattice=None):
+def operators(x: np.ndarray, rows: np.ndarray, k: np.ndarray, lattice=None, unit_rows: bool = False):
     """The Mehrstellen ``L`` and ``M`` (csr, (n, n)) on the rows ``rows`` (bool (n,); each must
-    be interior, see :func:`interior_rows`), every other row zero. ``k`` (dim,) per-axis ratios."""
+    be interior, see :func:`interior_rows`), every other row zero (``unit_rows``: rows of the
+    identity in M). ``k`` (dim,) per-axis ratios."""
     n, dim = x.shape
     shape, h, index = lattice if lattice is not None else lattice_index(x)
     offsets, wl, wm = stencil(np.asarray(h, dtype=float), np.broadcast_to(np.asarray(k, dtype=float), (dim,)))
@@ -131,10 +132,20 @@ def operators(x: np.ndarray, rows: np.ndarray, k: np.ndarray, lattice=None):
     np.cumsum(indptr, out=indptr)
     L = sp.csr_matrix((np.tile(wl, r.size), cols.ravel(), indptr), shape=(n, n))
     keep = wm != 0.0
+    counts = np.zeros(n, dtype=np.int64)
+    counts[r] = int(keep.sum())
+    others = np.flatnonzero(~np.asarray(rows, dtype=bool)) if unit_rows else np.zeros(0, dtype=np.int64)
+    counts[others] = 1
     mptr = np.zeros(n + 1, dtype=np.int64)
-    mptr[r + 1] = int(keep.sum())
-    np.cumsum(mptr, out=mptr)
-    M = sp.csr_matrix((np.tile(wm[keep], r.size), cols[:, keep].ravel(), mptr), shape=(n, n))
+    np.cumsum(counts, out=mptr[1:])
+    mdata = np.empty(mptr[-1])
+    mcols = np.empty(mptr[-1], dtype=np.int64)
+    at = mptr[r][:, None] + np.arange(int(keep.sum()))[None, :]
+    mdata[at] = wm[keep][None, :]
+    mcols[at] = cols[:, keep]
+    mdata[mptr[others]] = 1.0
+    mcols[mptr[others]] = others
+    M = sp.csr_matrix((mdata, mcols, mptr), shape=(n, n))
     L.sort_indices()
     M.sort_indices()
     return L, M
