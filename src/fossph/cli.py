@@ -713,9 +713,10 @@ def fourth_order_text(st: dict) -> str:
         parts.append(f"{st['mehrstellen_rows']} compact Mehrstellen rows (with a mass operator)")
     if st["rbf_rows"]:
         rbf = st["rbf"]
-        kind = f"PHS r^{rbf['power']}" if rbf.get("power") else rbf["method"]
-        text = (f"{st['rbf_rows']} RBF-FD rows ({kind} + degree-{rbf['degree']} polynomials, "
-                f"{rbf['stencil']} particles, {rbf['hermite_rows']} with the wall flux in the stencil")
+        kind = (f"PHS r^{rbf['power']} + degree-{rbf['degree']} polynomials" if rbf["method"] == "phs"
+                else f"least-norm, exact for degree {rbf['degree']}")
+        text = (f"{st['rbf_rows']} RBF-FD rows ({kind}, {rbf['stencil']} particles, "
+                f"{rbf['hermite_rows']} with the wall flux in the stencil")
         if rbf.get("hyperviscosity"):
             text += f", hyperviscosity {rbf['hyperviscosity']:g} of order {rbf['hyper_order']}"
         parts.append(text + ")")
