@@ -9,8 +9,11 @@ stable explicit time step.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .boundary import BoundarySet, Condition
@@ -31,6 +34,71 @@ ARPACK_MAX = 100_000
 #: a linear autonomous model above this many particles releases its gradient matrix after
 #: composing the rate (memory); the flux output rebuilds it on first use (compiled assembly only)
 RELEASE_GRADIENT_ABOVE = 100_000
+
+
+@dataclass(frozen=True)
+class LinearRate:
+    """The rate of a linear problem, ``F(t, T) = L T + c(t)``, pre-composed.
+
+    ``L`` (n, n) CSR has zero rows on the Dirichlet particles (``free`` False); ``constant`` is
+    ``c`` when it does not depend on time (None otherwise: :meth:`c` evaluates ``forcing(t)``);
+    ``dirichlet_constant`` says whether the Dirichlet values are constant in time. A linear
+    problem whose ``c`` and Dirichlet values are both constant is *autonomous*: the compiled
+    steppers of :mod:`fossph.stepping.compiled` advance it without calling the model.
+    """
+
+    L: sp.csr_matrix
+    free: np.ndarray
+    constant: np.ndarray | None
+    forcing: Callable[[float], np.ndarray]
+    dirichlet_constant: bool
+
+    def c(self, t: float) -> np.ndarray:
+        """``c(t)`` (n,), zero on Dirichlet rows."""
+        return self.constant if self.constant is not None else self.forcing(t)
+
+    @property
+    def autonomous(self) -> bool:
+        return self.constant is not None and self.dirichlet_constant
+
+    def __call__(self, t: float, T: np.ndarray) -> np.ndarray:
+        out = self.L @ T
+        out += self.c(t)
+        return out
+
+
+class Model(Protocol):
+    """What the integrators, the steppers and :class:`fossph.Simulation` use of a model.
+
+    :class:`HeatModel` and the distributed model of :mod:`fossph.parallel` both satisfy it; a
+    distributed model's arrays are its rank's owned particles (``n`` of them) and its reductions
+    (:meth:`allreduce`) are collective.
+    """
+
+    n: int
+    dim: int
+    particles: Particles
+    free: np.ndarray
+    k: Any
+    source: Source
+    boundaries: BoundarySet
+    conduction: Any
+    #: the pre-composed linear rate (:class:`LinearRate`), or None (nonlinear or not composed)
+    linear_rate: LinearRate | None
+
+    def rate(self, t: float, T: np.ndarray) -> np.ndarray: ...
+
+    def constrain(self, t: float, T: np.ndarray) -> None: ...
+
+    def initial(self, value) -> np.ndarray: ...
+
+    def temperature_range(self, T: np.ndarray, t: float = 0.0) -> tuple[float, float]: ...
+
+    def jacobian_radius(self, k: np.ndarray, t: float = 0.0, matvec=None) -> complex: ...
+
+    def interpolate(self, T: np.ndarray, points) -> np.ndarray: ...
+
+    def allreduce(self, value, op: str = "sum"): ...
 
 
 def _one_blas_thread():
@@ -67,8 +135,6 @@ PRUNE_RTOL = 1e-14
 
 def _prune_cancelled(L):
     """``L`` (canonical CSR) without the entries below :data:`PRUNE_RTOL` of their row's largest |value|."""
-    import scipy.sparse as sp
-
     if L.nnz == 0:
         return L
     a = np.abs(L.data)
@@ -150,8 +216,6 @@ class HeatModel:
             if positive:
                 raise InputError(f"positive-stencil options given for scheme {scheme!r}")
             self.conduction = FourthOrderConduction(particles, self.boundaries, self.k, self.free, **(fourth or {}))
-            import scipy.sparse as sp
-
             self.mass = sp.csr_matrix(self.conduction.mass @ sp.diags(np.broadcast_to(self.capacity, (self.n,))))
         elif scheme == POSITIVE:
             model_gradient_scheme(scheme)
@@ -165,7 +229,13 @@ class HeatModel:
                 self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
                                                       self.free, self.boundaries.has_flux)
         self._dirichlet = self.boundaries.dirichlet
+        self._const_rate = None
+        self._E = None
+        #: a linear problem's pre-composed operator ``L`` (n, n), else None (see :attr:`linear_rate`)
         self.linear = self._assemble_linear()
+        #: a linear problem's rate ``F = L T + c(t)`` (:class:`LinearRate`), else None
+        self.linear_rate = None if self.linear is None else LinearRate(
+            self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
 
     def _assemble_linear(self):
         """For a linear problem, the pre-composed rate ``F(t, T) = L T + c(t)``.
@@ -184,8 +254,6 @@ class HeatModel:
             L.eliminate_zeros()
             self.stiffness = L
             return None
-        import scipy.sparse as sp
-
         # the constant part first: computed with the gradient alone, it does not add to the
         # memory peak of composing L (the gradient and L both held)
         self._const_rate = None if alpha_t else self._generic_rate(0.0, np.zeros(self.n))
@@ -232,8 +300,6 @@ class HeatModel:
         """``diag(rowscale) D diag(bscale) B`` with the divergence D of the gradient (compiled
         when the gradient came from the compiled assembly, else scipy products); ``bscale``
         (dim,): one factor per axis."""
-        import scipy.sparse as sp
-
         if self.gradient.compiled:  # compiled assembly: numba is there
             from .operators.assembly import divergence_product
 
@@ -291,12 +357,47 @@ class HeatModel:
 
     def rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """``dT/dt`` (n,); zero on Dirichlet particles."""
-        if self.linear is None:
+        if self.linear_rate is None:
             return self._generic_rate(t, T)
-        c = self._const_rate if self._const_rate is not None else self._generic_rate(t, np.zeros(self.n))
-        out = self.linear @ T
-        out += c
-        return out
+        return self.linear_rate(t, T)
+
+    def _forcing(self, t: float) -> np.ndarray:
+        """``c(t)`` of a linear problem: the rate of the zero field."""
+        return self._generic_rate(t, np.zeros(self.n))
+
+    def allreduce(self, value, op: str = "sum"):
+        """A reduction over the ranks of a distributed model: here, one process, the value itself."""
+        return value
+
+    def jacobian(self, t: float, T: np.ndarray) -> sp.csr_matrix:
+        """``dF / dT`` (n, n) at the field ``T``, zero rows on Dirichlet particles; analytic in the
+        operator (``k'`` and a source's ``dG/dT``, taken as pointwise, by central differences).
+
+        ``q = Mq (-k(T) (G T)) + Mt T + a`` (wall projection), ``F = (src - D q) / (rho c_p)``:
+        ``dq/dT = -Mq (diag(k) G + diag(k' (G T)) E) + Mt`` with E stacking ``dim`` identities.
+        """
+        n, dim = self.n, self.dim
+        k = self.k.values(T)  # (n, dim)
+        dT = 1e-6 * (1.0 + np.abs(T))
+        kp = (self.k.values(T + dT) - self.k.values(T - dT)) / (2.0 * dT)[:, None]
+        if hasattr(self.conduction, "jacobian"):  # a direct conduction operator with its own derivative
+            J = self.conduction.jacobian(T, k, kp, t)
+        else:
+            G, D = self._G, self._D
+            gT = G @ T
+            kvec = k.T.ravel()
+            if self._E is None:
+                self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
+            Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
+            if self.boundaries.has_flux:
+                Mq, Mt, _ = self.boundaries.flux_matrices(t)
+                Jq = Mq @ Jq + Mt
+            J = -(D @ Jq)
+        if callable(self.source):
+            src = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
+                   - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
+            J = J + sp.diags(np.broadcast_to(src, (n,)))
+        return sp.csr_matrix(sp.diags(np.where(self.free, self.inv_capacity, 0.0)) @ J)
 
     def _generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """Seed eq. (19): gradient, flux with wall conditions, divergence, source."""
@@ -329,8 +430,6 @@ class HeatModel:
 
     def mass_jacobian(self, t: float, T: np.ndarray):
         """``dF/dT`` (n, n) of :meth:`mass_rate`, zero rows on Dirichlet particles."""
-        import scipy.sparse as sp
-
         J = self.conduction.jacobian(T, self.k.values(T), None, t)
         if callable(self.source):
             dT = 1e-6 * (1.0 + np.abs(T))
@@ -342,8 +441,6 @@ class HeatModel:
     def _mass_blocks(self):
         """``(LU of (M C)_ff, (M C)_fd)``, built on first use."""
         if self._mass_solver is None:
-            import scipy.sparse as sp
-
             f, d = np.flatnonzero(self.free), self._dirichlet
             M = self.mass
             self._mass_solver = (spla.splu(sp.csc_matrix(M[f][:, f])), sp.csr_matrix(M[f][:, d]))

@@ -379,8 +379,8 @@ class Simulation:
     def _answer_decay(self) -> float:
         """Decay rate of the answer when the data are homogeneous (0 when the answer keeps a scale)."""
         model = self.model
-        L = model.linear
-        c = getattr(model, "_const_rate", None)
+        rate = model.linear_rate
+        L, c = (None, None) if rate is None else (rate.L, rate.constant)
         free = model.free
         if L is None or c is None or np.any(c[free] != 0.0) or np.any(self.T[~free] != 0.0):
             return 0.0
@@ -616,10 +616,7 @@ class Simulation:
         if self.implicit:
             info.update(adaptive=self.adaptive, rejected=self.rejected,
                         newton_iterations=self.integrator.newton_iterations)
-            P = self.integrator._problem
-            if P is not None and P.linear:
-                info.update(solver=P.solver_used, factorisations=P.shifted.factorisations,
-                            chebyshev_iterations=P.chebyshev_iterations)
+            info.update(self.integrator.solver_info())
         elif self._stepper is not None:
             info["backend"] = self._stepper.backend
         return Result(self.model, times, np.array(out), self.dt, self.steps, info)

@@ -223,6 +223,7 @@ class DistributedModel:
         self.source = self._check_source(source)
         self.conduction = None
         self.linear = None  # no serial fast paths (the serial spectrum checks would read it)
+        self.linear_rate = None  # the per-rank operator (self.operator) plays its part
         self.operator = None  # the compiled per-rank operator of a linear problem (_build_operator)
         self._assemble()
         self._Tl = np.zeros(d.gid.size)

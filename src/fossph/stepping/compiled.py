@@ -218,31 +218,21 @@ def _kernels():
     return _KERNELS
 
 
-# --------------------------------------------------------------------------- in-place CSR (sparse backend)
-try:
-    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
-except ImportError:  # pragma: no cover - private scipy API moved
-    _csr_matvec = None
-
-
+# --------------------------------------------------------------------------- free-row products (sparse backend)
 class _FreeRows:
-    """``y[rows] = base[rows] + a (A x + c)[rows]`` with CSR of the free rows, in place."""
+    """``y[rows] = base[rows] + a (A x + c)[rows]`` with CSR of the free rows (scipy's product;
+    the sums and the scatter in place)."""
 
     def __init__(self, A: sp.csr_matrix, rows: np.ndarray, c: np.ndarray):
         sub = sp.csr_matrix(A[rows])
         self.A, self.rows = sub, rows
         self.c = np.ascontiguousarray(c[rows])
-        self.r = np.empty(rows.size)
         self.tmp = np.empty(rows.size)
 
     def __call__(self, x, base, y, a, homogeneous=False):
-        r = self.r
-        if _csr_matvec is not None:
-            r[:] = 0.0 if homogeneous else self.c
-            A = self.A
-            _csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, x, r)
-        else:  # pragma: no cover
-            np.add(self.A @ x, 0.0 if homogeneous else self.c, out=r)
+        r = self.A @ x
+        if not homogeneous:
+            r += self.c
         r *= a
         np.take(base, self.rows, out=self.tmp)
         r += self.tmp
@@ -253,14 +243,14 @@ class _FreeRows:
 def fast_path_reason(model, explicit: bool = True) -> str | None:
     """None when ``model`` can use :class:`LinearStepper` (``explicit``: for explicit steps,
     which need autonomous data; else only the operator products), else why not."""
-    if model.linear is None:
+    rate = model.linear_rate
+    if rate is None:
         return "the problem is nonlinear or has time-dependent Robin/convection coefficients"
     if not explicit:
         return None
-    if getattr(model, "_const_rate", None) is None:
+    if rate.constant is None:
         return "the flux or source data depend on time"
-    b = model.boundaries
-    if b.dirichlet.size and b._dirichlet_constant is None:
+    if not rate.dirichlet_constant:
         return "Dirichlet values depend on time"
     return None
 
@@ -294,8 +284,9 @@ class LinearStepper:
             raise InputError("LinearStepper has no 'reference' backend; the runner steps the model directly")
         self.n = model.n
         self.rows = np.flatnonzero(model.free).astype(np.int64)
-        L = sp.csr_matrix(model.linear)
-        c = model._const_rate if model._const_rate is not None else np.zeros(self.n)
+        rate = model.linear_rate
+        L = sp.csr_matrix(rate.L)
+        c = rate.constant if rate.constant is not None else np.zeros(self.n)
         self.c = np.ascontiguousarray(c, dtype=float)
         self.has_c = bool(np.any(c[self.rows]))
         self._buffers: list[np.ndarray] = []  # allocated on first use: 3 (pc, euler) or 8 (rk4)

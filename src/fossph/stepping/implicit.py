@@ -70,12 +70,13 @@ class ImplicitProblem:
         self.free = np.flatnonzero(model.free)
         self.dirichlet = model.boundaries.dirichlet
         self.solver_method = solver
-        self.linear = model.linear is not None
+        rate = model.linear_rate
+        self.linear = rate is not None
         self.fast = None
         self.chebyshev_iterations = 0
         self.chebyshev_solves = 0
         if self.linear:
-            L = sp.csr_matrix(model.linear)
+            L = sp.csr_matrix(rate.L)
             self.L_ff = sp.csr_matrix(L[self.free][:, self.free])
             self.L_fd = sp.csr_matrix(L[self.free][:, self.dirichlet])
             self.shifted = ShiftedSolver(self.L_ff, solver)
@@ -88,10 +89,8 @@ class ImplicitProblem:
         elif solver == "chebyshev":
             raise InputError("solver 'chebyshev' is for linear problems (nonlinear steps use Newton + LU)")
         self.solver_used = None
-        self._E = None
         self._forcing = None
-        if self.linear and model._const_rate is not None and (
-                self.dirichlet.size == 0 or model.boundaries._dirichlet_constant is not None):
+        if rate is not None and rate.autonomous:
             self._forcing = self.forcing(0.0)
 
     # -- fields -----------------------------------------------------------------------------
@@ -118,8 +117,7 @@ class ImplicitProblem:
         if self._forcing is not None:
             return self._forcing
         m = self.model
-        c = m._const_rate if m._const_rate is not None else m._generic_rate(t, np.zeros(m.n))
-        out = np.array(c[self.free], dtype=float)
+        out = np.array(m.linear_rate.c(t)[self.free], dtype=float)
         if self.dirichlet.size:
             out += self.L_fd @ m.boundaries.dirichlet_values(t)
         return out
@@ -128,8 +126,7 @@ class ImplicitProblem:
         """``F_f(t, [x; g(t)])``."""
         if self.linear:
             if self.fast is not None:
-                m = self.model
-                c = m._const_rate if m._const_rate is not None else m._generic_rate(t, np.zeros(m.n))
+                c = self.model.linear_rate.c(t)
                 return self.fast.matvec(self.full(t, x))[self.free] + c[self.free]
             return self.L_ff @ x + self.forcing(t)
         return self.model.rate(t, self.full(t, x))[self.free]
@@ -138,34 +135,11 @@ class ImplicitProblem:
         """``dF_f / dT_f`` (n_free, n_free) at the full field T (n,), analytic in the operator
         (``full``: ``dF / dT`` on all particles, (n, n), zero rows on Dirichlet particles).
 
-        ``q = Mq (-k(T) (G T)) + Mt T + a`` (wall projection), ``F = (src - D q) / (rho c_p)``:
-        ``dq/dT = -Mq (diag(k) G + diag(k' (G T)) E) + Mt`` with E stacking ``dim`` identities.
+        (:meth:`fossph.HeatModel.jacobian`).
         """
-        m = self.model
         if self.linear and not full:
             return self.L_ff
-        n, dim = m.n, m.dim
-        k = m.k.values(T)  # (n, dim)
-        dT = 1e-6 * (1.0 + np.abs(T))
-        kp = (m.k.values(T + dT) - m.k.values(T - dT)) / (2.0 * dT)[:, None]
-        if hasattr(m.conduction, "jacobian"):  # a direct conduction operator with its own derivative
-            J = m.conduction.jacobian(T, k, kp, t)
-        else:
-            G, D = m._G, m._D
-            gT = G @ T
-            kvec = k.T.ravel()
-            if self._E is None:
-                self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
-            Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
-            if m.boundaries.has_flux:
-                Mq, Mt, _ = m.boundaries.flux_matrices(t)
-                Jq = Mq @ Jq + Mt
-            J = -(D @ Jq)
-        if callable(m.source):
-            src = (np.asarray(m.source(m.particles.x, t, T + dT), dtype=float)
-                   - np.asarray(m.source(m.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
-            J = J + sp.diags(np.broadcast_to(src, (n,)))
-        J = sp.csr_matrix(sp.diags(np.where(m.free, m.inv_capacity, 0.0)) @ J)
+        J = self.model.jacobian(t, T)
         if full:
             return J
         return sp.csr_matrix(J[self.free][:, self.free])
@@ -355,6 +329,15 @@ class ImplicitIntegrator(Integrator):
             self._problem = implicit_problem(model, self.solver)
             self._model = model
         return self._problem
+
+    def solver_info(self) -> dict:
+        """How the linear systems were solved (linear problems, once stepped): the solver, the
+        factorisations and the Chebyshev iterations; empty otherwise."""
+        P = self._problem
+        if P is None or not P.linear:
+            return {}
+        return {"solver": P.solver_used, "factorisations": P.shifted.factorisations,
+                "chebyshev_iterations": P.chebyshev_iterations}
 
     # -- history for restarts ---------------------------------------------------------------
     def history(self) -> dict:
@@ -583,7 +566,7 @@ def _linearised_guess(model, P: ImplicitProblem, t: float) -> np.ndarray:
     if P.mass:  # F_f of the zero field with the wall values: its affine part with the walls
         b = -P.rate_free(t, np.zeros(P.free.size))
     else:
-        c = model._generic_rate(t, np.zeros(model.n))[P.free]
+        c = model.rate(t, np.zeros(model.n))[P.free]
         g = np.zeros(model.n)
         model.constrain(t, g)
         b = -(c + (J @ g)[P.free])
