@@ -176,6 +176,6 @@ def test_scheme_registry_lists_every_scheme():
     from fossph.operators import MODEL_SCHEMES, SCHEMES
 
     assert set(SCHEMES) == {"fo-ssph", "sph", "cspm", "fpm", "msph"}
-    assert set(MODEL_SCHEMES) == set(SCHEMES) | {"brookshaw", "positive"}
+    assert set(MODEL_SCHEMES) == set(SCHEMES) | {"brookshaw", "positive", "fourth-order"}
     with pytest.raises(InputError, match="unknown scheme 'kgc'"):
         fs.HeatModel(fs.interval(5), fs.Material(), {"xmin": fs.Dirichlet(0), "xmax": fs.Dirichlet(0)}, scheme="kgc")
