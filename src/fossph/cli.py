@@ -25,13 +25,8 @@ from .app.case import UNSET, CaseFile, example_path, list_examples
 from .app.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeRecorder, ProgressBar, RunLog,
     ProfileWriter, SetupPhases, StopRequested, VTKWriter)
 from .io.tables import read_json, read_probes, same_time, write_json
-
-RUN_FORMAT = "fossph-run"
-#: files a run writes (and may remove when it replaces an earlier run); nothing else is touched
-RUN_FILES = ("case.toml", "summary.json", "probes.csv", "profiles.csv", "checkpoint.npz", "fossph.log", "fields.pvd",
-             "profiles.png", "contours.png", "slice.png", "probes.png", "animation.gif")
-RUN_GLOBS = ("fields_*.vtu",)
-
+from .app.run import (clean_stale_temporaries, json_list, output_rows, peak_memory_mib,
+                      prepare_output, run_info, summary_head, summary_steps)
 
 class _UsageError(Exception):
     pass
@@ -44,86 +39,12 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{message} (see {self.prog} --help)")
 
 
-# --------------------------------------------------------------------------- output directory
-def _is_fossph_run(d: Path) -> bool:
-    try:
-        summary = read_json(d / "summary.json")
-    except InputError:
-        return False
-    return isinstance(summary, dict) and summary.get("format") == RUN_FORMAT
-
-
-def _remove_run_files(d: Path) -> None:
-    for name in RUN_FILES:
-        (d / name).unlink(missing_ok=True)
-    for pattern in RUN_GLOBS:
-        for f in d.glob(pattern):
-            f.unlink(missing_ok=True)
-
-
-def prepare_output(output: str | Path | None, name: str, force: bool, lock: DirectoryLock | None = None) -> Path:
-    """The output directory: ``-o DIR`` or ``results/<name>``, checked and emptied of an earlier run.
-
-    The default directory may replace an earlier fossph run (a ``summary.json`` of ours);
-    an explicit directory that exists and is not empty needs ``force``.  Only fossph's own
-    file names are ever removed.  ``lock`` (a :class:`DirectoryLock`) is taken on the directory
-    before anything in it is touched.
-    """
-    default = output is None
-    d = Path("results") / name if default else Path(output)
-    if d.exists() and not d.is_dir():
-        raise InputError(f"output directory {d} exists and is not a directory")
-    if lock is not None:
-        existed = d.is_dir()
-        ensure_directory(d)
-        lock.acquire(d)
-        if not existed:
-            return d
-    if d.is_dir() and any(f.name != DirectoryLock.NAME for f in d.iterdir()):
-        if default and not force and not _is_fossph_run(d):
-            raise InputError(f"output directory {d} exists and was not written by fossph; "
-                             "choose another one with -o DIR, or use --force")
-        if not default and not force:
-            raise InputError(f"output directory {d} exists and is not empty; use --force to replace "
-                             "the fossph files in it, or choose another with -o DIR")
-        ensure_directory(d)
-        _remove_run_files(d)
-        _clean_stale_temporaries(d)
-    return ensure_directory(d)
-
-
 # --------------------------------------------------------------------------- run
-def _peak_memory_mib() -> float | None:
-    try:
-        import resource
-    except ImportError:  # pragma: no cover - Windows
-        return None
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak / (2**20 if sys.platform == "darwin" else 2**10)
-
-
-def _output_rows(outdir: Path, case: CaseFile) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Probe values at the output times (rows of probes.csv that are output times, t = 0 included)."""
-    path = outdir / "probes.csv"
-    if not case.probes or not path.is_file():
-        return np.zeros(0), {}
-    times, values = read_probes(path)
-    wanted = np.array([0.0, *case.times])
-    j = np.clip(np.searchsorted(wanted, times), 1, wanted.size - 1)
-    keep = [i for i, t in enumerate(times) if same_time(t, wanted[j[i] - 1]) or same_time(t, wanted[j[i]])]
-    return times[keep], {k: v[keep] for k, v in values.items()}
-
-
-def _json_list(values: np.ndarray) -> list:
-    """Values for summary.json: non-finite ones (a failed run's last rows) become null."""
-    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
-
-
 def _probe_summary(outdir: Path, case: CaseFile) -> dict:
-    times, values = _output_rows(outdir, case)
+    times, values = output_rows(outdir, case)
     out = {}
     for name, point in case.probes.items():
-        entry = {"point": list(point), "times": times.tolist(), "values": _json_list(values.get(name, []))}
+        entry = {"point": list(point), "times": times.tolist(), "values": json_list(values.get(name, []))}
         if case.exact is not None and times.size:
             ex = np.array([case.exact(np.array([point]), t)[0] for t in times])
             entry["exact"] = ex.tolist()
@@ -200,22 +121,17 @@ class _Run:
 
     def summary(self, status: str, message: str | None = None) -> dict:
         case, sim = self.case, self.sim
-        out = {"format": RUN_FORMAT, "fossph": __version__, "status": status, "name": case.name,
-               "description": case.description, "origin": case.origin, "case": case.data}
-        if message:
-            out["message"] = message
+        out = summary_head(case, status, message)
         if self.built is not None:
             model = self.built.model
             out.update(particles=model.n, dim=model.dim, scheme=case.scheme, kernel=case.kernel,
                        integrator=case.integrator)
         if sim is not None:
-            out.update(dt=sim.dt, dt_limit=sim.dt_limit if math.isfinite(sim.dt_limit) else None,
-                       dt_auto=sim.auto_dt, t=sim.t, t_end=case.end, steps=sim.steps)
+            out.update(summary_steps(case, sim))
         if self.info:
-            out["run_info"] = {k: v for k, v in self.info.items()
-                               if isinstance(v, (str, int, bool)) or (isinstance(v, float) and math.isfinite(v))}
+            out["run_info"] = run_info(self.info)
         out.update(wall_time_s=self.wall(), wall_time_session_s=time.perf_counter() - self.t0,
-                   restarts=self.restarts, peak_memory_mib=_peak_memory_mib(),
+                   restarts=self.restarts, peak_memory_mib=peak_memory_mib(),
                    output_times=list(case.times))
         if sim is not None and case.probes:
             out["probes"] = _probe_summary(self.outdir, case)
@@ -407,7 +323,7 @@ def _report(run: _Run, plots: list[str]) -> None:
     step = "last dt" if getattr(sim, "adaptive", False) else "dt"
     print(f"fossph {__version__}: {case.name}: {model.n} particles ({model.dim}D, {case.scheme}), "
           f"{step} = {sim.dt:.6g} ({limit}), {sim.steps} steps in {run.wall():.2f} s")
-    times, values = _output_rows(run.outdir, case)
+    times, values = output_rows(run.outdir, case)
     if case.probes and case.exact is None and not case.references:
         names = list(case.probes)
         print("probes at " + "; ".join(f"{k} ({', '.join(f'{c:g}' for c in case.probes[k])})" for k in names) + ":")
@@ -601,7 +517,7 @@ def _restart(args) -> int:
         return 0
     with DirectoryLock() as lock:
         lock.acquire(d)
-        removed = _clean_stale_temporaries(d)  # again, now that no other run can be writing them
+        removed = clean_stale_temporaries(d)  # again, now that no other run can be writing them
         if removed and not args.quiet:
             print(f"fossph: removed {len(removed)} temporary file(s) of an interrupted write: {', '.join(removed)}",
                   file=sys.stderr)
@@ -632,23 +548,6 @@ def _checked_meta(meta, path: Path) -> dict:
     if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
         raise bad("last_output", f"must be a time or null, got {v!r}")
     return meta
-
-
-#: temporary files of interrupted atomic writes (``.probes.tmpXXXX.csv``, ``.checkpoint.tmpXXXX.npz``)
-STALE_TEMPORARIES = (".case.tmp*.toml", ".summary.tmp*.json", ".probes.tmp*.csv", ".checkpoint.tmp*.npz",
-                     ".fields*.tmp*.vtu", ".fields*.tmp*.pvd", ".fields*.tmp*.pvtu", ".*.tmp*.png",
-                     ".*.tmp*.gif")
-
-
-def _clean_stale_temporaries(d: Path) -> list[str]:
-    """Remove what a killed run's atomic writes left behind in ``d`` (only fossph's own patterns)."""
-    removed = []
-    for pattern in STALE_TEMPORARIES:
-        for f in d.glob(pattern):
-            if f.is_file() and not f.is_symlink():
-                f.unlink(missing_ok=True)
-                removed.append(f.name)
-    return removed
 
 
 def _segments_steps(times, dt: float, t0: float = 0.0) -> int:
@@ -799,7 +698,7 @@ def cmd_check(args) -> int:
                   + f" ({len(case.times)} output times)"
                   + ("" if model.k.is_constant or case.dt is not None or adaptive else "; more if k(T) grows")),
         ("memory", f"~{_size(operators + fields)} estimated (operators {_size(operators)}, fields "
-                   f"{_size(fields)}); this check peaked at {_peak_memory_mib() or 0:.0f} MiB"),
+                   f"{_size(fields)}); this check peaked at {peak_memory_mib() or 0:.0f} MiB"),
         ("run time", (f"~{setup + steps * per_step:.3g} s estimated" if steps is not None else "not estimated")
                      + f" ({per_step * 1e3:.3g} ms per step over {n_steps} steps, + {setup:.2g} s set-up: "
                        f"{phases.text()}; "

@@ -17,7 +17,7 @@ import math
 import os
 import re
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -76,7 +76,8 @@ def read_pvd(path: str | os.PathLike[str]) -> list[tuple[float, str]]:
     return entries
 
 
-def _pvd_text(entries: list[tuple[float, str]]) -> str:
+def pvd_text(entries: list[tuple[float, str]]) -> str:
+    """A ParaView collection (``.pvd``) listing ``(time, file)`` entries (serial and MPI series)."""
     lines = [
         '<?xml version="1.0"?>',
         '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
@@ -87,6 +88,25 @@ def _pvd_text(entries: list[tuple[float, str]]) -> str:
             f'    <DataSet timestep="{float(t)!r}" group="" part="0" file={quoteattr(file)}/>'
         )
     lines += ["  </Collection>", "</VTKFile>", ""]
+    return "\n".join(lines)
+
+
+_VTK_TYPES = {"float64": "Float64", "float32": "Float32", "int64": "Int64", "int32": "Int32",
+              "uint8": "UInt8", "uint32": "UInt32", "uint64": "UInt64", "int8": "Int8"}
+
+
+def pvtu_text(pieces: Sequence[str], fields: Mapping[str, np.ndarray]) -> str:
+    """A parallel unstructured grid (``.pvtu``) over the ``.vtu`` pieces of the ranks."""
+    lines = ['<?xml version="1.0"?>',
+             '<VTKFile type="PUnstructuredGrid" version="0.1" byte_order="LittleEndian">',
+             '  <PUnstructuredGrid GhostLevel="0">', "    <PPointData>"]
+    for name, a in fields.items():
+        comps = f' NumberOfComponents="{a.shape[1]}"' if a.ndim == 2 else ""
+        lines.append(f'      <PDataArray type="{_VTK_TYPES[a.dtype.name]}" Name={quoteattr(name)}{comps}/>')
+    lines += ["    </PPointData>", "    <PPoints>",
+              '      <PDataArray type="Float64" NumberOfComponents="3"/>', "    </PPoints>"]
+    lines += [f"    <Piece Source={quoteattr(p)}/>" for p in pieces]
+    lines += ["  </PUnstructuredGrid>", "</VTKFile>", ""]
     return "\n".join(lines)
 
 
@@ -189,7 +209,7 @@ class VTKSeries:
 
     def _write_pvd(self) -> None:
         with atomic_write(self.pvd_path, "w") as fh:
-            fh.write(_pvd_text(self._entries))
+            fh.write(pvd_text(self._entries))
 
     # -- writing -------------------------------------------------------------
 

@@ -15,7 +15,6 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -25,7 +24,7 @@ from ..io.atomic import atomic_save, atomic_write
 from ..io.checkpoint import load_checkpoint, save_checkpoint
 from ..app.observers import StopRequested
 from ..io.tables import ProbeTable, same_time
-from ..io.vtk import read_pvd
+from ..io.vtk import pvd_text, pvtu_text, read_pvd
 from ..runner import Observer
 from .comm import collective, mpi
 
@@ -181,32 +180,6 @@ class ParallelProbeRecorder(Observer):
 
 
 # --------------------------------------------------------------------------- VTK
-_VTK_TYPES = {"float64": "Float64", "float32": "Float32", "int64": "Int64", "int32": "Int32",
-              "uint8": "UInt8", "uint32": "UInt32", "uint64": "UInt64", "int8": "Int8"}
-
-
-def _pvtu_text(pieces: Sequence[str], fields: Mapping[str, np.ndarray]) -> str:
-    lines = ['<?xml version="1.0"?>',
-             '<VTKFile type="PUnstructuredGrid" version="0.1" byte_order="LittleEndian">',
-             '  <PUnstructuredGrid GhostLevel="0">', "    <PPointData>"]
-    for name, a in fields.items():
-        comps = f' NumberOfComponents="{a.shape[1]}"' if a.ndim == 2 else ""
-        lines.append(f'      <PDataArray type="{_VTK_TYPES[a.dtype.name]}" Name={quoteattr(name)}{comps}/>')
-    lines += ["    </PPointData>", "    <PPoints>",
-              '      <PDataArray type="Float64" NumberOfComponents="3"/>', "    </PPoints>"]
-    lines += [f"    <Piece Source={quoteattr(p)}/>" for p in pieces]
-    lines += ["  </PUnstructuredGrid>", "</VTKFile>", ""]
-    return "\n".join(lines)
-
-
-def _pvd_text(entries: Sequence[tuple[float, str]]) -> str:
-    lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
-             "  <Collection>"]
-    lines += [f'    <DataSet timestep="{float(t)!r}" group="" part="0" file={quoteattr(f)}/>' for t, f in entries]
-    lines += ["  </Collection>", "</VTKFile>", ""]
-    return "\n".join(lines)
-
-
 def read_pvtu(path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Points (n, 3) and point data of a ``.pvtu`` written here, pieces concatenated in rank order."""
     import xml.etree.ElementTree as ET
@@ -272,9 +245,9 @@ class ParallelVTKWriter(Observer):
             if model.rank == 0:
                 pieces = [f"{stem}_{r:04d}.vtu" for r in range(model.size)]
                 with atomic_write(self.directory / f"{stem}.pvtu", "w") as fh:
-                    fh.write(_pvtu_text(pieces, fields))
+                    fh.write(pvtu_text(pieces, fields))
                 with atomic_write(self.pvd, "w") as fh:
-                    fh.write(_pvd_text(self.entries))
+                    fh.write(pvd_text(self.entries))
 
 
 # --------------------------------------------------------------------------- checkpoints

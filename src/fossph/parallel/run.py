@@ -28,6 +28,8 @@ from ..errors import FossphError, InputError, NumericalError, StabilityError
 from ..io.atomic import atomic_write
 from ..app.observers import InterruptGuard, LogObserver, ProgressBar, RunLog, StopRequested
 from ..io.tables import read_json, write_json
+from ..app.case import CaseFile
+from ..app.run import elapsed, prepare_output, probe_rows, run_info, summary_head, summary_steps
 from .comm import collective, world
 from .model import DistributedModel
 from .output import (ParallelCheckpointer, ParallelInterruptGuard, ParallelProbeRecorder, ParallelVTKWriter,
@@ -35,7 +37,6 @@ from .output import (ParallelCheckpointer, ParallelInterruptGuard, ParallelProbe
 from .partition import balance
 from .simulation import ParallelSimulation
 
-RUN_FORMAT = "fossph-run"
 PARALLEL_GLOBS = ("fields_*.vtu", "fields_*.pvtu", "checkpoint.r*.npz")
 
 
@@ -195,12 +196,7 @@ def run_case(comm, case, outdir: Path, *, quiet: bool = False, resume: bool = Fa
 
 
 def _summary(outdir, case, model, sim, status, message, t_start, ranks, prior_wall=0.0, info=None, bal=None):
-    from ..io.tables import read_probes
-
-    out = {"format": RUN_FORMAT, "fossph": __version__, "status": status, "name": case.name,
-           "description": case.description, "origin": case.origin, "case": case.data, "ranks": ranks}
-    if message:
-        out["message"] = message
+    out = summary_head(case, status, message, ranks=ranks)
     if model is not None:
         out.update(particles=model.n_global, dim=model.dim, scheme=case.scheme, kernel=case.kernel,
                    integrator=case.integrator,
@@ -208,20 +204,13 @@ def _summary(outdir, case, model, sim, status, message, t_start, ranks, prior_wa
     if bal is not None:
         out["partition"] = {"counts": bal["counts"], "max_deviation": bal["max_deviation"]}
     if sim is not None:
-        out.update(dt=sim.dt, dt_limit=sim.dt_limit if math.isfinite(sim.dt_limit) else None,
-                   dt_auto=sim.auto_dt, t=sim.t, t_end=case.end, steps=sim.steps)
+        out.update(summary_steps(case, sim))
     if info:
-        out["run_info"] = {k: v for k, v in info.items() if isinstance(v, (str, int, bool, float))}
-    out.update(wall_time_s=prior_wall + time.perf_counter() - t_start, output_times=list(case.times))
+        out["run_info"] = run_info(info)
+    out.update(wall_time_s=elapsed(t_start, prior_wall), output_times=list(case.times))
     if sim is not None and case.probes and (outdir / "probes.csv").is_file():
-        try:  # the rows at the output times (probes.csv may hold a dense history), as the serial summary
-            from ..cli import _output_rows
-
-            t, values = _output_rows(outdir, case)
-        except ImportError:  # pragma: no cover - an older cli
-            t, values = read_probes(outdir / "probes.csv")
-        out["probes"] = {k: {"point": list(pt), "times": t.tolist(), "values": values[k].tolist()}
-                         for k, pt in case.probes.items()}
+        # the rows at the output times (probes.csv may hold a dense history), as the serial summary
+        out["probes"] = probe_rows(outdir, case)
     out["files"] = sorted(f.name for f in outdir.iterdir() if f.is_file() and ".tmp" not in f.name
                           and not f.name.endswith((".vtu", ".pvtu")))
     write_json(outdir / "summary.json", out)
@@ -231,9 +220,6 @@ def _summary(outdir, case, model, sim, status, message, t_start, ranks, prior_wa
 # --------------------------------------------------------------------------- commands
 def _prepare(comm, args):
     """(case, outdir, resume) from the command line (rank 0 touches the directory; collective)."""
-    from ..cli import prepare_output
-    from ..app.case import CaseFile
-
     outdir = None
     with collective(comm):
         if args.restart is not None:

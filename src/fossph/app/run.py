@@ -1,0 +1,155 @@
+"""What every run of a case shares, serial or on MPI ranks: the output directory, the run format
+and the summary (``summary.json``).
+
+:func:`prepare_output` checks and empties the output directory (only fossph's own files);
+:func:`summary_head` and :func:`summary_steps` write the entries every ``summary.json`` has, in the
+one :data:`RUN_FORMAT`; :func:`output_rows` reads the probe values at the output times back.
+The serial command (:mod:`fossph.cli`) and the MPI runs (:mod:`fossph.parallel.run`) add what is
+their own (a field error, the partition) to the same summary.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputError
+from ..io.atomic import DirectoryLock, ensure_directory
+from ..io.tables import read_json, read_probes, same_time
+from .case import CaseFile
+
+RUN_FORMAT = "fossph-run"
+#: files a run writes (and may remove when it replaces an earlier run); nothing else is touched
+RUN_FILES = ("case.toml", "summary.json", "probes.csv", "profiles.csv", "checkpoint.npz", "fossph.log", "fields.pvd",
+             "profiles.png", "contours.png", "slice.png", "probes.png", "animation.gif")
+RUN_GLOBS = ("fields_*.vtu",)
+
+
+# --------------------------------------------------------------------------- output directory
+def is_fossph_run(d: Path) -> bool:
+    try:
+        summary = read_json(d / "summary.json")
+    except InputError:
+        return False
+    return isinstance(summary, dict) and summary.get("format") == RUN_FORMAT
+
+
+def remove_run_files(d: Path) -> None:
+    for name in RUN_FILES:
+        (d / name).unlink(missing_ok=True)
+    for pattern in RUN_GLOBS:
+        for f in d.glob(pattern):
+            f.unlink(missing_ok=True)
+
+
+def prepare_output(output: str | Path | None, name: str, force: bool, lock: DirectoryLock | None = None) -> Path:
+    """The output directory: ``-o DIR`` or ``results/<name>``, checked and emptied of an earlier run.
+
+    The default directory may replace an earlier fossph run (a ``summary.json`` of ours);
+    an explicit directory that exists and is not empty needs ``force``.  Only fossph's own
+    file names are ever removed.  ``lock`` (a :class:`DirectoryLock`) is taken on the directory
+    before anything in it is touched.
+    """
+    default = output is None
+    d = Path("results") / name if default else Path(output)
+    if d.exists() and not d.is_dir():
+        raise InputError(f"output directory {d} exists and is not a directory")
+    if lock is not None:
+        existed = d.is_dir()
+        ensure_directory(d)
+        lock.acquire(d)
+        if not existed:
+            return d
+    if d.is_dir() and any(f.name != DirectoryLock.NAME for f in d.iterdir()):
+        if default and not force and not is_fossph_run(d):
+            raise InputError(f"output directory {d} exists and was not written by fossph; "
+                             "choose another one with -o DIR, or use --force")
+        if not default and not force:
+            raise InputError(f"output directory {d} exists and is not empty; use --force to replace "
+                             "the fossph files in it, or choose another with -o DIR")
+        ensure_directory(d)
+        remove_run_files(d)
+        clean_stale_temporaries(d)
+    return ensure_directory(d)
+
+
+#: temporary files of interrupted atomic writes (``.probes.tmpXXXX.csv``, ``.checkpoint.tmpXXXX.npz``)
+STALE_TEMPORARIES = (".case.tmp*.toml", ".summary.tmp*.json", ".probes.tmp*.csv", ".checkpoint.tmp*.npz",
+                     ".fields*.tmp*.vtu", ".fields*.tmp*.pvd", ".fields*.tmp*.pvtu", ".*.tmp*.png",
+                     ".*.tmp*.gif")
+
+
+def clean_stale_temporaries(d: Path) -> list[str]:
+    """Remove what a killed run's atomic writes left behind in ``d`` (only fossph's own patterns)."""
+    removed = []
+    for pattern in STALE_TEMPORARIES:
+        for f in d.glob(pattern):
+            if f.is_file() and not f.is_symlink():
+                f.unlink(missing_ok=True)
+                removed.append(f.name)
+    return removed
+
+
+# --------------------------------------------------------------------------- summary
+def peak_memory_mib() -> float | None:
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - Windows
+        return None
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (2**20 if sys.platform == "darwin" else 2**10)
+
+
+def output_rows(outdir: Path, case: CaseFile) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Probe values at the output times (rows of probes.csv that are output times, t = 0 included)."""
+    path = outdir / "probes.csv"
+    if not case.probes or not path.is_file():
+        return np.zeros(0), {}
+    times, values = read_probes(path)
+    wanted = np.array([0.0, *case.times])
+    j = np.clip(np.searchsorted(wanted, times), 1, wanted.size - 1)
+    keep = [i for i, t in enumerate(times) if same_time(t, wanted[j[i] - 1]) or same_time(t, wanted[j[i]])]
+    return times[keep], {k: v[keep] for k, v in values.items()}
+
+
+def json_list(values: np.ndarray) -> list:
+    """Values for summary.json: non-finite ones (a failed run's last rows) become null."""
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float)]
+
+
+def summary_head(case: CaseFile, status: str, message: str | None = None, **extra) -> dict:
+    """The entries every ``summary.json`` starts with (``extra`` after the case, e.g. ``ranks``)."""
+    out = {"format": RUN_FORMAT, "fossph": __version__, "status": status, "name": case.name,
+           "description": case.description, "origin": case.origin, "case": case.data, **extra}
+    if message:
+        out["message"] = message
+    return out
+
+
+def summary_steps(case: CaseFile, sim) -> dict:
+    """The time-stepping entries of a summary from a :class:`fossph.Simulation` (serial or parallel)."""
+    return {"dt": sim.dt, "dt_limit": sim.dt_limit if math.isfinite(sim.dt_limit) else None,
+            "dt_auto": sim.auto_dt, "t": sim.t, "t_end": case.end, "steps": sim.steps}
+
+
+def run_info(info: dict) -> dict:
+    """A run's ``info`` as JSON can hold it: strings, integers, booleans and finite floats."""
+    return {k: v for k, v in info.items()
+            if isinstance(v, (str, int, bool)) or (isinstance(v, float) and math.isfinite(v))}
+
+
+def probe_rows(outdir: Path, case: CaseFile) -> dict:
+    """``{probe: {point, times, values}}`` at the output times, from ``probes.csv``."""
+    times, values = output_rows(outdir, case)
+    return {name: {"point": list(point), "times": times.tolist(), "values": json_list(values.get(name, []))}
+            for name, point in case.probes.items()}
+
+
+def elapsed(start: float, prior: float = 0.0) -> float:
+    """Wall time of a run since ``start`` (``time.perf_counter``) plus that of earlier sessions."""
+    return prior + time.perf_counter() - start
