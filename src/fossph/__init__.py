@@ -12,25 +12,25 @@ Typical use::
 """
 
 from . import cases, ordering
-from .reference import exact
-from .stepping import compiled as fast  # fs.fast: the old name of the compiled steppers
-from .stepping import implicit
 from .boundary import Convection, Dirichlet, Flux, Robin
 from .errors import FossphError, InputError, NumericalError, ParticleError, StabilityError
 from .geometry import block, box, interval, lattice, number_density_volume, rectangle, sine_grading
-from .stepping import get_integrator, steady_state
+from .io.results import RunResults, load
 from .kernels import CubicSpline, QuinticSpline, WendlandC2, get_kernel
 from .material import Conductivity, Material
 from .model import HeatModel
 from .operators import GradientOperator, gradient_operator
 from .particles import Particles, Wall
+from .reference import exact
 from .runner import Observer, Result, Simulation
-from .io.results import RunResults, load
+from .stepping import compiled as fast  # fs.fast: the old name of the compiled steppers
+from .stepping import get_integrator, implicit, steady_state
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "cases", "exact", "fast", "implicit", "ordering", "steady_state", "Convection", "Dirichlet", "Flux", "Robin", "FossphError", "InputError",
+    "cases", "exact", "fast", "implicit", "ordering", "steady_state", "Convection", "Dirichlet", "Flux", "Robin",
+    "FossphError", "InputError",
     "NumericalError", "ParticleError", "StabilityError", "block", "box", "interval", "lattice",
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",
     "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "HeatModel",

@@ -5,7 +5,7 @@ Conditions (per wall):
 * :class:`Dirichlet` ``T = g(x, t)`` -- the particle holds the value;
 * :class:`Flux` ``k dT/dn = q_in(x, t)`` -- prescribed heat flux *into* the body
   [W/m^2] (``Flux(0)`` is an insulated wall);
-* :class:`Robin` the seed's form (eq. 4) ``k dT/dn + b T = 0``;
+* :class:`Robin` the paper's form (eq. 4) ``k dT/dn + b T = 0``;
 * :class:`Convection` ``-k dT/dn = h (T - T_inf)`` with ``h``, ``T_inf`` constants or functions of t.
 
 ``n`` is the outward normal. All flux-type conditions fix the outward normal
@@ -80,7 +80,7 @@ class Flux:
 
 @dataclass(frozen=True)
 class Robin:
-    """The seed's Robin condition ``k dT/dn + b T = 0`` (b a number or a function of t)."""
+    """The paper's Robin condition ``k dT/dn + b T = 0`` (b a number or a function of t)."""
 
     b: Value
 
@@ -270,7 +270,9 @@ class BoundarySet:
             rows.append(a * n + plain)
             cols.append(a * n + plain)
             vals.append(np.ones(plain.size))
-        cat = (lambda parts: np.concatenate(parts) if parts else np.zeros(0))
+        def cat(parts):
+            return np.concatenate(parts) if parts else np.zeros(0)
+
         Mq = sp.csr_matrix((cat(vals), (cat(rows).astype(np.int64), cat(cols).astype(np.int64))),
                            shape=(dim * n, dim * n))
         Mt = sp.csr_matrix((cat(tval), (cat(trow).astype(np.int64), cat(tcol).astype(np.int64))),

@@ -1,4 +1,4 @@
-"""The seed paper's numerical cases (SPEC section 5), ready to run.
+"""The paper's numerical cases (the paper's section 5), ready to run.
 
 Each builder returns a :class:`Case`: the assembled model, the initial field,
 the paper's time step and output times, and the exact solution where one exists.
@@ -11,11 +11,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .reference import exact
 from . import geometry
 from .boundary import Dirichlet, Flux
 from .material import Conductivity, Material
 from .model import HeatModel
+from .reference import exact
 from .runner import Result, Simulation
 
 

@@ -19,14 +19,33 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .app.case import UNSET, CaseFile, example_path, list_examples
+from .app.observers import (
+    Checkpointer,
+    InterruptGuard,
+    LogObserver,
+    ProbeRecorder,
+    ProfileWriter,
+    ProgressBar,
+    RunLog,
+    SetupPhases,
+    StopRequested,
+    VTKWriter,
+)
+from .app.run import (
+    clean_stale_temporaries,
+    json_list,
+    output_rows,
+    peak_memory_mib,
+    prepare_output,
+    run_info,
+    summary_head,
+    summary_steps,
+)
 from .errors import FossphError, InputError, NumericalError, StabilityError
 from .io.atomic import DirectoryLock, atomic_write, ensure_directory
-from .app.case import UNSET, CaseFile, example_path, list_examples
-from .app.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeRecorder, ProgressBar, RunLog,
-    ProfileWriter, SetupPhases, StopRequested, VTKWriter)
 from .io.tables import read_json, read_probes, same_time, write_json
-from .app.run import (clean_stale_temporaries, json_list, output_rows, peak_memory_mib,
-                      prepare_output, run_info, summary_head, summary_steps)
+
 
 class _UsageError(Exception):
     pass

@@ -209,7 +209,7 @@ def sine_grading(amplitude: float) -> Grading:
 
 
 def number_density_volume(particles: Particles, kernel="cubic") -> np.ndarray:
-    """The seed's volumes ``V_i = 1 / sum_j W_ij`` (number density, eq. 9), self term included."""
+    """The paper's volumes ``V_i = 1 / sum_j W_ij`` (number density, eq. 9), self term included."""
     from .kernels import get_kernel
     from .neighbors import find_pairs
 

@@ -66,7 +66,7 @@ class Kernel:
 
 
 class CubicSpline(Kernel):
-    """Cubic B-spline of Monaghan & Lattanzio (1985), the seed's kernel (Liu & Liu 2003, eq. 3.6).
+    """Cubic B-spline of Monaghan & Lattanzio (1985), the paper's kernel (Liu & Liu 2003, eq. 3.6).
 
     ``f(q) = 1 - 3/2 q^2 + 3/4 q^3`` for ``0 <= q < 1``, ``1/4 (2 - q)^3`` for
     ``1 <= q < 2``, 0 beyond; support radius 2h.

@@ -14,7 +14,7 @@ AXES = "xyz"
 class Conductivity:
     """Per-axis conductivity ``k_a(T)`` [W/(m K)].
 
-    Built from :meth:`polynomial` (the seed's eq. 5, ``theta_a + beta_a T + gamma_a T^2``)
+    Built from :meth:`polynomial` (the paper's eq. 5, ``theta_a + beta_a T + gamma_a T^2``)
     or :meth:`function` (any vectorised callable of T). ``values(T)`` returns ``(n, dim)``.
     """
 

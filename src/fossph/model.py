@@ -1,7 +1,7 @@
 """The heat equation on particles: ``rho c_p dT/dt = -div q + G``, ``q_a = -k_a(T) dT/dx_a``.
 
 :class:`HeatModel` assembles the gradient operator once and exposes the rate
-``F(t, T)`` (seed eq. 19 for FO-SSPH, eq. 12 for SPH), the Dirichlet constraint,
+``F(t, T)`` (the paper's eq. 19 for FO-SSPH, eq. 12 for SPH), the Dirichlet constraint,
 the heat flux, and the spectral radius of the rate's Jacobian used to choose a
 stable explicit time step.
 """
@@ -20,11 +20,12 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
-from .operators import (CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator,
-    model_gradient_scheme)
-from .particles import Particles
+from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator, model_gradient_scheme
+from .operators.assembly import divergence_product
 from .operators.fourth import FOURTH, FourthOrderConduction
 from .operators.positive import PositiveConduction
+from .particles import Particles
+from .stability import dominant_eigenvalue
 
 Source = float | np.ndarray | Callable | None
 
@@ -163,12 +164,12 @@ class HeatModel:
     boundaries : one condition per wall name of ``particles.walls``.
     source : volumetric heat source G [W/m^3]: a number, an (n,) array, or a
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
-    scheme : ``"fo-ssph"`` (default, the seed's method) or ``"sph"`` (conventional); the
-        comparison schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the seed) and the
+    scheme : ``"fo-ssph"`` (default, the paper's method) or ``"sph"`` (conventional); the
+        comparison schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the paper's) and the
         direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.schemes`;
         ``"positive"``, the positive (M-matrix) stencils of :mod:`fossph.positive` (every wall type,
         no growing modes on any particle set).
-    kernel : kernel name or instance (default cubic spline, the seed's); for ``"positive"`` it is
+    kernel : kernel name or instance (default cubic spline, the paper's); for ``"positive"`` it is
         used only by the gradient of the flux output and of :meth:`interpolate`.
     fourth : options of ``scheme="fourth-order"`` (``stencil``: ``"auto"``, ``"mehrstellen"`` or
         ``"rbf-fd"``; ``rbf``: RBF-FD options; see :class:`fossph.operators.fourth.FourthOrderConduction`).
@@ -301,8 +302,6 @@ class HeatModel:
         when the gradient came from the compiled assembly, else scipy products); ``bscale``
         (dim,): one factor per axis."""
         if self.gradient.compiled:  # compiled assembly: numba is there
-            from .operators.assembly import divergence_product
-
             B = B if B.has_sorted_indices else B.sorted_indices()
             return divergence_product(self._G, B, bscale, rowscale)
         return sp.diags(rowscale) @ (self._D @ (sp.diags(np.repeat(bscale, self.n)) @ B))
@@ -400,7 +399,7 @@ class HeatModel:
         return sp.csr_matrix(sp.diags(np.where(self.free, self.inv_capacity, 0.0)) @ J)
 
     def _generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """Seed eq. (19): gradient, flux with wall conditions, divergence, source."""
+        """The paper's eq. (19): gradient, flux with wall conditions, divergence, source."""
         if self.mass is not None:
             return self._mass_solve(t, self.mass_rate(t, T))
         if self.conduction is not None:
@@ -514,8 +513,6 @@ class HeatModel:
             ev = np.linalg.eigvals(dense)
             return complex(ev[np.argmax(np.abs(ev))])
         if self.n > ARPACK_MAX:
-            from .stability import dominant_eigenvalue
-
             return dominant_eigenvalue(matvec, self.n)
         rng = np.random.default_rng(0)
         v0 = rng.standard_normal(self.n)

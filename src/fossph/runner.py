@@ -3,8 +3,8 @@
 Between consecutive output times ``a < b`` the run takes ``m = ceil((b - a) / dt)``
 equal steps, so every output lands exactly on its time and a step is never
 larger than ``dt`` (adaptive implicit runs shorten the step before an output instead).
-Linear autonomous problems step through the compiled kernels of :mod:`fossph.fast`. Step times are computed as ``a + k (b - a) / m`` (not
-accumulated), which makes a run restarted from :meth:`Simulation.state`
+Linear autonomous problems step through the compiled kernels of :mod:`fossph.stepping.compiled`.
+Step times are computed as ``a + k (b - a) / m`` (not accumulated), which makes a run restarted from :meth:`Simulation.state`
 bit-identical to an uninterrupted one.
 """
 
@@ -15,11 +15,15 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from .boundary import Flux, Robin
 from .errors import InputError, NumericalError, StabilityError
-from .stepping import Integrator, get_integrator
 from .model import HeatModel
-
+from .stability import MAX_PARTICLES, growth_rate, uses_screen
+from .stepping import Integrator, get_integrator
+from .stepping import compiled as fast
+from .stepping.adaptive import StepController
 
 #: most steps one run segment may take (a smaller dt is refused: its step count is absurd, and
 #: above 2^63 it no longer fits the compiled kernels' integers)
@@ -85,7 +89,7 @@ class Simulation:
         dt above the stable limit of the assembled problem raises :class:`StabilityError`.
         Implicit integrators have no limit; ``None`` turns on error-controlled ``adaptive``
         steps (with a given dt as the first step).
-    integrator : explicit ``"pc"`` (the seed's predictor-corrector), ``"euler"``, ``"rk4"``;
+    integrator : explicit ``"pc"`` (the paper's predictor-corrector), ``"euler"``, ``"rk4"``;
         implicit ``"backward-euler"``, ``"crank-nicolson"``, ``"bdf2"`` (:mod:`fossph.implicit`).
     safety : fraction of the stable limit used when dt is chosen automatically.
     check_every : steps between finiteness / stability checks (also at every output).
@@ -103,8 +107,6 @@ class Simulation:
                  integrator: str | Integrator = "pc", safety: float = 0.9, t0: float = 0.0,
                  check_every: int = 100, backend: str = "auto", adaptive: bool | None = None,
                  rtol: float = 1e-4, atol: float | None = None, solver: str = "auto"):
-        from .stepping import compiled as fast
-
         self.model = model
         self.integrator = get_integrator(integrator)
         if not 0.0 < safety <= 1.0:
@@ -144,8 +146,6 @@ class Simulation:
             self._require_stable()
 
     def _init_implicit(self, dt, adaptive, rtol, atol, solver) -> None:
-        from .stepping.implicit import StepController
-
         integ = self.integrator
         if solver != "auto":
             integ.solver = solver
@@ -180,8 +180,6 @@ class Simulation:
         return None if stepper is None else stepper.matvec
 
     def _fast_stepper(self):
-        from .stepping import compiled as fast
-
         if self._stepper is None and self.backend != "reference" and not self.implicit \
                 and self.integrator.name in fast.EXPLICIT_METHODS \
                 and type(self.integrator) is type(get_integrator(self.integrator.name)) \
@@ -191,8 +189,6 @@ class Simulation:
 
     def _product_stepper(self):
         """A compiled stepper of the linear operator (products only) when numba is there, else None."""
-        from .stepping import compiled as fast
-
         if self.backend != "compiled" or fast.fast_path_reason(self.model, explicit=False) is not None:
             return None
         # the implicit problem's own compiled stepper (Chebyshev solves) when it has one
@@ -250,8 +246,6 @@ class Simulation:
         Robin/convection towards their ambient value) the exact temperature stays within the
         range of the initial and boundary values.
         """
-        from .boundary import Flux, Robin
-
         model = self.model
         if model.source is not None:
             return None
@@ -294,8 +288,6 @@ class Simulation:
         detect = None if duration is None or not duration > 0 else math.log(100.0) / float(duration)
         cache = self.__dict__.setdefault("_growth_cache", {})
         if detect not in cache:
-            from .stability import MAX_PARTICLES, growth_rate, uses_screen
-
             L = self.model.linear
             g = None
             nfree = np.count_nonzero(self.model.free)
@@ -391,8 +383,6 @@ class Simulation:
         # others; 12 / pi^2 = 1.2 times the exact rate on an interval, 1.01 times on a ball)
         pinned = ~free
         if np.any(pinned):
-            from scipy.spatial import cKDTree
-
             x = model.particles.x
             v = np.zeros(model.n)
             v[free] = cKDTree(x[pinned]).query(x[free])[0]

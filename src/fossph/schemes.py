@@ -2,8 +2,15 @@
 gradients) and :mod:`fossph.operators.laplacian` (MSPH, Brookshaw Laplacians)."""
 
 from ._deprecated import moved
-from .operators.corrected import (MIN_SINGULAR_RATIO, cspm_pair_vectors, fpm_pair_vectors, kernel_d2W,
-                                  kernel_gradient, kernel_hessian, msph_pair_vectors)
+from .operators.corrected import (
+                                  MIN_SINGULAR_RATIO,
+                                  cspm_pair_vectors,
+                                  fpm_pair_vectors,
+                                  kernel_d2W,
+                                  kernel_gradient,
+                                  kernel_hessian,
+                                  msph_pair_vectors,
+)
 from .operators.laplacian import ETA, BrookshawConduction, Conduction, MSPHConduction
 from .operators.registry import CONDUCTION_SCHEMES as CONDUCTION
 

@@ -41,19 +41,17 @@ from typing import Any
 import numpy as np
 
 from .. import boundary as bc
-from .. import cases, geometry
-from ..reference import exact
+from .. import cases, geometry, operators
 from ..errors import InputError, NumericalError, ParticleError, StabilityError
-from .. import operators
-from ..stepping import EXPLICIT, INTEGRATORS
-from ..stepping import compiled as fast
-from ..stepping import solvers
 from ..kernels import KERNELS
 from ..material import Conductivity, Material
 from ..model import HeatModel
 from ..operators.fourth import STENCILS as FOURTH_STENCILS
 from ..particles import Particles
+from ..reference import exact
 from ..runner import Simulation
+from ..stepping import EXPLICIT, INTEGRATORS, solvers
+from ..stepping import compiled as fast
 from .expressions import Expression, suggest
 
 __all__ = ["CaseFile", "OutputOptions", "Reference", "ExactSolution", "EXACT_SOLUTIONS", "list_examples",
@@ -738,7 +736,8 @@ class CaseFile:
                                                   f"{self.upper[a] - self.lower[a]:g} of axis {AXES[a]}")
                 self.n.append(int(round(cells)) + 1)
         if float(np.prod([float(n) for n in self.n])) > 50_000_000:
-            raise _fail("domain.n", f"{float(np.prod([float(n) for n in self.n])):.4g} particles is more than this build supports (5e7)")
+            raise _fail("domain.n", f"{float(np.prod([float(n) for n in self.n])):.4g} particles is more than "
+                                    "this build supports (5e7)")
 
     def _shape_domain(self, d: dict) -> None:
         """``polygon`` / ``extrusion`` / ``surface`` domains (keys: :mod:`fossph.shapes.spec`)."""

@@ -25,12 +25,12 @@ from typing import IO, Any
 import numpy as np
 import scipy.sparse as sp
 
-from ..model import HeatModel
-from ..runner import Observer, Simulation
-from ..io.checkpoint import save_checkpoint
 from ..io.atomic import atomic_write
+from ..io.checkpoint import save_checkpoint
 from ..io.tables import ProbeTable, same_time
 from ..io.vtk import VTKSeries
+from ..model import HeatModel
+from ..runner import Observer, Simulation
 
 __all__ = ["ProbeInterpolator", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
            "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter"]

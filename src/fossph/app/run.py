@@ -56,7 +56,7 @@ def prepare_output(output: str | Path | None, name: str, force: bool, lock: Dire
     before anything in it is touched.
     """
     default = output is None
-    d = Path("results") / name if default else Path(output)
+    d = Path("results") / name if output is None else Path(output)
     if d.exists() and not d.is_dir():
         raise InputError(f"output directory {d} exists and is not a directory")
     if lock is not None:
@@ -146,7 +146,7 @@ def run_info(info: dict) -> dict:
 def probe_rows(outdir: Path, case: CaseFile) -> dict:
     """``{probe: {point, times, values}}`` at the output times, from ``probes.csv``."""
     times, values = output_rows(outdir, case)
-    return {name: {"point": list(point), "times": times.tolist(), "values": json_list(values.get(name, []))}
+    return {name: {"point": list(point), "times": times.tolist(), "values": json_list(values.get(name, np.zeros(0)))}
             for name, point in case.probes.items()}
 
 

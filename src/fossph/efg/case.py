@@ -97,8 +97,8 @@ def build(case):
 def run_efg_case(case, outdir: Path, quiet: bool = False) -> int:
     """``fossph run`` of an EFG case: summary.json, probes.csv, fossph.log in ``outdir``."""
     from .. import __version__
-    from ..io.atomic import atomic_write
     from ..app.observers import RunLog
+    from ..io.atomic import atomic_write
     from ..io.tables import ProbeTable, write_json
 
     log = RunLog(outdir / "fossph.log")

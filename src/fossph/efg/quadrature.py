@@ -47,7 +47,9 @@ class PointGroups:
         return 0.5 * (self.lo + self.hi)
 
     def select(self, mask: np.ndarray) -> "PointGroups":
-        pick = (lambda a: None if a is None else a[mask])
+        def pick(a):
+            return None if a is None else a[mask]
+
         return PointGroups(self.lo[mask], self.hi[mask], self.points[mask], self.weights[mask],
                            pick(self.normal), pick(self.wall))
 
@@ -148,5 +150,7 @@ def wall_points(edges: list[np.ndarray], order: int, walls) -> PointGroups:
     if not parts:
         return PointGroups(np.zeros((0, dim)), np.zeros((0, dim)), np.zeros((0, 1, dim)), np.zeros((0, 1)),
                            np.zeros((0, dim)), np.zeros(0, dtype=object))
-    cat = (lambda key: np.concatenate([getattr(p, key) for p in parts]))
+    def cat(key):
+        return np.concatenate([getattr(p, key) for p in parts])
+
     return PointGroups(cat("lo"), cat("hi"), cat("points"), cat("weights"), cat("normal"), cat("wall"))

@@ -12,8 +12,16 @@
 
 from .gradient import GradientOperator, fitted_rows, gradient_operator, pair_vectors
 from .moments import MIN_MOMENT_RATIO, check_moments, moment_error
-from .registry import (CONDUCTION_SCHEMES, MIN_NEIGHBOURS, MODEL_SCHEMES, PAIR_VECTORS, POSITIVE, SCHEMES,
-                       conduction_operator, model_gradient_scheme)
+from .registry import (
+                       CONDUCTION_SCHEMES,
+                       MIN_NEIGHBOURS,
+                       MODEL_SCHEMES,
+                       PAIR_VECTORS,
+                       POSITIVE,
+                       SCHEMES,
+                       conduction_operator,
+                       model_gradient_scheme,
+)
 
 __all__ = ["GradientOperator", "gradient_operator", "pair_vectors", "fitted_rows", "check_moments",
            "moment_error", "MIN_MOMENT_RATIO", "PAIR_VECTORS", "SCHEMES", "CONDUCTION_SCHEMES", "POSITIVE",

@@ -159,7 +159,7 @@ def pair_r_h(x, h, indptr, indices, rowmap, r, hij):
 
 @nb.njit(cache=True, parallel=True)
 def moments(x, vol, indptr, indices, rowmap, w, A, chunks):
-    """FO-SSPH moment matrices ``A_i = sum_j V_j W_ij (x_j - x_i)(x_j - x_i)^T`` (seed eq. 16) of
+    """FO-SSPH moment matrices ``A_i = sum_j V_j W_ij (x_j - x_i)(x_j - x_i)^T`` (the paper's eq. 16) of
     the rows (row ``k`` is particle ``rowmap[k]``)."""
     n = rowmap.size
     for c in nb.prange(chunks):

@@ -27,7 +27,8 @@ OK, SINGULAR = 0, 1
 @njit
 def least_norm_rows(x, s, rows, idx, size, nptr, nrm, khat, exps, target, decay, pivot, w_out, ws_out, status):
     """Weights of ``rows`` (r,) over their neighbours ``idx`` (r, k) (the first ``size[t]`` used,
-    the particle itself first; a pivot below ``pivot`` times its diagonal fails the row): ``w_out`` (r, k) and the conormal weights ``ws_out`` at
+    the particle itself first; a pivot below ``pivot`` times its diagonal fails the row): ``w_out`` (r, k) and
+    the conormal weights ``ws_out`` at
     ``nptr[i]:nptr[i+1]`` (normals ``nrm``, conormal ``khat * n``). Scaled units (offsets / s_i)."""
     npoly, dim = exps.shape
     k = idx.shape[1]

@@ -26,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..neighbors import EDGE_RTOL
+from .._numba import HAVE_NUMBA as HAVE_NUMBA  # read (and patched in tests) as assembly.HAVE_NUMBA
 from ..kernels import CubicSpline, Kernel, QuinticSpline, WendlandC2
-from .._numba import HAVE_NUMBA
+from ..neighbors import EDGE_RTOL
 from ..particles import Particles
 
 #: numba (the ``fast`` extra) present: :func:`fossph.operators.gradient_operator` uses this path

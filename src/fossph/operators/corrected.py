@@ -1,12 +1,12 @@
 """Comparison schemes: CSPM, FPM and MSPH corrected derivatives, and the Brookshaw / Cleary-Monaghan Laplacian.
 
-These are the schemes the seed paper compares FO-SSPH with (its refs. 13-15) plus the
+These are the schemes the paper compares FO-SSPH with (its refs. 13-15) plus the
 classical SPH Laplacian, so that they can be run side by side on the same particles.
 Notation: pairs ``(i, j)`` with ``dx = x_j - x_i``, ``r = |dx|``, ``h = h_ij``, volumes
 ``V_j``; ``grad_i W_ij = W'(r) (x_i - x_j) / r`` is the kernel gradient with respect to x_i and
 ``H_i W_ij`` the kernel Hessian with respect to x_i.
 
-Gradient schemes (used by :class:`fossph.HeatModel` in the seed's two-pass form
+Gradient schemes (used by :class:`fossph.HeatModel` in the paper's two-pass form
 ``q = -k grad T``, ``dT/dt = -div q / (rho c_p)``) return *pair vectors* ``g_ij`` (m, dim) such
 that ``(grad f)_i = sum_j V_j (f_j - f_i) g_ij`` (see :mod:`fossph.operators`):
 
@@ -41,9 +41,7 @@ from __future__ import annotations
 from itertools import combinations_with_replacement
 
 import numpy as np
-import scipy.sparse as sp
 
-from ..errors import InputError
 from ..kernels import Kernel
 from ..neighbors import Pairs
 from ..particles import Particles
@@ -115,7 +113,7 @@ def cspm_pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel) -> np.
 
     .. math:: B_i^{ab} = \sum_j V_j\, \partial_a W_{ij}\, (x_j^b - x_i^b),
 
-    so ``g_ij = B_i^{-1} grad_i W_ij``. This is the seed's eq. (15) before its symmetrisation.
+    so ``g_ij = B_i^{-1} grad_i W_ij``. This is the paper's eq. (15) before its symmetrisation.
     Chen et al. (1999) keep only the diagonal of ``B`` (exact in 1D and wherever the
     off-diagonal moments vanish); the full matrix kept here reproduces every linear field
     exactly at every particle, corners and graded or jittered particles included.
@@ -138,7 +136,8 @@ def _check_singular(particles: Particles, pairs: Pairs, A: np.ndarray, name: str
     ratio = np.where(sv[:, 0] > 0, sv[:, -1] / np.where(sv[:, 0] > 0, sv[:, 0], 1.0), 0.0)
     worst = int(index[np.argmin(ratio)])
     if ratio.min() < MIN_SINGULAR_RATIO:
-        raise moment_error(particles, pairs.count(particles.n), worst, name, f"singular value ratio {max(float(ratio.min()), 0.0):.3g}")
+        raise moment_error(particles, pairs.count(particles.n), worst, name,
+                           f"singular value ratio {max(float(ratio.min()), 0.0):.3g}")
 
 
 def fpm_pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel) -> np.ndarray:

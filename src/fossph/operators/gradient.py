@@ -3,13 +3,13 @@
 Both schemes approximate ``(grad f)_i = sum_j V_j (f_j - f_i) g_ij`` with a
 pair vector ``g_ij``:
 
-* ``sph`` (conventional SPH, seed eq. 10): ``g_ij = grad_i W_ij = dW/dr (x_i - x_j) / r``;
-* ``fo-ssph`` (seed eqs. 16-17): ``g_ij = (A_i)^-1 (x_j - x_i) W_ij`` with the symmetric
+* ``sph`` (conventional SPH, the paper's eq. 10): ``g_ij = grad_i W_ij = dW/dr (x_i - x_j) / r``;
+* ``fo-ssph`` (the paper's eqs. 16-17): ``g_ij = (A_i)^-1 (x_j - x_i) W_ij`` with the symmetric
   moment matrix ``A_i = sum_j V_j (x_j - x_i)(x_j - x_i)^T W_ij``. It reproduces any linear
   field exactly at every particle and uses only W, not its derivative.
 
 The divergence of a vector field uses the same pair vectors:
-``(div q)_i = sum_a sum_j V_j (q_j^a - q_i^a) g_ij^a`` (seed eqs. 12 and 19).
+``(div q)_i = sum_a sum_j V_j (q_j^a - q_i^a) g_ij^a`` (the paper's eqs. 12 and 19).
 
 The comparison schemes of :mod:`fossph.schemes` are registered here too: the gradients
 ``cspm``, ``fpm`` and ``msph`` (pair vectors of the same form) and the direct-Laplacian
@@ -29,6 +29,7 @@ from ..particles import Particles
 from . import assembly
 from .moments import MIN_MOMENT_RATIO, check_moments, moment_error
 from .registry import MIN_NEIGHBOURS, PAIR_VECTORS, SCHEMES
+
 
 class GradientOperator:
     """A particle gradient as ``dim`` sparse ``(n, n)`` matrices ``G_a``, stored once, stacked.
@@ -304,7 +305,9 @@ def fitted_rows(particles: Particles, kernel: Kernel, idx: np.ndarray) -> sp.csr
             rows.append(np.full(j.size + 1, a * n + i))
             cols.append(np.concatenate([j, [i]]))
             vals.append(np.concatenate([c[a], [-c[a].sum()]]))
-    cat = (lambda parts, dt: np.concatenate(parts).astype(dt) if parts else np.zeros(0, dt))
+    def cat(parts, dt):
+        return np.concatenate(parts).astype(dt) if parts else np.zeros(0, dt)
+
     out = sp.csr_matrix((cat(vals, float), (cat(rows, np.int64), cat(cols, np.int64))), shape=(dim * n, n))
     out.sum_duplicates()
     return out

@@ -55,11 +55,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from . import _positive_kernels as _pk
 from ..boundary import BoundarySet
 from ..errors import InputError, ParticleError
 from ..material import Conductivity
 from ..particles import Particles
+from . import _positive_kernels as _pk
 
 #: candidate radius in local spacings (2.2 d: the support of the paper's h = 1.1 d cubic kernel)
 RADIUS = 2.2

@@ -405,7 +405,9 @@ class RBFFDLaplacian:
                 h_parts.append((hw[:, 1:] * hsign).ravel())
             if q:
                 ws_all[wpos.ravel()] = (wsw / s[ri][:, None]).ravel()
-        cat = (lambda a, dt=float: np.concatenate(a) if a else np.zeros(0, dtype=dt))
+        def cat(a, dt=float):
+            return np.concatenate(a) if a else np.zeros(0, dtype=dt)
+
         R, C, V = cat(r_parts, np.int64), cat(c_parts, np.int64), cat(w_parts)
         W = sp.csr_matrix((V, (R, C)), shape=(n, n))
         W.sum_duplicates()

@@ -7,7 +7,7 @@ keeping the owned rows only: the FO-SSPH moment matrix of an owned particle sums
 neighbours, which the halo provides. The state vector seen by the integrators is the owned
 temperatures (n_own,), so every explicit integrator of :mod:`fossph.integrators` runs unchanged.
 
-A rate evaluation (seed eq. 19) is::
+A rate evaluation (the paper's eq. 19) is::
 
     T halo exchange      (interior rows of grad T computed meanwhile)
     q = -k(T) grad T on owned rows, wall fluxes imposed
@@ -355,8 +355,7 @@ class DistributedModel:
     def _assemble_compiled(self):
         """The stacked gradient rows ``(dim n, n_local)`` of the owned particles through
         :mod:`fossph.assembly` (no pair arrays), and which rows touch the halo."""
-        from ..operators import assembly
-        from ..operators import check_moments
+        from ..operators import assembly, check_moments
 
         local, owned = self.local_particles, np.asarray(self.domain.owned, dtype=np.int64)
         indptr, indices = assembly.neighbour_csr(local, self.kernel.support)
@@ -507,7 +506,7 @@ class DistributedModel:
         return self.generic_rate(t, T)
 
     def generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """Seed eq. (19) in two passes: T exchange, gradient, flux, q exchange, divergence (collective);
+        """The paper's eq. (19) in two passes: T exchange, gradient, flux, q exchange, divergence (collective);
         for the positive stencils one exchange of T on the wide halo and the direct stencils."""
         if self.local_conduction is not None:
             return self._positive_rate(t, T)

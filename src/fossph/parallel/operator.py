@@ -73,8 +73,8 @@ def gradient_rate_rows(model, particles, owned):
     (:func:`fossph.assembly.divergence_product`, zero ``rowscale`` elsewhere). Local particles
     are numbered in increasing global index, so every sum runs in the serial order.
     """
-    from ..operators import assembly
     from ..boundary import BoundarySet
+    from ..operators import assembly
 
     n_loc, dim = particles.n, particles.dim
     owned = np.asarray(owned, dtype=np.int64)

@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..app.observers import StopRequested
 from ..errors import InputError
 from ..io.atomic import atomic_save, atomic_write
 from ..io.checkpoint import load_checkpoint, save_checkpoint
-from ..app.observers import StopRequested
 from ..io.tables import ProbeTable, same_time
 from ..io.vtk import pvd_text, pvtu_text, read_pvd
 from ..runner import Observer
@@ -232,7 +232,9 @@ class ParallelVTKWriter(Observer):
             stem = f"{self.basename}_{index:06d}"
             x = model.particles.x
             pts = np.hstack([x, np.zeros((model.n, 3 - model.dim))])
-            pad = (lambda a: np.hstack([a, np.zeros((a.shape[0], 3 - a.shape[1]))]))
+            def pad(a):
+                return np.hstack([a, np.zeros((a.shape[0], 3 - a.shape[1]))])
+
             fields = {"temperature": np.ascontiguousarray(sim.T, dtype=float), "heat_flux": pad(q),
                       "wall_tag": self._static["wall_tag"], "normal": pad(self._static["normal"]),
                       "rank": self._static["rank"], "global_index": self._static["global_index"]}

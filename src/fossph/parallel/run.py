@@ -24,16 +24,22 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..app.case import CaseFile
+from ..app.observers import InterruptGuard, LogObserver, ProgressBar, RunLog, StopRequested
+from ..app.run import elapsed, prepare_output, probe_rows, run_info, summary_head, summary_steps
 from ..errors import FossphError, InputError, NumericalError, StabilityError
 from ..io.atomic import atomic_write
-from ..app.observers import InterruptGuard, LogObserver, ProgressBar, RunLog, StopRequested
 from ..io.tables import read_json, write_json
-from ..app.case import CaseFile
-from ..app.run import elapsed, prepare_output, probe_rows, run_info, summary_head, summary_steps
 from .comm import collective, world
 from .model import DistributedModel
-from .output import (ParallelCheckpointer, ParallelInterruptGuard, ParallelProbeRecorder, ParallelVTKWriter,
-    checkpoint_ranks, load_rank_checkpoint)
+from .output import (
+    ParallelCheckpointer,
+    ParallelInterruptGuard,
+    ParallelProbeRecorder,
+    ParallelVTKWriter,
+    checkpoint_ranks,
+    load_rank_checkpoint,
+)
 from .partition import balance
 from .simulation import ParallelSimulation
 

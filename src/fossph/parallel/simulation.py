@@ -16,9 +16,9 @@ import numpy as np
 
 from ..boundary import Dirichlet
 from ..errors import InputError, NumericalError
+from ..runner import Result, Simulation
 from ..stepping import EXPLICIT, get_integrator
 from ..stepping.compiled import EXPLICIT_METHODS
-from ..runner import Result, Simulation
 from .model import DistributedModel
 
 

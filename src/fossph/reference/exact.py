@@ -8,7 +8,7 @@ arguments, lengths are in the units of the (unit) domain and ``diffusivity`` is
 ``k / (rho c_p)`` in length^2 / time, so ``diffusivity * t`` is dimensionless
 when the domain has unit length.
 
-Contents (case numbers refer to ``shared/SPEC.md``, section 5):
+Contents (case numbers are the paper's, section 5: Jiang, Ouyang et al., Acta Phys. Sin. 60, 090206 (2011)):
 
 * :func:`linear_1d` -- case 1, ``T_t = T_xx`` on [0, 1], ``T(x,0) = 0``,
   ``T(0,t) = 0``, ``T(1,t) = 1``.
@@ -99,7 +99,7 @@ def _check_nterms(nterms) -> int:
 
 # --------------------------------------------------------------------------- case 1
 def linear_1d(x, t, nterms: int = 200):
-    r"""Case 1 (SPEC eqs. 20-21): ``T_t = T_xx`` on [0, 1], ``T(x,0)=0``, ``T(0)=0``, ``T(1)=1``.
+    r"""Case 1 (the paper's eqs. 20-21): ``T_t = T_xx`` on [0, 1], ``T(x,0)=0``, ``T(0)=0``, ``T(1)=1``.
 
     .. math::
 
@@ -157,7 +157,7 @@ def _sinh_ratio(n: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def plate_steady(x, y, t_top: float = 500.0, t_side: float = 100.0, nterms: int = 20001):
-    r"""Case 3, steady state (SPEC eq. 25): Holman's series for the unit square.
+    r"""Case 3, steady state (the paper's eq. 25): Holman's series for the unit square.
 
     The wall ``y = 1`` is held at ``t_top``; the walls ``x = 0``, ``x = 1`` and
     ``y = 0`` at ``t_side``:

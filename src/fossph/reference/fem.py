@@ -1,11 +1,11 @@
-"""Finite-element reference solutions (scikit-fem) for the seed's cases, where the paper used FEM.
+"""Finite-element reference solutions (scikit-fem) for the paper's cases, where the paper used FEM.
 
 ``pip install 'fossph[validate]'`` (scikit-fem). Lagrange P1 or P2 elements on a uniform
 mesh of the unit interval or square, Dirichlet walls (any others are insulated: the natural
 condition), conductivity constant or ``k(T)`` with its derivative. Time integration:
 
 * ``"bdf2"`` (default) -- variable-step BDF2 (first step backward Euler), L-stable, so the
-  discontinuous initial data of the seed's cases (interior 0 or -1, walls at other values)
+  discontinuous initial data of the paper's cases (interior 0 or -1, walls at other values)
   leave no oscillation. Step sizes grow geometrically from ``dt_min`` to ``dt_max`` and are
   fitted to land exactly on every output time (consecutive step ratio <= 1.6 < 1 + sqrt 2);
 * ``"cn"`` -- Crank-Nicolson with constant step, one LU factorisation (Table 3 timings).

@@ -13,7 +13,7 @@ implicit steps, adaptive step control and the compiled steppers of linear proble
 
 from .base import Integrator
 from .explicit import EXPLICIT, ForwardEuler, PredictorCorrector, RungeKutta4
-from .implicit import IMPLICIT, BackwardEuler, BDF2, CrankNicolson, ImplicitIntegrator, steady_state
+from .implicit import BDF2, IMPLICIT, BackwardEuler, CrankNicolson, ImplicitIntegrator, steady_state
 from .registry import INTEGRATORS, get_integrator
 
 __all__ = ["Integrator", "EXPLICIT", "IMPLICIT", "INTEGRATORS", "ForwardEuler", "PredictorCorrector",

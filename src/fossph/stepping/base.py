@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+
 class Integrator:
     """Base class: ``step(model, t, T, dt) -> T_new`` and the stability polynomial ``R(z)``."""
 

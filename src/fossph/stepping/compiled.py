@@ -2,7 +2,7 @@
 
 A linear, autonomous problem (``HeatModel.linear`` set, time-independent flux data,
 constant Dirichlet values) has the rate ``F(T) = L T + c``. :class:`LinearStepper`
-advances it many steps per call with the seed's predictor-corrector, forward Euler
+advances it many steps per call with the paper's predictor-corrector, forward Euler
 or RK4, computing only the free (non-Dirichlet) rows and reusing preallocated
 buffers.
 
@@ -68,8 +68,8 @@ class StencilSplit:
     """
 
     def __init__(self, A: sp.csr_matrix, rows: np.ndarray, rtol: float = STENCIL_RTOL,
-                 min_rows: int = MIN_CLASS_ROWS, max_classes: int = MAX_CLASSES, merge_gap: int = MERGE_GAP, min_run: int = MIN_RUN,
-                 chunk: int = CHUNK):
+                 min_rows: int = MIN_CLASS_ROWS, max_classes: int = MAX_CLASSES, merge_gap: int = MERGE_GAP,
+                 min_run: int = MIN_RUN, chunk: int = CHUNK):
         A = sp.csr_matrix(A)
         A.sort_indices()
         n = A.shape[0]

@@ -10,8 +10,6 @@ through ``model.constrain`` (boundary logic stays in the model).
 
 from __future__ import annotations
 
-import numpy as np
-
 from .base import Integrator
 
 
@@ -30,7 +28,7 @@ class ForwardEuler(Integrator):
 
 
 class PredictorCorrector(Integrator):
-    """The seed's second-order predictor-corrector (Liu & Liu 2003, sec. 4.3; Monaghan 1989).
+    """The paper's second-order predictor-corrector (Liu & Liu 2003, sec. 4.3; Monaghan 1989).
 
     predictor ``T* = T^n + dt/2 F(t^n, T^n)``; corrector ``T** = T^n + dt/2 F(t^n + dt/2, T*)``;
     final ``T^{n+1} = 2 T** - T^n = T^n + dt F(t^n + dt/2, T*)`` -- the explicit midpoint rule.

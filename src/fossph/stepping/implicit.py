@@ -51,10 +51,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
-from .adaptive import StepController
-from .base import Integrator
 from . import compiled as fast
+from .adaptive import StepController as StepController  # fossph.implicit.StepController, the old path
+from .base import Integrator
 from .solvers import CHEBYSHEV_KAPPA, ITERATIVE_RTOL, SOLVERS, SPECTRUM_MARGIN, ShiftedSolver, have_pyamg, round_gamma
+
 
 # --------------------------------------------------------------------------- the problem on free particles
 class ImplicitProblem:

@@ -9,8 +9,8 @@ from __future__ import annotations
 from ..errors import InputError
 from .base import Integrator
 from .explicit import EXPLICIT
-from .implicit import IMPLICIT
 from .exponential import Exponential
+from .implicit import IMPLICIT
 from .sdirk import SDIRK4
 
 #: every integrator by name: explicit first (``pc``, the paper's default), then implicit

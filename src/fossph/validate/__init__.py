@@ -1,4 +1,4 @@
-"""Reproduce every table and figure of the seed paper: ``fossph validate [-o DIR] [--quick]``.
+"""Reproduce every table and figure of the paper: ``fossph validate [-o DIR] [--quick]``.
 
 :func:`run_validation` runs the experiments of :mod:`fossph.validate.experiments`, draws the
 figures, and writes ``report.md``, ``report.json`` and the PNGs into one directory. The FEM

@@ -1,4 +1,4 @@
-"""``fossph validate [-o DIR] [--quick]``: regenerate the seed paper's tables and figures.
+"""``fossph validate [-o DIR] [--quick]``: regenerate the paper's tables and figures.
 
 The ``fossph`` command delegates ``fossph validate ...`` to :func:`main`; it also runs as
 ``python -m fossph.validate``.
@@ -18,7 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` (without the ``validate`` word), run the validation, return the exit status."""
     parser = argparse.ArgumentParser(
         prog="fossph validate",
-        description="Regenerate the seed paper's tables and figures (report.md, report.json, PNG).")
+        description="Regenerate the paper's tables and figures (report.md, report.json, PNG).")
     parser.add_argument("-o", "--output", type=Path, default=Path("results") / "validate",
                         help="output directory (default results/validate)")
     parser.add_argument("--quick", action="store_true",

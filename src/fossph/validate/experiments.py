@@ -1,4 +1,4 @@
-"""The computations behind every table and figure of the seed paper (SPEC section 5).
+"""The computations behind every table and figure of the paper (the paper's section 5).
 
 Each ``run_*`` function returns ``(numbers, data)``: ``numbers`` is JSON-ready (string keys
 for sizes and times, as in ``report.json``), ``data`` holds the arrays the figures draw.
@@ -12,13 +12,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..reference import exact
 from .. import geometry
-from ..reference.norms import observed_order
 from ..boundary import Dirichlet, Flux
 from ..errors import FossphError, StabilityError
 from ..material import Conductivity, Material
 from ..model import HeatModel
+from ..reference import exact
+from ..reference.norms import observed_order
 from ..runner import Simulation
 from . import paper
 from .config import Config
@@ -210,7 +210,7 @@ def run_square(cfg: Config):
 
 # -- case 3 ------------------------------------------------------------------------------------
 def plate_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0) -> HeatModel:
-    """The seed's dimensional plate on an ``n x n`` lattice (h = 1.1 d)."""
+    """The paper's dimensional plate on an ``n x n`` lattice (h = 1.1 d)."""
     p = geometry.rectangle(n, smoothing=paper.CASE3["smoothing"],
                            grading=geometry.sine_grading(grading) if grading else None)
     return HeatModel(p, Material(k=10.0, rho=1.0, cp=10.0), _dirichlet(PLATE_WALLS), scheme=scheme)

@@ -1,4 +1,4 @@
-"""The seed paper's own numbers (Jiang, Ouyang et al., Acta Phys. Sin. 60 (2011) 090206).
+"""The paper's own numbers (Jiang, Ouyang et al., Acta Phys. Sin. 60 (2011) 090206).
 
 These are the only numbers typed into the validation report, and every one is shown there
 labelled as the paper's. Keys are the paper's sizes and times.
@@ -33,7 +33,7 @@ TABLE3 = {
     "FEM": dict(zip(TABLE3_SIZES, (0.470, 18.561, 999.211))),
 }
 
-#: the paper's parameters for each case (SPEC section 5)
+#: the paper's parameters for each case (the paper's section 5)
 CASE1 = {"n": 31, "dt": 1e-4, "smoothing": 1.0}
 CASE2 = {"n": 51, "dt": 1e-4, "smoothing": 1.0}
 CASE3 = {"n": 81, "dt": 1e-4, "smoothing": 1.1}

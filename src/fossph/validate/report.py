@@ -6,18 +6,18 @@ columns labelled "paper"; everything else is formatted from the results of the r
 
 from __future__ import annotations
 
-from ..operators import positive as positive_module
+from ..operators import CONDUCTION_SCHEMES
 from ..operators import corrected as scheme_module
 from ..operators import laplacian as laplacian_module
-from ..operators import CONDUCTION_SCHEMES
+from ..operators import positive as positive_module
 from . import paper
 from .experiments import key
 
 SCHEME_NAMES = {"sph": "SPH (eq. 10)", "fo-ssph": "FO-SSPH (eqs. 16-17)", "cspm": "CSPM", "fpm": "FPM",
                 "msph": "MSPH", "brookshaw": "Brookshaw / Cleary-Monaghan", "positive": "positive stencils (M-matrix)"}
 SCHEME_SOURCES = {
-    "sph": "the seed's eqs. (10)-(12), conventional SPH gradient applied twice",
-    "fo-ssph": "the seed's eqs. (16)-(19), symmetric corrected gradient applied twice",
+    "sph": "the paper's eqs. (10)-(12), conventional SPH gradient applied twice",
+    "fo-ssph": "the paper's eqs. (16)-(19), symmetric corrected gradient applied twice",
     "cspm": scheme_module.cspm_pair_vectors.__doc__.strip().splitlines()[0],
     "fpm": scheme_module.fpm_pair_vectors.__doc__.strip().splitlines()[0],
     "msph": laplacian_module.MSPHConduction.__doc__.strip().splitlines()[0],
@@ -72,7 +72,7 @@ def build(results: dict) -> str:
           f"({meta['cpu_model']}); run took {meta['seconds']:.1f} s "
           f"({', '.join(f'{k} {v:.1f} s' for k, v in meta['section_seconds'].items())}).", ""]
     L += ["Every number in this report was computed by this run (fossph, the scikit-fem reference, or an exact "
-          "solution), except the rows and columns labelled **paper**, which are the seed's published values "
+          "solution), except the rows and columns labelled **paper**, which are the paper's published values "
           "(Jiang, Ouyang et al., Acta Phys. Sin. 60 (2011) 090206).", ""]
     _case1(L, results.get("table1"))
     _square(L, results.get("square"))
@@ -90,7 +90,7 @@ def _case1(L, r):
     L += ["## Case 1: 1D linear transient (Table 1, Figs. 1-2)", ""]
     L += [f"|error| at x = 0.5 against the exact series; dt = {paper.CASE1['dt']:g} (the paper's), h = d0. "
           f"fossph's default volumes are the lattice volumes (product of local spacings, column **lattice**); "
-          f"the seed's number-density volumes V = 1/sum_j W_ij are column **nd**; column **positive** is the "
+          f"the paper's number-density volumes V = 1/sum_j W_ij are column **nd**; column **positive** is the "
           f"positive-stencil scheme (docs/method.md) at its own explicit bound where 1e-4 is above it; column "
           f"**fourth** the fourth-order scheme (Numerov's compact form in 1D, adaptive sdirk4, rtol 1e-8).", ""]
     cols = ("paper", "lattice", "nd") + (("positive",) if "positive" in r else ()) + (("fourth",) if "fourth" in r else ())
@@ -320,7 +320,7 @@ def _schemes(L, r, meta):
           f"{meta['spacing_ratio_1d']:.3g}) and {meta['grading_2d']:g} in 2D (ratio {meta['spacing_ratio_2d']:.3g}). "
           "dt is the paper's where stable, else automatic. Cost per step: best of repeated timed runs, "
           "predictor-corrector, uniform plate. Direct-Laplacian schemes (" + ", ".join(CONDUCTION_SCHEMES)
-          + ") use their own operator for div(k grad T); the others apply their gradient twice (seed eqs. 6-7). "
+          + ") use their own operator for div(k grad T); the others apply their gradient twice (the paper's eqs. 6-7). "
           "Plate L2: relative, over the non-Dirichlet particles.", ""]
     header = ["scheme", "case 1 E2, uniform", "case 1 E2, non-uniform", "plate centre error [C]",
               "plate centre error, non-uniform", "plate L2", "plate L2, non-uniform", "s per step 81 x 81",
