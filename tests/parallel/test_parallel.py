@@ -20,7 +20,7 @@ import pytest
 
 from fossph.parallel.launch import launched_size
 from fossph.parallel.partition import balance, rcb_partition
-from helpers import MPI_SCRIPTS, launch, mpiexec
+from helpers import MPI_SCRIPTS, launch
 
 SCRIPTS = MPI_SCRIPTS
 SMALL = SCRIPTS / "small.toml"
