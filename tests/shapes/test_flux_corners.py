@@ -16,9 +16,11 @@ the 32 x 16 patches vs 48 x 24, 1.1e-5 / 3.7e-6), far below the particle errors 
 
 Bounds (not loosened to pass): RMS order between the two spacings >= 1.2 with re-entrant
 corners and >= 1.8 for the disc, at t = 0.05 and 0.2, and the largest error within 0.1 of a
-hole corner shrinking with d. Cases that miss a bound are strict xfails carrying the measured
-numbers; docs/method.md ("Flux walls at re-entrant corners") explains why: the two-pass
-schemes' odd-even modes are excited by the corner and flux walls do not absorb them.
+hole corner shrinking with d. The two-pass schemes (FO-SSPH, CSPM, FPM, SPH) excite their
+odd-even modes at re-entrant flux corners, which flux walls do not absorb; the model therefore
+takes direct (positive-stencil) rows within ``REACH`` spacings of such a corner
+(:mod:`fossph.operators.corners`; docs/method.md, "Flux walls at re-entrant corners"). Cases that
+still miss a bound are strict xfails carrying the measured numbers.
 ``"fo-ssph+fitted"`` is FO-SSPH with the opt-in intercept-fitted gradient rows on the flux-wall
 particles (``gradient_operator(..., fitted=BoundarySet.flux_particles)``), patched into the model.
 """
@@ -30,13 +32,14 @@ import pytest
 
 import fossph as fs
 import fossph.model
-from fossph.analysis import observed_order
 from fossph.boundary import BoundarySet
+from fossph.reference.norms import observed_order
 
 pytest.importorskip("shapely")
 skfem = pytest.importorskip("skfem")
-from fossph import shapes  # noqa: E402
 from test_shapes_fem import fem_reference, plate_mesh, probe, ramp  # noqa: E402
+
+from fossph import shapes  # noqa: E402
 
 TIMES = (0.05, 0.2)
 DT = 5e-4
@@ -142,34 +145,40 @@ def _xfail(reason):
     return pytest.mark.xfail(strict=True, reason=reason)
 
 
-# Measured with this file (RMS at t = 0.05 / 0.2, d = 1/20 -> 1/40; orders in brackets). The
-# two-pass schemes excite their odd-even modes at the re-entrant flux corners (docs/method.md).
+# Measured with this file, RMS at t = 0.05 / 0.2, d = 1/20 -> 1/40 (orders in brackets); before the
+# corner rows in brackets after "was". With them every two-pass scheme but SPH meets the bounds.
 REENTRANT = [
-    pytest.param("fo-ssph", "square", "convective",
-                 marks=_xfail("3.7e-3/1.1e-2 -> 2.1e-3/4.5e-3 (0.84/1.25); near-corner max 0.014 -> 0.022 at t = 0.05")),
-    pytest.param("fo-ssph", "square", "insulated", marks=_xfail("7.7e-3/2.2e-2 -> 4.5e-3/1.4e-2 (0.79/0.70)")),
-    # meets the bounds between these spacings (1.55/1.24), not between 1/40 and 1/80 (1.17/1.06)
+    # 3.3e-3/7.3e-3 -> 9.2e-4/3.0e-3 (1.85/1.31); was 0.84/1.25, near-corner max 0.014 -> 0.022
+    pytest.param("fo-ssph", "square", "convective"),
+    # 5.5e-3/5.9e-3 -> 1.7e-3/2.3e-3 (1.74/1.39); was 0.79/0.70
+    pytest.param("fo-ssph", "square", "insulated"),
+    # 1.6e-2/3.4e-2 -> 5.6e-3/1.3e-2 (1.49/1.37); was 1.55/1.24 (1.17/1.06 between 1/40 and 1/80)
     pytest.param("fo-ssph", "square", "heated"),
-    pytest.param("fo-ssph", "hexagonal", "convective", marks=_xfail("3.8e-3/1.3e-2 -> 2.7e-3/9.0e-3 (0.49/0.48)")),
-    pytest.param("fo-ssph", "hexagonal", "insulated", marks=_xfail("8.2e-3/3.4e-2 -> 5.6e-3/2.8e-2 (0.54/0.24)")),
-    pytest.param("cspm", "square", "convective", marks=_xfail("3.9e-3/1.1e-2 -> 2.2e-3/4.8e-3 (0.81/1.22)")),
-    # FPM (function and gradient from one system at the wall) meets the order (1.51/1.66) but
-    # its largest error near a corner grows at t = 0.05 (0.0090 -> 0.0116)
-    pytest.param("fpm", "square", "convective", marks=_xfail("near-corner max 0.0090 -> 0.0116 at t = 0.05")),
+    # 2.5e-3/7.3e-3 -> 8.9e-4/2.9e-3 (1.48/1.33); was 0.49/0.48
+    pytest.param("fo-ssph", "hexagonal", "convective"),
+    # 4.4e-3/5.9e-3 -> 1.7e-3/2.5e-3 (1.41/1.23); was 0.54/0.24
+    pytest.param("fo-ssph", "hexagonal", "insulated"),
+    # 1.88/1.30; was 0.81/1.22
+    pytest.param("cspm", "square", "convective"),
+    # 1.76/1.38
+    pytest.param("cspm", "square", "insulated"),
+    # 1.88/1.30, near-corner max 0.0086 -> 0.0065; was near-corner max 0.0090 -> 0.0116
+    pytest.param("fpm", "square", "convective"),
+    # 1.51/1.24
+    pytest.param("fpm", "hexagonal", "insulated"),
+    # SPH's gradient is not consistent at any wall (the kernel support is cut): first order there,
+    # Dirichlet walls included (Dirichlet hole 1.01/1.10); the corner rows do not change that
     pytest.param("sph", "square", "convective",
-                 marks=_xfail("5.4e-2/3.6e-2 -> 2.8e-2/2.1e-2 (0.94/0.83): SPH is first order at any wall")),
-    # intercept-fitted rows on the flux-wall particles (opt-in): 1/40 -> 1/80 in docs/method.md
-    pytest.param("fo-ssph+fitted", "square", "convective",
-                 marks=_xfail("order 1.48/1.65 but near-corner max 0.0098 -> 0.0118 at t = 0.05")),
-    pytest.param("fo-ssph+fitted", "square", "insulated"),
-    pytest.param("fo-ssph+fitted", "square", "heated"),
-    pytest.param("fo-ssph+fitted", "hexagonal", "convective",
-                 marks=_xfail("2.8e-3/1.6e-2 -> 1.3e-3/7.3e-3 (1.15/1.13); near-corner max 0.015 -> 0.016 at t = 0.05")),
-    pytest.param("fo-ssph+fitted", "hexagonal", "insulated"),
+                 marks=_xfail("5.0e-2/2.6e-2 -> 2.7e-2/1.5e-2 (0.90/0.79): SPH is first order at any wall")),
+    # intercept-fitted rows on the flux-wall particles (opt-in): with the corner rows the same as
+    # FO-SSPH's (1.85/1.31, 1.45/1.33)
+    pytest.param("fo-ssph+fitted", "square", "convective"),
+    pytest.param("fo-ssph+fitted", "hexagonal", "convective"),
     pytest.param("positive", "square", "convective"),
     pytest.param("positive", "square", "insulated"),
     pytest.param("positive", "square", "heated"),
     pytest.param("positive", "hexagonal", "convective"),
+    pytest.param("positive", "hexagonal", "insulated"),
 ]
 
 
@@ -222,3 +231,48 @@ def test_fitted_rows_reproduce_linear_fields_and_equal_fo_ssph_on_symmetric_neig
     assert abs(one.matrix()[[i, p.n + i]] - plain.matrix()[[i, p.n + i]]).max() < 1e-9
     with pytest.raises(fs.errors.InputError):
         fs.gradient_operator(p, "sph", fitted=fitted)
+
+
+def test_corner_rows_only_at_re_entrant_flux_corners():
+    from fossph.operators.corners import REACH, reentrant_flux_corners
+
+    # flat walls and convex corners (the paper's plate, its insulated and convective walls), a
+    # smooth hole, a hole held at T = 0, the box: no direct rows, the model is the scheme's own
+    flat = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Convection(2.0, 0.0), "ymin": fs.Flux(0.0), "ymax": fs.Flux(0.0)}
+    assert fs.HeatModel(fs.rectangle(21), fs.Material(k=1.0), flat).corner is None
+    assert fs.HeatModel(fs.box(7), fs.Material(k=1.0), {w: fs.Flux(0.0) for w in fs.box(7).walls}).corner is None
+    for d, lattice in ((0.1, "square"), (0.05, "hexagonal")):
+        p = shapes.generate(disc_hole_domain(), d, lattice=lattice, smoothing=1.1)
+        assert fs.HeatModel(p, fs.Material(k=1.0), walls("convective")).corner is None
+    p = shapes.generate(square_hole_domain(), 1 / 20, smoothing=1.1)
+    assert fs.HeatModel(p, fs.Material(k=1.0), walls("dirichlet")).corner is None
+    # the square hole: the corner particle and its two wall neighbours at each of the 4 corners
+    bs = BoundarySet(p, walls("insulated"))
+    marked = reentrant_flux_corners(p, bs)
+    dist = np.min(np.linalg.norm(p.x[marked][:, None] - CORNERS[None], axis=2), axis=1)
+    assert marked.size == 12 and np.all(dist < 1.01 / 20), p.x[marked]
+    model = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"))
+    rows = model.corner.rows
+    near = np.min(np.linalg.norm(p.x[:, None] - CORNERS[None], axis=2), axis=1)
+    assert np.all(near[rows] <= (REACH + 1.01) / 20) and not np.isin(rows, bs.dirichlet).any()
+    assert np.isin(np.flatnonzero(near <= (REACH - 0.01) / 20), rows).all()
+
+
+def test_corner_rows_agree_in_the_rate_the_composed_matrix_and_the_jacobian():
+    p = shapes.generate(square_hole_domain(), 1 / 20, lattice="hexagonal", smoothing=1.1)
+    rng = np.random.default_rng(1)
+    T = rng.standard_normal(p.n)
+    model = fs.HeatModel(p, fs.Material(k=1.0), walls("heated"))
+    assert model.corner is not None
+    assert np.abs(model.linear_rate(0.03, T) - model._generic_rate(0.03, T)).max() < 1e-10
+    assert abs(model.jacobian(0.03, T) - model.linear).max() < 1e-10
+    ins = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"))   # k -> 2 k doubles the spectrum
+    lam1, lam2 = ins.jacobian_radius(np.ones(2)), ins.jacobian_radius(2 * np.ones(2))
+    assert abs(lam2 - 2 * lam1) < 1e-6 * abs(lam1)
+    nonlinear = fs.HeatModel(p, fs.Material(k=lambda T: 1 + 0.5 * T), walls("convective"))
+    T = 0.5 + 0.2 * T
+    J = nonlinear.jacobian(0.02, T).toarray()
+    cols = nonlinear.corner.rows[::7]
+    fd = np.column_stack([(nonlinear._generic_rate(0.02, T + 1e-6 * e) - nonlinear._generic_rate(0.02, T - 1e-6 * e))
+                          / 2e-6 for e in np.eye(p.n)[cols]])
+    assert np.abs(J[:, cols] - fd).max() < 1e-5 * np.abs(fd).max()

@@ -168,9 +168,12 @@ def test_l_shaped_domain_against_scikit_fem():
     walls = {"bottom": fs.Dirichlet(lambda x, t: ramp(t)), "right": fs.Convection(5.0, 0.0),
              "top": fs.Convection(1.0, 0.0), "notch": fs.Flux(0.0), "left": fs.Flux(0.0)}
     p = shapes.generate(dom, 0.0125)
-    res = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), walls), 0.0, dt=1e-4).run(TIMES)
+    # the direct rows at the re-entrant flux corner (fossph.operators.corners) lower the explicit
+    # limit from 2.5e-4 to 5.2e-5 here (|lambda| 8016 -> 38316)
+    res = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), walls), 0.0, dt=5e-5).run(TIMES)
     far = np.hypot(p.x[:, 0] - 0.5, p.x[:, 1] - 0.5) > 0.1       # away from the re-entrant corner
     err = [np.abs(res.at(t) - probe(basis, ref[t], p.x)) for t in TIMES]
-    # measured: max 0.0126 / 0.027 (next to the corner, where T ~ r^(2/3)); 0.011 at t = 0.1 elsewhere
-    assert err[0].max() < 0.02 and err[1].max() < 0.04, [e.max() for e in err]
+    # measured: max 0.0108 / 0.0109 (0.0126 / 0.027 next to the corner, where T ~ r^(2/3), before
+    # the corner rows); 0.011 at t = 0.1 elsewhere
+    assert err[0].max() < 0.015 and err[1].max() < 0.015, [e.max() for e in err]
     assert err[1][far].max() < 0.015, err[1][far].max()

@@ -6,6 +6,7 @@
 * :mod:`~fossph.operators.corrected` -- the corrected CSPM, FPM and MSPH gradients;
 * :mod:`~fossph.operators.laplacian` -- the direct MSPH and Brookshaw Laplacians;
 * :mod:`~fossph.operators.positive` -- the positive (M-matrix) stencils;
+* :mod:`~fossph.operators.corners` -- direct rows of the two-pass schemes at re-entrant flux corners;
 * :mod:`~fossph.operators.moments` -- moment-matrix checks shared by the corrected schemes;
 * :mod:`~fossph.operators.assembly` -- the compiled assembly (numba) of FO-SSPH / SPH operators.
 """
