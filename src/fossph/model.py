@@ -22,6 +22,7 @@ from .kernels import Kernel
 from .material import Material
 from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator, model_gradient_scheme
 from .operators.assembly import divergence_product
+from .operators.corners import corner_conduction
 from .operators.fourth import FOURTH, FourthOrderConduction
 from .operators.positive import PositiveConduction
 from .particles import Particles
@@ -207,6 +208,7 @@ class HeatModel:
         self.conduction = None
         #: the mass operator ``M C`` (n, n) of a compact scheme (``scheme="fourth-order"``), else None
         self.mass = None
+        self.definite_pencil = False
         #: linear problems with a mass operator: ``F = stiffness @ T + F(t, 0)`` (n, n), else None
         self.stiffness = None
         self._mass_solver = None
@@ -217,7 +219,12 @@ class HeatModel:
             if positive:
                 raise InputError(f"positive-stencil options given for scheme {scheme!r}")
             self.conduction = FourthOrderConduction(particles, self.boundaries, self.k, self.free, **(fourth or {}))
-            self.mass = sp.csr_matrix(self.conduction.mass @ sp.diags(np.broadcast_to(self.capacity, (self.n,))))
+            if self.capacity.strides == (0,):  # uniform: a scalar factor
+                self.mass = sp.csr_matrix(self.conduction.mass * float(self.capacity[0]))
+            else:
+                self.mass = sp.csr_matrix(self.conduction.mass @ sp.diags(self.capacity))
+            #: a symmetric-definite pencil (L, M C): no eigenvalue of (M C)^-1 L off the negative real axis
+            self.definite_pencil = self.conduction.definite and self.capacity.strides == (0,)
         elif scheme == POSITIVE:
             model_gradient_scheme(scheme)
             self.conduction = PositiveConduction(particles, self.boundaries, self.k, self.free,
@@ -229,6 +236,9 @@ class HeatModel:
             if scheme in CONDUCTION_SCHEMES:
                 self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
                                                       self.free, self.boundaries.has_flux)
+        #: two-pass schemes: direct rows at re-entrant flux corners (fossph.operators.corners), else None
+        self.corner = None if self.conduction is not None else corner_conduction(
+            particles, self.boundaries, self.k, self.free)
         self._dirichlet = self.boundaries.dirichlet
         self._const_rate = None
         self._E = None
@@ -274,6 +284,8 @@ class HeatModel:
             else:
                 B, bscale = self._G, kaxis
             L = self._divergence_product(B, bscale, cfree)
+            if self.corner is not None:
+                L = self.corner.replace_matrix(L, self.k.constant, cfree)
         L = sp.csr_matrix(L)
         if not (self.conduction is None and self.gradient.compiled):  # the compiled product is canonical
             L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
@@ -392,6 +404,8 @@ class HeatModel:
                 Mq, Mt, _ = self.boundaries.flux_matrices(t)
                 Jq = Mq @ Jq + Mt
             J = -(D @ Jq)
+            if self.corner is not None:
+                J = self.corner.replace_jacobian(J, T, k, kp, t)
         if callable(self.source):
             src = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
                    - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
@@ -409,6 +423,8 @@ class HeatModel:
             return dT
         q = self.flux(t, T)
         dT = self.gradient.divergence_flat(q.T.ravel())
+        if self.corner is not None:
+            self.corner.replace(dT, T, self.k.values(T), t, -1.0)
         dT = self.source_values(t, T) - dT
         dT *= self.inv_capacity
         dT[self._dirichlet] = 0.0
@@ -437,18 +453,19 @@ class HeatModel:
             J = J + self.conduction.mass @ sp.diags(np.broadcast_to(ds, (self.n,)))
         return sp.csr_matrix(sp.diags(self.free.astype(float)) @ J)
 
-    def _mass_blocks(self):
-        """``(LU of (M C)_ff, (M C)_fd)``, built on first use."""
+    def mass_blocks(self):
+        """``(LU of (M C)_ff, (M C)_ff, (M C)_fd)`` of a model with a mass operator (built once)."""
         if self._mass_solver is None:
             f, d = np.flatnonzero(self.free), self._dirichlet
-            M = self.mass
-            self._mass_solver = (spla.splu(sp.csc_matrix(M[f][:, f])), sp.csr_matrix(M[f][:, d]))
+            rows = sp.csr_matrix(self.mass[f])
+            M_ff, M_fd = sp.csr_matrix(rows[:, f]), sp.csr_matrix(rows[:, d])
+            self._mass_solver = (spla.splu(sp.csc_matrix(M_ff)), M_ff, M_fd)
         return self._mass_solver
 
     def _mass_solve(self, t: float, F: np.ndarray, homogeneous: bool = False) -> np.ndarray:
         """``dT/dt`` (n,) from ``M C dT/dt = F``: ``(M C)_ff^-1 (F_f - (M C)_fd dg/dt)`` (the rate of
         time-dependent Dirichlet values by a central difference in time)."""
-        lu, M_fd = self._mass_blocks()
+        lu, _, M_fd = self.mass_blocks()
         rhs = F[self.free]
         if not homogeneous and self._dirichlet.size and self.boundaries.time_dependent_dirichlet:
             dt = 1e-6 * max(1.0, abs(t))
@@ -468,7 +485,7 @@ class HeatModel:
         jump = T[self._dirichlet] - T_before[self._dirichlet]
         if not np.any(jump):
             return
-        lu, M_fd = self._mass_blocks()
+        lu, _, M_fd = self.mass_blocks()
         T[self.free] -= lu.solve(M_fd @ jump)
 
     def jacobian_radius(self, k: np.ndarray, t: float = 0.0, matvec=None) -> complex:
@@ -502,6 +519,8 @@ class HeatModel:
             if self.boundaries.has_flux:
                 self.boundaries.apply_flux(t, v, q, homogeneous=True)
             out = -self.gradient.divergence_flat(q.T.ravel()) * self.inv_capacity
+            if self.corner is not None:
+                self.corner.replace(out, v, kk, t, self.inv_capacity, homogeneous=True)
             out[~free] = 0.0
             return out
 
@@ -541,13 +560,20 @@ class HeatModel:
         return float(np.max(a[self.free])) if np.any(self.free) else 0.0
 
     def interpolate(self, T: np.ndarray, points) -> np.ndarray:
-        """Field values at arbitrary points (m, dim), first order: ``T_i + grad T_i . (p - x_i)``
-        from the nearest particle i (exact for linear fields)."""
+        """Field values at arbitrary points (m, dim): a particle's own value at the particle; elsewhere
+        first order, ``T_i + grad T_i . (p - x_i)`` from the nearest particle i (exact for linear
+        fields), or the scheme's own interpolation where it has one (``fourth-order``: exact for
+        polynomials of degree 4)."""
         pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
         i = self.particles.nearest(pts)
         offset = pts - self.particles.x[i]
         if np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None]):  # at particles: their values
             return T[i].astype(float)
+        if hasattr(self.conduction, "interpolate"):  # a high-order scheme's own interpolation
+            at = np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None], axis=1)
+            out = self.conduction.interpolate(T, pts)
+            out[at] = T[i[at]]
+            return out
         grad = self.gradient.apply(T)
         return T[i] + np.einsum("md,md->m", grad[i], pts - self.particles.x[i])
 

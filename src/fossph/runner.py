@@ -171,8 +171,12 @@ class Simulation:
         d1 = float(np.sqrt(np.mean((model.rate(self.t, self.T)[free] / w) ** 2))) if free.any() else 0.0
         if d1 <= 1e-12:
             return 1e-6
-        h = 0.01 * max(d0, 1e-5) / d1
-        return float(h)
+        if d0 < 1e-5:
+            # a (near) zero field: the step whose local error h^(p+1) |F| would be 1% of the weights
+            # (Hairer, Norsett and Wanner's second estimate); 0.01 |T| / |F| would be ~0
+            p = getattr(self.integrator, "error_order", self.integrator.order)
+            return float((0.01 / d1) ** (1.0 / (p + 1)))
+        return float(0.01 * d0 / d1)
 
     def _fast_matvec(self):
         """The compiled/sparse operator for the stability estimate, when the fast path applies."""
@@ -297,6 +301,12 @@ class Simulation:
                 self.growth_method = "M-matrix"
                 self.growth_threshold = 0.0
                 g = 0.0
+            elif getattr(self.model, "definite_pencil", False):
+                # compact stencils with Dirichlet walls on a lattice: L_ff symmetric negative definite,
+                # (M C)_ff symmetric positive definite, so every eigenvalue is real and negative
+                self.growth_method = "symmetric"
+                self.growth_threshold = 0.0
+                g = 0.0
             elif L is None and getattr(self.model, "stiffness", None) is not None and nfree <= MAX_PARTICLES:
                 # a mass operator (scheme "fourth-order"): eigenvalues of (M C)^-1 L, by shift-invert
                 model = self.model
@@ -329,6 +339,12 @@ class Simulation:
             g, decay, factor = verdict["rate"], verdict["answer_decay"], verdict["log_factor"]
             against = (f"relative to the answer, which decays at {decay:.4g} 1/s, it would grow by exp({factor:.3g})"
                        if decay > 0 else f"it would grow by exp({factor:.3g})")
+            if self.model.scheme == "fourth-order":
+                raise NumericalError(
+                    f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
+                    f"until t = {t_end:.6g}. The fourth-order scheme's RBF-FD rows are unstable on this particle "
+                    "set; add hyperviscosity (HeatModel(..., fourth={'rbf': {'hyperviscosity': 0.05}})), larger "
+                    "stencils (fourth={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")
             raise NumericalError(
                 f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
                 f"until t = {t_end:.6g}. The '{self.model.scheme}' scheme is unstable "
@@ -546,6 +562,17 @@ class Simulation:
         """Error-controlled implicit steps to exactly ``t_end`` (see :mod:`fossph.implicit`)."""
         integ, ctl, model = self.integrator, self._controller, self.model
         free = model.free
+        if getattr(integ, "exact", False) and self.t < t_end:  # exact in time: one step to the output time
+            h = t_end - self.t
+            self.T, _ = integ.trial(model, self.t, self.T, h)
+            integ.commit(model, self.T, h)
+            self.steps += 1
+            self.t = t_end
+            self.dt = h
+            for o in step_hooks:
+                o.on_step(self)
+            self._check()
+            return
         while self.t < t_end:
             remaining = t_end - self.t
             h = self.dt
