@@ -179,6 +179,11 @@ REENTRANT = [
     pytest.param("positive", "square", "heated"),
     pytest.param("positive", "hexagonal", "convective"),
     pytest.param("positive", "hexagonal", "insulated"),
+    # the fourth-order scheme (RBF-FD rows with the wall flux in the stencil): 1.34/1.35, 1.31/1.41,
+    # 1.63/1.64; near-corner max 0.0057 -> 0.0039 (square, convective)
+    pytest.param("fourth-order", "square", "convective"),
+    pytest.param("fourth-order", "hexagonal", "convective"),
+    pytest.param("fourth-order", "square", "insulated"),
 ]
 
 
@@ -201,7 +206,9 @@ def test_square_hole_at_dirichlet_converges_at_the_corner_order(reference):
 DISC = [pytest.param("fo-ssph", "square", "convective"), pytest.param("fo-ssph", "square", "heated"),
         pytest.param("fo-ssph", "hexagonal", "insulated"), pytest.param("fo-ssph+fitted", "square", "heated"),
         pytest.param("fo-ssph+fitted", "hexagonal", "convective"), pytest.param("positive", "square", "convective"),
-        pytest.param("positive", "hexagonal", "insulated")]
+        pytest.param("positive", "hexagonal", "insulated"),
+        # the fourth-order scheme keeps its order at a smooth flux wall: 4.34/4.49
+        pytest.param("fourth-order", "square", "convective")]
 
 
 @pytest.mark.parametrize("scheme, lattice, condition", DISC)
