@@ -233,6 +233,14 @@ class BoundarySet:
             out.append((alpha, beta))
         return out
 
+    def entry_coefficients(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(alpha, beta)`` of every flux-type wall entry, flattened in group-major order (the order of
+        the direct schemes' wall columns)."""
+        coefs = self.coefficients(t)
+        if not coefs:
+            return np.zeros(0), np.zeros(0)
+        return (np.concatenate([a.ravel() for a, _ in coefs]), np.concatenate([b.ravel() for _, b in coefs]))
+
     def apply_flux(self, t: float, T: np.ndarray, q: np.ndarray, homogeneous: bool = False) -> None:
         """Impose the outward normal flux ``q.n = alpha + beta T`` in place on ``q`` (n, dim).
 

@@ -169,10 +169,7 @@ class FourthOrderConduction:
         return half * k
 
     def _wall_coefficients(self, t: float):
-        coefs = self.boundaries.coefficients(t)
-        if not coefs:
-            return np.zeros(0), np.zeros(0)
-        return (np.concatenate([a.ravel() for a, _ in coefs]), np.concatenate([b.ravel() for _, b in coefs]))
+        return self.boundaries.entry_coefficients(t)
 
     @staticmethod
     def _scalar(k) -> float:

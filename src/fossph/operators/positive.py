@@ -419,10 +419,7 @@ class PositiveConduction:
     # -- the operator -----------------------------------------------------------------------
     def _wall_coefficients(self, t: float):
         """(alpha, beta) of every wall entry, in group-major order."""
-        coefs = self.boundaries.coefficients(t)
-        if not coefs:
-            return np.zeros(0), np.zeros(0)
-        return (np.concatenate([a.ravel() for a, _ in coefs]), np.concatenate([b.ravel() for _, b in coefs]))
+        return self.boundaries.entry_coefficients(t)
 
     @staticmethod
     def _kref(k, n: int) -> np.ndarray:
