@@ -301,3 +301,26 @@ def test_failure_on_one_rank_stops_all(mode, code, text):
     assert text in proc.stderr
     if mode != "bug":  # agreed: one clean message, printed by rank 0
         assert proc.stderr.count("fossph:") == 1, proc.stderr
+
+
+def test_two_pass_schemes_refuse_reentrant_flux_corners_in_parallel():
+    """Serial runs give the rows next to re-entrant flux corners direct stencils (docs/method.md);
+    parallel runs do not build them, so they refuse rather than give other numbers."""
+    pytest.importorskip("mpi4py")
+    pytest.importorskip("shapely")
+    from mpi4py import MPI
+
+    import fossph as fs
+    from fossph import shapes
+    from fossph.parallel.model import DistributedModel
+
+    poly = shapes.Polygon([(0, 0), (1, 0), (1, 1), (0, 1)],
+                          holes=[[(0.35, 0.35), (0.65, 0.35), (0.65, 0.65), (0.35, 0.65)]],
+                          names="outer", hole_names=["hole"])
+    p = shapes.generate(poly, 1 / 14, smoothing=1.1)
+    walls = {"outer": fs.Dirichlet(1.0), "hole": fs.Convection(h=4.0, t_inf=0.0)}
+    with pytest.raises(fs.InputError, match="re-entrant flux-corner"):
+        DistributedModel(MPI.COMM_SELF, p, fs.Material(), walls, scheme="fo-ssph")
+    DistributedModel(MPI.COMM_SELF, p, fs.Material(), walls, scheme="positive")  # the way out
+    held = {"outer": fs.Dirichlet(1.0), "hole": fs.Dirichlet(0.0)}  # no flux corner: accepted
+    DistributedModel(MPI.COMM_SELF, p, fs.Material(), held, scheme="fo-ssph")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from ..boundary import BoundarySet
 from ..material import Conductivity
@@ -42,8 +43,6 @@ def reentrant_flux_corners(particles: Particles, boundaries: BoundarySet, turn: 
     flux = boundaries.flux_particles
     if flux.size == 0:
         return np.zeros(0, dtype=np.int64)
-    from scipy.spatial import cKDTree
-
     owner = np.concatenate([w.index for w in particles.walls.values()])
     normal = np.concatenate([w.normal for w in particles.walls.values()])
     x, d = particles.x, particles.spacing

@@ -41,6 +41,7 @@ from ..material import Material
 from ..model import checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import MIN_NEIGHBOURS, pair_vectors
+from ..operators.corners import reentrant_flux_corners
 from ..particles import Particles, Wall
 from .comm import agree, collective, mpi, share_cores
 from .halo import HaloExchange, connect, local_layout, radius_layout
@@ -93,6 +94,7 @@ class DistributedModel:
         # local work and communication alternate, each local phase agreed before the next exchange
         with collective(comm):
             self._partition(particles, material, scheme, kernel, owner)
+            self._check_corners(particles, boundaries)
         self.domain = connect(comm, self._layout)
         with collective(comm):
             self._setup(particles, material, boundaries, source)
@@ -193,6 +195,19 @@ class DistributedModel:
         #: the gradient rows every rank assembles (heat-flux output, probes, the two-pass rate):
         #: the scheme's own, FO-SSPH for the positive stencils
         self.gscheme = model_gradient_scheme(scheme)
+
+    def _check_corners(self, particles: Particles, boundaries: dict[str, Condition]) -> None:
+        """Refuse a two-pass scheme on a geometry with re-entrant flux-type corners: serial runs replace
+        the rows there by direct stencils (docs/method.md, "Flux walls at re-entrant corners"), which
+        parallel runs do not, so the answers would differ."""
+        if self.scheme == "positive":
+            return
+        marked = reentrant_flux_corners(particles, BoundarySet(particles, boundaries))
+        if marked.size:
+            pos = ", ".join(f"{c:.6g}" for c in particles.x[marked[0]])
+            raise InputError(f"scheme: parallel runs of {self.scheme!r} do not apply the re-entrant flux-corner rows of "
+                             f"serial runs ({marked.size} corner particles, e.g. at ({pos})); use scheme "
+                             "'positive' in parallel, or run serially")
 
     def counts(self) -> list[int]:
         """Owned particles per rank (collective)."""
