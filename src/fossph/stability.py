@@ -129,7 +129,29 @@ def screen_growth(matvec, n: int, radius: float, detect: float, amplification: f
     return complex(ev[np.argmax(ev.real)])
 
 
-def ritz_values(matvec, v: np.ndarray, krylov: int) -> np.ndarray:
+class Reductions:
+    """The reductions of the Krylov estimates on one process: sums and norms are local and a
+    decision is this process's own. The distributed model passes its ranks' (sums by
+    ``Allreduce``, decisions and eigenvalues from rank 0: :mod:`fossph.parallel.eigen`), so
+    that one Arnoldi and one power iteration serve serial and MPI runs."""
+
+    def sum(self, a: np.ndarray) -> np.ndarray:
+        return a
+
+    def norm(self, v: np.ndarray) -> float:
+        return float(np.linalg.norm(v))
+
+    def agree(self, flag: bool) -> bool:
+        return bool(flag)
+
+    def eigvals(self, H: np.ndarray) -> np.ndarray:
+        return np.linalg.eigvals(H)
+
+
+LOCAL = Reductions()
+
+
+def ritz_values(matvec, v: np.ndarray, krylov: int, red: Reductions = LOCAL) -> np.ndarray:
     """Ritz values of ``krylov`` Arnoldi steps from the unit vector ``v`` (two-pass classical
     Gram-Schmidt; fewer when an invariant subspace is found, whose Ritz values are eigenvalues)."""
     n = v.size
@@ -140,18 +162,19 @@ def ritz_values(matvec, v: np.ndarray, krylov: int) -> np.ndarray:
     for k in range(krylov):
         w = np.array(matvec(V[k]), dtype=float)
         for _ in range(2):  # re-orthogonalised once
-            c = V[:k + 1] @ w
+            c = red.sum(V[:k + 1] @ w)
             w -= c @ V[:k + 1]
             H[:k + 1, k] += c
-        H[k + 1, k] = np.linalg.norm(w)
-        if H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max():
+        H[k + 1, k] = red.norm(w)
+        if red.agree(H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max()):
             m = k + 1
             break
         V[k + 1] = w / H[k + 1, k]
-    return np.linalg.eigvals(H[:m, :m])
+    return red.eigvals(H[:m, :m])
 
 
-def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8, seed: int = 0) -> complex:
+def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8, seed: int = 0,
+                       red: Reductions = LOCAL, start: np.ndarray | None = None) -> complex:
     """Eigenvalue of largest modulus of a linear operator, cheaply: ``power_steps`` power
     iterations from a seeded random vector, then ``krylov`` Arnoldi steps (two-pass classical
     Gram-Schmidt) from the result; the Ritz value of largest modulus.
@@ -163,15 +186,17 @@ def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8,
     (161^2), a graded square with a flux wall (61^2) and the 3D plate (21^3) it matched
     ARPACK's ``tol = 1e-6`` modulus to 1e-4 relative or better (tests/test_assembly.py); it
     approaches from below, which the 0.9 default safety factor of the explicit step covers.
+
+    ``red`` (:class:`Reductions`) and ``start`` (this process's entries of the start vector) make it
+    the estimate of a distributed operator.
     """
-    rng = np.random.default_rng(seed)
-    v = rng.standard_normal(n)
-    v /= np.linalg.norm(v)
+    v = np.random.default_rng(seed).standard_normal(n) if start is None else np.array(start, dtype=float)
+    v /= red.norm(v)
     for _ in range(power_steps):
         w = matvec(v)
-        nw = np.linalg.norm(w)
+        nw = red.norm(w)
         if nw == 0.0:
             return 0j
         v = w / nw
-    ev = ritz_values(matvec, v, krylov)
+    ev = ritz_values(matvec, v, krylov, red)
     return complex(ev[np.argmax(np.abs(ev))])

@@ -29,6 +29,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
 from ..stepping.implicit import OMEGA_MAX
+from ..stepping.solvers import newton
 
 METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 
@@ -156,24 +157,12 @@ def integrate(problem, initial, times: Sequence[float], dt, method: str = "bdf2"
 
 def _newton(P, a, c2, hist, gh, t_new, extra, tol, maxit):
     """Solve ``M (c2 x - hist) + gh R(t_new, x) [+ extra] = 0`` by Newton's method."""
-    x = a.copy()
-    scale = max(1.0, float(np.max(np.abs(x))))
-    for it in range(1, maxit + 1):
+    def system(x):
         r, J = P.residual(t_new, x)
         F = P.M @ (c2 * x - hist) + gh * r
-        if extra is not None:
-            F = F + extra
-        try:
-            dx = spla.splu(sp.csc_matrix(c2 * P.M + gh * J), permc_spec="MMD_AT_PLUS_A").solve(-F)
-        except RuntimeError as err:
-            raise NumericalError(f"EFG Newton: singular Jacobian at t = {t_new:.6g} ({err})") from None
-        x += dx
-        if not np.all(np.isfinite(x)):
-            raise NumericalError(f"EFG Newton iteration diverged at t = {t_new:.6g}")
-        if np.max(np.abs(dx)) <= tol * scale:
-            return x, it
-    raise NumericalError(f"EFG Newton did not converge in {maxit} iterations at t = {t_new:.6g} "
-                         f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
+        return (F if extra is None else F + extra), c2 * P.M + gh * J
+
+    return newton(system, a.copy(), tol, maxit, t_new, "EFG Newton")
 
 
 def steady_state(problem, t: float = 0.0, guess=None, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:

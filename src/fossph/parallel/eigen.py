@@ -19,23 +19,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import NumericalError
+from ..stability import Reductions
+from ..stability import dominant_eigenvalue as serial_dominant
 
 
 def largest_eigenvalue(comm, matvec, v0: np.ndarray, m: int = 40, tol: float = 1e-6,
                        max_restarts: int = 200) -> complex:
     """Eigenvalue of largest modulus of the distributed operator ``matvec`` (collective)."""
-    from .comm import mpi
-
-    MPI = mpi()
-
-    def allsum(a):
-        a = np.ascontiguousarray(a, dtype=float)
-        out = np.empty_like(a)
-        comm.Allreduce(a, out, op=MPI.SUM)
-        return out
-
-    def norm(v):
-        return float(np.sqrt(allsum(np.array([v @ v]))[0]))
+    red = RankReductions(comm)
+    allsum, norm = red.sum, red.norm
 
     n_global = comm.allreduce(v0.size)
     m = int(min(m, max(2, n_global - 1)))
@@ -98,52 +90,36 @@ def serial_start_vector(gid: np.ndarray, n_global: int, seed: int = 0, chunk: in
     return out
 
 
+class RankReductions(Reductions):
+    """The reductions of :mod:`fossph.stability`'s Krylov estimates over the ranks of ``comm``:
+    sums by ``Allreduce``, decisions and eigenvalues taken on rank 0 and broadcast."""
+
+    def __init__(self, comm):
+        from .comm import mpi
+
+        self.comm, self.MPI = comm, mpi()
+
+    def sum(self, a):
+        a = np.ascontiguousarray(a, dtype=float)
+        out = np.empty_like(a)
+        self.comm.Allreduce(a, out, op=self.MPI.SUM)
+        return out
+
+    def norm(self, v):
+        return float(np.sqrt(self.sum(np.array([v @ v]))[0]))
+
+    def agree(self, flag):
+        return bool(self.comm.bcast(bool(flag) if self.comm.rank == 0 else None, root=0))
+
+    def eigvals(self, H):
+        return self.comm.bcast(np.linalg.eigvals(H) if self.comm.rank == 0 else None, root=0)
+
+
 def dominant_eigenvalue(comm, matvec, gid: np.ndarray, n_global: int, power_steps: int = 100, krylov: int = 8,
                         seed: int = 0) -> complex:
-    """The serial :func:`fossph.spectrum.dominant_eigenvalue` on distributed vectors (collective):
+    """The serial :func:`fossph.stability.dominant_eigenvalue` on distributed vectors (collective):
     the same seeded start vector (the owned entries of the serial one), ``power_steps`` power
     iterations and ``krylov`` Arnoldi steps, dot products by ``Allreduce``; the Ritz values come
     from rank 0. Equals the serial estimate to rounding, so an automatic step does too."""
-    from .comm import mpi
-
-    MPI = mpi()
-
-    def allsum(a):
-        a = np.ascontiguousarray(a, dtype=float)
-        out = np.empty_like(a)
-        comm.Allreduce(a, out, op=MPI.SUM)
-        return out
-
-    def norm(v):
-        return float(np.sqrt(allsum(np.array([v @ v]))[0]))
-
-    v = serial_start_vector(np.asarray(gid, dtype=np.int64), n_global, seed)
-    v /= norm(v)
-    for _ in range(power_steps):
-        w = matvec(v)
-        nw = norm(w)
-        if nw == 0.0:
-            return 0j
-        v = w / nw
-    V = np.empty((krylov + 1, v.size))
-    H = np.zeros((krylov + 1, krylov))
-    V[0] = v
-    m = krylov
-    for k in range(krylov):
-        w = np.array(matvec(V[k]), dtype=float)
-        for _ in range(2):  # re-orthogonalised once
-            c = allsum(V[:k + 1] @ w)
-            w -= c @ V[:k + 1]
-            H[:k + 1, k] += c
-        H[k + 1, k] = norm(w)
-        stop = comm.bcast(bool(H[k + 1, k] <= 1e-14 * np.abs(H[:k + 2, :k + 1]).max()) if comm.rank == 0 else None,
-                          root=0)
-        if stop:
-            m = k + 1
-            break
-        V[k + 1] = w / H[k + 1, k]
-    lam = None
-    if comm.rank == 0:
-        ev = np.linalg.eigvals(H[:m, :m])
-        lam = complex(ev[np.argmax(np.abs(ev))])
-    return comm.bcast(lam, root=0)
+    start = serial_start_vector(np.asarray(gid, dtype=np.int64), n_global, seed)
+    return serial_dominant(matvec, n_global, power_steps, krylov, seed, red=RankReductions(comm), start=start)

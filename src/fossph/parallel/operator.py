@@ -36,6 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..boundary import BoundarySet
+from ..errors import InputError, ParticleError
+from ..operators import assembly
+from ..operators.positive import RADIUS, WIDER, PositiveConduction
+from ..stepping import compiled as fast
+from ..stepping.compiled import EXPLICIT_METHODS, sparse_steps
+
 TAG_WIDE = 23
 #: a halo wait polls this long, then sleeps SLEEP_SECONDS between polls
 SPIN_SECONDS = 2e-4
@@ -73,8 +80,6 @@ def gradient_rate_rows(model, particles, owned):
     (:func:`fossph.assembly.divergence_product`, zero ``rowscale`` elsewhere). Local particles
     are numbered in increasing global index, so every sum runs in the serial order.
     """
-    from ..boundary import BoundarySet
-    from ..operators import assembly
 
     n_loc, dim = particles.n, particles.dim
     owned = np.asarray(owned, dtype=np.int64)
@@ -130,9 +135,6 @@ def positive_rate_rows(model, particles, owned):
     (``model.local_conduction``) for the generic rate (``k(T)``: pair conductivities from the
     exchanged temperatures). Returns ``(None, None)`` for a nonlinear problem.
     """
-    from ..boundary import BoundarySet
-    from ..errors import ParticleError
-    from ..operators.positive import PositiveConduction
 
     n_loc = particles.n
     owned = np.asarray(owned, dtype=np.int64)
@@ -156,7 +158,6 @@ def positive_rate_rows(model, particles, owned):
 
 def _positive_reach(options: dict) -> Callable[[float, float, float], float]:
     def reach(support: float, hmax: float, dmax: float) -> float:
-        from ..operators.positive import RADIUS, WIDER
 
         # candidates within radius (d_i + d_j) / 2, widened rows within WIDER[-1] d_i
         return max(float(options.get("radius", RADIUS)), *WIDER) * dmax * (1 + 1e-9)
@@ -204,7 +205,6 @@ def stencil_rtol(particles) -> float:
     to the spacing where coordinates are large against it (``4 eps max|x| / min d``: a rank whose
     particles lie at x in [1, 2] with d = 1/640 has values equal to 3e-13 only, and its rows
     would all fall to CSR)."""
-    from ..stepping import compiled as fast
 
     if particles.n == 0:
         return fast.STENCIL_RTOL
@@ -229,7 +229,6 @@ class LocalOperator:
 
     def __init__(self, comm, domain, L: sp.csr_matrix, free: np.ndarray, overlap: bool = True,
                  rtol: float | None = None):
-        from ..stepping import compiled as fast
 
         self.comm = comm
         self.domain = domain
@@ -362,9 +361,6 @@ class LocalOperator:
     def advance(self, method: str, T: np.ndarray, t: float, segment, k1: int):
         """Steps ``k0..k1-1`` of the runner segment ``(a, b, m, k0)`` from the owned field ``T``
         at time ``t``; returns ``(T_new, t_new)`` (collective: every rank takes the same steps)."""
-        from ..errors import InputError
-        from ..stepping.compiled import EXPLICIT_METHODS
-
         if method not in EXPLICIT_METHODS:
             raise InputError(f"no fast path for integrator {method!r}")
         a, b, m, k0 = float(segment[0]), float(segment[1]), int(segment[2]), int(segment[3])
@@ -376,31 +372,7 @@ class LocalOperator:
                 buf[self.own] = T
         # else: the buffers still hold the field this stepper returned last (runs of one step each,
         # when observers watch every step, skip three copies of the owned field a step)
-        ap, rows = self._apply, self.rows
-        if method == "rk4":
-            zero, r1, r2, r3, r4 = self._buffers[3:8]
-        for k in range(k0, k1):
-            tn = b if k + 1 == m else a + (k + 1) * (b - a) / m
-            dt = tn - t
-            if method == "pc":
-                ap(cur, cur, s, 0.5 * dt)
-                ap(s, cur, nxt, dt)
-            elif method == "euler":
-                ap(cur, cur, nxt, dt)
-            else:
-                h2 = 0.5 * dt
-                c0 = cur[rows]
-                ap(cur, zero, r1, 1.0)
-                s[rows] = c0 + h2 * r1[rows]
-                ap(s, zero, r2, 1.0)
-                s[rows] = c0 + h2 * r2[rows]
-                ap(s, zero, r3, 1.0)
-                s[rows] = c0 + dt * r3[rows]
-                ap(s, zero, r4, 1.0)
-                nxt[rows] = c0 + dt / 6.0 * (r1[rows] + 2.0 * r2[rows] + 2.0 * r3[rows] + r4[rows])
-            cur, nxt = nxt, cur
-            t = tn
-        self._buffers[0], self._buffers[2] = cur, nxt
+        cur, t = sparse_steps(self._apply, self.rows, method, t, (a, b, m, k0), k1, self._buffers)
         out = cur[self.own]
         self._last_out, self._last_t, self._last_method = out, t, method
         return out, t

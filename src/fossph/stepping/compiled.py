@@ -364,28 +364,42 @@ class LinearStepper:
         return self._sparse_steps(method, t, (a, b, m, k0), k1)
 
     def _sparse_steps(self, method, t, segment, k1):
-        a, b, m, k0 = segment
-        cur, s, nxt = self._buffers[:3]
-        zero, r1, r2, r3, r4 = self._buffers[3:8] if method == "rk4" else (None,) * 5
-        ap, rows = self._apply, self.rows
-        for k in range(k0, k1):
-            tn = b if k + 1 == m else a + (k + 1) * (b - a) / m
-            dt = tn - t
-            if method == "pc":
-                ap(cur, cur, s, 0.5 * dt)
-                ap(s, cur, nxt, dt)
-            elif method == "euler":
-                ap(cur, cur, nxt, dt)
-            else:
-                h2 = 0.5 * dt
-                ap(cur, zero, r1, 1.0)
-                s[rows] = cur[rows] + h2 * r1[rows]
-                ap(s, zero, r2, 1.0)
-                s[rows] = cur[rows] + h2 * r2[rows]
-                ap(s, zero, r3, 1.0)
-                s[rows] = cur[rows] + dt * r3[rows]
-                ap(s, zero, r4, 1.0)
-                nxt[rows] = cur[rows] + dt / 6.0 * (r1[rows] + 2.0 * r2[rows] + 2.0 * r3[rows] + r4[rows])
-            cur, nxt = nxt, cur
-            t = tn
+        cur, t = sparse_steps(self._apply, self.rows, method, t, segment, k1, self._buffers)
         return cur.copy(), t
+
+
+def sparse_steps(apply, rows: np.ndarray, method: str, t: float, segment: tuple[float, float, int, int], k1: int,
+                 buffers: list[np.ndarray]) -> tuple[np.ndarray, float]:
+    """Steps ``k0..k1-1`` of a runner segment ``(a, b, m, k0)`` with a free-row product
+    ``apply(x, base, y, a)`` (``y = base + a (L x + c)`` on ``rows``), serial or per rank.
+
+    ``buffers``: the current field, a stage and the next field (then, for ``rk4``, a zero vector
+    and four rates), all full-length; the first and the third are swapped as the steps go. Returns
+    the buffer holding the new field (not a copy) and the new time.
+    """
+    a, b, m, k0 = segment
+    cur, s, nxt = buffers[:3]
+    zero, r1, r2, r3, r4 = buffers[3:8] if method == "rk4" else (None,) * 5
+    for k in range(k0, k1):
+        tn = b if k + 1 == m else a + (k + 1) * (b - a) / m
+        dt = tn - t
+        if method == "pc":
+            apply(cur, cur, s, 0.5 * dt)
+            apply(s, cur, nxt, dt)
+        elif method == "euler":
+            apply(cur, cur, nxt, dt)
+        else:
+            h2 = 0.5 * dt
+            c0 = cur[rows]
+            apply(cur, zero, r1, 1.0)
+            s[rows] = c0 + h2 * r1[rows]
+            apply(s, zero, r2, 1.0)
+            s[rows] = c0 + h2 * r2[rows]
+            apply(s, zero, r3, 1.0)
+            s[rows] = c0 + dt * r3[rows]
+            apply(s, zero, r4, 1.0)
+            nxt[rows] = c0 + dt / 6.0 * (r1[rows] + 2.0 * r2[rows] + 2.0 * r3[rows] + r4[rows])
+        cur, nxt = nxt, cur
+        t = tn
+    buffers[0], buffers[2] = cur, nxt
+    return cur, t

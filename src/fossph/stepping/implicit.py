@@ -54,7 +54,7 @@ from ..errors import InputError, NumericalError
 from . import compiled as fast
 from .adaptive import StepController as StepController  # fossph.implicit.StepController, the old path
 from .base import Integrator
-from .solvers import CHEBYSHEV_KAPPA, ITERATIVE_RTOL, SOLVERS, SPECTRUM_MARGIN, ShiftedSolver, have_pyamg, round_gamma
+from .solvers import CHEBYSHEV_KAPPA, ITERATIVE_RTOL, SOLVERS, SPECTRUM_MARGIN, ShiftedSolver, have_pyamg, newton, round_gamma
 
 
 # --------------------------------------------------------------------------- the problem on free particles
@@ -167,23 +167,12 @@ class ImplicitProblem:
                 # the spectrum left the interval (should not happen): solve directly instead
             self.solver_used = self.shifted.method
             return self.shifted.solve(gamma, b, guess), 0
-        x = guess.copy()
-        scale = max(1.0, float(np.max(np.abs(x))) if x.size else 1.0)
-        for it in range(1, max_newton + 1):
+        def system(x):
             T = self.full(t_new, x)
             r = x - gamma * self.model.rate(t_new, T)[self.free] - rhs
-            J = sp.identity(x.size, format="csc") - gamma * self.jacobian(t_new, T).tocsc()
-            try:
-                dx = spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A").solve(-r)
-            except RuntimeError as err:
-                raise NumericalError(f"Newton: singular Jacobian at t = {t_new:.6g} ({err})") from None
-            x += dx
-            if not np.all(np.isfinite(x)):
-                raise NumericalError(f"Newton iteration diverged at t = {t_new:.6g}")
-            if np.max(np.abs(dx)) <= newton_tol * scale:
-                return x, it
-        raise NumericalError(f"Newton did not converge in {max_newton} iterations at t = {t_new:.6g} "
-                             f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
+            return r, sp.identity(x.size, format="csc") - gamma * self.jacobian(t_new, T).tocsc()
+
+        return newton(system, guess.copy(), newton_tol, max_newton, t_new)
 
 
 class MassImplicitProblem(ImplicitProblem):

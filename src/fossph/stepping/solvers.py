@@ -137,3 +137,25 @@ def _common_pattern(M: sp.spmatrix, A: sp.spmatrix):
 
 def have_pyamg() -> bool:
     return importlib.util.find_spec("pyamg") is not None
+
+
+def newton(system, x: np.ndarray, tol: float, maxit: int, t: float, what: str = "Newton") -> tuple[np.ndarray, int]:
+    """Full Newton for ``F(x) = 0`` from ``x`` (updated in place): ``system(x) -> (F, J)`` with the
+    Jacobian ``J`` sparse, factorised (SuperLU, minimum degree on ``J + J^T``) at every iteration;
+    stops when the update is below ``tol`` relative to ``max(1, max |x|)``. Returns (x, iterations).
+    ``what`` and ``t`` name the solve in the errors. The implicit steps of the particle models and
+    of EFG both use it."""
+    scale = max(1.0, float(np.max(np.abs(x))) if x.size else 1.0)
+    for it in range(1, maxit + 1):
+        F, J = system(x)
+        try:
+            dx = spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A").solve(-F)
+        except RuntimeError as err:
+            raise NumericalError(f"{what}: singular Jacobian at t = {t:.6g} ({err})") from None
+        x += dx
+        if not np.all(np.isfinite(x)):
+            raise NumericalError(f"{what} iteration diverged at t = {t:.6g}")
+        if np.max(np.abs(dx)) <= tol * scale:
+            return x, it
+    raise NumericalError(f"{what} did not converge in {maxit} iterations at t = {t:.6g} "
+                         f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
