@@ -761,13 +761,8 @@ def cmd_check(args) -> int:
         rows.insert(4 + i, ("stencils" if i == 0 else "", line))
     for key, text in rows:
         print(f"  {key:<11} {text}")
-    if growth is not None and growth > 0 and (verdict := sim.growth_verdict(case.end))["refused"]:
-        against = (f"relative to the answer, which decays at {verdict['answer_decay']:.4g} 1/s, "
-                   if verdict["answer_decay"] > 0 else "")
-        raise NumericalError(f"the discretised operator has a growing mode (real part +{growth:.4g} 1/s): "
-                             f"{against}it would grow by exp({verdict['log_factor']:.3g}) by t = {case.end:g}; "
-                             "use scheme 'positive' (no growing modes on any particle set), a more uniform or "
-                             "relaxed particle set, or scheme 'msph'")
+    if growth is not None and growth > 0 and (refusal := sim.growing_mode_error(case.end)) is not None:
+        raise refusal
     if not stable:
         raise StabilityError(f"time.dt: dt = {case.dt:.6g} exceeds the stable limit {limit:.6g} of the "
                              f"'{case.integrator}' integrator; use dt <= {limit:.6g} or dt = \"auto\"")

@@ -332,20 +332,25 @@ class Simulation:
     def _refuse_growing_modes(self, t_end: float) -> None:
         if not self.check_modes:
             return
+        err = self.growing_mode_error(t_end)
+        if err is not None:
+            raise err
+
+    def growing_mode_error(self, t_end: float) -> NumericalError | None:
+        """The refusal of a run to ``t_end`` on a growing mode (the rule of :meth:`growth_verdict`), or
+        None when the run may go on; ``fossph run`` raises it, ``fossph check`` reports it."""
         verdict = self.growth_verdict(max(t_end - self.t, 0.0))
-        if verdict is None:
-            return
-        if verdict["refused"]:
+        if verdict is not None and verdict["refused"]:
             g, decay, factor = verdict["rate"], verdict["answer_decay"], verdict["log_factor"]
             against = (f"relative to the answer, which decays at {decay:.4g} 1/s, it would grow by exp({factor:.3g})"
                        if decay > 0 else f"it would grow by exp({factor:.3g})")
             if self.model.scheme == "fourth-order":
-                raise NumericalError(
+                return NumericalError(
                     f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
                     f"until t = {t_end:.6g}. The fourth-order scheme's RBF-FD rows are unstable on this particle "
                     "set; add hyperviscosity (HeatModel(..., fourth={'rbf': {'hyperviscosity': 0.05}})), larger "
                     "stencils (fourth={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")
-            raise NumericalError(
+            return NumericalError(
                 f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
                 f"until t = {t_end:.6g}. The '{self.model.scheme}' scheme is unstable "
                 f"on this particle set: strong grading or jitter, or a wide kernel support (h/d = "
@@ -353,6 +358,7 @@ class Simulation:
                 f"walls); use scheme 'positive' (positive stencils: no growing modes on any particle set), a more "
                 f"uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
             )
+        return None
 
     #: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
     GROWTH_LIMIT = 100.0
