@@ -3,7 +3,7 @@
 import numpy as np
 
 import fossph as fs
-from fossph.analysis import observed_order
+from fossph.reference.norms import observed_order
 
 
 def test_cube_mode_converges_at_second_order():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph.analysis import observed_order
+from fossph.reference.norms import observed_order
 from fossph.validate import paper
 
 TIMES = (0.02, 0.05, 0.1, 0.5)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fossph import Material, exact, geometry
-from fossph.analysis import observed_order
+from fossph.reference.norms import observed_order
 from fossph.boundary import Convection, Dirichlet, Flux, Robin
 from fossph.efg import EFGProblem, shape_functions
 from fossph.efg.mls import group_neighbours
@@ -254,7 +254,7 @@ def test_nonlinear_conductivity_reaches_kirchhoff_steady_state(beta, gamma):
 
 def test_nonlinear_transient_matches_fem_reference():
     pytest.importorskip("skfem")
-    from fossph.fem import HeatFEM
+    from fossph.reference.fem import HeatFEM
 
     beta, gamma = -1.0, 0.3
     p = geometry.interval(51)
@@ -357,7 +357,7 @@ def test_case_file_efg_section_runs_with_fossph_run(tmp_path):
     import json
 
     from fossph.cli import main
-    from fossph.io.case import CaseFile
+    from fossph.app.case import CaseFile
 
     case = CaseFile.from_text(EFG_CASE)
     assert case.efg is not None and case.efg.method == "bdf2" and case.efg.support == 2.5
@@ -379,7 +379,7 @@ def test_case_file_efg_section_runs_with_fossph_run(tmp_path):
     (("dt = 1e-3", 'dt = 1e-3\nintegrator = "pc"'), "time.integrator"),
 ])
 def test_case_file_efg_errors_name_the_field(edit, field):
-    from fossph.io.case import CaseFile
+    from fossph.app.case import CaseFile
 
     with pytest.raises(InputError, match=f"^{field}"):
         CaseFile.from_text(EFG_CASE.replace(*edit))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph.analysis import observed_order
+from fossph.reference.norms import observed_order
 from helpers import StopAfter
 
 

@@ -6,7 +6,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import fossph as fs
-from fossph import fast, spectrum
+from fossph import stability as spectrum
+from fossph.stepping import compiled as fast
 from helpers import dense_eigenvalues
 
 needs_numba = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")
@@ -77,7 +78,7 @@ def test_simulation_refuses_with_the_screen_on_a_lattice(monkeypatch):
     m = plate_model(31)
     sim = fs.Simulation(m, 0.0)
     # a lattice operator with a growing mode: shift the free block of L by +3 (rate +3 - 1.4)
-    import fossph.spectrum as spc
+    import fossph.stability as spc
 
     calls = []
     orig = spc.screen_growth

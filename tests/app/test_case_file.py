@@ -9,7 +9,7 @@ import pytest
 
 import fossph as fs
 from fossph.errors import InputError, NumericalError
-from fossph.io.case import CaseFile, apply_overrides, dump_toml, example_path, list_examples
+from fossph.app.case import CaseFile, apply_overrides, dump_toml, example_path, list_examples
 from fossph.validate import paper
 
 BASE_1D = """

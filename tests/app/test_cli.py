@@ -16,7 +16,7 @@ import pytest
 
 import fossph as fs
 from fossph import cli
-from fossph.io.case import CaseFile
+from fossph.app.case import CaseFile
 from fossph.io.tables import read_probes
 from helpers import dense_eigenvalues
 

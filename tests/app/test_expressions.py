@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fossph.errors import InputError
-from fossph.io.expressions import (
+from fossph.app.expressions import (
     CONSTANTS,
     FUNCTIONS,
     MAX_DEPTH,
@@ -513,7 +513,7 @@ def test_module_never_calls_eval_exec_or_compile():
     import ast
     import inspect
 
-    import fossph.io.expressions as module
+    import fossph.app.expressions as module
 
     banned = {"eval", "exec", "compile", "__import__", "getattr", "open"}
     tree = ast.parse(inspect.getsource(module))

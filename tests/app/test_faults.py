@@ -82,7 +82,7 @@ def test_absurd_smoothing_is_refused(run_cli):
 
 
 def test_check_answers_large_cases_from_the_estimate(run_cli, monkeypatch):
-    import fossph.io.budget as budget
+    import fossph.app.budget as budget
 
     monkeypatch.setattr(budget, "available_memory", lambda: 1e12)  # as on a large machine
     t0 = time.perf_counter()

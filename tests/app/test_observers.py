@@ -11,7 +11,7 @@ import pytest
 
 import fossph as fs
 from fossph.io.checkpoint import load_checkpoint
-from fossph.io.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeInterpolator, ProbeRecorder,
+from fossph.app.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeInterpolator, ProbeRecorder,
                                  ProgressBar, RunLog, StopRequested, VTKWriter)
 from fossph.io.tables import read_probes
 

@@ -71,7 +71,7 @@ def test_exact_drawn_once_in_the_profile_legend(tmp_path, figures):
 
 
 def test_units_table_is_checked(tmp_path, run_cli=None):
-    from fossph.io.case import CaseFile
+    from fossph.app.case import CaseFile
     import fossph as fs
 
     with pytest.raises(fs.InputError, match="units.mass: unknown key"):

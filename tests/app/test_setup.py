@@ -7,7 +7,7 @@ import io
 import json
 import time
 
-from fossph.io.observers import SetupPhases
+from fossph.app.observers import SetupPhases
 
 from test_cli import run_cli, write_case  # noqa: F401
 

@@ -7,11 +7,11 @@ import scipy.sparse as sp
 
 import fossph as fs
 import fossph.model as fm
-from fossph import assembly
+from fossph.operators import assembly
 from fossph.kernels import get_kernel
 from fossph.neighbors import find_pairs
 from fossph.operators import gradient_operator
-from fossph.spectrum import dominant_eigenvalue
+from fossph.stability import dominant_eigenvalue
 
 pytestmark = pytest.mark.skipif(not assembly.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")
 

@@ -8,7 +8,7 @@ from fossph import exact
 from fossph.boundary import BoundarySet
 from fossph.errors import InputError
 from fossph.material import Conductivity, Material
-from fossph.positive import PositiveConduction
+from fossph.operators.positive import PositiveConduction
 
 
 def _order(e_coarse, e_fine, n_coarse, n_fine):
@@ -244,7 +244,7 @@ def test_plate_81_centre_errors():
 
 def test_case4_close_to_fine_reference():
     pytest.importorskip("skfem")
-    from fossph.fem import HeatFEM
+    from fossph.reference.fem import HeatFEM
 
     beta, gamma = -1.0, 0.3
     # P2 on 300 elements: within 1e-8 of 1000 elements at t = 0.01
@@ -279,7 +279,7 @@ _REF = {}
 
 
 def _case2_reference():
-    from fossph.fem import HeatFEM
+    from fossph.reference.fem import HeatFEM
 
     if "case2" not in _REF:
         # P2 on 40 x 40 cells: within 7e-5 of 64 x 64 at these times
@@ -289,7 +289,7 @@ def _case2_reference():
 
 
 def test_case_file_selects_positive_scheme(tmp_path):
-    from fossph.io.case import CaseFile
+    from fossph.app.case import CaseFile
 
     case = CaseFile.load(fs.io.case._examples_dir() / "plate.toml",
                          ["scheme.name=positive", "scheme.decay=4", "domain.n=21"])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph import schemes
+from fossph.operators import laplacian as schemes
 from fossph.errors import InputError, ParticleError
 from fossph.kernels import get_kernel
 from fossph.neighbors import find_pairs
@@ -152,7 +152,7 @@ def test_model_rate_paths_agree(scheme):
 
 @pytest.mark.parametrize("scheme", ("cspm", "fpm", "msph"))
 def test_case1_second_order_for_corrected_schemes(scheme):
-    from fossph.analysis import observed_order
+    from fossph.reference.norms import observed_order
 
     sizes = (21, 41, 81)
     errs = []

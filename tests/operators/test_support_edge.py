@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph import assembly, neighbors
+from fossph import neighbors
+from fossph.operators import assembly
 
 
 def _model(n, smoothing, monkeypatch=None, compiled=True):
@@ -50,7 +51,7 @@ def test_pairs_on_the_edge_are_not_neighbours():
 
 def test_the_fast_paths_apply_at_h_equal_d():
     pytest.importorskip("numba")
-    from fossph.fast import LinearStepper
+    from fossph.stepping.compiled import LinearStepper
 
     _, model = _model(81, 1.0)
     st = LinearStepper(model, "compiled")

@@ -135,7 +135,7 @@ def test_serial_run_does_not_import_mpi4py(tmp_path):
 def test_parallel_equals_serial_2d_3d(ranks, assembly, tmp_path):
     """Every explicit integrator, mixed walls, nonlinear anisotropic k, a source depending on T;
     with the compiled assembly (numba) and with the pair-array path."""
-    from fossph.assembly import HAVE_NUMBA
+    from fossph.operators.assembly import HAVE_NUMBA
 
     if assembly == "compiled" and not HAVE_NUMBA:
         pytest.skip("numba not installed")
@@ -162,7 +162,7 @@ def test_linear_problems_step_on_the_compiled_operator(ranks, tmp_path):
     exchange per rate evaluation (none of the two-pass path); equal to the serial compiled run.
     FO-SSPH, SPH and the positive stencils (these also with k(T): the generic rate on the wide
     halo, one exchange a rate, stable step from the Gershgorin bound as serially)."""
-    from fossph.assembly import HAVE_NUMBA
+    from fossph.operators.assembly import HAVE_NUMBA
 
     if not HAVE_NUMBA:
         pytest.skip("numba not installed")

@@ -9,7 +9,7 @@ import pytest
 from scipy import integrate
 
 from fossph import exact
-from fossph.exact import (
+from fossph.reference.exact import (
     convective_1d,
     cube_mode,
     kirchhoff_steady_1d,

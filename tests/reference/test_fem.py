@@ -8,7 +8,7 @@ from fossph.errors import InputError
 
 pytest.importorskip("skfem")
 
-from fossph.fem import HeatFEM  # noqa: E402
+from fossph.reference.fem import HeatFEM  # noqa: E402
 
 TIMES = (0.02, 0.05, 0.1, 0.5)
 

@@ -9,7 +9,7 @@ pytest.importorskip("shapely")
 trimesh = pytest.importorskip("trimesh")
 from fossph import shapes  # noqa: E402
 from fossph.cli import main  # noqa: E402
-from fossph.io.case import CaseFile  # noqa: E402
+from fossph.app.case import CaseFile  # noqa: E402
 
 REST = """
 [material]

@@ -5,7 +5,7 @@ import pytest
 from scipy.special import j0
 
 import fossph as fs
-from fossph.analysis import observed_order
+from fossph.reference.norms import observed_order
 
 pytest.importorskip("shapely")
 pytest.importorskip("trimesh")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph import fast
+from fossph.stepping import compiled as fast
 from helpers import StopAfter
 
 needs_numba = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")

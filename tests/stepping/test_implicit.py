@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph import fast
-from fossph.analysis import observed_order
-from fossph.implicit import ImplicitProblem, steady_state
+from fossph.stepping import compiled as fast
+from fossph.reference.norms import observed_order
+from fossph.stepping.implicit import ImplicitProblem, steady_state
 from helpers import StopAfter
 
 IMPLICIT = ["backward-euler", "crank-nicolson", "bdf2"]

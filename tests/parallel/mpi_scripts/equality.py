@@ -15,7 +15,7 @@ from fossph.neighbors import find_pairs
 from fossph.parallel import DistributedModel, ParallelSimulation, balance, world
 from problems import problem
 
-from fossph import assembly
+from fossph.operators import assembly
 
 if len(sys.argv) > 2 and sys.argv[2] == "reference":
     assembly.HAVE_NUMBA = False

@@ -6,8 +6,8 @@ import signal
 import sys
 from pathlib import Path
 
-from fossph.io.case import CaseFile
-from fossph.io.observers import StopRequested
+from fossph.app.case import CaseFile
+from fossph.app.observers import StopRequested
 from fossph.parallel.run import guarded, run_case
 from fossph.runner import Observer
 from fossph.cli import prepare_output
