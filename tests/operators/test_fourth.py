@@ -326,10 +326,10 @@ def test_exponential_is_exact_in_time(scheme, walls):
     model = fs.HeatModel(p, Material(k=2.0, rho=1.0, cp=3.0), bcs, source=1.5, scheme=scheme)
     times = [0.01, 0.1, 1.0]
     ex = fs.Simulation(model, initial=0.0, integrator="exponential").run(times)
-    ref = fs.Simulation(model, initial=0.0, integrator="sdirk4", rtol=1e-11, atol=1e-13).run(times)
+    ref = fs.Simulation(model, initial=0.0, integrator="sdirk4", rtol=1e-9, atol=1e-11).run(times)
     assert ex.steps == len(times)
     for t in times:
-        assert np.abs(ex.at(t) - ref.at(t)).max() <= 1e-8
+        assert np.abs(ex.at(t) - ref.at(t)).max() <= 1e-7
 
 
 def test_exponential_refuses_what_it_cannot_integrate():

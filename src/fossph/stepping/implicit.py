@@ -106,6 +106,11 @@ class ImplicitProblem:
         """A difference of ``y`` values as one of free temperatures (here itself)."""
         return e
 
+    @property
+    def autonomous(self) -> bool:
+        """Linear with a forcing and Dirichlet values constant in time (computed once)."""
+        return self.linear and self._forcing is not None
+
     def full(self, t: float, x: np.ndarray) -> np.ndarray:
         """The whole field (n,) from free values x at time t (Dirichlet values at t)."""
         T = np.empty(self.model.n)
@@ -199,11 +204,9 @@ class MassImplicitProblem(ImplicitProblem):
         self.chebyshev_solves = 0
         self.solver_used = None
         self._E = None
-        M = sp.csr_matrix(model.mass)
-        self.M_ff = sp.csr_matrix(M[self.free][:, self.free])
-        self.M_fd = sp.csr_matrix(M[self.free][:, self.dirichlet])
-        self._mass_lu = spla.splu(sp.csc_matrix(self.M_ff))
+        self._mass_lu, self.M_ff, self.M_fd = model.mass_blocks()
         self.linear = model.stiffness is not None
+        self._newton = None
         self._forcing = None
         if self.linear:
             L = model.stiffness
@@ -225,6 +228,10 @@ class MassImplicitProblem(ImplicitProblem):
 
     def unmass(self, e: np.ndarray) -> np.ndarray:
         return self._mass_lu.solve(np.asarray(e, dtype=float))
+
+    def unmass_matrix(self, L: np.ndarray) -> np.ndarray:
+        """``(M C)_ff^-1 L`` for a dense (n_free, m) array."""
+        return self._mass_lu.solve(np.asarray(L, dtype=float))
 
     def forcing(self, t: float) -> np.ndarray:
         """Linear problems: ``F_f(t, [0; g(t)])``, i.e. ``L_fd g(t) + c_f(t)``."""
@@ -255,24 +262,39 @@ class MassImplicitProblem(ImplicitProblem):
         if self.linear:
             self.solver_used = self.shifted.method
             return self.shifted.solve(gamma, b + gamma * self.forcing(t_new), guess), 0
+        # simplified Newton: the factorised M - gamma J is kept while the iteration contracts (across
+        # the stages of a step and across steps with the same gamma) and refreshed where it does not
         x = guess.copy()
         scale = max(1.0, float(np.max(np.abs(x))) if x.size else 1.0)
-        M = sp.csc_matrix(self.M_ff)
+        fresh = self._newton is None or self._newton[0] != gamma
+        last = math.inf
         for it in range(1, max_newton + 1):
             T = self.full(t_new, x)
+            if fresh:
+                self._newton = (gamma, self._factorise(gamma, t_new, T))
             r = self.M_ff @ x - gamma * self.model.mass_rate(t_new, T)[self.free] - b
-            J = M - gamma * self.jacobian(t_new, T).tocsc()
-            try:
-                dx = spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A").solve(-r)
-            except RuntimeError as err:
-                raise NumericalError(f"Newton: singular Jacobian at t = {t_new:.6g} ({err})") from None
-            x += dx
-            if not np.all(np.isfinite(x)):
+            dx = self._newton[1].solve(-r)
+            size = float(np.max(np.abs(dx))) if dx.size else 0.0
+            if not np.isfinite(size):
                 raise NumericalError(f"Newton iteration diverged at t = {t_new:.6g}")
-            if np.max(np.abs(dx)) <= newton_tol * scale:
+            if not fresh and size > 0.5 * last:  # slow contraction: a Jacobian at the current state
+                fresh = True
+                last = math.inf
+                continue
+            fresh = False
+            x += dx
+            last = size
+            if size <= newton_tol * scale:
                 return x, it
         raise NumericalError(f"Newton did not converge in {max_newton} iterations at t = {t_new:.6g} "
-                             f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
+                             f"(last update {last:.3g}); use a smaller step")
+
+    def _factorise(self, gamma: float, t: float, T: np.ndarray):
+        J = sp.csc_matrix(self.M_ff - gamma * self.jacobian(t, T))
+        try:
+            return spla.splu(J, permc_spec="MMD_AT_PLUS_A")
+        except RuntimeError as err:
+            raise NumericalError(f"Newton: singular Jacobian at t = {t:.6g} ({err})") from None
 
 
 def implicit_problem(model, solver: str = "auto") -> ImplicitProblem:
