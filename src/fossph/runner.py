@@ -15,12 +15,10 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from .boundary import Flux, Robin
 from .errors import InputError, NumericalError, StabilityError
 from .model import HeatModel
-from .stability import MAX_PARTICLES, growth_rate, uses_screen
+from .stability import MAX_PARTICLES, DataRange, answer_decay, growth_rate, uses_screen
 from .stepping import Integrator, get_integrator
 from .stepping import compiled as fast
 from .stepping.adaptive import StepController
@@ -125,7 +123,7 @@ class Simulation:
         self.backend = fast.choose_backend(backend)
         self._stepper = None
         self.implicit = bool(getattr(self.integrator, "implicit", False))
-        self._envelope = self._data_envelope()
+        self._data_range = DataRange.of(model, self.T, self.t)
         self.auto_dt = dt is None
         if dt is not None and not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive number, got {dt!r}")
@@ -243,41 +241,10 @@ class Simulation:
             else:
                 self._require_stable()
 
-    def _data_envelope(self):
-        """(lo, hi) of the data when the maximum principle bounds the solution, else None.
-
-        Without sources and with walls that add no heat of their own (Dirichlet, insulated,
-        Robin/convection towards their ambient value) the exact temperature stays within the
-        range of the initial and boundary values.
-        """
-        model = self.model
-        if model.source is not None:
-            return None
-        conds = model.boundaries.conditions.values()
-        if any(isinstance(c, Flux) and (callable(c.value) or c.value != 0.0) for c in conds):
-            return None
-        lo, hi = model.temperature_range(self.T, self.t)
-        if any(isinstance(c, Robin) for c in conds):
-            lo, hi = min(lo, 0.0), max(hi, 0.0)
-        return lo, hi
-
     def _check_envelope(self, T: np.ndarray) -> None:
         """Refuse a solution that leaves the data's range by more than its width (a growing mode)."""
-        env = getattr(self, "_envelope", None)
-        if env is None:
-            return
-        rng = self.model.boundaries.value_range(self.t)
-        lo, hi = env if rng is None else (min(env[0], rng[0]), max(env[1], rng[1]))
-        self._envelope = (lo, hi)
-        span = max(hi - lo, 1e-9 * self._scale)
-        tmin, tmax = float(np.min(T)), float(np.max(T))
-        if tmin < lo - span or tmax > hi + span:
-            raise NumericalError(
-                f"temperature left the range of the initial and boundary data [{lo:.6g}, {hi:.6g}] "
-                f"(min {tmin:.6g}, max {tmax:.6g}) at t = {self.t:.6g}: the run is unstable (dt = "
-                f"{self.dt:.6g} against the limit {self.dt_limit:.6g}, or growing modes of the "
-                f"discretisation: see Simulation.growth_rate())"
-            )
+        if self._data_range is not None:
+            self._data_range.check(T, self.t, self._scale, self.dt, self.dt_limit)
 
     def growth_rate(self, duration: float | None = None) -> float | None:
         """Largest real part of the eigenvalues of the linear rate on the free particles [1/s].
@@ -380,7 +347,7 @@ class Simulation:
         if g is None or g <= 0:
             self.growth_warning = None
             return None
-        decay = self._answer_decay()
+        decay = answer_decay(self.model, self.T)
         log_factor = (g + decay) * float(duration)
         refused = log_factor > math.log(self.GROWTH_LIMIT)
         warning = None if refused else (
@@ -389,31 +356,6 @@ class Simulation:
             + (f", which decays at {decay:.4g} 1/s" if decay > 0 else ""))
         self.growth_warning = warning
         return {"rate": g, "answer_decay": decay, "log_factor": log_factor, "refused": refused, "warning": warning}
-
-    def _answer_decay(self) -> float:
-        """Decay rate of the answer when the data are homogeneous (0 when the answer keeps a scale)."""
-        model = self.model
-        rate = model.linear_rate
-        L, c = (None, None) if rate is None else (rate.L, rate.constant)
-        free = model.free
-        if L is None or c is None or np.any(c[free] != 0.0) or np.any(self.T[~free] != 0.0):
-            return 0.0
-        if not np.any(self.T[free] != 0.0):
-            return 0.0
-        # the slowest physical mode, by the Rayleigh quotient of a smooth one-signed trial field: the
-        # distance to the nearest Dirichlet particle (a tent vanishing on those walls, flat towards the
-        # others; 12 / pi^2 = 1.2 times the exact rate on an interval, 1.01 times on a ball)
-        pinned = ~free
-        if np.any(pinned):
-            x = model.particles.x
-            v = np.zeros(model.n)
-            v[free] = cKDTree(x[pinned]).query(x[free])[0]
-        else:
-            v = np.ones(model.n)
-        norm = float(v @ v)
-        if not norm > 0:
-            return 0.0
-        return max(0.0, -float(v @ (L @ v)) / norm)
 
     def _smoothing_text(self) -> str:
         p = self.model.particles

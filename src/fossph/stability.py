@@ -1,4 +1,5 @@
-"""Spectral checks of an assembled linear rate ``dT/dt = L T + c``.
+"""Stability checks: spectral checks of an assembled linear rate ``dT/dt = L T + c``, the decay of
+the answer and the data-range check of a run.
 
 A heat-conduction discretisation must not have growing modes: every eigenvalue of
 ``L`` restricted to the free (non-Dirichlet) particles should have a non-positive
@@ -20,6 +21,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
+
+from .boundary import Flux, Robin
+from .errors import NumericalError
 
 #: problems above this many free particles skip the check (one sparse LU of L)
 MAX_PARTICLES = 200_000
@@ -200,3 +205,71 @@ def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8,
         v = w / nw
     ev = ritz_values(matvec, v, krylov, red)
     return complex(ev[np.argmax(np.abs(ev))])
+
+
+# --------------------------------------------------------------------------- the answer and the data's range
+def answer_decay(model, T: np.ndarray) -> float:
+    """Decay rate of the answer from ``T`` when the data are homogeneous (zero sources, wall data and
+    Dirichlet values; 0 when the answer keeps a scale): the slowest physical mode, by the Rayleigh
+    quotient ``-v.L v / v.v`` of a smooth one-signed trial field, the distance ``v`` to the nearest
+    Dirichlet particle (a tent vanishing on those walls, flat towards the others; 12 / pi^2 = 1.2
+    times the exact rate on an interval, 1.01 times on a ball). See docs/method.md, "Growing modes"."""
+    rate = model.linear_rate
+    L, c = (None, None) if rate is None else (rate.L, rate.constant)
+    free = model.free
+    if L is None or c is None or np.any(c[free] != 0.0) or np.any(T[~free] != 0.0):
+        return 0.0
+    if not np.any(T[free] != 0.0):
+        return 0.0
+    pinned = ~free
+    if np.any(pinned):
+        x = model.particles.x
+        v = np.zeros(model.n)
+        v[free] = cKDTree(x[pinned]).query(x[free])[0]
+    else:
+        v = np.ones(model.n)
+    norm = float(v @ v)
+    if not norm > 0:
+        return 0.0
+    return max(0.0, -float(v @ (L @ v)) / norm)
+
+
+class DataRange:
+    """The range ``[lo, hi]`` of the initial and boundary data, where the maximum principle bounds
+    the solution: without sources and with walls that add no heat of their own (Dirichlet,
+    insulated, Robin/convection towards their ambient value) the exact temperature stays in it.
+    :meth:`check` refuses a field that leaves it by more than its width (a growing mode)."""
+
+    def __init__(self, model, lo: float, hi: float):
+        self.model, self.lo, self.hi = model, lo, hi
+
+    @classmethod
+    def of(cls, model, T: np.ndarray, t: float) -> "DataRange | None":
+        """The range of ``model``'s data with initial field ``T`` at ``t``; None where no maximum
+        principle bounds the solution (a source, or a flux wall that heats or cools)."""
+        if model.source is not None:
+            return None
+        conds = model.boundaries.conditions.values()
+        if any(isinstance(c, Flux) and (callable(c.value) or c.value != 0.0) for c in conds):
+            return None
+        lo, hi = model.temperature_range(T, t)
+        if any(isinstance(c, Robin) for c in conds):
+            lo, hi = min(lo, 0.0), max(hi, 0.0)
+        return cls(model, lo, hi)
+
+    def check(self, T: np.ndarray, t: float, scale: float, dt: float, dt_limit: float) -> None:
+        """Raise :class:`NumericalError` when ``T`` (at ``t``) leaves the range (widened by the
+        boundary values at ``t``) by more than its width (at least ``1e-9 scale``)."""
+        rng = self.model.boundaries.value_range(t)
+        if rng is not None:
+            self.lo, self.hi = min(self.lo, rng[0]), max(self.hi, rng[1])
+        lo, hi = self.lo, self.hi
+        span = max(hi - lo, 1e-9 * scale)
+        tmin, tmax = float(np.min(T)), float(np.max(T))
+        if tmin < lo - span or tmax > hi + span:
+            raise NumericalError(
+                f"temperature left the range of the initial and boundary data [{lo:.6g}, {hi:.6g}] "
+                f"(min {tmin:.6g}, max {tmax:.6g}) at t = {t:.6g}: the run is unstable (dt = "
+                f"{dt:.6g} against the limit {dt_limit:.6g}, or growing modes of the "
+                f"discretisation: see Simulation.growth_rate())"
+            )
