@@ -15,7 +15,7 @@ import argparse
 from plate_peers import TABLE2, best_of, centre_errors, judged_error, run_fossph
 
 CONFIGS = [
-    ("pc (seed), dt = 1e-4", dict(integrator="pc", dt=1e-4)),
+    ("pc (the paper's), dt = 1e-4", dict(integrator="pc", dt=1e-4)),
     ("pc, dt auto (0.9 x limit)", dict(integrator="pc", dt=None)),
     ("rk4, dt auto", dict(integrator="rk4", dt=None)),
     ("crank-nicolson, dt = 1e-3", dict(integrator="crank-nicolson", dt=1e-3)),

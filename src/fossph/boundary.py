@@ -10,7 +10,7 @@ Conditions (per wall):
 
 ``n`` is the outward normal. All flux-type conditions fix the outward normal
 heat flux ``q.n = alpha + beta T`` on the wall particles, which then evolve by
-the heat equation (seed section 4): after the particle gradient gives ``q``, its
+the heat equation (the paper's section 4): after the particle gradient gives ``q``, its
 normal component is replaced. At a particle on several walls (a corner),
 **Dirichlet wins** over any flux-type condition; several Dirichlet walls meeting
 at a particle give it the mean of their values; several flux-type walls impose

@@ -479,7 +479,7 @@ def _exact_convective(p: dict, case: "CaseFile", field: str):
 
 #: name -> (builder, dimensions it applies to, one-line description)
 EXACT_SOLUTIONS: dict[str, tuple[Callable, tuple[int, ...], str]] = {
-    "linear-1d": (_exact_linear_1d, (1,), "seed case 1: T(0)=0, T(1)=1, T(x,0)=0 (series, eq. 21)"),
+    "linear-1d": (_exact_linear_1d, (1,), "the paper's case 1: T(0)=0, T(1)=1, T(x,0)=0 (series, eq. 21)"),
     "plate": (_exact_plate, (2,), "unit square, top wall t_top, other walls t_side, T(x,0)=t_init"),
     "kirchhoff-1d": (_exact_kirchhoff, (1,), "steady state of k(T)=theta+beta T+gamma T^2 (Kirchhoff)"),
     "sine-mode": (_exact_sine_mode, (1, 2, 3), "prod sin(m_a pi x_a) exp(-pi^2 |m|^2 D t), T=0 walls"),

@@ -18,7 +18,7 @@ pair:
 
 Kernel values of the built-in kernels are evaluated in the compiled loop (the formulas of
 :mod:`fossph.kernels`); any other :class:`fossph.kernels.Kernel` goes through its own numpy
-methods, in chunks. Results agree with the reference path to rounding (tests/test_assembly.py).
+methods, in chunks. Results agree with the reference path to rounding (tests/operators/test_assembly.py).
 """
 
 from __future__ import annotations

@@ -55,7 +55,7 @@ def _dirichlet(values: dict[str, float]) -> dict:
 
 # -- case 1 ------------------------------------------------------------------------------------
 def linear_1d_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0, volumes: str = "lattice") -> HeatModel:
-    """Seed case 1 on ``n`` particles; ``volumes`` ``"lattice"`` (fossph's default) or ``"number-density"``."""
+    """The paper's case 1 on ``n`` particles; ``volumes`` ``"lattice"`` (fossph's default) or ``"number-density"``."""
     p = geometry.interval(n, smoothing=paper.CASE1["smoothing"],
                           grading=geometry.sine_grading(grading) if grading else None)
     if volumes == "number-density":
