@@ -289,7 +289,7 @@ def _case2_reference():
 
 
 def test_case_file_selects_positive_scheme(tmp_path):
-    from fossph.app.case import CaseFile
+    from fossph.io.case import CaseFile  # the old path: the test reads fs.io.case below
 
     case = CaseFile.load(fs.io.case._examples_dir() / "plate.toml",
                          ["scheme.name=positive", "scheme.decay=4", "domain.n=21"])
