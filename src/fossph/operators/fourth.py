@@ -126,7 +126,7 @@ class FourthOrderConduction:
         self.definite = self.rbf is None
         rows = np.flatnonzero(self.free)
         nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(1)
-        self.stats = {
+        self.stats: dict = {
             "rows": int(rows.size),
             "lattice": lattice is not None,
             "mehrstellen_rows": int(np.count_nonzero(compact)),
@@ -158,6 +158,7 @@ class FourthOrderConduction:
 
     # -- conductivity --------------------------------------------------------------------------------
     def _kref(self, T: np.ndarray) -> np.ndarray:
+        assert self._kref_func is not None  # only for a conductivity that depends on T
         return np.asarray(self._kref_func(T), dtype=float)
 
     def phi_differences(self, T: np.ndarray) -> np.ndarray:

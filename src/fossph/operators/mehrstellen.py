@@ -69,13 +69,13 @@ def stencil(h: np.ndarray, k: np.ndarray):
 
 
 @functools.lru_cache(maxsize=32)
-def _stencil(h: tuple, k: tuple):
-    h, k = np.array(h), np.array(k)
+def _stencil(h_axes: tuple, k_axes: tuple):
+    h, k = np.array(h_axes), np.array(k_axes)
     dim = h.size
     h2 = h * h
     offsets, wl, wm = [], [], []
-    for o in itertools.product((-1, 0, 1), repeat=dim):
-        o = np.array(o)
+    for combo in itertools.product((-1, 0, 1), repeat=dim):
+        o = np.array(combo)
         axes = np.flatnonzero(o)
         if axes.size == 0:
             lw = np.sum(-2.0 * k / h2)

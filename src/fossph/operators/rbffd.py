@@ -326,8 +326,8 @@ class RBFFDLaplacian:
         r_parts, c_parts, w_parts, h_parts = [], [], [], []
         classes = 0
         hk = self.hyper_order
-        hexps = exponents(dim, 2 * hk) if self.hyperviscosity else None
-        htarget = _laplacian_power_at_zero(hexps, np.ones(dim), hk) if self.hyperviscosity else None
+        hexps = exponents(dim, 2 * hk)
+        htarget = _laplacian_power_at_zero(hexps, np.ones(dim), hk)
         hsign = self.hyperviscosity * (-1.0) ** (hk + 1)  # gamma s^(2k) Delta^k: the scaled weights as they are
         ltarget = _laplacian_power_at_zero(self.exps, self.khat, 1)
         qrow = nwall[rows] if rows.size else np.zeros(0, dtype=np.int64)
@@ -384,7 +384,7 @@ class RBFFDLaplacian:
             classes += first.size
             w = np.empty((first.size, sz))
             wsw = np.empty((first.size, q))
-            hw = np.empty((first.size, sz)) if self.hyperviscosity else None
+            hw = np.empty((first.size, sz))
             try:
                 for a in range(0, first.size, CHUNK):
                     f = first[a:a + CHUNK]

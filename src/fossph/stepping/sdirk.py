@@ -51,7 +51,7 @@ class SDIRK4(ImplicitIntegrator):
         x = T[P.free]
         y0 = P.action(t, x)
         gamma = round_gamma(GAMMA * h)
-        F = []
+        F: list[np.ndarray] = []
         guess = x
         for i in range(5):
             rhs = y0.copy()
@@ -65,7 +65,10 @@ class SDIRK4(ImplicitIntegrator):
                 F.append(P.rate_free(ti, xi))
         err = None
         if estimate:
-            e = sum((h * w) * f for w, f in zip(E, F) if w != 0.0)
+            e = np.zeros_like(x)
+            for w, f in zip(E, F):
+                if w != 0.0:
+                    e += (h * w) * f
             err = P.unmass(e)
         out = T.copy()
         out[P.free] = xi
