@@ -29,7 +29,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
 from ..stepping.implicit import OMEGA_MAX
-from ..stepping.solvers import newton
+from ..stepping.solvers import backtrack, newton
 
 METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 
@@ -183,17 +183,7 @@ def steady_state(problem, t: float = 0.0, guess=None, tol: float = 1e-10, max_it
     rn = float(np.linalg.norm(r))
     for _ in range(max_iter):
         dx = spla.splu(sp.csc_matrix(J), permc_spec="MMD_AT_PLUS_A").solve(-r)
-        lam = 1.0
-        while True:
-            xn = x + lam * dx
-            try:
-                rn_new = float(np.linalg.norm(P.residual(t, xn, jacobian=False)[0]))
-            except NumericalError:
-                rn_new = math.inf
-            if rn_new < rn or lam < 1e-4:
-                break
-            lam *= 0.5
-        x = xn
+        x, lam = backtrack(x, dx, lambda xn: np.linalg.norm(P.residual(t, xn, jacobian=False)[0]), rn)
         r, J = P.residual(t, x)
         rn = float(np.linalg.norm(r))
         if np.max(np.abs(lam * dx)) <= tol * max(1.0, float(np.max(np.abs(x)))):

@@ -54,7 +54,17 @@ from ..errors import InputError, NumericalError
 from . import compiled as fast
 from .adaptive import StepController as StepController  # fossph.implicit.StepController, the old path
 from .base import Integrator
-from .solvers import CHEBYSHEV_KAPPA, ITERATIVE_RTOL, SOLVERS, SPECTRUM_MARGIN, ShiftedSolver, have_pyamg, newton, round_gamma
+from .solvers import (
+    CHEBYSHEV_KAPPA,
+    ITERATIVE_RTOL,
+    SOLVERS,
+    SPECTRUM_MARGIN,
+    ShiftedSolver,
+    backtrack,
+    have_pyamg,
+    newton,
+    round_gamma,
+)
 
 
 # --------------------------------------------------------------------------- the problem on free particles
@@ -533,17 +543,7 @@ def steady_state(model, t: float = 0.0, guess=None, solver: str = "auto", tol: f
             dx = spla.splu(J, permc_spec="MMD_AT_PLUS_A").solve(-res)
         except RuntimeError:
             raise InputError("steady state: singular Jacobian (is the temperature level fixed?)") from None
-        lam = 1.0
-        while True:
-            xn = x + lam * dx
-            try:
-                rn_new = float(np.linalg.norm(P.rate_free(t, xn)))
-            except NumericalError:
-                rn_new = math.inf
-            if rn_new < rn or lam < 1e-4:
-                break
-            lam *= 0.5
-        x = xn
+        x, lam = backtrack(x, dx, lambda xn: np.linalg.norm(P.rate_free(t, xn)), rn)
         res = P.rate_free(t, x)
         rn = float(np.linalg.norm(res))
         if np.max(np.abs(lam * dx)) <= tol * scale:

@@ -159,3 +159,19 @@ def newton(system, x: np.ndarray, tol: float, maxit: int, t: float, what: str = 
             return x, it
     raise NumericalError(f"{what} did not converge in {maxit} iterations at t = {t:.6g} "
                          f"(last update {np.max(np.abs(dx)):.3g}); use a smaller step")
+
+
+def backtrack(x: np.ndarray, dx: np.ndarray, residual_norm, rn: float, floor: float = 1e-4) -> tuple[np.ndarray, float]:
+    """A damped Newton update: ``x + lam dx`` with the first ``lam = 1, 1/2, 1/4, ...`` that lowers the
+    residual norm below ``rn`` (or ``lam`` below ``floor``); a residual that cannot be evaluated
+    (:class:`NumericalError`) counts as infinite. Returns ``(x_new, lam)``."""
+    lam = 1.0
+    while True:
+        xn = x + lam * dx
+        try:
+            rn_new = float(residual_norm(xn))
+        except NumericalError:
+            rn_new = float("inf")
+        if rn_new < rn or lam < floor:
+            return xn, lam
+        lam *= 0.5
