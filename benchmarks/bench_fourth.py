@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "operators"))
 
 from plate_peers import best_of, judged_error, run_fossph  # noqa: E402
-from test_fourth import _steady_error, _slope  # noqa: E402  (the manufactured solutions of the tests)
+from test_fourth import _slope, _steady_error  # noqa: E402  (the manufactured solutions of the tests)
 
 import fossph as fs  # noqa: E402
 

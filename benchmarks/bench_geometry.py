@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 
-
 def plate(shapes):
     holes = [shapes.circle((0.45, 0.5), 0.2), shapes.circle((1.1, 0.5), 0.15), shapes.circle((1.6, 0.35), 0.12)]
     outer = [(0, 0), (2, 0), (2, 1), (1.5, 1), (1.5, 0.8), (1.3, 0.8), (1.3, 1), (0, 1)]

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 from fossph import Material, exact, geometry
-from fossph.reference.norms import observed_order
 from fossph.boundary import Convection, Dirichlet, Flux, Robin
 from fossph.efg import EFGProblem, shape_functions
 from fossph.efg.mls import group_neighbours
 from fossph.errors import InputError
 from fossph.material import Conductivity
+from fossph.reference.norms import observed_order
 
 PI = np.pi
 
@@ -356,8 +356,8 @@ mid = [0.5]
 def test_case_file_efg_section_runs_with_fossph_run(tmp_path):
     import json
 
-    from fossph.cli import main
     from fossph.app.case import CaseFile
+    from fossph.cli import main
 
     case = CaseFile.from_text(EFG_CASE)
     assert case.efg is not None and case.efg.method == "bdf2" and case.efg.support == 2.5

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import dense_eigenvalues
 
 import fossph as fs
-from helpers import dense_eigenvalues
 
 
 def walls(value=0.0):

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from helpers import StopAfter
 
 import fossph as fs
 from fossph.reference.norms import observed_order
-from helpers import StopAfter
 
 
 def model_1d(n=21):

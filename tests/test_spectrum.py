@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from helpers import dense_eigenvalues
 
 import fossph as fs
 from fossph import stability as spectrum
 from fossph.stepping import compiled as fast
-from helpers import dense_eigenvalues
 
 needs_numba = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")
 

@@ -61,7 +61,7 @@ def _mix64(z: np.ndarray) -> np.ndarray:
 def lattice_jitter(seed: int, gid: np.ndarray, dim: int) -> np.ndarray:
     """(m, dim) uniform numbers in [-0.5, 0.5) that depend only on ``seed`` and the global ids.
 
-    A counter-based generator (splitmix64 of the seed's stream at counter ``gid * dim + axis``):
+    A counter-based generator (splitmix64 of the random seed's stream at counter ``gid * dim + axis``):
     any subset of a lattice gets the values the whole lattice would, so a lattice generated in
     parts (one per MPI rank) equals the serial one whatever the number of parts.
     """
@@ -134,7 +134,7 @@ def lattice(
     smoothing : ``h_i = smoothing * d_i`` with ``d_i`` the largest per-axis local spacing.
     jitter : interior particles are moved by up to ``jitter * d_i^a / 2`` along each
         axis (uniform random, reproducible with ``seed``: the shift of a particle depends only
-        on the seed and its index, see :func:`lattice_jitter`); walls stay in place.
+        on the random seed and its index, see :func:`lattice_jitter`); walls stay in place.
 
     The volume of a particle is the product of its per-axis local spacings. Particles are
     numbered in C order of their index tuple (the last axis fastest).

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph.errors import InputError, NumericalError
 from fossph.app.case import CaseFile, apply_overrides, dump_toml, example_path, list_examples
+from fossph.errors import InputError, NumericalError
 from fossph.validate import paper
 
 BASE_1D = """

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import dense_eigenvalues
 
 import fossph as fs
 from fossph import cli
 from fossph.app.case import CaseFile
 from fossph.io.tables import read_probes
-from helpers import dense_eigenvalues
 
 meshio = pytest.importorskip("meshio")
 

@@ -8,7 +8,6 @@ import pickle
 import numpy as np
 import pytest
 
-from fossph.errors import InputError
 from fossph.app.expressions import (
     CONSTANTS,
     FUNCTIONS,
@@ -17,6 +16,7 @@ from fossph.app.expressions import (
     Expression,
     suggest,
 )
+from fossph.errors import InputError
 
 X = np.linspace(-0.9, 0.9, 7)
 Y = np.linspace(0.1, 2.0, 7)

@@ -14,12 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli import ENV, ROD, StopAfter, one_line_error, run_cli, write_case  # noqa: F401
 
 from fossph import cli
 from fossph.io.atomic import DirectoryLock
 from fossph.io.checkpoint import load_checkpoint, save_checkpoint
-
-from test_cli import ENV, ROD, StopAfter, one_line_error, run_cli, write_case  # noqa: F401
 
 POLYGON = """
 name = "poly"

@@ -10,9 +10,18 @@ import numpy as np
 import pytest
 
 import fossph as fs
+from fossph.app.observers import (
+    Checkpointer,
+    InterruptGuard,
+    LogObserver,
+    ProbeInterpolator,
+    ProbeRecorder,
+    ProgressBar,
+    RunLog,
+    StopRequested,
+    VTKWriter,
+)
 from fossph.io.checkpoint import load_checkpoint
-from fossph.app.observers import (Checkpointer, InterruptGuard, LogObserver, ProbeInterpolator, ProbeRecorder,
-                                 ProgressBar, RunLog, StopRequested, VTKWriter)
 from fossph.io.tables import read_probes
 
 

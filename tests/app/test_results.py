@@ -8,12 +8,11 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import MPI_SCRIPTS, launch, mpiexec
+from test_cli import ROD, write_case
 
 import fossph as fs
 from fossph import cli
-
-from helpers import MPI_SCRIPTS, launch, mpiexec
-from test_cli import ROD, write_case
 
 meshio = pytest.importorskip("meshio")
 

@@ -5,10 +5,9 @@ without VTK output."""
 from __future__ import annotations
 
 import pytest
+from test_cli import ROD, write_case
 
 from fossph import cli
-
-from test_cli import ROD, write_case
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("meshio")
@@ -71,8 +70,8 @@ def test_exact_drawn_once_in_the_profile_legend(tmp_path, figures):
 
 
 def test_units_table_is_checked(tmp_path, run_cli=None):
-    from fossph.app.case import CaseFile
     import fossph as fs
+    from fossph.app.case import CaseFile
 
     with pytest.raises(fs.InputError, match="units.mass: unknown key"):
         CaseFile.from_text(ROD + '\n[units]\nmass = "kg"\n')

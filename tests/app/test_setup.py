@@ -7,9 +7,9 @@ import io
 import json
 import time
 
-from fossph.app.observers import SetupPhases
-
 from test_cli import run_cli, write_case  # noqa: F401
+
+from fossph.app.observers import SetupPhases
 
 
 def test_a_slow_phase_is_named_while_it_runs_and_timed():

@@ -7,10 +7,9 @@ import scipy.sparse as sp
 
 import fossph as fs
 import fossph.model as fm
-from fossph.operators import assembly
 from fossph.kernels import get_kernel
 from fossph.neighbors import find_pairs
-from fossph.operators import gradient_operator
+from fossph.operators import assembly, gradient_operator
 from fossph.stability import dominant_eigenvalue
 
 pytestmark = pytest.mark.skipif(not assembly.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")

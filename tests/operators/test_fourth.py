@@ -290,7 +290,8 @@ def test_options_and_refusals(tmp_path):
     with pytest.raises(InputError, match="scheme.stencil"):
         CaseFile.load(_examples_dir() / "plate.toml", ['scheme.stencil="rbf-fd"'])
     with pytest.raises(InputError, match="uniform tensor lattice"):
-        fs.HeatModel(fs.rectangle(9, jitter=0.4, seed=1), Material(), {w: fs.Dirichlet(0.0) for w in "xmin xmax ymin ymax".split()},
+        fs.HeatModel(fs.rectangle(9, jitter=0.4, seed=1), Material(),
+                     {w: fs.Dirichlet(0.0) for w in "xmin xmax ymin ymax".split()},
                      scheme="fourth-order", fourth={"stencil": "mehrstellen"})
     k = Conductivity.function([lambda T: 1 + T, lambda T: 2 + 0 * T])  # ratio moves with T
     with pytest.raises(InputError, match="one temperature dependence"):

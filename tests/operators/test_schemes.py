@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph.operators import laplacian as schemes
 from fossph.errors import InputError, ParticleError
 from fossph.kernels import get_kernel
 from fossph.neighbors import find_pairs
+from fossph.operators import laplacian as schemes
 
 GRADIENT_SCHEMES = ("fo-ssph", "cspm", "fpm", "msph")
 

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import MPI_SCRIPTS, launch
 
 from fossph.parallel.launch import launched_size
 from fossph.parallel.partition import balance, rcb_partition
-from helpers import MPI_SCRIPTS, launch
 
 SCRIPTS = MPI_SCRIPTS
 SMALL = SCRIPTS / "small.toml"

@@ -8,8 +8,8 @@ import fossph as fs
 pytest.importorskip("shapely")
 trimesh = pytest.importorskip("trimesh")
 from fossph import shapes  # noqa: E402
-from fossph.cli import main  # noqa: E402
 from fossph.app.case import CaseFile  # noqa: E402
+from fossph.cli import main  # noqa: E402
 
 REST = """
 [material]

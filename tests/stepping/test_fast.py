@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from helpers import StopAfter
 
 import fossph as fs
 from fossph.stepping import compiled as fast
-from helpers import StopAfter
 
 needs_numba = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed (pip install 'fossph[fast]')")
 BACKENDS = [pytest.param("compiled", marks=needs_numba), "sparse"]

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from helpers import StopAfter
 
 import fossph as fs
-from fossph.stepping import compiled as fast
 from fossph.reference.norms import observed_order
+from fossph.stepping import compiled as fast
 from fossph.stepping.implicit import ImplicitProblem, steady_state
-from helpers import StopAfter
 
 IMPLICIT = ["backward-euler", "crank-nicolson", "bdf2"]
 

@@ -9,7 +9,7 @@ grown on each axis by the kernel reach
 many index layers as their spacing needs), then cut down to the particles within
 ``support * h_ij`` of an owned one, exactly as :func:`fossph.parallel.halo.local_layout` does.
 Global ids are the serial lattice's (C order of the index tuple), and the jitter of a particle
-depends only on the seed and its global id (:func:`fossph.geometry.lattice_jitter`), so the
+depends only on the random seed and its global id (:func:`fossph.geometry.lattice_jitter`), so the
 particles, and the results, do not depend on the number of ranks. No rank holds an array of
 the global particle count.
 """

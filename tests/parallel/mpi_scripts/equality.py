@@ -9,13 +9,12 @@ import json
 import sys
 
 import numpy as np
+from problems import problem
 
 import fossph as fs
 from fossph.neighbors import find_pairs
-from fossph.parallel import DistributedModel, ParallelSimulation, balance, world
-from problems import problem
-
 from fossph.operators import assembly
+from fossph.parallel import DistributedModel, ParallelSimulation, balance, world
 
 if len(sys.argv) > 2 and sys.argv[2] == "reference":
     assembly.HAVE_NUMBA = False

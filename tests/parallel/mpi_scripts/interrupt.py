@@ -8,9 +8,9 @@ from pathlib import Path
 
 from fossph.app.case import CaseFile
 from fossph.app.observers import StopRequested
+from fossph.cli import prepare_output
 from fossph.parallel.run import guarded, run_case
 from fossph.runner import Observer
-from fossph.cli import prepare_output
 
 case_path, outdir, stop_step = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3])
 

@@ -6,9 +6,10 @@ and P = 2, 3, ... to read strong scaling; scale N^3 with P for weak scaling."""
 import sys
 import time
 
+from problems import problem
+
 import fossph as fs
 from fossph.parallel import DistributedModel, ParallelSimulation, world
-from problems import problem
 
 n, steps = int(sys.argv[1]), int(sys.argv[2]) if len(sys.argv) > 2 else 20
 comm = world()
