@@ -1158,7 +1158,8 @@ class CaseFile:
             return HeatModel(p, material, self.conditions, source=source, scheme=self.scheme, kernel=self.kernel,
                              positive=self.positive or None, fourth=self.fourth or None)
         except ParticleError as err:
-            field = "particles" if self.scheme == "positive" else "particles.smoothing"
+            # direct schemes: the stencils need neighbours (the particle set); kernel schemes: the support
+            field = "particles" if self.scheme in ("positive", "fourth-order") else "particles.smoothing"
             raise InputError(f"{field}: {err}") from None
 
     def initial_value(self):
