@@ -73,7 +73,7 @@ class FourthOrderConduction:
         self.free = np.ones(n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
         khat = conductivity_shape(conductivity, dim)
         if khat is None:
-            raise InputError("scheme 'fourth-order' needs per-axis conductivities of one temperature "
+            raise InputError("material.k: scheme 'fourth-order' needs per-axis conductivities of one temperature "
                              "dependence, k_a(T) = c_a k(T) (the Kirchhoff transform); use scheme 'positive'")
         self.khat = np.diag(khat).copy()
         self._kref_func = conductivity.funcs[0] if not conductivity.is_constant else None
