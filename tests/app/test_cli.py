@@ -446,7 +446,9 @@ def test_numerical_failure_exits_1(tmp_path, run_cli):
 def test_field_error_of_a_large_run_uses_an_even_subset(run_cli, tmp_path, monkeypatch):
     import json
 
-    monkeypatch.setattr(cli, "MAX_ERROR_POINTS", 100)
+    from fossph.app import session
+
+    monkeypatch.setattr(session, "MAX_ERROR_POINTS", 100)
     out = tmp_path / "o"
     code, text, err = run_cli("run", "plate", "--set", "domain.n=21", "--set", "time.end=0.01",
                               "--set", "time.output=[0.01]", "--set", "output.plots=false", "-o", out, "-q")

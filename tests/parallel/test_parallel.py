@@ -264,6 +264,31 @@ def test_case_file_on_3_ranks_equals_serial(tmp_path):
         assert np.max(np.abs(vs[k] - vp[k])) <= 1e-12 * np.max(np.abs(vs[k]))
 
 
+def test_one_run_for_serial_and_mpi_1d_profiles_field_error_plots(tmp_path):
+    """The MPI run is the serial run (fossph.app.session.run_case) on ranks: a 1D case without VTK
+    keeps its profiles (gathered on rank 0), reports the field error against the exact solution and
+    draws the profile plot, with the serial numbers."""
+    pytest.importorskip("matplotlib")
+    import fossph
+    from fossph.cli import main
+
+    ser, par = tmp_path / "serial", tmp_path / "par"
+    assert main(["run", "linear-1d", "-o", str(ser), "-q", "--set", "output.vtk=false"]) == 0
+    proc = launch(2, [sys.executable, "-m", "fossph.parallel", "linear-1d", "-o", str(par), "--set", "output.vtk=false"])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count(f"fossph {fossph.__version__}: linear-1d") == 1  # one report, from rank 0
+    assert "31 particles (1D, fo-ssph) on 2 ranks" in proc.stdout and "max |T - " in proc.stdout
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (ser, par))
+    assert b["ranks"] == 2 and "ranks" not in a
+    assert abs(a["field_error"]["max_abs"] - b["field_error"]["max_abs"]) <= 1e-12
+    assert a["field_error"]["particles"] == b["field_error"]["particles"]
+    assert (par / "profiles.png").is_file() and "profiles.png" in b["files"]
+    sa = np.loadtxt(ser / "profiles.csv", delimiter=",", skiprows=1)
+    sb = np.loadtxt(par / "profiles.csv", delimiter=",", skiprows=1)
+    assert sa.shape == sb.shape and np.max(np.abs(sa - sb)) <= 1e-12
+    assert a["probes"]["centre"]["exact"] == b["probes"]["centre"]["exact"]
+
+
 def test_restart_same_ranks_bit_identical(tmp_path):
     pytest.importorskip("meshio")
     from fossph.io.tables import read_probes

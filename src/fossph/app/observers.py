@@ -31,8 +31,9 @@ from ..io.tables import ProbeTable, same_time
 from ..io.vtk import VTKSeries
 from ..model import HeatModel
 from ..runner import Observer, Simulation
+from .ranks import SERIAL, Ranks
 
-__all__ = ["ProbeInterpolator", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
+__all__ = ["ProbeInterpolator", "ProbeSampler", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
            "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter"]
 
 
@@ -58,24 +59,57 @@ class ProbeInterpolator:
         return T[self.nearest] + np.einsum("md,md->m", grad, self.offset)
 
 
+class ProbeSampler:
+    """The serial probe rows of a :class:`ProbeRecorder`: a row keeps the values at the points
+    (:class:`ProbeInterpolator`) and is written at once (``batch = 1``).
+
+    An MPI run's sampler (:class:`fossph.parallel.output.ParallelProbeSampler`) keeps the few owned
+    temperatures the interpolation reads instead, and turns a batch of rows into values with one
+    exchange; both have :meth:`keep`, :meth:`values` and :attr:`batch`.
+    """
+
+    batch = 1
+
+    def __init__(self, model: HeatModel, points: Any):
+        self.interpolate = ProbeInterpolator(model, points)
+
+    def keep(self, T: np.ndarray) -> np.ndarray:
+        """What a row keeps of the field ``T``."""
+        return self.interpolate(T)
+
+    def values(self, kept: Sequence[np.ndarray]) -> np.ndarray | None:
+        """The rows (len(kept), m) of probe values (on rank 0; None elsewhere)."""
+        return np.array(kept).reshape(len(kept), -1)
+
+
 class VTKWriter(Observer):
     """Fields at every output time as ``fields_NNNNNN.vtu`` + ``fields.pvd`` (ParaView time series).
 
     Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed),
     ``wall_tag`` (bit k set on the k-th wall) and ``normal`` (outward, 0 inside).
     ``resume_time`` continues an existing series after a restart.
+
+    On MPI ranks (``ranks`` a :class:`fossph.parallel.run.MPIRanks`) each rank writes its piece
+    ``fields_NNNNNN_RRRR.vtu`` (with ``rank`` and ``global_index``), rank 0 the
+    ``fields_NNNNNN.pvtu`` over them and the ``.pvd``, once every piece is written.
     """
 
-    def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None):
-        self.model = model
-        self.series = VTKSeries(directory, "fields", resume_time=resume_time)
+    def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None, *,
+                 ranks: Ranks = SERIAL):
+        self.model, self.ranks = model, ranks
+        with ranks.collective():
+            self.series = VTKSeries(directory, "fields", resume_time=resume_time, piece=ranks.rank,
+                                    pieces=ranks.size)
         p = model.particles
-        self._static = {"wall_tag": p.wall_tags(), "normal": p.normals()}
+        self._static = {"wall_tag": p.wall_tags(), "normal": p.normals(), **ranks.vtk_fields(model)}
 
     def on_output(self, sim: Simulation) -> None:
         q = self.model.flux(sim.t, sim.T)
-        self.series.write(sim.t, self.model.particles.x,
-                          {"temperature": sim.T, "heat_flux": q, **self._static})
+        with self.ranks.collective():
+            self.series.write_piece(sim.t, self.model.particles.x,
+                                    {"temperature": sim.T, "heat_flux": q, **self._static})
+        with self.ranks.collective():
+            self.series.commit()
 
 
 class ProbeRecorder(Observer):
@@ -86,34 +120,55 @@ class ProbeRecorder(Observer):
     * ``every = N > 0``: every N steps; ``every = 0``: output times only.
 
     Rows are appended and flushed (:class:`~fossph.io.tables.ProbeTable`), fsynced at outputs.
+    On MPI ranks every rank takes the same decisions (they depend on the time and step only),
+    rank 0 writes the table, and rows between outputs are batched by the ranks' sampler
+    (:meth:`flush` at outputs, every ``sampler.batch`` rows, before a checkpoint and at the end).
     """
 
     #: rows of a dense history over a whole run
     ROWS = 2000
 
     def __init__(self, path: str | Path, model: HeatModel, probes: Mapping[str, Sequence[float]],
-                 every: int | None = None, resume_time: float | None = None, end: float | None = None):
+                 every: int | None = None, resume_time: float | None = None, end: float | None = None, *,
+                 ranks: Ranks = SERIAL):
         names = list(probes)
-        self.interpolate = ProbeInterpolator(model, [probes[k] for k in names])
+        points = [probes[k] for k in names]
+        self.ranks = ranks
+        self.sampler = ranks.probe_sampler(model, points) or ProbeSampler(model, points)
         self.every = None if every is None else int(every)
         self.end = end
         self._spacing = 0.0
         self._last = -np.inf
-        if resume_time is None:
-            self.table = ProbeTable(path, names)
-        else:
-            self.table = ProbeTable.resume(path, resume_time, names)
+        self._rows: list[tuple[float, Any]] = []
+        self.table: ProbeTable | None = None
+        with ranks.collective():
+            if ranks.root:
+                self.table = ProbeTable(path, names) if resume_time is None else ProbeTable.resume(path, resume_time, names)
+        last = ranks.bcast(self.table.last_time if self.table is not None else None)
+        if last is not None:
+            self._last = float(last)
 
     def record(self, sim: Simulation) -> None:
-        self.table.append(sim.t, self.interpolate(sim.T))
+        self._rows.append((sim.t, self.sampler.keep(sim.T)))
         self._last = sim.t
+        if len(self._rows) >= self.sampler.batch:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the rows kept so far (collective on MPI ranks)."""
+        if self.ranks.allreduce(len(self._rows), "max") == 0:
+            return
+        values = self.sampler.values([kept for _, kept in self._rows])
+        with self.ranks.collective():
+            if self.table is not None:
+                for (t, _), row in zip(self._rows, values):
+                    self.table.append(t, row)
+        self._rows = []
 
     def on_start(self, sim: Simulation) -> None:
         if self.every is None:
             end = self.end if self.end is not None else sim.t
             self._spacing = max(end, sim.t) / self.ROWS
-            if self.table.last_time is not None:
-                self._last = self.table.last_time
 
     def on_step(self, sim: Simulation) -> None:
         if self.every is None:
@@ -124,21 +179,29 @@ class ProbeRecorder(Observer):
 
     def on_output(self, sim: Simulation) -> None:
         self.record(sim)
-        self.table.sync()
+        self.flush()
+        if self.table is not None:
+            self.table.sync()
 
     def on_finish(self, sim: Simulation, completed: bool) -> None:
-        self.table.close()
+        self.flush()
+        if self.table is not None:
+            self.table.close()
 
 
 class ProfileWriter(Observer):
     """``profiles.csv`` for a 1D run without VTK output: ``x`` and the temperature at each output time
-    (columns ``x,t=0,t=0.05,...``), rewritten atomically at every output (a 1D field is small)."""
+    (columns ``x,t=0,t=0.05,...``), rewritten atomically at every output (a 1D field is small;
+    on MPI ranks it is gathered on rank 0, which writes)."""
 
-    def __init__(self, path: str | Path, model: HeatModel, resume_time: float | None = None):
+    def __init__(self, path: str | Path, model: HeatModel, resume_time: float | None = None, *,
+                 ranks: Ranks = SERIAL):
         self.path = Path(path)
-        self.x = model.particles.x[:, 0]
+        self.model, self.ranks = model, ranks
+        x = ranks.gather(model, model.particles.x[:, 0])
+        self.x = np.asarray(x) if x is not None else np.zeros(0)
         self.columns: list[tuple[float, np.ndarray]] = []
-        if resume_time is not None and self.path.is_file():
+        if resume_time is not None and ranks.root and self.path.is_file():
             try:
                 lines = self.path.read_text(encoding="utf-8").splitlines()
                 times = [float(c.split("=", 1)[1]) for c in lines[0].split(",")[1:]]
@@ -149,14 +212,18 @@ class ProfileWriter(Observer):
                 self.columns = []
 
     def on_output(self, sim: Simulation) -> None:
-        if self.columns and same_time(self.columns[-1][0], sim.t):
-            self.columns.pop()
-        self.columns.append((sim.t, np.array(sim.T, dtype=float)))
-        with atomic_write(self.path) as fh:
-            fh.write(",".join(["x", *(f"t={t!r}" for t, _ in self.columns)]) + "\n")
-            data = np.column_stack([self.x, *(T for _, T in self.columns)])
-            for row in data:
-                fh.write(",".join(repr(float(v)) for v in row) + "\n")
+        T = self.ranks.gather(self.model, np.asarray(sim.T, dtype=float))
+        with self.ranks.collective():
+            if T is None:
+                return
+            if self.columns and same_time(self.columns[-1][0], sim.t):
+                self.columns.pop()
+            self.columns.append((sim.t, np.array(T, dtype=float)))
+            with atomic_write(self.path) as fh:
+                fh.write(",".join(["x", *(f"t={t!r}" for t, _ in self.columns)]) + "\n")
+                data = np.column_stack([self.x, *(T for _, T in self.columns)])
+                for row in data:
+                    fh.write(",".join(repr(float(v)) for v in row) + "\n")
 
 
 class RunLog:
@@ -178,10 +245,12 @@ class RunLog:
 
 
 class LogObserver(Observer):
-    """Writes the start, every output (time, step, T range, wall time) and the end to a :class:`RunLog`."""
+    """Writes the start, every output (time, step, T range, wall time) and the end to a :class:`RunLog`
+    (on MPI ranks the range of the whole field; rank 0 writes)."""
 
-    def __init__(self, log: Callable[[str], None]):
+    def __init__(self, log: Callable[[str], None], *, ranks: Ranks = SERIAL):
         self.log = log
+        self.ranks = ranks
         self._t0 = time.perf_counter()
 
     def on_start(self, sim: Simulation) -> None:
@@ -190,7 +259,8 @@ class LogObserver(Observer):
                  f"stable limit {sim.dt_limit:.6g}")
 
     def on_output(self, sim: Simulation) -> None:
-        self.log(f"output t = {sim.t:.9g}: step {sim.steps}, T in [{np.min(sim.T):.6g}, {np.max(sim.T):.6g}], "
+        lo, hi = self.ranks.field_range(sim.T)
+        self.log(f"output t = {sim.t:.9g}: step {sim.steps}, T in [{lo:.6g}, {hi:.6g}], "
                  f"{time.perf_counter() - self._t0:.2f} s")
 
     def on_finish(self, sim: Simulation, completed: bool) -> None:
@@ -254,36 +324,54 @@ class Checkpointer(Observer):
 
     ``meta()`` returns the dictionary stored with each checkpoint; ``last_output`` (the
     time of the last output written) and ``status`` are added.  :meth:`save` is also
-    called by the command line on an interrupt and at the end of a run.
+    called by the command line on an interrupt and at the end of a run; the callables in
+    :attr:`before_save` run first (a probe recorder's :meth:`~ProbeRecorder.flush`).
+
+    On MPI ranks ``path`` is this rank's file (``checkpoint.rRRRR.npz``, see
+    :meth:`fossph.app.ranks.Ranks.checkpoint_path`), the wall clock is rank 0's, read every
+    ``ranks.poll`` steps without waiting, and every rank saves at the same step.
     """
 
     def __init__(self, path: str | Path, meta: Callable[[], dict], seconds: float | None = None,
                  steps: int | None = None, last_output: float | None = None,
-                 log: Callable[[str], None] | None = None):
+                 log: Callable[[str], None] | None = None, *, ranks: Ranks = SERIAL):
         self.path = Path(path)
         self.meta = meta
         self.seconds = seconds
         self.steps = steps
         self.last_output = last_output
         self.log = log
+        self.ranks = ranks
+        #: called before every save (collectively on MPI ranks)
+        self.before_save: list[Callable[[], None]] = []
+        self._clock = ranks.lagged_max()
         self._last = time.monotonic()
 
     def on_step(self, sim: Simulation) -> None:
-        if self.steps and sim.steps % self.steps == 0:
-            self.save(sim)
-        elif self.seconds and time.monotonic() - self._last >= self.seconds:
-            self.save(sim)
+        if self.steps:
+            if sim.steps % self.steps == 0:
+                self.save(sim)
+        elif self.seconds and sim.steps % self.ranks.poll == 0:
+            due = self.ranks.root and time.monotonic() - self._last >= self.seconds
+            if self._clock.post(int(due)):
+                self.save(sim)
 
     def on_output(self, sim: Simulation) -> None:
         self.last_output = sim.t
 
+    def on_finish(self, sim: Simulation, completed: bool) -> None:
+        self._clock.complete()
+
     def save(self, sim: Simulation, status: str = "running") -> Path:
-        meta = dict(self.meta())
-        meta.update(status=status, last_output=self.last_output)
-        save_checkpoint(self.path, meta=meta, **sim.state())
+        for hook in self.before_save:
+            hook()
+        with self.ranks.collective():
+            meta = dict(self.meta())
+            meta.update(status=status, last_output=self.last_output)
+            save_checkpoint(self.path, meta=meta, **sim.state())
         self._last = time.monotonic()
         if self.log is not None:
-            self.log(f"checkpoint at t = {sim.t:.9g}, step {sim.steps} ({status})")
+            self.log(f"checkpoint at t = {sim.t:.9g}, step {sim.steps} ({status}){self.ranks.where()}")
         return self.path
 
 
@@ -359,11 +447,13 @@ class InterruptGuard(Observer):
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self, immediate: bool = False, grace: float = 5.0):
+    def __init__(self, immediate: bool = False, grace: float = 5.0, *, ranks: Ranks = SERIAL):
         self.signum: int | None = None
         self.immediate = immediate
         self.grace = grace
         self.shielded = False
+        self.ranks = ranks
+        self._agreed = ranks.lagged_max()
         self._first = 0.0
         self._old: dict[int, Any] = {}
 
@@ -394,12 +484,19 @@ class InterruptGuard(Observer):
             signal.signal(sig, old)
         self._old.clear()
 
-    def _raise_if_requested(self) -> None:
-        if self.signum is not None:
-            raise StopRequested(self.signum)
-
     def on_step(self, sim: Simulation) -> None:
-        self._raise_if_requested()
+        # on MPI ranks the flags reduced at one poll are read at the next: every rank stops at
+        # the same step, and none waits for another between outputs
+        if sim.steps % self.ranks.poll == 0:
+            signum = self._agreed.post(int(self.signum or 0))
+            if signum:
+                raise StopRequested(signum)
 
     def on_output(self, sim: Simulation) -> None:
-        self._raise_if_requested()
+        pending = self._agreed.complete()
+        signum = self.ranks.allreduce(int(self.signum or 0), "max")
+        if signum or pending:
+            raise StopRequested(signum or pending)
+
+    def on_finish(self, sim: Simulation, completed: bool) -> None:
+        self._agreed.complete()

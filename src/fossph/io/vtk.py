@@ -128,6 +128,13 @@ class VTKSeries:
         entry).  The ``.vtu`` files of dropped
         entries are left on disk, unlisted; they are overwritten as the
         resumed run writes the same step indices again.
+    piece, pieces:
+        A series written by ``pieces`` processes (MPI ranks): this one writes
+        piece ``piece`` of every step, ``<basename>_000000_<piece:04d>.vtu``, and
+        the step is listed as ``<basename>_000000.pvtu`` over the pieces.  Each
+        process calls :meth:`write_piece`; once every piece is on disk,
+        :meth:`commit` (a no-op except on piece 0) writes the ``.pvtu`` and the
+        ``.pvd``.  :meth:`write` is both, for a series of one piece.
     """
 
     def __init__(
@@ -136,13 +143,19 @@ class VTKSeries:
         basename: str = "fields",
         *,
         resume_time: float | None = None,
+        piece: int = 0,
+        pieces: int = 1,
     ) -> None:
         _meshio()
+        if not 0 <= int(piece) < int(pieces):
+            raise InputError(f"VTK piece {piece!r} is not one of the {pieces!r} pieces")
         self.directory = ensure_directory(directory)
         self.basename = _check_basename(basename)
         self.pvd_path = self.directory / f"{self.basename}.pvd"
+        self.piece, self.pieces = int(piece), int(pieces)
         self._entries: list[tuple[float, str]] = []
         self._indices: list[int] = []
+        self._fields: dict[str, np.ndarray] = {}  # the last piece's point data (the .pvtu lists its arrays)
         if resume_time is not None:
             t = float(resume_time)
             if math.isnan(t):
@@ -173,7 +186,7 @@ class VTKSeries:
     # -- state ---------------------------------------------------------------
 
     def _load(self, t: float) -> None:
-        pattern = re.compile(rf"{re.escape(self.basename)}_(\d+)\.vtu")
+        pattern = re.compile(rf"{re.escape(self.basename)}_(\d+)\.{self._suffix}")
         for et, file in read_pvd(self.pvd_path):
             if et > t and not same_time(et, t):
                 continue
@@ -207,7 +220,13 @@ class VTKSeries:
     def _next_index(self) -> int:
         return max(self._indices, default=-1) + 1
 
+    @property
+    def _suffix(self) -> str:
+        return "vtu" if self.pieces == 1 else "pvtu"
+
     def _write_pvd(self) -> None:
+        if self.piece != 0:
+            return
         with atomic_write(self.pvd_path, "w") as fh:
             fh.write(pvd_text(self._entries))
 
@@ -228,6 +247,17 @@ class VTKSeries:
         decrease; a time equal to the last written one replaces that step
         (a resumed run re-writing its initial state).
         """
+        target = self.write_piece(time, points, point_data)
+        self.commit()
+        return target
+
+    def write_piece(
+        self,
+        time: float,
+        points: Any,
+        point_data: Mapping[str, Any] | None = None,
+    ) -> Path:
+        """This process's piece of one snapshot (as :meth:`write`, without the index files)."""
         meshio = _meshio()
         t = float(time)
         if not math.isfinite(t):
@@ -249,7 +279,8 @@ class VTKSeries:
             index = self._indices[-1]
         else:
             index = self._next_index()
-        fname = f"{self.basename}_{index:06d}.vtu"
+        stem = f"{self.basename}_{index:06d}"
+        fname = f"{stem}.vtu" if self.pieces == 1 else f"{stem}_{self.piece:04d}.vtu"
 
         mesh = meshio.Mesh(
             pts,
@@ -259,14 +290,26 @@ class VTKSeries:
         target = self.directory / fname
         atomic_save(target, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
 
+        entry = (t, f"{stem}.{self._suffix}")
         if replace:
-            self._entries[-1] = (t, fname)
+            self._entries[-1] = entry
             self._indices[-1] = index
         else:
-            self._entries.append((t, fname))
+            self._entries.append(entry)
             self._indices.append(index)
-        self._write_pvd()
+        self._fields = data
         return target
+
+    def commit(self) -> None:
+        """List the last snapshot: the ``.pvtu`` over its pieces (several pieces) and the ``.pvd``
+        (on piece 0 only, after every piece is written)."""
+        if self.piece != 0 or not self._entries:
+            return
+        if self.pieces > 1:
+            stem = self._entries[-1][1][: -len(".pvtu")]
+            with atomic_write(self.directory / f"{stem}.pvtu", "w") as fh:
+                fh.write(pvtu_text([f"{stem}_{r:04d}.vtu" for r in range(self.pieces)], self._fields))
+        self._write_pvd()
 
     @staticmethod
     def _points(points: Any) -> np.ndarray:
