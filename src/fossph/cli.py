@@ -20,13 +20,14 @@ from pathlib import Path
 from . import __version__
 from .app import session
 from .app.case import UNSET, CaseFile, example_path, list_examples
+from .app.exits import exit_for, is_bug
 from .app.figures import draw_plots
 from .app.observers import SetupPhases
 from .app.ranks import kernels_compiled, mark_compiled
 from .app.run import peak_memory_mib, prepare_output
 from .app.session import SKIP_RISK, run_case
 from .app.stencils import stencil_lines as _stencil_lines
-from .errors import FossphError, InputError, NumericalError, StabilityError
+from .errors import InputError, StabilityError
 from .io.atomic import atomic_write, ensure_directory
 
 #: run_case and prepare_output stay importable from here (scripts drive runs with them)
@@ -347,10 +348,6 @@ def _parser() -> _Parser:
     return parser
 
 
-def _one_line(err: BaseException) -> str:
-    return " ".join(str(err).split()) or type(err).__name__
-
-
 def main(argv=None) -> int:
     """Entry point of the ``fossph`` command; returns the exit code."""
     code = _main(argv)
@@ -377,32 +374,12 @@ def _main(argv=None) -> int:
         return int(exit_.code or 0)
     try:
         return args.func(args)
-    except InputError as err:
-        print(f"fossph: error: {_one_line(err)}", file=sys.stderr)
-        return 2
-    except (NumericalError, StabilityError) as err:
-        print(f"fossph: numerical failure: {_one_line(err)}", file=sys.stderr)
-        return 1
-    except FossphError as err:
-        print(f"fossph: error: {_one_line(err)}", file=sys.stderr)
-        return 1
-    except OSError as err:
-        print(f"fossph: error: {_one_line(err)}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("fossph: interrupted", file=sys.stderr)
-        return 130
-    except MemoryError:
-        print("fossph: error: out of memory: the problem does not fit in this machine's memory; use fewer "
-              "particles or a smaller smoothing factor (FOSSPH_MEMORY_LIMIT makes the check before allocating "
-              "stricter)", file=sys.stderr)
-        return 2
-    except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
-        if os.environ.get("FOSSPH_TRACEBACK"):
+    except (Exception, KeyboardInterrupt) as err:  # noqa: BLE001 - every failure ends in one line
+        if is_bug(err) and os.environ.get("FOSSPH_TRACEBACK"):
             raise
-        print(f"fossph: internal error (a bug, please report it; FOSSPH_TRACEBACK=1 shows where): "
-              f"{type(err).__name__}: {_one_line(err)}", file=sys.stderr)
-        return 1
+        code, message = exit_for(err)
+        print(message, file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

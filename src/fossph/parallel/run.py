@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ..app import session
 from ..app.case import CaseFile
-from ..errors import FossphError, InputError, NumericalError, StabilityError
+from ..app.exits import exit_for
 from .comm import world
 from .ranks import MPIRanks, distributed_generation
 
@@ -62,18 +62,8 @@ def guarded(work, comm=None) -> int:
     code, message = 0, None
     try:
         code = int(work(comm) or 0)
-    except InputError as err:
-        code, message = 2, f"fossph: error: {_one_line(err)}"
-    except (NumericalError, StabilityError) as err:
-        code, message = 1, f"fossph: numerical failure: {_one_line(err)}"
-    except FossphError as err:
-        code, message = 1, f"fossph: error: {_one_line(err)}"
-    except OSError as err:
-        code, message = 2, f"fossph: error: {_one_line(err)}"
-    except KeyboardInterrupt:
-        code, message = 130, "fossph: interrupted"
-    except BaseException as err:  # noqa: BLE001 - a bug or an unexpected failure on this rank
-        code, message = 1, f"fossph: error: {type(err).__name__}: {_one_line(err)}"
+    except BaseException as err:  # noqa: BLE001 - every rank must reach finish(), whatever happened
+        code, message = exit_for(err)
     return finish(ctl, code, message)
 
 
@@ -96,10 +86,6 @@ def finish(ctl, code: int, message: str | None, timeout: float | None = None) ->
     if ctl.rank == 0 and text:
         print(text, file=sys.stderr, flush=True)
     return final
-
-
-def _one_line(err: BaseException) -> str:
-    return " ".join(str(err).split()) or type(err).__name__
 
 
 def _parser() -> argparse.ArgumentParser:
