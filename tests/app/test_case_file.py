@@ -1,4 +1,7 @@
-"""Case files: schema validation, conversion to core objects, exact-solution registry, overrides."""
+"""Case files: schema validation, conversion to core objects, exact-solution registry, overrides.
+
+The modules are fossph.app.case (CaseFile), .schema, .overrides, .exact_solutions, .examples.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +11,11 @@ import numpy as np
 import pytest
 
 import fossph as fs
-from fossph.app.case import CaseFile, apply_overrides, dump_toml, example_path, list_examples
+from fossph.app import case as case_module
+from fossph.app import exact_solutions, examples, overrides, schema
+from fossph.app.case import CaseFile
+from fossph.app.examples import example_path, list_examples
+from fossph.app.overrides import apply_overrides, dump_toml
 from fossph.errors import InputError, NumericalError
 from fossph.validate import paper
 
@@ -308,3 +315,47 @@ def test_checkpoint_every_forms():
     o = case(BASE_1D, "output.checkpoint_every='500 steps'").output
     assert o.checkpoint_steps == 500 and o.checkpoint_seconds is None
     assert case(BASE_1D, "output.checkpoint_every=0").output.checkpoint_seconds is None
+
+
+#: what fossph.app.case defined before it was split (issue 12), with the name each has now
+OLD_NAMES = {
+    schema: {"AXES": "AXES", "DOMAIN_TYPES": "DOMAIN_TYPES", "SHAPE_TYPES": "SHAPE_TYPES",
+             "BOUNDARY_KEYS": "BOUNDARY_KEYS", "SECTIONS": "SECTIONS", "UNIT_KEYS": "UNIT_KEYS",
+             "GRADINGS": "GRADINGS", "VOLUMES": "VOLUMES", "MAX_SMOOTHING": "MAX_SMOOTHING",
+             "MAX_NESTING": "MAX_NESTING", "_NAME_RE": "NAME_RE", "_PROBE_RE": "KEY_RE", "_CONTROL_RE": "CONTROL_RE",
+             "_MAX_OUTPUTS": "MAX_OUTPUTS", "_choices": "core_choices", "_describe": "describe", "_join": "dotted",
+             "_fail": "fail", "_is_number": "is_number", "_table": "table", "_check_keys": "check_keys",
+             "_number": "number", "_integer": "integer", "_string": "string", "_boolean": "boolean",
+             "_per_axis": "per_axis", "_expression": "expression", "_check_nesting": "check_nesting",
+             "_plain_text": "plain_text"},
+    overrides: {"UNSET": "UNSET", "parse_override": "parse_override", "apply_overrides": "apply_overrides",
+                "dump_toml": "dump_toml", "_override_text": "override_text", "_reconcile": "reconcile",
+                "_toml_key": "toml_key", "_toml_value": "toml_value"},
+    exact_solutions: {"ExactSolution": "ExactSolution", "EXACT_SOLUTIONS": "EXACT_SOLUTIONS",
+                      "_ExactDoesNotFit": "ExactDoesNotFit", "_unit_domain": "require_unit_domain",
+                      "_diffusivity": "diffusivity", "_dirichlet_constant": "dirichlet_constant"},
+    examples: {"list_examples": "list_examples", "example_path": "example_path", "_examples_dir": "examples_dir"},
+}
+
+
+def test_old_names_of_the_case_module_still_import():
+    """Each name app.case held is still there (and through the deprecated io.case), the same object."""
+    import importlib
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        old_path = importlib.import_module("fossph.io.case")
+    assert old_path is case_module
+    for module, names in OLD_NAMES.items():
+        for old, new in names.items():
+            assert getattr(case_module, old) is getattr(module, new), (old, module.__name__, new)
+    for name in ("CaseFile", "OutputOptions", "Reference", "_checkpoint_every", "_CHECKPOINT_RE"):
+        assert hasattr(case_module, name)
+    builders = {name: spec[0] for name, spec in exact_solutions.EXACT_SOLUTIONS.items()}
+    assert case_module._exact_plate is builders["plate"] and case_module._exact_sine_mode is builders["sine-mode"]
+    assert {case_module._exact_linear_1d, case_module._exact_kirchhoff, case_module._exact_convective} == {
+        builders["linear-1d"], builders["kirchhoff-1d"], builders["convective-1d"]}
+    assert set(case_module.__all__) == {"CaseFile", "OutputOptions", "Reference", "ExactSolution", "EXACT_SOLUTIONS",
+                                        "list_examples", "example_path", "dump_toml", "apply_overrides",
+                                        "parse_override"}
