@@ -102,6 +102,13 @@ class Model(Protocol):
 
     def allreduce(self, value, op: str = "sum"): ...
 
+    def raise_failures(self) -> None: ...
+
+    @property
+    def gid(self) -> np.ndarray: ...
+
+    def linear_stepper(self, backend: str = "auto") -> Any: ...
+
 
 def _one_blas_thread():
     """A context limiting BLAS to one thread (threadpoolctl), or a no-op without it."""
@@ -379,6 +386,25 @@ class HeatModel:
     def allreduce(self, value, op: str = "sum"):
         """A reduction over the ranks of a distributed model: here, one process, the value itself."""
         return value
+
+    def raise_failures(self) -> None:
+        """The sync point where a distributed model raises its ranks' deferred failures: a serial
+        model raises at once, so nothing is pending here."""
+
+    @property
+    def gid(self) -> np.ndarray:
+        """Global index of each particle (n,), for messages naming one: a distributed model's are
+        its rank's owned particles'; here every particle's own index."""
+        return np.arange(self.n)
+
+    def linear_stepper(self, backend: str = "auto"):
+        """A :class:`fossph.stepping.compiled.LinearStepper` of explicit steps on this model's linear
+        autonomous rate (``backend`` "compiled" or "sparse", see
+        :func:`fossph.stepping.compiled.choose_backend`), or None when the rate is not linear
+        autonomous (:func:`fossph.stepping.compiled.fast_path_reason`)."""
+        from .stepping import compiled as fast
+
+        return fast.LinearStepper(self, backend) if fast.fast_path_reason(self) is None else None
 
     def jacobian(self, t: float, T: np.ndarray) -> sp.csr_matrix:
         """``dF / dT`` (n, n) at the field ``T``, zero rows on Dirichlet particles; analytic in the

@@ -5,27 +5,47 @@ equal steps, so every output lands exactly on its time and a step is never
 larger than ``dt`` (adaptive implicit runs shorten the step before an output instead).
 Linear autonomous problems step through the compiled kernels of :mod:`fossph.stepping.compiled`.
 Step times are computed as ``a + k (b - a) / m`` (not accumulated), which makes a run restarted from :meth:`Simulation.state`
-bit-identical to an uninterrupted one.
+bit-identical to an uninterrupted one. The stable step, the growing-mode screen and the checks of
+the field are :mod:`fossph.stability`'s; :meth:`Simulation.stepper` and :meth:`Simulation.check_state`
+are where a run meets them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from typing import cast
 
 import numpy as np
 
-from .errors import InputError, NumericalError, StabilityError
-from .model import HeatModel
-from .stability import MAX_PARTICLES, DataRange, answer_decay, growth_rate, uses_screen
-from .stepping import Integrator, get_integrator
+from .errors import InputError, NumericalError
+from .model import Model
+from .stability import GROWTH_LIMIT as _GROWTH_LIMIT
+from .stability import DataRange, GrowthCheck, GrowthVerdict, StableStep, check_field, growth_verdict
+from .stability import growing_mode_error as refusal
+from .stepping import ImplicitIntegrator, Integrator, get_integrator
 from .stepping import compiled as fast
 from .stepping.adaptive import StepController
 
 #: most steps one run segment may take (a smaller dt is refused: its step count is absurd, and
 #: above 2^63 it no longer fits the compiled kernels' integers)
 MAX_STEPS = 10**10
+
+
+def planned_steps(times: Iterable[float], dt: float, t0: float = 0.0) -> int:
+    """Steps :meth:`Simulation.run` takes at a fixed ``dt`` from ``t0`` through the output ``times``:
+    ``ceil((b - a) / dt)`` equal steps between consecutive outputs ``a < b`` (the module docstring)."""
+    steps, a = 0, t0
+    for b in times:
+        steps += max(0, math.ceil(_step_count(a, b, dt)))
+        a = b
+    return steps
+
+
+def _step_count(a: float, b: float, dt: float) -> float:
+    """``(b - a) / dt``, less a rounding margin: the steps from ``a`` to ``b`` before rounding up."""
+    return (b - a) / dt * (1 - 1e-12)
 
 
 class Observer:
@@ -48,7 +68,7 @@ class Observer:
 class Result:
     """Temperatures at the output times: ``times`` (m,), ``temperatures`` (m, n)."""
 
-    model: HeatModel
+    model: Model
     times: np.ndarray
     temperatures: np.ndarray
     dt: float
@@ -99,9 +119,21 @@ class Simulation:
         ``atol=None`` means ``rtol`` times the temperature scale of the data.
     solver : implicit linear solver, ``"auto"``, ``"direct"``, ``"chebyshev"``, ``"amg"`` or ``"ilu"``
         (see :mod:`fossph.implicit`).
+
+    The stable step is :attr:`stable_step` (:class:`fossph.stability.StableStep`; ``lam`` and
+    ``dt_limit`` read it), the growing-mode screen :attr:`growth_check`
+    (:class:`fossph.stability.GrowthCheck`). The model's reductions (``allreduce``,
+    ``temperature_range``, ``raise_failures``, ``gid``) and its ``linear_stepper`` make the same loop
+    serve a distributed model (:class:`fossph.parallel.ParallelSimulation`). Extension points a
+    subclass may replace: :meth:`stepper` and :meth:`check_state`.
     """
 
-    def __init__(self, model: HeatModel, initial=0.0, dt: float | None = None,
+    #: look for growing modes before a run (False skips the check: see ``fossph run --skip-mode-check``)
+    check_modes = True
+    #: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
+    GROWTH_LIMIT = _GROWTH_LIMIT
+
+    def __init__(self, model: Model, initial=0.0, dt: float | None = None,
                  integrator: str | Integrator = "pc", safety: float = 0.9, t0: float = 0.0,
                  check_every: int = 100, backend: str = "auto", adaptive: bool | None = None,
                  rtol: float = 1e-4, atol: float | None = None, solver: str = "auto"):
@@ -115,47 +147,65 @@ class Simulation:
         self.T = model.initial(initial)
         self.steps = 0
         self.rejected = 0
-        self._scale = max(1.0, float(np.max(np.abs(self.T))))
         self._segment: tuple[float, float, int, int] | None = None
         lo, hi = model.temperature_range(self.T, self.t)
-        self._scale = max(self._scale, abs(lo), abs(hi))
-        self._k_assumed = self._kmax(lo, hi)
+        self._scale = max(1.0, model.allreduce(float(np.max(np.abs(self.T))), "max"), abs(lo), abs(hi))
         self.backend = fast.choose_backend(backend)
         self._stepper = None
+        self._stepper_decided = False
         self.implicit = bool(getattr(self.integrator, "implicit", False))
         self._data_range = DataRange.of(model, self.T, self.t)
+        self.growth_check = GrowthCheck(model, self._product_stepper)
+        #: the warning of a growing mode accepted by the last :meth:`growth_verdict` (None: none)
+        self.growth_warning: str | None = None
+        self._growth: float | None = None
         self.auto_dt = dt is None
         if dt is not None and not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive number, got {dt!r}")
         if self.implicit:
+            self.stable_step = StableStep.of(model, self.integrator, lo, hi, self.t)
             self._init_implicit(dt, adaptive, rtol, atol, solver)
             return
         if adaptive:
             raise InputError("adaptive steps need an implicit integrator (backward-euler, crank-nicolson, bdf2)")
         self.adaptive = False
-        self.lam = model.jacobian_radius(self._k_assumed, self.t, matvec=self._fast_matvec())
-        self.dt_limit = self.integrator.stable_dt(self.lam)
+        stepper = self.stepper()
+        self.stable_step = StableStep.of(model, self.integrator, lo, hi, self.t,
+                                         matvec=None if stepper is None else stepper.matvec)
         if dt is None:
             if not np.isfinite(self.dt_limit):
                 raise InputError("dt: cannot choose a time step automatically for a problem with no dynamics")
             self.dt = safety * self.dt_limit
         else:
             self.dt = float(dt)
-            self._require_stable()
+            self.stable_step.require(self.dt)
+
+    @property
+    def lam(self) -> complex:
+        """The Jacobian eigenvalue of largest modulus behind :attr:`dt_limit` (0 for implicit integrators)."""
+        return self.stable_step.lam
+
+    @property
+    def dt_limit(self) -> float:
+        """The stable limit of an explicit step (inf for implicit integrators), following k(T)."""
+        return self.stable_step.dt_limit
+
+    @property
+    def _implicit(self) -> ImplicitIntegrator:
+        """:attr:`integrator` where it is implicit (``self.implicit``), typed as such."""
+        return cast(ImplicitIntegrator, self.integrator)
 
     def _init_implicit(self, dt, adaptive, rtol, atol, solver) -> None:
-        integ = self.integrator
+        integ = self._implicit
         if solver != "auto":
             integ.solver = solver
         integ.reset()
-        self.lam = complex(0.0, 0.0)
-        self.dt_limit = math.inf
         self.adaptive = dt is None if adaptive is None else bool(adaptive)
         if not self.adaptive:
             self.dt = float(dt)
             return
         atol = rtol * self._scale if atol is None else atol
-        linear = self.model.linear is not None or getattr(self.model, "stiffness", None) is not None
+        linear = getattr(self.model, "linear", None) is not None or getattr(self.model, "stiffness", None) is not None
         self.dt = float(dt) if dt is not None else self._first_step(rtol, atol)
         self._controller = StepController(getattr(integ, "error_order", integ.order), rtol, atol,
                                           ladder=self.dt if linear else None)
@@ -176,17 +226,22 @@ class Simulation:
             return float((0.01 / d1) ** (1.0 / (p + 1)))
         return float(0.01 * d0 / d1)
 
-    def _fast_matvec(self):
-        """The compiled/sparse operator for the stability estimate, when the fast path applies."""
-        stepper = self._fast_stepper()
-        return None if stepper is None else stepper.matvec
+    def stepper(self):
+        """The stepper of the explicit steps of a linear autonomous problem, or None (the
+        integrator's own steps on the model's ``rate``); decided once.
 
-    def _fast_stepper(self):
-        if self._stepper is None and self.backend != "reference" and not self.implicit \
-                and self.integrator.name in fast.EXPLICIT_METHODS \
-                and type(self.integrator) is type(get_integrator(self.integrator.name)) \
-                and fast.fast_path_reason(self.model) is None:
-            self._stepper = fast.LinearStepper(self.model, self.backend)
+        One is used with a standard explicit integrator (:data:`fossph.stepping.compiled.EXPLICIT_METHODS`)
+        and a backend other than ``"reference"``: the model's ``linear_stepper(backend)``
+        (:class:`fossph.stepping.compiled.LinearStepper`, or a distributed model's per-rank compiled
+        operator, agreed over the ranks). It has ``advance(method, T, t, segment, k1)``, ``matvec``
+        and ``backend``. An extension point: a subclass may return another such stepper.
+        """
+        if not self._stepper_decided:
+            integ = self.integrator
+            standard = (self.backend != "reference" and not self.implicit and integ.name in fast.EXPLICIT_METHODS
+                        and type(integ) is type(get_integrator(integ.name)))
+            self._stepper = self.model.linear_stepper(self.backend) if standard else None
+            self._stepper_decided = True
         return self._stepper
 
     def _product_stepper(self):
@@ -194,57 +249,38 @@ class Simulation:
         if self.backend != "compiled" or fast.fast_path_reason(self.model, explicit=False) is not None:
             return None
         # the implicit problem's own compiled stepper (Chebyshev solves) when it has one
-        st = self._fast_stepper() if not self.implicit else self.integrator.problem(self.model).fast
+        st = self.stepper() if not self.implicit else self.integrator.problem(self.model).fast
         if st is None or st.backend != "compiled":
             st = fast.LinearStepper(self.model, "compiled", explicit=False)
         return st
 
     # -- stability ---------------------------------------------------------------------------
-    def _kmax(self, lo: float, hi: float) -> np.ndarray:
-        k = self.model.k
-        if k.is_constant:
-            return np.broadcast_to(k.constant, (self.model.dim,)).astype(float)
-        return k.maximum(lo, hi)
+    def check_state(self) -> None:
+        """The checks of the field every ``check_every`` steps and at each output time.
 
-    def _require_stable(self) -> None:
-        if self.dt > self.dt_limit * (1 + 1e-9):
-            raise StabilityError(
-                f"dt = {self.dt:.6g} exceeds the stable limit {self.dt_limit:.6g} of the "
-                f"'{self.integrator.name}' integrator for this problem (largest Jacobian eigenvalue "
-                f"|lambda| = {abs(self.lam):.6g}); use dt <= {self.dt_limit:.6g} or leave dt unset"
-            )
-
-    def _check(self) -> None:
-        T = self.T
-        if not np.all(np.isfinite(T)):
-            bad = int(np.flatnonzero(~np.isfinite(T))[0])
-            raise NumericalError(
-                f"temperature became non-finite at t = {self.t:.6g} (step {self.steps}, particle {bad}); "
-                f"dt = {self.dt:.6g}, stable limit estimate {self.dt_limit:.6g}"
-            )
-        if np.max(np.abs(T)) > 1e10 * self._scale:
-            raise NumericalError(f"temperature diverged (|T| > {1e10 * self._scale:.3g}) at t = {self.t:.6g}")
-        self._check_envelope(T)
-        if not self.model.k.is_constant and not self.implicit:
-            self._follow_conductivity(*self.model.temperature_range(T, self.t))
+        Deferred failures of the model's evaluations first (``model.raise_failures``), then
+        :func:`fossph.stability.check_field` (finite, not diverged), the data range
+        (:class:`fossph.stability.DataRange`, where a maximum principle bounds the solution), and for
+        explicit steps with k(T) the stable step followed (:meth:`StableStep.follow`): a shorter
+        automatic step, or :class:`StabilityError` for a given one. Collective on a distributed
+        model, so every rank raises together. An extension point: a subclass may add checks
+        (calling this one).
+        """
+        model, T = self.model, self.T
+        model.raise_failures()
+        check_field(model, T, self.t, self.steps, self.dt, self.dt_limit, self._scale)
+        if self._data_range is not None:
+            self._data_range.check(T, self.t, self._scale, self.dt, self.dt_limit)
+        if not model.k.is_constant and not self.implicit:
+            self._follow_conductivity(*model.temperature_range(T, self.t))
 
     def _follow_conductivity(self, lo: float, hi: float) -> None:
-        """Rescale the stability estimate when k(T) on [lo, hi] exceeds the value it assumed."""
-        k = self._kmax(lo, hi)
-        if np.any(k > self._k_assumed * (1 + 1e-6)):
-            growth = float(np.max(k / self._k_assumed))
-            self._k_assumed = np.maximum(k, self._k_assumed)
-            self.lam = self.lam * growth
-            self.dt_limit = self.integrator.stable_dt(self.lam)
+        """Rescale the stable step when k(T) on [lo, hi] exceeds the value it assumed."""
+        if self.stable_step.follow(self.model, lo, hi):
             if self.auto_dt:
                 self.dt = min(self.dt, self.safety * self.dt_limit)
             else:
-                self._require_stable()
-
-    def _check_envelope(self, T: np.ndarray) -> None:
-        """Refuse a solution that leaves the data's range by more than its width (a growing mode)."""
-        if self._data_range is not None:
-            self._data_range.check(T, self.t, self._scale, self.dt, self.dt_limit)
+                self.stable_step.require(self.dt)
 
     def growth_rate(self, duration: float | None = None) -> float | None:
         """Largest real part of the eigenvalues of the linear rate on the free particles [1/s].
@@ -254,47 +290,23 @@ class Simulation:
         lattices the check screens for modes that would grow 100-fold within ``duration``
         (default: growing faster than 1e-5 of the spectral radius); a value <= 0 means none was
         found (see :func:`fossph.spectrum.growth_rate`). None when not computed (nonlinear k(T),
-        or more than ``fossph.spectrum.MAX_PARTICLES`` particles).
+        or more than ``fossph.spectrum.MAX_PARTICLES`` particles). :attr:`growth_method` and
+        :attr:`growth_threshold` say how it was found (:class:`fossph.stability.GrowthCheck`).
         """
-        detect = None if duration is None or not duration > 0 else math.log(100.0) / float(duration)
-        cache = self.__dict__.setdefault("_growth_cache", {})
-        if detect not in cache:
-            L = self.model.linear
-            g = None
-            nfree = np.count_nonzero(self.model.free)
-            if getattr(self.model.conduction, "m_matrix", False):
-                # positive stencils: off-diagonal >= 0 and row sums <= 0 on every row, so no
-                # eigenvalue has a positive real part (Gershgorin; docs/method.md): nothing to search
-                self.growth_method = "M-matrix"
-                self.growth_threshold = 0.0
-                g = 0.0
-            elif getattr(self.model, "definite_pencil", False):
-                # compact stencils with Dirichlet walls on a lattice: L_ff symmetric negative definite,
-                # (M C)_ff symmetric positive definite, so every eigenvalue is real and negative
-                self.growth_method = "symmetric"
-                self.growth_threshold = 0.0
-                g = 0.0
-            elif L is None and getattr(self.model, "stiffness", None) is not None and nfree <= MAX_PARTICLES:
-                # a mass operator (scheme "fourth-order"): eigenvalues of (M C)^-1 L, by shift-invert
-                model = self.model
-                radius = abs(model.jacobian_radius(np.broadcast_to(model.k.constant, (model.dim,)), 0.0))
-                g = growth_rate(model.stiffness, model.free, radius, mass=model.mass)
-                self.growth_method = "eigenvalues"
-                self.growth_threshold = 1e-5 * radius if detect is None else detect
-            elif L is not None and nfree <= MAX_PARTICLES:
-                radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
-                stepper = self._product_stepper()
-                g = growth_rate(L, self.model.free, radius, stepper=stepper, detect=detect)
-                #: how the last check was made: "screen" (modes faster than ``growth_threshold``)
-                #: or "eigenvalues" (shift-invert: the rightmost eigenvalues)
-                self.growth_method = "screen" if uses_screen(stepper, nfree) else "eigenvalues"
-                self.growth_threshold = 1e-5 * radius if detect is None else detect
-            cache[detect] = g
-        self._growth = cache[detect]
+        self._growth = self.growth_check.rate(duration)
         return self._growth
 
-    #: look for growing modes before a run (False skips the check: see ``fossph run --skip-mode-check``)
-    check_modes = True
+    @property
+    def growth_method(self) -> str | None:
+        """How the last :meth:`growth_rate` was found: "screen" (modes faster than
+        :attr:`growth_threshold`), "eigenvalues" (shift-invert: the rightmost eigenvalues),
+        "M-matrix" or "symmetric" (none possible); None before one (:class:`fossph.stability.GrowthCheck`)."""
+        return self.growth_check.method
+
+    @property
+    def growth_threshold(self) -> float | None:
+        """The slowest growth [1/s] the last :meth:`growth_rate` resolves (0 where none is possible)."""
+        return self.growth_check.threshold
 
     def _refuse_growing_modes(self, t_end: float) -> None:
         if not self.check_modes:
@@ -306,62 +318,26 @@ class Simulation:
     def growing_mode_error(self, t_end: float) -> NumericalError | None:
         """The refusal of a run to ``t_end`` on a growing mode (the rule of :meth:`growth_verdict`), or
         None when the run may go on; ``fossph run`` raises it, ``fossph check`` reports it."""
-        verdict = self.growth_verdict(max(t_end - self.t, 0.0))
-        if verdict is not None and verdict["refused"]:
-            g, decay, factor = verdict["rate"], verdict["answer_decay"], verdict["log_factor"]
-            against = (f"relative to the answer, which decays at {decay:.4g} 1/s, it would grow by exp({factor:.3g})"
-                       if decay > 0 else f"it would grow by exp({factor:.3g})")
-            if self.model.scheme == "fourth-order":
-                return NumericalError(
-                    f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
-                    f"until t = {t_end:.6g}. The fourth-order scheme's RBF-FD rows are unstable on this particle "
-                    "set; add hyperviscosity (HeatModel(..., fourth={'rbf': {'hyperviscosity': 0.05}})), larger "
-                    "stencils (fourth={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")
-            return NumericalError(
-                f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
-                f"until t = {t_end:.6g}. The '{self.model.scheme}' scheme is unstable "
-                f"on this particle set: strong grading or jitter, or a wide kernel support (h/d = "
-                f"{self._smoothing_text()}; on lattices cubic h/d >= 1.4 has growing modes next to Dirichlet "
-                f"walls); use scheme 'positive' (positive stencils: no growing modes on any particle set), a more "
-                f"uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
-            )
-        return None
-
-    #: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
-    GROWTH_LIMIT = 100.0
+        return refusal(self.model, self._verdict(max(t_end - self.t, 0.0)), t_end)
 
     def growth_verdict(self, duration: float) -> dict | None:
         """How a growing mode compares with the answer over ``duration``; None without one.
 
-        The rule (docs/method.md, "Growing modes"): a mode growing at rate ``g`` is judged against
-        what it does to the answer, not against itself. When the data are homogeneous (zero
-        boundary values and sources, no time-dependent walls) the answer decays, at least at the
-        rate ``d`` of the slowest physical mode (estimated by the Rayleigh quotient ``-v.L v / v.v`` of
-        the distance ``v`` to the nearest Dirichlet particle), and the mode gains ``exp((g + d) duration)``
-        on it; otherwise the answer keeps the scale of
-        the data and the mode gains ``exp(g duration)``. A run on which it gains more than
-        :attr:`GROWTH_LIMIT` is refused; one with any positive rate accepted carries a warning
-        (``warning``; in the run's ``info``, the log and ``summary.json``).
+        The rule of :func:`fossph.stability.growth_verdict` (docs/method.md, "Growing modes"): the
+        mode at rate ``g`` gains ``exp((g + d) duration)`` on an answer decaying at ``d`` (0 unless
+        the data are homogeneous); a run on which it gains more than :attr:`GROWTH_LIMIT` is refused,
+        one with any positive rate accepted carries a warning (:attr:`growth_warning`; in the run's
+        ``info``, the log and ``summary.json``). The dict holds the fields of
+        :class:`fossph.stability.GrowthVerdict`: ``rate``, ``answer_decay``, ``log_factor``,
+        ``refused``, ``warning``.
         """
-        g = self.growth_rate(duration)
-        if g is None or g <= 0:
-            self.growth_warning = None
-            return None
-        decay = answer_decay(self.model, self.T)
-        log_factor = (g + decay) * float(duration)
-        refused = log_factor > math.log(self.GROWTH_LIMIT)
-        warning = None if refused else (
-            f"accepted a growing mode (eigenvalue real part +{g:.4g} 1/s): it may gain up to "
-            f"x{math.exp(min(log_factor, 700)):.3g} on the answer by the end of the run (limit x{self.GROWTH_LIMIT:g})"
-            + (f", which decays at {decay:.4g} 1/s" if decay > 0 else ""))
-        self.growth_warning = warning
-        return {"rate": g, "answer_decay": decay, "log_factor": log_factor, "refused": refused, "warning": warning}
+        verdict = self._verdict(duration)
+        return None if verdict is None else asdict(verdict)
 
-    def _smoothing_text(self) -> str:
-        p = self.model.particles
-        r = p.h / p.spacing
-        lo, hi = float(r.min()), float(r.max())
-        return f"{lo:.3g}" if hi - lo <= 1e-9 * hi else f"{lo:.3g}-{hi:.3g}"
+    def _verdict(self, duration: float) -> GrowthVerdict | None:
+        verdict = growth_verdict(self.growth_rate(duration), duration, self.model, self.T, self.GROWTH_LIMIT)
+        self.growth_warning = None if verdict is None else verdict.warning
+        return verdict
 
     # -- stepping ---------------------------------------------------------------------------
     def state(self) -> dict:
@@ -372,10 +348,10 @@ class Simulation:
         """
         a, b, m, k = self._segment if self._segment else (self.t, self.t, 0, 0)
         out = {"t": self.t, "T": self.T.copy(), "steps": self.steps, "dt": self.dt,
-               "segment": np.array([a, b, m, k], dtype=float), "k_assumed": self._k_assumed.copy(),
+               "segment": np.array([a, b, m, k], dtype=float), "k_assumed": self.stable_step.k_assumed.copy(),
                "lam": np.array([self.lam.real, self.lam.imag])}
         if self.implicit:
-            hist = self.integrator.history()
+            hist = self._implicit.history()
             out["h_prev"] = float(hist["h_prev"])
             out["prev"] = hist.get("prev", np.zeros(0))
             out["rejected"] = self.rejected
@@ -451,12 +427,10 @@ class Simulation:
         self.dt = float(state["dt"])
         a, b, m, k = np.asarray(state["segment"], dtype=float)
         self._segment = (float(a), float(b), int(m), int(k)) if m > 0 else None
-        self._k_assumed = np.asarray(state["k_assumed"], dtype=float)
         lam = np.asarray(state["lam"], dtype=float)
-        self.lam = complex(lam[0], lam[1])
-        self.dt_limit = self.integrator.stable_dt(self.lam)
+        self.stable_step = StableStep(self.integrator, complex(lam[0], lam[1]), state["k_assumed"])
         if self.implicit:
-            self.integrator.restore_history({"h_prev": state.get("h_prev", 0.0),
+            self._implicit.restore_history({"h_prev": state.get("h_prev", 0.0),
                                              "prev": state.get("prev", np.zeros(0))})
             self.rejected = int(state.get("rejected", 0))
             if self.adaptive and float(state.get("ladder", 0.0)) > 0:
@@ -471,7 +445,7 @@ class Simulation:
             self._advance_adaptive(t_end, step_hooks)
             return
         if self._segment is None or self._segment[1] != t_end:
-            count = (t_end - self.t) / self.dt * (1 - 1e-12)
+            count = _step_count(self.t, t_end, self.dt)
             if not count <= MAX_STEPS:
                 raise InputError(f"dt: dt = {self.dt:.6g} needs {count:.3g} steps to reach t = {t_end:.6g}, more than "
                                  f"{MAX_STEPS:.0e}; use a larger dt")
@@ -479,7 +453,7 @@ class Simulation:
             self._segment = (self.t, t_end, m, 0)
         a, b, m, k = self._segment
         model, integ = self.model, self.integrator
-        stepper = self._fast_stepper()
+        stepper = self.stepper()
         while k < m:
             if stepper is not None:
                 # steps up to the next check (or one step when observers watch every step)
@@ -495,7 +469,7 @@ class Simulation:
                 self.steps += 1
             self._segment = (a, b, m, k)
             if self.steps % self.check_every == 0:
-                self._check()
+                self.check_state()
                 if self.auto_dt and self.dt < (b - a) / max(m, 1) * (1 - 1e-12):
                     # the step shrank (nonlinear k): re-plan the rest of the segment
                     a, m, k = self.t, math.ceil((b - self.t) / self.dt * (1 - 1e-12)), 0
@@ -504,11 +478,11 @@ class Simulation:
                 o.on_step(self)
         self.t = t_end
         self._segment = None
-        self._check()
+        self.check_state()
 
     def _advance_adaptive(self, t_end: float, step_hooks) -> None:
         """Error-controlled implicit steps to exactly ``t_end`` (see :mod:`fossph.implicit`)."""
-        integ, ctl, model = self.integrator, self._controller, self.model
+        integ, ctl, model = self._implicit, self._controller, self.model
         free = model.free
         if getattr(integ, "exact", False) and self.t < t_end:  # exact in time: one step to the output time
             h = t_end - self.t
@@ -519,7 +493,7 @@ class Simulation:
             self.dt = h
             for o in step_hooks:
                 o.on_step(self)
-            self._check()
+            self.check_state()
             return
         while self.t < t_end:
             remaining = t_end - self.t
@@ -539,7 +513,7 @@ class Simulation:
                 if h >= self.dt * (1 - 1e-12):  # a full step: let the controller grow it
                     self.dt = ctl.propose(e, h)
                 if self.steps % self.check_every == 0:
-                    self._check()
+                    self.check_state()
                 for o in step_hooks:
                     o.on_step(self)
             else:
@@ -548,7 +522,7 @@ class Simulation:
                 if self.dt < 1e-14 * max(1.0, abs(self.t)):
                     raise NumericalError(f"adaptive step size underflow at t = {self.t:.6g}")
         self.t = t_end
-        self._check()
+        self.check_state()
 
     def run(self, times: Iterable[float], observers: Sequence[Observer] = ()) -> Result:
         """Run through the output ``times`` (increasing, > current t except a leading current t)."""
@@ -575,13 +549,13 @@ class Simulation:
             for o in observers:
                 o.on_finish(self, completed)
         info = {"dt_limit": self.dt_limit, "integrator": self.integrator.name,
-                "growth_rate": getattr(self, "_growth", None)}
-        if getattr(self, "growth_warning", None):
+                "growth_rate": self._growth}
+        if self.growth_warning:
             info["growth_warning"] = self.growth_warning
         if self.implicit:
             info.update(adaptive=self.adaptive, rejected=self.rejected,
-                        newton_iterations=self.integrator.newton_iterations)
-            info.update(self.integrator.solver_info())
+                        newton_iterations=self._implicit.newton_iterations)
+            info.update(self._implicit.solver_info())
         elif self._stepper is not None:
             info["backend"] = self._stepper.backend
         return Result(self.model, times, np.array(out), self.dt, self.steps, info)

@@ -1,5 +1,7 @@
-"""Stability checks: spectral checks of an assembled linear rate ``dT/dt = L T + c``, the decay of
-the answer and the data-range check of a run.
+"""Stability checks: spectral checks of an assembled linear rate ``dT/dt = L T + c``, the stable
+explicit step (:class:`StableStep`), the growing-mode screen and its verdict (:class:`GrowthCheck`,
+:func:`growth_verdict`, :func:`growing_mode_error`), the decay of the answer and the run-time checks
+of a field (:func:`check_field`, :class:`DataRange`). :class:`fossph.Simulation` delegates to them.
 
 A heat-conduction discretisation must not have growing modes: every eigenvalue of
 ``L`` restricted to the free (non-Dirichlet) particles should have a non-positive
@@ -18,13 +20,18 @@ unstable ones whenever there are any. Both start from a seeded random vector.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from .boundary import Flux, Robin
-from .errors import NumericalError
+from .errors import NumericalError, StabilityError
 
 #: problems above this many free particles skip the check (one sparse LU of L)
 MAX_PARTICLES = 200_000
@@ -207,6 +214,194 @@ def dominant_eigenvalue(matvec, n: int, power_steps: int = 100, krylov: int = 8,
     return complex(ev[np.argmax(np.abs(ev))])
 
 
+# --------------------------------------------------------------------------- the stable explicit step
+def conductivity_bound(model, lo: float, hi: float) -> np.ndarray:
+    """The largest conductivity per axis (dim,) of ``model`` over temperatures in ``[lo, hi]``."""
+    k = model.k
+    if k.is_constant:
+        return np.broadcast_to(k.constant, (model.dim,)).astype(float)
+    return k.maximum(lo, hi)
+
+
+class StableStep:
+    """The stable limit of an explicit time step, following the conductivity during a run.
+
+    An explicit integrator with stability polynomial ``R`` is stable at ``dt`` when
+    ``|R(dt lambda)| <= 1`` for the eigenvalues ``lambda`` of the rate's Jacobian; fossph takes
+    ``lam``, the eigenvalue of largest modulus of the linear rate with the conductivity frozen at
+    ``k_assumed`` (per axis, the largest k(T) over the temperatures seen so far), and
+    ``dt_limit = integrator.stable_dt(lam)`` (``2 / |lam|`` for explicit Euler and a real
+    negative ``lam``). The rate is linear in k, so when k(T) grows past ``k_assumed``
+    :meth:`follow` scales ``lam`` by the growth. Implicit integrators have ``lam = 0`` and no
+    limit (``dt_limit`` inf).
+    """
+
+    def __init__(self, integrator, lam: complex, k_assumed: np.ndarray):
+        self.integrator = integrator
+        self.lam = lam
+        self.k_assumed = np.asarray(k_assumed, dtype=float)
+        self.dt_limit = math.inf if getattr(integrator, "implicit", False) else integrator.stable_dt(lam)
+
+    @classmethod
+    def of(cls, model, integrator, lo: float, hi: float, t: float = 0.0, matvec=None) -> "StableStep":
+        """The limit for ``model`` with temperatures in ``[lo, hi]`` at time ``t`` (``matvec``: a
+        fast product of the linear rate, passed to ``model.jacobian_radius``; collective on a
+        distributed model). Implicit integrators skip the eigenvalue estimate."""
+        k = conductivity_bound(model, lo, hi)
+        if getattr(integrator, "implicit", False):
+            return cls(integrator, complex(0.0, 0.0), k)
+        return cls(integrator, model.jacobian_radius(k, t, matvec=matvec), k)
+
+    def require(self, dt: float) -> None:
+        """Raise :class:`StabilityError` when ``dt`` exceeds the limit (by more than 1e-9 relative)."""
+        if dt > self.dt_limit * (1 + 1e-9):
+            raise StabilityError(
+                f"dt = {dt:.6g} exceeds the stable limit {self.dt_limit:.6g} of the "
+                f"'{self.integrator.name}' integrator for this problem (largest Jacobian eigenvalue "
+                f"|lambda| = {abs(self.lam):.6g}); use dt <= {self.dt_limit:.6g} or leave dt unset"
+            )
+
+    def follow(self, model, lo: float, hi: float) -> bool:
+        """Rescale the estimate when k(T) on ``[lo, hi]`` exceeds the value it assumed; True when
+        it did (the limit then fell)."""
+        k = conductivity_bound(model, lo, hi)
+        if not np.any(k > self.k_assumed * (1 + 1e-6)):
+            return False
+        growth = float(np.max(k / self.k_assumed))
+        self.k_assumed = np.maximum(k, self.k_assumed)
+        self.lam = self.lam * growth
+        self.dt_limit = self.integrator.stable_dt(self.lam)
+        return True
+
+
+# --------------------------------------------------------------------------- growing modes: screen and verdict
+#: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
+GROWTH_LIMIT = 100.0
+
+
+class GrowthCheck:
+    """The growing-mode screen of one model: :meth:`rate`, cached per duration.
+
+    How the last rate was found is ``method``: ``"M-matrix"`` (positive stencils: off-diagonal
+    >= 0 and row sums <= 0 on every row, so by Gershgorin no eigenvalue has a positive real part;
+    nothing to search), ``"symmetric"`` (compact stencils with Dirichlet walls on a lattice: ``L_ff``
+    symmetric negative definite, ``(M C)_ff`` symmetric positive definite, every eigenvalue real and
+    negative), ``"eigenvalues"`` (shift-invert: the rightmost eigenvalues, of ``(M C)^-1 L`` with the
+    mass operator of scheme "fourth-order") or ``"screen"`` (lattices: modes faster than
+    ``threshold`` [1/s]); None when nothing was computed. ``stepper`` returns the compiled product
+    stepper of the model's operator (or None); it is called only when a screen may use it.
+    """
+
+    def __init__(self, model, stepper: Callable[[], Any] | None = None):
+        self.model = model
+        self._stepper = stepper
+        self._cache: dict[float | None, tuple[float | None, str | None, float | None]] = {}
+        self.method: str | None = None
+        self.threshold: float | None = None
+
+    def rate(self, duration: float | None = None) -> float | None:
+        """Largest real part of the eigenvalues of the linear rate on the free particles [1/s].
+
+        Positive values are growing modes of the semi-discrete system: they grow at any time
+        step. On lattices the check screens for modes that would grow 100-fold within ``duration``
+        (default: growing faster than 1e-5 of the spectral radius); a value <= 0 means none was
+        found (see :func:`growth_rate`). None when not computed (nonlinear k(T), or more than
+        :data:`MAX_PARTICLES` free particles).
+        """
+        detect = None if duration is None or not duration > 0 else math.log(100.0) / float(duration)
+        if detect not in self._cache:
+            self._cache[detect] = self._search(detect)
+        g, self.method, self.threshold = self._cache[detect]
+        return g
+
+    def _search(self, detect: float | None) -> tuple[float | None, str | None, float | None]:
+        model = self.model
+        L = getattr(model, "linear", None)
+        nfree = int(np.count_nonzero(model.free))
+        if getattr(model.conduction, "m_matrix", False):
+            return 0.0, "M-matrix", 0.0
+        if getattr(model, "definite_pencil", False):
+            return 0.0, "symmetric", 0.0
+        if L is None and getattr(model, "stiffness", None) is not None and nfree <= MAX_PARTICLES:
+            radius = abs(model.jacobian_radius(np.broadcast_to(model.k.constant, (model.dim,)), 0.0))
+            g = growth_rate(model.stiffness, model.free, radius, mass=model.mass)
+            return g, "eigenvalues", 1e-5 * radius if detect is None else detect
+        if L is not None and nfree <= MAX_PARTICLES:
+            radius = float(abs(L).sum(axis=1).max())  # Gershgorin bound on the spectral radius
+            stepper = None if self._stepper is None else self._stepper()
+            g = growth_rate(L, model.free, radius, stepper=stepper, detect=detect)
+            method = "screen" if uses_screen(stepper, nfree) else "eigenvalues"
+            return g, method, 1e-5 * radius if detect is None else detect
+        return None, None, None
+
+
+@dataclass(frozen=True)
+class GrowthVerdict:
+    """What a growing mode does to the answer over a run (:func:`growth_verdict`)."""
+
+    rate: float  #: the mode's growth rate g [1/s]
+    answer_decay: float  #: the answer's decay rate d [1/s] (0: it keeps the scale of the data)
+    log_factor: float  #: log of what the mode gains on the answer, (g + d) duration
+    refused: bool  #: whether the gain exceeds the limit
+    warning: str | None  #: the warning an accepted run carries (None when refused)
+
+
+def growth_verdict(rate: float | None, duration: float, model, T: np.ndarray,
+                   limit: float = GROWTH_LIMIT) -> GrowthVerdict | None:
+    """How a mode growing at ``rate`` compares with the answer of ``model`` from ``T`` over
+    ``duration``; None without a growing mode (``rate`` None or <= 0).
+
+    The rule (docs/method.md, "Growing modes"): a mode growing at rate ``g`` is judged against
+    what it does to the answer, not against itself. When the data are homogeneous (zero
+    boundary values and sources, no time-dependent walls) the answer decays, at least at the
+    rate ``d`` of the slowest physical mode (:func:`answer_decay`), and the mode gains
+    ``exp((g + d) duration)`` on it; otherwise the answer keeps the scale of the data and the mode
+    gains ``exp(g duration)``. A run on which it gains more than ``limit`` is refused; one with
+    any positive rate accepted carries a warning.
+    """
+    if rate is None or rate <= 0:
+        return None
+    decay = answer_decay(model, T)
+    log_factor = (rate + decay) * float(duration)
+    refused = log_factor > math.log(limit)
+    warning = None if refused else (
+        f"accepted a growing mode (eigenvalue real part +{rate:.4g} 1/s): it may gain up to "
+        f"x{math.exp(min(log_factor, 700)):.3g} on the answer by the end of the run (limit x{limit:g})"
+        + (f", which decays at {decay:.4g} 1/s" if decay > 0 else ""))
+    return GrowthVerdict(rate, decay, log_factor, refused, warning)
+
+
+def growing_mode_error(model, verdict: GrowthVerdict | None, t_end: float) -> NumericalError | None:
+    """The refusal of a run of ``model`` to ``t_end`` on a refused ``verdict`` (None otherwise),
+    naming the mode's rate, the answer's decay and what to change for the model's scheme."""
+    if verdict is None or not verdict.refused:
+        return None
+    g, decay, factor = verdict.rate, verdict.answer_decay, verdict.log_factor
+    against = (f"relative to the answer, which decays at {decay:.4g} 1/s, it would grow by exp({factor:.3g})"
+               if decay > 0 else f"it would grow by exp({factor:.3g})")
+    if model.scheme == "fourth-order":
+        return NumericalError(
+            f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
+            f"until t = {t_end:.6g}. The fourth-order scheme's RBF-FD rows are unstable on this particle "
+            "set; add hyperviscosity (HeatModel(..., fourth={'rbf': {'hyperviscosity': 0.05}})), larger "
+            "stencils (fourth={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")
+    return NumericalError(
+        f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
+        f"until t = {t_end:.6g}. The '{model.scheme}' scheme is unstable "
+        f"on this particle set: strong grading or jitter, or a wide kernel support (h/d = "
+        f"{smoothing_text(model.particles)}; on lattices cubic h/d >= 1.4 has growing modes next to Dirichlet "
+        f"walls); use scheme 'positive' (positive stencils: no growing modes on any particle set), a more "
+        f"uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
+    )
+
+
+def smoothing_text(particles) -> str:
+    """The smoothing factor h/d of a particle set: one value, or its range ``lo-hi``."""
+    r = particles.h / particles.spacing
+    lo, hi = float(r.min()), float(r.max())
+    return f"{lo:.3g}" if hi - lo <= 1e-9 * hi else f"{lo:.3g}-{hi:.3g}"
+
+
 # --------------------------------------------------------------------------- the answer and the data's range
 def answer_decay(model, T: np.ndarray) -> float:
     """Decay rate of the answer from ``T`` when the data are homogeneous (zero sources, wall data and
@@ -259,13 +454,16 @@ class DataRange:
 
     def check(self, T: np.ndarray, t: float, scale: float, dt: float, dt_limit: float) -> None:
         """Raise :class:`NumericalError` when ``T`` (at ``t``) leaves the range (widened by the
-        boundary values at ``t``) by more than its width (at least ``1e-9 scale``)."""
-        rng = self.model.boundaries.value_range(t)
-        if rng is not None:
-            self.lo, self.hi = min(self.lo, rng[0]), max(self.hi, rng[1])
+        boundary values at ``t``) by more than its width (at least ``1e-9 scale``).
+
+        Collective on a distributed model: the widening and the field's extremes are reductions
+        (``model.temperature_range``, ``model.allreduce``), so every rank decides alike."""
+        model = self.model
+        # the range so far joined with the values the conditions impose at t (all ranks' walls)
+        self.lo, self.hi = model.temperature_range(np.array([self.lo, self.hi]), t)
         lo, hi = self.lo, self.hi
         span = max(hi - lo, 1e-9 * scale)
-        tmin, tmax = float(np.min(T)), float(np.max(T))
+        tmin, tmax = model.allreduce(float(np.min(T)), "min"), model.allreduce(float(np.max(T)), "max")
         if tmin < lo - span or tmax > hi + span:
             raise NumericalError(
                 f"temperature left the range of the initial and boundary data [{lo:.6g}, {hi:.6g}] "
@@ -273,3 +471,20 @@ class DataRange:
                 f"{dt:.6g} against the limit {dt_limit:.6g}, or growing modes of the "
                 f"discretisation: see Simulation.growth_rate())"
             )
+
+
+def check_field(model, T: np.ndarray, t: float, steps: int, dt: float, dt_limit: float, scale: float) -> None:
+    """Raise :class:`NumericalError` when ``T`` (at ``t``, after ``steps`` steps) holds a non-finite
+    value (naming the first such particle by its global index ``model.gid``) or exceeds
+    ``1e10 scale`` in magnitude. Collective on a distributed model (``model.allreduce``)."""
+    finite = np.isfinite(T)
+    none = np.iinfo(np.int64).max
+    first = int(model.gid[np.flatnonzero(~finite)[0]]) if not finite.all() else none
+    first = model.allreduce(first, "min")
+    if first < none:
+        raise NumericalError(
+            f"temperature became non-finite at t = {t:.6g} (step {steps}, particle {first}); "
+            f"dt = {dt:.6g}, stable limit estimate {dt_limit:.6g}"
+        )
+    if model.allreduce(float(np.max(np.abs(T))), "max") > 1e10 * scale:
+        raise NumericalError(f"temperature diverged (|T| > {1e10 * scale:.3g}) at t = {t:.6g}")

@@ -34,11 +34,11 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
-from ..boundary import BoundarySet, Condition
+from ..boundary import BoundarySet, Condition, Dirichlet
 from ..errors import FossphError, InputError, ParticleError
 from ..kernels import Kernel, get_kernel
 from ..material import Material
-from ..model import checked_source
+from ..model import LinearRate, checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import MIN_NEIGHBOURS, pair_vectors
 from ..operators.corners import reentrant_flux_corners
@@ -238,7 +238,7 @@ class DistributedModel:
         self.source = self._check_source(source)
         self.conduction = None
         self.linear = None  # no serial fast paths (the serial spectrum checks would read it)
-        self.linear_rate = None  # the per-rank operator (self.operator) plays its part
+        self.linear_rate: LinearRate | None = None  # the per-rank operator (self.operator) plays its part
         self.operator = None  # the compiled per-rank operator of a linear problem (_build_operator)
         self._assemble()
         self._Tl = np.zeros(d.gid.size)
@@ -447,6 +447,16 @@ class DistributedModel:
         """Sync point: raise the first deferred failure of any rank on every rank."""
         order, exc = self.failure if self.failure is not None else (0, None)
         agree(self.comm, exc, order)
+
+    def linear_stepper(self, backend: str = "auto"):
+        """The compiled per-rank operator (:class:`~fossph.parallel.operator.LocalOperator`) as the
+        stepper of explicit steps on a linear autonomous problem, else None (collective: agreed over
+        the ranks). ``backend`` is the serial model's choice, unused: the operator is built with the
+        model (``compiled``)."""
+        op = self.operator
+        ok = (op is not None and op.c is not None
+              and not any(isinstance(c, Dirichlet) and callable(c.value) for c in self.conditions.values()))
+        return op if self.allreduce(int(ok), "min") else None
 
     def _safe(self, fn, shape):
         """Run local work; on failure record it (deferred) and return NaN so the exchanges go on."""
