@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
+from fossph.stability import GROWTH_LIMIT, GrowthCheck, growing_mode_error, growth_verdict
 
 
 def _sine(x):
@@ -107,3 +108,48 @@ def test_the_warning_reaches_the_log_the_summary_and_the_terminal(tmp_path, caps
     path.write_text(CASE.replace("END", "0.12"))
     assert cli.main(["check", str(path)]) == 1
     assert "relative to the answer" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- fossph.stability's objects
+def test_the_answer_decays_at_the_rayleigh_quotient_of_the_tent():
+    # homogeneous data on [0, 1] between Dirichlet walls: the tent v = min(x, 1 - x) has
+    # int v'^2 / int v^2 = 1 / (1/12) = 12, an upper bound of the slowest rate pi^2
+    p = fs.interval(81)
+    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(0.0)})
+    v = growth_verdict(0.5, 2.0, model, model.initial(1.0))
+    assert v.answer_decay == pytest.approx(12.0, rel=0.02) and v.answer_decay > np.pi**2
+    assert v.log_factor == pytest.approx((0.5 + v.answer_decay) * 2.0)
+    assert growth_verdict(0.0, 2.0, model, model.initial(1.0)) is None
+    assert growth_verdict(None, 2.0, model, model.initial(1.0)) is None
+
+
+def test_a_run_is_refused_exactly_when_the_mode_gains_more_than_the_limit():
+    p = fs.interval(21)
+    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0)})
+    T = model.initial(0.0)  # wall data: the answer keeps its scale, the mode is judged on exp(g t)
+    g = 2.0
+    edge = math.log(GROWTH_LIMIT) / g  # exp(g t) = 100
+    accepted, refused = growth_verdict(g, 0.99 * edge, model, T), growth_verdict(g, 1.01 * edge, model, T)
+    assert not accepted.refused and "gain up to x" in accepted.warning
+    assert math.exp(accepted.log_factor) == pytest.approx(GROWTH_LIMIT ** 0.99)
+    assert refused.refused and refused.warning is None
+    assert growing_mode_error(model, accepted, 1.0) is None
+    err = growing_mode_error(model, refused, 1.0)
+    assert isinstance(err, fs.NumericalError) and "+2 1/s): it would grow by exp(4.65)" in str(err)
+
+
+def test_the_growth_check_finds_the_rightmost_eigenvalue_of_a_dense_solve():
+    # 21 x 21 jittered particles (441 > 300: shift-invert Arnoldi, not a dense solve) have a growing mode
+    p = fs.rectangle(21, jitter=0.3, seed=1)
+    walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0), "ymin": fs.Flux(0.0), "ymax": fs.Flux(0.0)}
+    model = fs.HeatModel(p, fs.Material(1.0), walls)
+    check = GrowthCheck(model)
+    assert check.method is None
+    idx = np.flatnonzero(model.free)
+    rightmost = np.linalg.eigvals(model.linear.toarray()[np.ix_(idx, idx)]).real.max()
+    assert rightmost > 1.0 and check.rate() == pytest.approx(rightmost, rel=1e-6)
+    assert check.method == "eigenvalues"
+    m_matrix = fs.HeatModel(p, fs.Material(1.0), walls, scheme="positive")
+    positive = GrowthCheck(m_matrix)
+    assert positive.rate(1.0) == 0.0 and positive.method == "M-matrix"  # none possible: nothing searched
+    assert np.linalg.eigvals(m_matrix.linear.toarray()[np.ix_(idx, idx)]).real.max() <= 1e-9

@@ -110,3 +110,44 @@ def test_dominant_eigenvalue_from_below_on_a_uniformly_dense_spectrum():
     d = -np.linspace(1.0, 100.0, 500)
     lam = spectrum.dominant_eigenvalue(lambda v: d * v, d.size)
     assert -100.0 <= lam.real <= -99.8 and lam.imag == 0
+
+
+# --------------------------------------------------------------------------- the stable explicit step
+def rod(n=41, k=1.0):
+    p = fs.interval(n)
+    return fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+
+
+def euler_growth(model, dt):
+    """Spectral radius of one explicit Euler step ``I + dt L`` on the free particles (dense)."""
+    L = free_part(model).toarray()
+    return float(np.max(np.abs(np.linalg.eigvals(np.eye(L.shape[0]) + dt * L))))
+
+
+def test_stable_euler_step_on_a_1d_lattice_is_two_over_the_largest_eigenvalue():
+    model = rod()
+    step = spectrum.StableStep.of(model, fs.get_integrator("euler"), 0.0, 1.0)
+    lam_max = np.abs(np.linalg.eigvals(free_part(model).toarray())).max()  # a dense eigen-solve
+    assert step.dt_limit == pytest.approx(2.0 / lam_max, rel=1e-6)
+    # the fact behind it: Euler's amplification I + dt L stays in the unit disc up to that dt, not beyond
+    assert euler_growth(model, 0.999 * step.dt_limit) <= 1.0
+    assert euler_growth(model, 1.01 * step.dt_limit) > 1.0 + 1e-3
+    step.require(step.dt_limit)
+    with pytest.raises(fs.StabilityError, match="exceeds the stable limit"):
+        step.require(1.01 * step.dt_limit)
+
+
+def test_stable_step_follows_the_conductivity_like_a_dense_solve_at_the_new_k():
+    # k(T) = 1 + 0.5 T: on [0, 1] the step assumes k = 1.5; a run reaching T = 3 sees k = 2.5
+    model = rod(k=fs.Conductivity.polynomial(1.0, 0.5))
+    step = spectrum.StableStep.of(model, fs.get_integrator("euler"), 0.0, 1.0)
+    assert step.k_assumed.tolist() == [1.5] and not step.follow(model, 0.0, 1.0)
+    assert step.follow(model, 0.0, 3.0) and step.k_assumed.tolist() == [2.5]
+    lam_max = np.abs(np.linalg.eigvals(free_part(rod(k=2.5)).toarray())).max()
+    assert step.dt_limit == pytest.approx(2.0 / lam_max, rel=1e-6)
+
+
+def test_implicit_integrators_have_no_step_limit():
+    step = spectrum.StableStep.of(rod(), fs.get_integrator("backward-euler"), 0.0, 1.0)
+    assert step.dt_limit == np.inf and step.lam == 0
+    step.require(1e6)
