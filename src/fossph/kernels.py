@@ -3,6 +3,14 @@
 Every kernel is radial, compactly supported on ``r < support * h`` and
 normalised so that its integral over R^dim is 1, for dim = 1, 2, 3.
 All functions are vectorised: ``r`` and ``h`` broadcast against each other.
+
+Each kernel's shape ``f(q)`` and its derivatives are written once, as the static methods
+``f``, ``df``, ``d2f`` of its class: arithmetic on ``q`` and the three helpers :func:`select`,
+:func:`ramp`, :func:`clamp`. Here they run on numpy arrays; the compiled assembly
+(:mod:`fossph.operators._numba_assembly`) compiles the same functions for scalars with numba,
+which gives the helpers their scalar forms. numpy evaluates the integer powers with the C
+library's ``pow``, numba as products: the two agree to an ulp or two (float exponents would make
+them bit-identical, and the compiled kernel values several times slower).
 """
 
 from __future__ import annotations
@@ -14,11 +22,30 @@ import numpy as np
 from .errors import InputError
 
 
+# -- the elementwise helpers of the shape functions (scalar forms: fossph.operators._numba_assembly)
+def select(cond, a, b):
+    """``a`` where ``cond``, else ``b`` (both are evaluated)."""
+    return np.where(cond, a, b)
+
+
+def ramp(x):
+    """``max(x, 0)``."""
+    return np.clip(x, 0.0, None)
+
+
+def clamp(x, lo: float, hi: float):
+    """``x`` clipped to ``[lo, hi]``."""
+    return np.clip(x, lo, hi)
+
+
 class Kernel:
     """Base class of radial kernels ``W(r, h) = sigma_dim / h^dim * f(r / h)``.
 
-    Subclasses define ``support`` (radius in units of h), ``sigma`` (the
-    normalisation per dimension) and the shape ``f(q)`` with its derivative.
+    Subclasses define ``support`` (radius in units of h), ``sigma`` (the normalisation per
+    dimension) and the shape as static methods ``f(q, dim)``, ``df(q, dim)`` (``f'``) and,
+    where known, ``d2f(q, dim)`` (``f''``, which MSPH needs); ``dim`` is for shapes that depend
+    on the dimension. The built-in kernels write them so that numba can compile them (see the
+    module docstring).
     """
 
     name: str = ""
@@ -31,10 +58,19 @@ class Kernel:
         self.dim = dim
         self.norm = self.sigma[dim]
 
-    def _f(self, q: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def f(q, dim: int):
+        """The shape ``f(q)``."""
         raise NotImplementedError
 
-    def _df(self, q: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def df(q, dim: int):
+        """``f'(q)``."""
+        raise NotImplementedError
+
+    @staticmethod
+    def d2f(q, dim: int):
+        """``f''(q)``; kernels that do not define it cannot serve MSPH."""
         raise NotImplementedError
 
     def W(self, r, h):
@@ -42,24 +78,23 @@ class Kernel:
         r = np.asarray(r, dtype=float)
         h = np.asarray(h, dtype=float)
         q = r / h
-        return self.norm / h**self.dim * np.where(q < self.support, self._f(q), 0.0)
-
-    def _d2f(self, q: np.ndarray) -> np.ndarray:
-        raise InputError(f"MSPH needs the second derivative of the kernel; none is known for {self!r}")
+        return self.norm / h**self.dim * np.where(q < self.support, self.f(q, self.dim), 0.0)
 
     def dW(self, r, h):
         """Radial derivative ``dW/dr`` (<= 0 for these kernels)."""
         r = np.asarray(r, dtype=float)
         h = np.asarray(h, dtype=float)
         q = r / h
-        return self.norm / h ** (self.dim + 1) * np.where(q < self.support, self._df(q), 0.0)
+        return self.norm / h ** (self.dim + 1) * np.where(q < self.support, self.df(q, self.dim), 0.0)
 
     def d2W(self, r, h):
         """Second radial derivative ``d^2 W / dr^2`` (the MSPH second derivatives use it)."""
+        if type(self).d2f is Kernel.d2f:
+            raise InputError(f"MSPH needs the second derivative of the kernel; none is known for {self!r}")
         r = np.asarray(r, dtype=float)
         h = np.asarray(h, dtype=float)
         q = r / h
-        return self.norm / h ** (self.dim + 2) * np.where(q < self.support, self._d2f(q), 0.0)
+        return self.norm / h ** (self.dim + 2) * np.where(q < self.support, self.d2f(q, self.dim), 0.0)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(dim={self.dim})"
@@ -77,14 +112,17 @@ class CubicSpline(Kernel):
     support = 2.0
     sigma = {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}
 
-    def _f(self, q):
-        return np.where(q < 1.0, 1.0 - 1.5 * q**2 + 0.75 * q**3, 0.25 * np.clip(2.0 - q, 0.0, None) ** 3)
+    @staticmethod
+    def f(q, dim: int):
+        return select(q < 1.0, 1.0 - 1.5 * q**2 + 0.75 * q**3, 0.25 * ramp(2.0 - q) ** 3)
 
-    def _df(self, q):
-        return np.where(q < 1.0, -3.0 * q + 2.25 * q**2, -0.75 * np.clip(2.0 - q, 0.0, None) ** 2)
+    @staticmethod
+    def df(q, dim: int):
+        return select(q < 1.0, -3.0 * q + 2.25 * q**2, -0.75 * ramp(2.0 - q) ** 2)
 
-    def _d2f(self, q):
-        return np.where(q < 1.0, -3.0 + 4.5 * q, 1.5 * np.clip(2.0 - q, 0.0, None))
+    @staticmethod
+    def d2f(q, dim: int):
+        return select(q < 1.0, -3.0 + 4.5 * q, 1.5 * ramp(2.0 - q))
 
 
 class QuinticSpline(Kernel):
@@ -99,17 +137,17 @@ class QuinticSpline(Kernel):
     support = 3.0
     sigma = {1: 1.0 / 120.0, 2: 7.0 / (478.0 * math.pi), 3: 1.0 / (120.0 * math.pi)}
 
-    def _f(self, q):
-        a, b, c = (np.clip(s - q, 0.0, None) for s in (3.0, 2.0, 1.0))
-        return a**5 - 6.0 * b**5 + 15.0 * c**5
+    @staticmethod
+    def f(q, dim: int):
+        return ramp(3.0 - q) ** 5 - 6.0 * ramp(2.0 - q) ** 5 + 15.0 * ramp(1.0 - q) ** 5
 
-    def _df(self, q):
-        a, b, c = (np.clip(s - q, 0.0, None) for s in (3.0, 2.0, 1.0))
-        return -5.0 * a**4 + 30.0 * b**4 - 75.0 * c**4
+    @staticmethod
+    def df(q, dim: int):
+        return -5.0 * ramp(3.0 - q) ** 4 + 30.0 * ramp(2.0 - q) ** 4 - 75.0 * ramp(1.0 - q) ** 4
 
-    def _d2f(self, q):
-        a, b, c = (np.clip(s - q, 0.0, None) for s in (3.0, 2.0, 1.0))
-        return 20.0 * a**3 - 120.0 * b**3 + 300.0 * c**3
+    @staticmethod
+    def d2f(q, dim: int):
+        return 20.0 * ramp(3.0 - q) ** 3 - 120.0 * ramp(2.0 - q) ** 3 + 300.0 * ramp(1.0 - q) ** 3
 
 
 class WendlandC2(Kernel):
@@ -123,23 +161,26 @@ class WendlandC2(Kernel):
     support = 2.0
     sigma = {1: 5.0 / 8.0, 2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}
 
-    def _f(self, q):
-        s = np.clip(0.5 * q, 0.0, 1.0)
-        if self.dim == 1:
+    @staticmethod
+    def f(q, dim: int):
+        s = clamp(0.5 * q, 0.0, 1.0)
+        if dim == 1:
             return (1.0 - s) ** 3 * (1.0 + 3.0 * s)
         return (1.0 - s) ** 4 * (1.0 + 4.0 * s)
 
-    def _df(self, q):
-        s = np.clip(0.5 * q, 0.0, 1.0)
+    @staticmethod
+    def df(q, dim: int):
+        s = clamp(0.5 * q, 0.0, 1.0)
         # d/dq = 1/2 d/ds
-        if self.dim == 1:
+        if dim == 1:
             return 0.5 * (-12.0 * s * (1.0 - s) ** 2)
         return 0.5 * (-20.0 * s * (1.0 - s) ** 3)
 
-    def _d2f(self, q):
-        s = np.clip(0.5 * q, 0.0, 1.0)
+    @staticmethod
+    def d2f(q, dim: int):
+        s = clamp(0.5 * q, 0.0, 1.0)
         # d2/dq2 = 1/4 d2/ds2
-        if self.dim == 1:
+        if dim == 1:
             return 0.25 * (-12.0 * (1.0 - s) * (1.0 - 3.0 * s))
         return 0.25 * (-20.0 * (1.0 - s) ** 2 * (1.0 - 4.0 * s))
 

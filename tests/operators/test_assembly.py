@@ -195,6 +195,21 @@ def test_compiled_kernel_values_match_the_kernel_objects(monkeypatch, name, kern
     assert np.abs(fused - numpy_path).max() <= 1e-14 * np.abs(numpy_path).max()
 
 
+@pytest.mark.parametrize("kernel", ["cubic", "quintic", "wendland"])
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_compiled_shape_functions_are_the_kernel_formulas(kernel, dim):
+    """numba compiles the shape functions of fossph.kernels themselves: the same values, to the
+    rounding of the integer powers (products in numba, pow in numpy) and of the sums."""
+    from fossph.operators import _numba_assembly as K
+
+    cls = fs.kernels.KERNELS[kernel]
+    q = np.concatenate([np.linspace(0.0, cls.support + 0.5, 2001), [1.0, 2.0, 3.0]])
+    fused = np.array([K._shape(assembly._BUILTIN[cls], dim, v) for v in q])
+    for got, want in zip(fused.T, (cls.f(q, dim), cls.df(q, dim)), strict=True):
+        assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max()
+        assert np.array_equal(got[q >= cls.support], want[q >= cls.support])  # exact zeros
+
+
 def test_custom_kernel_goes_through_its_own_methods():
     class Flat(fs.kernels.CubicSpline):  # a subclass is not a built-in: its own W is used
         def W(self, r, h):

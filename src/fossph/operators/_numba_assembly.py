@@ -5,8 +5,16 @@ the two-pass operator product ``L = C sum_a G_a B_a``, all without per-pair Pyth
 At module level so numba's on-disk cache works. Imported only when numba is installed.
 """
 
+import hashlib
+from pathlib import Path
+
 import numba as nb
 import numpy as np
+from numba.core import types
+from numba.extending import overload
+
+from .. import kernels
+from ..kernels import CubicSpline, QuinticSpline, WendlandC2
 
 
 @nb.njit(cache=True)
@@ -337,56 +345,73 @@ def compose(n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, 
         _compose_rows(lo, hi, n, dim, gptr, gind, gdat, bptr, bind, bdat, bscale, rowscale, lptr, lind, ldat, fill)
 
 
-@nb.njit(cache=True, inline="always")
+# -- kernel values: the shape functions of fossph.kernels, compiled for scalars ------------------
+@overload(kernels.select)
+def _select(cond, a, b):
+    if isinstance(cond, types.Boolean):
+        return lambda cond, a, b: a if cond else b
+    return None
+
+
+@overload(kernels.ramp)
+def _ramp(x):
+    if isinstance(x, types.Float):
+        return lambda x: x if x > 0.0 else 0.0
+    return None
+
+
+@overload(kernels.clamp)
+def _clamp(x, lo, hi):
+    if isinstance(x, types.Float):
+        return lambda x, lo, hi: min(max(x, lo), hi)
+    return None
+
+
+_cubic_f, _cubic_df = nb.njit(CubicSpline.f), nb.njit(CubicSpline.df)
+_quintic_f, _quintic_df = nb.njit(QuinticSpline.f), nb.njit(QuinticSpline.df)
+_wendland_f, _wendland_df = nb.njit(WendlandC2.f), nb.njit(WendlandC2.df)
+
+
+@nb.njit(inline="always")
 def _shape(kind, dim, q):
-    """``f(q)`` and ``f'(q)`` of the built-in kernels (fossph.kernels): 0 cubic, 1 quintic, 2 Wendland C2."""
+    """``f(q)`` and ``f'(q)`` of the built-in kernels (fossph.operators.assembly._BUILTIN): 0 cubic,
+    1 quintic, 2 Wendland C2."""
     if kind == 0:
-        if q < 1.0:
-            return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
-        if q < 2.0:
-            t = 2.0 - q
-            return 0.25 * t * t * t, -0.75 * t * t
-        return 0.0, 0.0
+        return _cubic_f(q, dim), _cubic_df(q, dim)
     if kind == 1:
-        f = 0.0
-        df = 0.0
-        a = 3.0 - q
-        if a > 0.0:
-            f += a ** 5
-            df -= 5.0 * a ** 4
-        b = 2.0 - q
-        if b > 0.0:
-            f -= 6.0 * b ** 5
-            df += 30.0 * b ** 4
-        c = 1.0 - q
-        if c > 0.0:
-            f += 15.0 * c ** 5
-            df -= 75.0 * c ** 4
-        return f, df
-    s = min(max(0.5 * q, 0.0), 1.0)
-    if dim == 1:
-        return (1.0 - s) ** 3 * (1.0 + 3.0 * s), 0.5 * (-12.0 * s * (1.0 - s) ** 2)
-    return (1.0 - s) ** 4 * (1.0 + 4.0 * s), 0.5 * (-20.0 * s * (1.0 - s) ** 3)
+        return _quintic_f(q, dim), _quintic_df(q, dim)
+    return _wendland_f(q, dim), _wendland_df(q, dim)
 
 
-@nb.njit(cache=True, parallel=True)
-def pair_weights(x, h, indptr, indices, rowmap, kind, norm, support, derivative, out):
-    """``W(r_ij, h_ij)`` (or ``-W'(r_ij, h_ij) / r_ij`` with ``derivative``) of every CSR pair for a
-    built-in kernel (row ``k`` is particle ``rowmap[k]``): the numpy formulas of fossph.kernels,
-    without the distance arrays."""
-    dim = x.shape[1]
-    for k in nb.prange(rowmap.size):
-        i = rowmap[k]
-        for p in range(indptr[k], indptr[k + 1]):
-            j = indices[p]
-            r = _distance(x, i, j)
-            hh = 0.5 * (h[i] + h[j])
-            q = r / hh
-            if q < support:
-                f, df = _shape(kind, dim, q)
-            else:
-                f, df = 0.0, 0.0
-            if derivative:
-                out[p] = -(norm / hh ** (dim + 1) * df) / r
-            else:
-                out[p] = norm / hh ** dim * f
+def _compiled_against(stamp):
+    """:func:`pair_weights` with ``stamp`` (a digest of the file fossph.kernels) among its closure
+    variables, which numba's cache key includes: the cached machine code, which has the kernel
+    formulas compiled in, is not reused once they change (numba checks only this file's date)."""
+
+    @nb.njit(cache=True, parallel=True)
+    def pair_weights(x, h, indptr, indices, rowmap, kind, norm, support, derivative, out):
+        """``W(r_ij, h_ij)`` (or ``-W'(r_ij, h_ij) / r_ij`` with ``derivative``) of every CSR pair
+        for a built-in kernel (row ``k`` is particle ``rowmap[k]``): the shape functions of
+        fossph.kernels, without the distance arrays."""
+        stamp  # a closure variable: part of the cache key
+        dim = x.shape[1]
+        for k in nb.prange(rowmap.size):
+            i = rowmap[k]
+            for p in range(indptr[k], indptr[k + 1]):
+                j = indices[p]
+                r = _distance(x, i, j)
+                hh = 0.5 * (h[i] + h[j])
+                q = r / hh
+                if q < support:
+                    f, df = _shape(kind, dim, q)
+                else:
+                    f, df = 0.0, 0.0
+                if derivative:
+                    out[p] = -(norm / hh ** (dim + 1) * df) / r
+                else:
+                    out[p] = norm / hh ** dim * f
+
+    return pair_weights
+
+
+pair_weights = _compiled_against(hashlib.sha256(Path(kernels.__file__).read_bytes()).hexdigest())

@@ -16,8 +16,8 @@ pair:
    accumulator, a symbolic pass then a numeric one, row blocks on numba's threads; the
    pre-composed rate ``L`` of :class:`fossph.HeatModel`.
 
-Kernel values of the built-in kernels are evaluated in the compiled loop (the formulas of
-:mod:`fossph.kernels`); any other :class:`fossph.kernels.Kernel` goes through its own numpy
+Kernel values of the built-in kernels are evaluated in the compiled loop (the shape functions of
+:mod:`fossph.kernels`, compiled by numba); any other :class:`fossph.kernels.Kernel` goes through its own numpy
 methods, in chunks. Results agree with the reference path to rounding (tests/operators/test_assembly.py).
 """
 
@@ -36,7 +36,7 @@ from ..particles import Particles
 SCHEMES = ("fo-ssph", "sph")
 #: pairs per chunk when evaluating kernel values (bounds the numpy temporaries)
 CHUNK_PAIRS = 1 << 20
-#: kernels whose values the compiled path evaluates itself (the same formulas; others go through numpy)
+#: kernels whose shape functions the compiled path compiles (codes of _numba_assembly._shape; others go through numpy)
 _BUILTIN = {CubicSpline: 0, QuinticSpline: 1, WendlandC2: 2}
 
 
