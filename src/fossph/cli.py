@@ -14,7 +14,6 @@ import argparse
 import math
 import os
 import sys
-import time
 from pathlib import Path
 
 from . import __version__
@@ -23,11 +22,9 @@ from .app.case import UNSET, CaseFile, example_path, list_examples
 from .app.exits import exit_for, is_bug
 from .app.figures import draw_plots
 from .app.observers import SetupPhases
-from .app.ranks import kernels_compiled, mark_compiled
-from .app.run import peak_memory_mib, prepare_output
+from .app.run import prepare_output
 from .app.session import SKIP_RISK, run_case
-from .app.stencils import stencil_lines as _stencil_lines
-from .errors import InputError, StabilityError
+from .errors import InputError
 from .io.atomic import atomic_write, ensure_directory
 
 #: run_case and prepare_output stay importable from here (scripts drive runs with them)
@@ -48,7 +45,7 @@ class _Parser(argparse.ArgumentParser):
 def cmd_run(args) -> int:
     from .parallel.launch import launched_size  # reads the environment only: no mpi4py
 
-    if launched_size() > 1:  # mpiexec -n P fossph run ...: fossph.parallel runs it on P ranks
+    if launched_size() > 1 or getattr(args, "mpi", False):  # mpiexec -n P fossph run ...: on P ranks
         from .parallel.run import cmd_run as parallel_cmd_run
 
         return parallel_cmd_run(args)
@@ -80,23 +77,12 @@ def _size(nbytes: float) -> str:
     return f"{nbytes:.0f} B"
 
 
-def _closest_pair(x) -> float:
-    """The smallest distance between two particles."""
-    from scipy.spatial import cKDTree
-
-    return float(cKDTree(x).query(x, k=2)[0][:, 1].min()) if len(x) > 1 else float("inf")
-
-
-def _nbytes(m) -> int:
-    return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes)
-
-
 #: ``fossph check`` assembles the model only up to this many (estimated) particles unless --build
 CHECK_BUILD_LIMIT = 1_000_000
 
 
 def cmd_check(args) -> int:
-    from .runner import Simulation
+    from .app.check import check_case
 
     case = CaseFile.load(args.case, args.set)
     _print_notes(case, False)
@@ -109,45 +95,11 @@ def cmd_check(args) -> int:
               "time step, modes and run time are not estimated (fossph check --build does it)")
         print("case OK (validated, not assembled)")
         return 0
-    phases = SetupPhases(sys.stderr)
-    built = case.build(phases)
-    model = built.model
-    with phases("stable time step" + ("" if kernels_compiled() else " (and compiling kernels, first run only)")):
-        try:
-            sim = case.simulation(built)
-            stable = True
-        except StabilityError:  # report the limit, time the steps at the automatic dt, then fail
-            sim = Simulation(model, built.initial, dt=None, integrator=case.integrator, safety=case.safety)
-            stable = False
-    if not args.skip_mode_check:
-        with phases("growing-mode check"):
-            sim.growth_rate(case.end)
-    mark_compiled()
-    setup = sum(phases.times.values())
-    adaptive = bool(getattr(sim, "adaptive", False))
-    dt = sim.dt
-    # time a few real steps (the first one apart: it may compile kernels)
-    sim.advance_to(sim.t + dt)
-    n_steps, t1 = 0, time.perf_counter()
-    while n_steps < 3 or (n_steps < 200 and time.perf_counter() - t1 < 0.3):
-        sim.advance_to(sim.t + dt)
-        n_steps += 1
-    per_step = (time.perf_counter() - t1) / n_steps
-    p = model.particles
-    counts = model.gradient.counts
-    steps = None if adaptive else _segments_steps(case.times, dt)
-    g = model.gradient
-    operators = _nbytes(g.matrix())  # the gradient is stored once (stacked)
-    if model.linear is not None:
-        operators += _nbytes(model.linear)
-    pr = g._pairs  # kept by the reference assembly only
-    if pr is not None:
-        operators += pr.i.nbytes + pr.j.nbytes + pr.dx.nbytes + pr.r.nbytes + pr.h.nbytes
-    fields = ((6 + 2 * model.dim) + len(case.times) + 1) * model.n * 8
-    limit = sim.dt_limit
+    r = check_case(case, SetupPhases(sys.stderr), skip_mode_check=args.skip_mode_check)
+    dt, limit, steps = r.dt, r.dt_limit, r.steps
     print(f"case {case.name} ({case.origin}){': ' + case.description if case.description else ''}")
-    shape = " x ".join(map(str, case.n)) + f" = {model.n}" if case.dim > 1 else f"{model.n}"
-    if adaptive:
+    shape = " x ".join(map(str, case.n)) + f" = {r.model.n}" if case.dim > 1 else f"{r.model.n}"
+    if r.adaptive:
         step_text = f"adaptive (error-controlled, rtol {case.rtol:g}), first step {dt:.6g}"
     elif case.dt is not None:
         step_text = f"dt = {case.dt:.6g} (given)"
@@ -159,67 +111,62 @@ def cmd_check(args) -> int:
             step_text += f" ({case.dt / limit:.0%} of it)"
     else:
         step_text += f"; no stability limit ({case.integrator} is implicit)"
+    lo, mean, hi = r.neighbours
     rows = [
         ("domain", f"{case.domain_type} {case.domain_text()}, {shape} particles"),
         ("particles", f"smoothing h/d = {case.smoothing:g}, kernel {case.kernel}, volume {case.volume}"
                       + (f", jitter {case.jitter:g} (seed {case.seed})" if case.jitter else "")),
-        ("neighbours", f"min {counts.min()}, mean {counts.mean():.1f}, max {counts.max()} per particle"),
-        ("spacing", f"smallest {p.spacing.min():.6g} (closest pair {_closest_pair(p.x):.6g})"),
+        ("neighbours", f"min {lo}, mean {mean:.1f}, max {hi} per particle"),
+        ("spacing", f"smallest {r.smallest_spacing:.6g} (closest pair {r.closest_pair:.6g})"),
         ("scheme", f"{case.scheme}, integrator {case.integrator}"),
         ("time step", step_text),
         ("steps", (f"{steps} to t = {case.end:g}" if steps is not None else f"adaptive, to t = {case.end:g}")
-                  + f" ({len(case.times)} output times)"
-                  + ("" if model.k.is_constant or case.dt is not None or adaptive else "; more if k(T) grows")),
-        ("memory", f"~{_size(operators + fields)} estimated (operators {_size(operators)}, fields "
-                   f"{_size(fields)}); this check peaked at {peak_memory_mib() or 0:.0f} MiB"),
-        ("run time", (f"~{setup + steps * per_step:.3g} s estimated" if steps is not None else "not estimated")
-                     + f" ({per_step * 1e3:.3g} ms per step over {n_steps} steps, + {setup:.2g} s set-up: "
-                       f"{phases.text()}; "
-                       "outputs not included)"),
+                  + f" ({len(case.times)} output times)" + ("; more if k(T) grows" if r.steps_may_grow else "")),
+        ("memory", f"~{_size(r.operator_bytes + r.field_bytes)} estimated (operators {_size(r.operator_bytes)}, "
+                   f"fields {_size(r.field_bytes)}); this check peaked at {r.peak_mib:.0f} MiB"),
+        ("run time", (f"~{r.run_time:.3g} s estimated" if r.run_time is not None else "not estimated")
+                     + f" ({r.per_step * 1e3:.3g} ms per step over {r.timed_steps} steps, + {r.setup:.2g} s set-up: "
+                       f"{r.setup_text}; outputs not included)"),
         ("outputs", ", ".join(filter(None, [
             "VTK" if case.output.vtk else "", "plots" if case.output.plots else "",
             "animation" if case.output.animation else "",
             f"probes {', '.join(case.probes)}" if case.probes else "",
             f"exact {case.exact.name}" if case.exact else ""])) or "summary only"),
     ]
-    growth = None if args.skip_mode_check else sim.growth_rate(case.end)
+    growth, verdict = r.growth, r.verdict
     if args.skip_mode_check:
         modes = f"not checked (--skip-mode-check): {SKIP_RISK}"
     elif growth is None:
         modes = "not checked (nonlinear k(T) or a very large problem)"
-    elif getattr(sim, "growth_method", "") == "M-matrix":
+    elif r.growth_method == "M-matrix":
         modes = "none possible (positive stencils: an M-matrix, every eigenvalue in a Gershgorin disc left of 0)"
-    elif getattr(sim, "growth_method", "") == "symmetric":
+    elif r.growth_method == "symmetric":
         modes = ("none possible (compact stencils with Dirichlet walls: L symmetric negative definite, the mass "
                  "symmetric positive definite, every eigenvalue real and negative)")
-    elif growth <= 0 and getattr(sim, "growth_method", "") == "screen":
-        modes = (f"no growing mode (lattice screen: none grows faster than {sim.growth_threshold:.3g} 1/s, "
+    elif growth <= 0 and r.growth_method == "screen":
+        modes = (f"no growing mode (lattice screen: none grows faster than {r.growth_threshold:.3g} 1/s, "
                  f"x100 by t = {case.end:g})")
-    elif growth <= 0:
+    elif growth <= 0 or verdict is None:
         modes = f"no growing mode (rightmost eigenvalue real part {growth:.4g} 1/s)"
     else:
-        verdict = sim.growth_verdict(case.end)
         against = (f" on the answer, which decays at {verdict['answer_decay']:.4g} 1/s"
                    if verdict["answer_decay"] > 0 else "")
         modes = (f"GROWING mode, real part +{growth:.4g} 1/s: x{math.exp(min(verdict['log_factor'], 700)):.3g}"
-                 f"{against} by t = {case.end:g} (runs where a mode gains more than x{sim.GROWTH_LIMIT:g} on the "
+                 f"{against} by t = {case.end:g} (runs where a mode gains more than x{r.growth_limit:g} on the "
                  f"answer are refused{'' if verdict['refused'] else '; this one is accepted, with a warning'})")
     rows.insert(3, ("modes", modes))
-    if model.n <= 200_000:
-        from .shapes.quality import quality_report
-
-        worst = quality_report(p).to_dict()
+    if r.moments is not None:
+        worst = r.moments
         rows.insert(4, ("moments", f"worst moment-matrix condition number {worst['worst_condition']:.3g} "
                                    f"at particle {worst['worst_at']} {tuple(round(c, 6) for c in worst['worst_position'])}"))
-    for i, line in enumerate(_stencil_lines(model, dt_bound=True)):
+    for i, line in enumerate(r.stencils):
         rows.insert(4 + i, ("stencils" if i == 0 else "", line))
     for key, text in rows:
         print(f"  {key:<11} {text}")
-    if growth is not None and growth > 0 and (refusal := sim.growing_mode_error(case.end)) is not None:
-        raise refusal
-    if not stable:
-        raise StabilityError(f"time.dt: dt = {case.dt:.6g} exceeds the stable limit {limit:.6g} of the "
-                             f"'{case.integrator}' integrator; use dt <= {limit:.6g} or dt = \"auto\"")
+    if r.refusal is not None:
+        raise r.refusal
+    if r.step_error is not None:
+        raise r.step_error
     print("case OK")
     return 0
 
@@ -348,9 +295,10 @@ def _parser() -> _Parser:
     return parser
 
 
-def main(argv=None) -> int:
-    """Entry point of the ``fossph`` command; returns the exit code."""
-    code = _main(argv)
+def main(argv=None, *, mpi: bool = False) -> int:
+    """Entry point of the ``fossph`` command; returns the exit code. ``mpi``: ``fossph run`` on the
+    ranks of ``MPI.COMM_WORLD`` even when the launcher is not recognised (``python -m fossph.parallel``)."""
+    code = _main(argv, mpi)
     if argv is None and code in (130, 143):
         # the command was interrupted and has written what it had: a late repeated signal must not
         # turn its exit into a KeyboardInterrupt during shutdown
@@ -361,7 +309,7 @@ def main(argv=None) -> int:
     return code
 
 
-def _main(argv=None) -> int:
+def _main(argv=None, mpi: bool = False) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["validate"]:
         return _validate(argv[1:])
@@ -372,6 +320,7 @@ def _main(argv=None) -> int:
         return 2
     except SystemExit as exit_:  # --help, --version
         return int(exit_.code or 0)
+    args.mpi = mpi
     try:
         return args.func(args)
     except (Exception, KeyboardInterrupt) as err:  # noqa: BLE001 - every failure ends in one line

@@ -89,7 +89,7 @@ class VTKWriter(Observer):
     ``wall_tag`` (bit k set on the k-th wall) and ``normal`` (outward, 0 inside).
     ``resume_time`` continues an existing series after a restart.
 
-    On MPI ranks (``ranks`` a :class:`fossph.parallel.run.MPIRanks`) each rank writes its piece
+    On MPI ranks (``ranks`` a :class:`fossph.parallel.ranks.MPIRanks`) each rank writes its piece
     ``fields_NNNNNN_RRRR.vtu`` (with ``rank`` and ``global_index``), rank 0 the
     ``fields_NNNNNN.pvtu`` over them and the ``.pvd``, once every piece is written.
     """

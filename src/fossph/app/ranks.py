@@ -4,7 +4,7 @@ One application layer runs every case (:func:`fossph.app.session.run_case`); wha
 with the number of processes sits behind this class, as py-pde's MPI solver subclasses its
 serial one and leaves the PDE unchanged. :class:`Ranks` is the serial implementation (one
 process: every reduction is the value itself, every block is trivially collective, one
-``checkpoint.npz``); :class:`fossph.parallel.run.MPIRanks` subclasses it for the ranks of a
+``checkpoint.npz``); :class:`fossph.parallel.ranks.MPIRanks` subclasses it for the ranks of a
 communicator (reductions over the ranks, failures agreed at sync points, one checkpoint per
 rank, VTK pieces, the model built by :class:`~fossph.parallel.model.DistributedModel`).
 
@@ -31,7 +31,7 @@ class LaggedMax:
     """The maximum over the ranks of an integer posted at one poll.
 
     Serial: :meth:`post` returns the value at once. On MPI ranks (see
-    :class:`fossph.parallel.run.MPIRanks`) the reduction is non-blocking and its result is
+    :class:`fossph.parallel.ranks.MPIRanks`) the reduction is non-blocking and its result is
     read at the next :meth:`post` (or :meth:`complete`), so no rank waits for another between
     polls while every rank still sees the same values at the same step.
     """

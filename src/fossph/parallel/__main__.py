@@ -1,7 +1,8 @@
-"""``mpiexec -n P python -m fossph.parallel CASE [-o DIR]``: see :mod:`fossph.parallel.run`."""
+"""``mpiexec -n P python -m fossph.parallel ARGS``: ``fossph run ARGS`` on the ranks of mpiexec (even one;
+see :mod:`fossph.parallel.run`)."""
 
 import sys
 
-from .run import main
+from ..cli import main
 
-sys.exit(main())
+sys.exit(main(["run", *sys.argv[1:]], mpi=True))

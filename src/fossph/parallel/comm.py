@@ -11,7 +11,7 @@ where the ranks are in the middle of halo exchanges, are *deferred*: the failing
 the first one, fills its result with NaN and keeps communicating; the next sync point (every
 ``check_every`` steps and at each output) raises it everywhere. Anything that still escapes
 (an error outside these regions) is turned into ``MPI.COMM_WORLD.Abort`` by
-:func:`fossph.parallel.run.main`, so a run can never hang on a dead rank.
+:func:`fossph.parallel.run.guarded`, so a run can never hang on a dead rank.
 """
 
 from __future__ import annotations

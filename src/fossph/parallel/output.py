@@ -1,7 +1,7 @@
 """What output needs on MPI ranks: probe values over the ranks, per-rank checkpoint files.
 
 The observers themselves are the serial ones of :mod:`fossph.app.observers`, given the ranks
-(:class:`fossph.parallel.run.MPIRanks`): they are called on every rank at the same step (the
+(:class:`fossph.parallel.ranks.MPIRanks`): they are called on every rank at the same step (the
 time loop is in lockstep), take any decision that could differ between ranks on rank 0 or
 reduced, and write files inside :func:`~fossph.parallel.comm.collective`, so a failed write on
 one rank stops all of them. Here: :class:`ParallelProbes` (values at points, collective) and

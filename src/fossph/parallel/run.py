@@ -15,7 +15,6 @@ with the same code; a rank whose error the others cannot see (they wait on it) c
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -27,7 +26,7 @@ from ..app.exits import exit_for
 from .comm import world
 from .ranks import MPIRanks, distributed_generation
 
-__all__ = ["run_case", "cmd_run", "guarded", "finish", "main", "distributed_generation"]
+__all__ = ["run_case", "cmd_run", "guarded", "finish", "distributed_generation"]
 
 
 def run_case(comm, case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple[dict, dict] | None = None,
@@ -86,20 +85,3 @@ def finish(ctl, code: int, message: str | None, timeout: float | None = None) ->
     if ctl.rank == 0 and text:
         print(text, file=sys.stderr, flush=True)
     return final
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m fossph.parallel",
-                                     description="Run a fossph case file on the ranks of mpiexec.")
-    parser.add_argument("case", nargs="?", help="case file or example name (optional with --restart)")
-    parser.add_argument("-o", "--output", help="output directory (default results/NAME)")
-    parser.add_argument("--force", action="store_true", help="replace the fossph files in an existing directory")
-    parser.add_argument("--restart", metavar="DIR", help="continue the run in DIR (same number of ranks)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a case value")
-    parser.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    return parser
-
-
-def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
-    return cmd_run(args)
