@@ -94,4 +94,4 @@ def test_linear_fast_path_equals_generic_rate():
     model = fs.HeatModel(p, fs.Material(k=[1.0, 2.0], rho=2.0, cp=0.5), bcs, source=np.linspace(0, 1, p.n))
     assert model.linear is not None
     T = np.random.default_rng(1).standard_normal(p.n)
-    assert np.allclose(model.rate(0.3, T), model._generic_rate(0.3, T), rtol=1e-12, atol=1e-10)
+    assert np.allclose(model.rate(0.3, T), model.generic_rate(0.3, T), rtol=1e-12, atol=1e-10)

@@ -274,7 +274,7 @@ class HeatModel:
             return None
         # the constant part first: computed with the gradient alone, it does not add to the
         # memory peak of composing L (the gradient and L both held)
-        self._const_rate = None if alpha_t else self._generic_rate(0.0, np.zeros(self.n))
+        self._const_rate = None if alpha_t else self.generic_rate(0.0, np.zeros(self.n))
         if self._gradient is not None:
             self.gradient.release_divergence()
         kaxis = np.broadcast_to(np.asarray(self.k.constant, dtype=float), (self.dim,))
@@ -376,12 +376,12 @@ class HeatModel:
     def rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """``dT/dt`` (n,); zero on Dirichlet particles."""
         if self.linear_rate is None:
-            return self._generic_rate(t, T)
+            return self.generic_rate(t, T)
         return self.linear_rate(t, T)
 
     def _forcing(self, t: float) -> np.ndarray:
         """``c(t)`` of a linear problem: the rate of the zero field."""
-        return self._generic_rate(t, np.zeros(self.n))
+        return self.generic_rate(t, np.zeros(self.n))
 
     def allreduce(self, value, op: str = "sum"):
         """A reduction over the ranks of a distributed model: here, one process, the value itself."""
@@ -438,8 +438,10 @@ class HeatModel:
             J = J + sp.diags(np.broadcast_to(src, (n,)))
         return sp.csr_matrix(sp.diags(np.where(self.free, self.inv_capacity, 0.0)) @ J)
 
-    def _generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """The paper's eq. (19): gradient, flux with wall conditions, divergence, source."""
+    def generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
+        """The paper's eq. (19) pass by pass (gradient, flux with wall conditions, divergence, source),
+        never through the pre-composed linear rate: what :meth:`rate` evaluates for nonlinear problems,
+        and the reference its fast path is tested against."""
         if self.mass is not None:
             return self._mass_solve(t, self.mass_rate(t, T))
         if self.conduction is not None:

@@ -104,7 +104,7 @@ def test_model_matches_reference(monkeypatch, name):
     assert rel(fast.linear, ref.linear) < 1e-12
     T = np.random.default_rng(1).standard_normal(p.n)
     for t in (0.0, 0.3):
-        r0, r1 = ref._generic_rate(t, T), fast._generic_rate(t, T)
+        r0, r1 = ref.generic_rate(t, T), fast.generic_rate(t, T)
         assert abs(r1 - r0).max() <= 1e-12 * abs(r0).max()
     s0 = fs.Simulation(ref, 0.0, dt=None)
     s1 = fs.Simulation(fast, 0.0, dt=None)

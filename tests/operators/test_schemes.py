@@ -147,7 +147,7 @@ def test_model_rate_paths_agree(scheme):
     model = fs.HeatModel(p, fs.Material(k=2.0, rho=1.5, cp=2.0), walls, scheme=scheme)
     T = model.initial(lambda x: np.sin(3 * x[:, 0]) * np.cos(2 * x[:, 1]))
     assert model.linear is not None
-    assert np.allclose(model.rate(0.0, T), model._generic_rate(0.0, T), rtol=1e-10, atol=1e-8)
+    assert np.allclose(model.rate(0.0, T), model.generic_rate(0.0, T), rtol=1e-10, atol=1e-8)
 
 
 @pytest.mark.parametrize("scheme", ("cspm", "fpm", "msph"))

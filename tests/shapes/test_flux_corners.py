@@ -271,7 +271,7 @@ def test_corner_rows_agree_in_the_rate_the_composed_matrix_and_the_jacobian():
     T = rng.standard_normal(p.n)
     model = fs.HeatModel(p, fs.Material(k=1.0), walls("heated"))
     assert model.corner is not None
-    assert np.abs(model.linear_rate(0.03, T) - model._generic_rate(0.03, T)).max() < 1e-10
+    assert np.abs(model.linear_rate(0.03, T) - model.generic_rate(0.03, T)).max() < 1e-10
     assert abs(model.jacobian(0.03, T) - model.linear).max() < 1e-10
     ins = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"))   # k -> 2 k doubles the spectrum
     lam1, lam2 = ins.jacobian_radius(np.ones(2)), ins.jacobian_radius(2 * np.ones(2))
@@ -280,6 +280,6 @@ def test_corner_rows_agree_in_the_rate_the_composed_matrix_and_the_jacobian():
     T = 0.5 + 0.2 * T
     J = nonlinear.jacobian(0.02, T).toarray()
     cols = nonlinear.corner.rows[::7]
-    fd = np.column_stack([(nonlinear._generic_rate(0.02, T + 1e-6 * e) - nonlinear._generic_rate(0.02, T - 1e-6 * e))
+    fd = np.column_stack([(nonlinear.generic_rate(0.02, T + 1e-6 * e) - nonlinear.generic_rate(0.02, T - 1e-6 * e))
                           / 2e-6 for e in np.eye(p.n)[cols]])
     assert np.abs(J[:, cols] - fd).max() < 1e-5 * np.abs(fd).max()
