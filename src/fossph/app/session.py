@@ -196,6 +196,13 @@ def _is_piece(name: str) -> bool:
     return len(parts) >= 3 and parts[-1].isdigit() and len(parts[-1]) == 4 and parts[-2].isdigit()
 
 
+def _failed(guard: InterruptGuard, log, run: _Run, message: str) -> None:
+    """A run that failed: no more signals, the error in the log and the summary."""
+    guard.shield()
+    log(f"error: {message}")
+    run.try_summary("failed", message)
+
+
 def _os_error_text(err: OSError) -> str:
     where = f" {err.filename}" if getattr(err, "filename", None) else ""
     return f"cannot write{where}: {err.strerror or err}"
@@ -272,9 +279,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
                 print(f"fossph: interrupted ({name}) during set-up; nothing to continue from", file=sys.stderr)
             return code
         except FossphError as err:
-            guard.shield()
-            log(f"error: {err}")
-            run.try_summary("failed", str(err))
+            _failed(guard, log, run, str(err))
             raise
         run.info["setup_s"] = round(sum(phases.times.values()), 3)
         log(f"{ranks.model_text(case, model, sim)}; set-up {phases.text()}")
@@ -330,15 +335,11 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
                       f"continue with: {command}", file=sys.stderr)
             return code
         except FossphError as err:
-            guard.shield()
-            log(f"error: {err}")
-            run.try_summary("failed", str(err))
+            _failed(guard, log, run, str(err))
             raise
         except OSError as err:  # disk full, a file system gone read-only: name the file
-            guard.shield()
             message = _os_error_text(err)
-            log(f"error: {message}")
-            run.try_summary("failed", message)
+            _failed(guard, log, run, message)
             raise InputError(message) from None
         guard.shield()
         warning = run.info.get("growth_warning")
