@@ -1,0 +1,151 @@
+"""What ``fossph check`` finds out about a case, computed: :func:`check_case` returns a :class:`CheckReport`.
+
+The check builds the model, chooses the time step as a run would (:meth:`CaseFile.simulation`),
+screens for growing modes and judges them (:mod:`fossph.stability`), times a few real steps,
+counts the steps to the end (:func:`fossph.runner.planned_steps`) and estimates the memory of the
+operators and fields. The command line (``fossph.cli.cmd_check``) only prints the report.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import NumericalError, StabilityError
+from ..runner import Simulation, planned_steps
+from .case import CaseFile
+from .ranks import kernels_compiled, mark_compiled
+from .run import peak_memory_mib
+from .stencils import stencil_lines
+
+__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes"]
+
+#: the particle-quality report (moment matrices) is computed up to this many particles
+QUALITY_MAX_PARTICLES = 200_000
+
+
+@dataclass
+class CheckReport:
+    """The findings of :func:`check_case` (times in seconds, memory in bytes)."""
+
+    model: Any  #: the assembled model
+    sim: Simulation  #: its simulation, advanced by the timed steps
+    stable: bool  #: whether the case's time step is within the stable limit
+    dt: float  #: the step (the first one of an adaptive run)
+    dt_limit: float  #: the stable explicit limit (inf for implicit integrators)
+    adaptive: bool
+    steps: int | None  #: steps to the end of the case (None: adaptive)
+    steps_may_grow: bool  #: an automatic step that k(T) may shorten during the run
+    per_step: float  #: seconds per step, over ``timed_steps`` real steps
+    timed_steps: int
+    setup: float  #: set-up seconds (the phases: build, time step, growing-mode check)
+    setup_text: str  #: the phases and their durations
+    neighbours: tuple[int, float, int]  #: min, mean, max neighbours per particle
+    smallest_spacing: float
+    closest_pair: float  #: the smallest distance between two particles
+    operator_bytes: int
+    field_bytes: int
+    peak_mib: float  #: the peak memory of this process so far [MiB]
+    growth: float | None  #: growth rate [1/s] (None: not checked or not computed)
+    growth_method: str | None  #: see :attr:`fossph.stability.GrowthCheck.method`
+    growth_threshold: float | None
+    growth_limit: float  #: a mode may gain this factor on the answer (:data:`fossph.stability.GROWTH_LIMIT`)
+    verdict: dict | None  #: :meth:`fossph.Simulation.growth_verdict` to the end, with a growing mode
+    refusal: NumericalError | None  #: the run's refusal on its growing mode (None: it may run)
+    step_error: StabilityError | None  #: the refusal of a given dt above the stable limit
+    moments: dict | None  #: the worst moment matrix (:func:`fossph.shapes.quality.quality_report`)
+    stencils: list[str]  #: lines on direct stencils (:func:`fossph.app.stencils.stencil_lines`)
+
+    @property
+    def run_time(self) -> float | None:
+        """Estimated seconds of the run (set-up and steps, no outputs); None when adaptive."""
+        return None if self.steps is None else self.setup + self.steps * self.per_step
+
+
+def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckReport:
+    """Build ``case`` and measure what ``fossph check`` reports; ``phases`` is a
+    :class:`fossph.app.observers.SetupPhases` timing the set-up. A given dt above the stable
+    limit is reported (``stable`` False, ``step_error``), the steps then timed at the automatic dt."""
+    built = case.build(phases)
+    model = built.model
+    with phases("stable time step" + ("" if kernels_compiled() else " (and compiling kernels, first run only)")):
+        try:
+            sim = case.simulation(built)
+            stable = True
+        except StabilityError:
+            sim = Simulation(model, built.initial, dt=None, integrator=case.integrator, safety=case.safety)
+            stable = False
+    if not skip_mode_check:
+        with phases("growing-mode check"):
+            sim.growth_rate(case.end)
+    mark_compiled()
+    setup = sum(phases.times.values())
+    adaptive = bool(getattr(sim, "adaptive", False))
+    dt = sim.dt
+    per_step, timed = _time_steps(sim, dt)
+    counts = model.gradient.counts
+    peak = peak_memory_mib() or 0.0
+    growth = None if skip_mode_check else sim.growth_rate(case.end)
+    growing = growth is not None and growth > 0
+    limit = sim.dt_limit
+    step_error = None if stable else StabilityError(
+        f"time.dt: dt = {case.dt:.6g} exceeds the stable limit {limit:.6g} of the "
+        f"'{case.integrator}' integrator; use dt <= {limit:.6g} or dt = \"auto\"")
+    p = model.particles
+    return CheckReport(
+        model=model, sim=sim, stable=stable, dt=dt, dt_limit=limit, adaptive=adaptive,
+        steps=None if adaptive else planned_steps(case.times, dt),
+        steps_may_grow=not (model.k.is_constant or case.dt is not None or adaptive),
+        per_step=per_step, timed_steps=timed, setup=setup, setup_text=phases.text(),
+        neighbours=(int(counts.min()), float(counts.mean()), int(counts.max())),
+        smallest_spacing=float(p.spacing.min()), closest_pair=closest_pair(p.x),
+        operator_bytes=operator_bytes(model), field_bytes=((6 + 2 * model.dim) + len(case.times) + 1) * model.n * 8,
+        peak_mib=peak, growth=growth, growth_method=sim.growth_method, growth_threshold=sim.growth_threshold,
+        growth_limit=sim.GROWTH_LIMIT, verdict=sim.growth_verdict(case.end) if growing else None,
+        refusal=sim.growing_mode_error(case.end) if growing else None, step_error=step_error,
+        moments=_moments(p) if model.n <= QUALITY_MAX_PARTICLES else None,
+        stencils=stencil_lines(model, dt_bound=True),
+    )
+
+
+def _time_steps(sim: Simulation, dt: float) -> tuple[float, int]:
+    """Seconds per step over at least 3 real steps (up to 200 or 0.3 s), the first one apart: it
+    may compile kernels."""
+    sim.advance_to(sim.t + dt)
+    n, t1 = 0, time.perf_counter()
+    while n < 3 or (n < 200 and time.perf_counter() - t1 < 0.3):
+        sim.advance_to(sim.t + dt)
+        n += 1
+    return (time.perf_counter() - t1) / n, n
+
+
+def _moments(particles) -> dict:
+    from ..shapes.quality import quality_report
+
+    return quality_report(particles).to_dict()
+
+
+def closest_pair(x: np.ndarray) -> float:
+    """The smallest distance between two of the points ``x`` (m, dim) (inf for fewer than two)."""
+    return float(cKDTree(x).query(x, k=2)[0][:, 1].min()) if len(x) > 1 else float("inf")
+
+
+def operator_bytes(model) -> int:
+    """Bytes held by the model's operators: the stacked gradient, the composed linear rate and
+    the pair list kept by the reference assembly."""
+    g = model.gradient
+    total = _nbytes(g.matrix())  # the gradient is stored once (stacked)
+    if model.linear is not None:
+        total += _nbytes(model.linear)
+    pr = g._pairs  # kept by the reference assembly only (no public accessor that does not build it)
+    if pr is not None:
+        total += pr.i.nbytes + pr.j.nbytes + pr.dx.nbytes + pr.r.nbytes + pr.h.nbytes
+    return total
+
+
+def _nbytes(m) -> int:
+    return int(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes)
