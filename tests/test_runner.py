@@ -6,6 +6,7 @@ from helpers import StopAfter
 
 import fossph as fs
 from fossph.reference.norms import observed_order
+from fossph.runner import planned_steps
 
 
 def model_1d(n=21):
@@ -95,3 +96,18 @@ def test_linear_fast_path_equals_generic_rate():
     assert model.linear is not None
     T = np.random.default_rng(1).standard_normal(p.n)
     assert np.allclose(model.rate(0.3, T), model.generic_rate(0.3, T), rtol=1e-12, atol=1e-10)
+
+
+def test_planned_steps_count_the_equal_steps_between_outputs():
+    times = [0.0123, 0.05, 0.0777]
+    assert planned_steps(times, 1e-3) == 13 + 38 + 28  # ceil(12.3), ceil(37.7), ceil(27.7)
+    assert planned_steps([0.01], 1e-3) == 10  # a whole number of steps is not rounded up
+    assert fs.Simulation(model_1d(), 0.0, dt=1e-3).run(times).steps == planned_steps(times, 1e-3)
+
+
+def test_the_parallel_simulation_replaces_no_private_method_of_the_serial_one():
+    from fossph.parallel.simulation import ParallelSimulation
+
+    own = {name for name in vars(ParallelSimulation) if name.startswith("_") and not name.startswith("__")}
+    assert not own & set(dir(fs.Simulation))
+    assert {"stepper", "check_state"} <= set(dir(fs.Simulation))  # the extension points it documents
