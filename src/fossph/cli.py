@@ -62,14 +62,6 @@ def _print_notes(case: CaseFile, quiet: bool) -> None:
             print(f"fossph: note: {note}", file=sys.stderr)
 
 
-def _segments_steps(times, dt: float, t0: float = 0.0) -> int:
-    steps, a = 0, t0
-    for b in times:
-        steps += max(0, math.ceil((b - a) / dt * (1 - 1e-12)))
-        a = b
-    return steps
-
-
 def _size(nbytes: float) -> str:
     for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if nbytes >= scale:
