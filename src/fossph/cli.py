@@ -15,6 +15,7 @@ import math
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .app import session
@@ -243,10 +244,10 @@ def _parser() -> _Parser:
                      "Case files are described by: fossph docs case-format.")
     parser.add_argument("--version", action="version", version=f"fossph {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    overrides = dict(action="append", default=[], metavar="KEY=VALUE",
+    overrides: dict[str, Any] = dict(action="append", default=[], metavar="KEY=VALUE",
                      help="override a case value, e.g. --set domain.n=41 (repeatable); domain.n and "
                           "domain.spacing replace each other; a new time.end drops the outputs beyond it")
-    unset = dict(action="append", dest="set", type=lambda key: UNSET + key, metavar="KEY",
+    unset: dict[str, Any] = dict(action="append", dest="set", type=lambda key: UNSET + key, metavar="KEY",
                  help="remove a case key, e.g. --unset exact (repeatable)")
 
     run = sub.add_parser("run", help="run a case (a .toml file or an example name)")

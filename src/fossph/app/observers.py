@@ -160,7 +160,7 @@ class ProbeRecorder(Observer):
             return
         values = self.sampler.values([kept for _, kept in self._rows])
         with self.ranks.collective():
-            if self.table is not None:
+            if self.table is not None and values is not None:
                 for (t, _), row in zip(self._rows, values):
                     self.table.append(t, row)
         self._rows = []
@@ -299,6 +299,8 @@ class ProgressBar(Observer):
         self._steps = self._first = sim.steps
 
     def _show(self, sim: Simulation, since: float, steps: int) -> None:
+        if self.bar is None:
+            return
         rate = (sim.steps - steps) / max(time.perf_counter() - since, 1e-9)
         self.bar.set_postfix_str(f"{rate:,.0f} steps/s", refresh=False)
         self.bar.update(min(sim.t, self.end) - self.bar.n)

@@ -378,10 +378,12 @@ def read_pvtu(path: str | os.PathLike[str]):
         root = ET.parse(p).getroot()
     except (ET.ParseError, OSError) as exc:
         raise InputError(f"VTK file {p} is not valid XML: {exc}") from None
-    sources = [piece.get("Source") for piece in root.iter("Piece")]
-    if root.tag != "VTKFile" or root.get("type") != "PUnstructuredGrid" or not sources or None in sources:
+    listed = [piece.get("Source") for piece in root.iter("Piece")]
+    sources = [src for src in listed if src is not None]
+    if root.tag != "VTKFile" or root.get("type") != "PUnstructuredGrid" or not sources or len(sources) < len(listed):
         raise InputError(f"VTK file {p} is not a parallel unstructured grid (.pvtu) with pieces")
-    pts, data = [], {}
+    pts: list[np.ndarray] = []
+    data: dict[str, list[np.ndarray]] = {}
     for src in sources:
         f = p.parent / src
         if not f.is_file():
