@@ -19,7 +19,7 @@ all their normal components at once (least-change projection of ``q``).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,7 +119,7 @@ class BoundarySet:
     ``q <- q + P (v - N q)`` with ``P = N^T (N N^T)^-1``, which imposes ``N q = v``.
     """
 
-    def __init__(self, particles: Particles, conditions: dict[str, Condition]):
+    def __init__(self, particles: Particles, conditions: Mapping[str, Condition]):
         self.particles = particles
         unknown = sorted(set(conditions) - set(particles.walls))
         if unknown:
@@ -138,10 +138,11 @@ class BoundarySet:
             if isinstance(conditions[name], Dirichlet):
                 self.dirichlet_mask[wall.index] = True
         self.dirichlet = np.flatnonzero(self.dirichlet_mask)
-        self._dirichlet_walls = [
-            (np.searchsorted(self.dirichlet, w.index), w.index, conditions[name])
-            for name, w in particles.walls.items() if isinstance(conditions[name], Dirichlet)
-        ]
+        self._dirichlet_walls: list[tuple[np.ndarray, np.ndarray, Dirichlet]] = []
+        for name, w in particles.walls.items():
+            cond = conditions[name]
+            if isinstance(cond, Dirichlet):
+                self._dirichlet_walls.append((np.searchsorted(self.dirichlet, w.index), w.index, cond))
         self._dirichlet_count = np.zeros(self.dirichlet.size)
         for pos, _, _ in self._dirichlet_walls:
             np.add.at(self._dirichlet_count, pos, 1.0)
@@ -151,7 +152,7 @@ class BoundarySet:
             self._dirichlet_constant.setflags(write=False)
 
         # flux-type constraints on particles not held by Dirichlet
-        rows = []  # (particle, normal, wall name)
+        rows: list[tuple[int, np.ndarray, str]] = []  # (particle, normal, wall name)
         for name, wall in particles.walls.items():
             cond = conditions[name]
             if isinstance(cond, Dirichlet):
@@ -161,7 +162,7 @@ class BoundarySet:
                 rows.append((p, nrm, name))
         self._build_projections(rows)
 
-    def _build_projections(self, rows):
+    def _build_projections(self, rows: list[tuple[int, np.ndarray, str]]) -> None:
         dim = self.particles.dim
         by_particle: dict[int, list] = {}
         for p, nrm, name in rows:
@@ -227,7 +228,9 @@ class BoundarySet:
             beta = np.zeros_like(alpha)
             for s, walls in enumerate(slots):
                 for name, members in walls.items():
-                    a, b = self.conditions[name].coefficients(x[idx[members]], t)
+                    cond = self.conditions[name]
+                    assert not isinstance(cond, Dirichlet)  # the groups hold flux-type walls only
+                    a, b = cond.coefficients(x[idx[members]], t)
                     alpha[members, s] = a
                     beta[members, s] = b
             out.append((alpha, beta))

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import geometry
-from .boundary import Dirichlet, Flux
+from .boundary import Condition, Dirichlet, Flux
 from .material import Conductivity, Material
 from .model import HeatModel
 from .reference import exact
@@ -65,7 +65,7 @@ def square_2d(n: int = 51, top: str = "dirichlet", smoothing: float = 1.0, schem
               dt: float | None = 1e-4, times=(0.01, 0.05, 0.1, 0.5), kernel: str = "cubic") -> Case:
     """The paper's case 2 (eqs. 22-24): T(x, y, 0) = -1, T = 1 on the walls; ``top="insulated"`` gives dT/dy = 0 at y = 1."""
     p = geometry.rectangle(n, smoothing=smoothing)
-    bcs = {w: Dirichlet(1.0) for w in ("xmin", "xmax", "ymin", "ymax")}
+    bcs: dict[str, Condition] = {w: Dirichlet(1.0) for w in ("xmin", "xmax", "ymin", "ymax")}
     if top == "insulated":
         bcs["ymax"] = Flux(0.0)
     model = HeatModel(p, Material(k=1.0), bcs, scheme=scheme, kernel=kernel)

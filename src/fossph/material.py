@@ -5,10 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from .errors import InputError, NumericalError
 
 AXES = "xyz"
+
+#: a vectorised conductivity ``k(T)`` of one axis (more parameters with defaults allowed)
+KFunction = Callable[..., np.ndarray]
 
 
 class Conductivity:
@@ -18,11 +22,12 @@ class Conductivity:
     or :meth:`function` (any vectorised callable of T). ``values(T)`` returns ``(n, dim)``.
     """
 
-    def __init__(self, funcs: Sequence[Callable[[np.ndarray], np.ndarray]], constant: Sequence[float] | None,
-                 description: str):
+    def __init__(self, funcs: Sequence[KFunction], constant: npt.ArrayLike | None, description: str):
         self.funcs = list(funcs)
         self.constant = None if constant is None else np.asarray(constant, dtype=float)
         self.description = description
+        #: the per-axis coefficients (theta, beta, gamma), each (dim,), of a :meth:`polynomial`
+        self.coefficients: tuple[np.ndarray, ...] | None = None
 
     @property
     def is_constant(self) -> bool:
@@ -46,15 +51,15 @@ class Conductivity:
         funcs = [(lambda T, t=th[a], b=be[a], g=ga[a]: t + T * (b + g * T)) for a in range(ndim)]
         constant = th.copy() if not (np.any(be) or np.any(ga)) else None
         out = cls(funcs, constant, f"theta={th.tolist()}, beta={be.tolist()}, gamma={ga.tolist()}")
-        #: the per-axis coefficients (theta, beta, gamma), each (dim,)
         out.coefficients = (th.copy(), be.copy(), ga.copy())
         return out
 
     @classmethod
-    def function(cls, k: Callable | Sequence[Callable]) -> "Conductivity":
+    def function(cls, k: KFunction | Sequence[KFunction]) -> "Conductivity":
         """Conductivity from a vectorised callable ``k(T)`` (isotropic) or one callable per axis."""
-        funcs = list(k) if isinstance(k, (list, tuple)) else [k]
-        if not all(callable(f) for f in funcs):
+        given = list(k) if isinstance(k, (list, tuple)) else [k]
+        funcs = [f for f in given if callable(f)]
+        if len(funcs) != len(given):
             raise InputError("conductivity functions must be callables k(T)")
         return cls(funcs, None, "user function")
 
@@ -66,9 +71,8 @@ class Conductivity:
             raise InputError(f"conductivity has {len(self.funcs)} axes but the problem has dim={dim}")
         const = None if self.constant is None else np.repeat(self.constant, dim)
         out = Conductivity(self.funcs * dim, const, self.description)
-        coef = getattr(self, "coefficients", None)
-        if coef is not None:
-            out.coefficients = tuple(np.repeat(c, dim) for c in coef)
+        if self.coefficients is not None:
+            out.coefficients = tuple(np.repeat(c, dim) for c in self.coefficients)
         return out
 
     def values(self, T: np.ndarray) -> np.ndarray:

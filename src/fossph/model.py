@@ -8,7 +8,7 @@ stable explicit time step.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -24,6 +24,7 @@ from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradie
 from .operators.assembly import divergence_product
 from .operators.corners import corner_conduction
 from .operators.fourth import FOURTH, FourthOrderConduction
+from .operators.laplacian import Conduction
 from .operators.positive import PositiveConduction
 from .particles import Particles
 from .stability import dominant_eigenvalue
@@ -187,7 +188,7 @@ class HeatModel:
         :class:`fossph.positive.PositiveConduction`).
     """
 
-    def __init__(self, particles: Particles, material: Material, boundaries: dict[str, Condition],
+    def __init__(self, particles: Particles, material: Material, boundaries: Mapping[str, Condition],
                  source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
                  positive: dict | None = None, fourth: dict | None = None):
         if not isinstance(particles, Particles):
@@ -212,7 +213,7 @@ class HeatModel:
         self._gradient = None
         # direct-Laplacian schemes (fossph.schemes, fossph.positive) replace div(k grad T); None for
         # gradient schemes
-        self.conduction = None
+        self.conduction: Conduction | PositiveConduction | FourthOrderConduction | None = None
         #: the mass operator ``M C`` (n, n) of a compact scheme (``scheme="fourth-order"``), else None
         self.mass = None
         self.definite_pencil = False
@@ -417,8 +418,9 @@ class HeatModel:
         k = self.k.values(T)  # (n, dim)
         dT = 1e-6 * (1.0 + np.abs(T))
         kp = (self.k.values(T + dT) - self.k.values(T - dT)) / (2.0 * dT)[:, None]
-        if hasattr(self.conduction, "jacobian"):  # a direct conduction operator with its own derivative
-            J = self.conduction.jacobian(T, k, kp, t)
+        own_jacobian = getattr(self.conduction, "jacobian", None)
+        if own_jacobian is not None:  # a direct conduction operator with its own derivative
+            J = own_jacobian(T, k, kp, t)
         else:
             G, D = self._G, self._D
             gT = G @ T
@@ -459,26 +461,32 @@ class HeatModel:
         return dT
 
     # -- models with a mass operator (scheme "fourth-order") -----------------------------------------
+    @property
+    def _fourth(self) -> FourthOrderConduction:
+        """The conduction operator of a model with a mass operator."""
+        assert isinstance(self.conduction, FourthOrderConduction)
+        return self.conduction
+
     def mass_rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """``F(t, T)`` (n,) of ``M C dT/dt = F`` (scheme ``"fourth-order"``): conduction, wall fluxes
         and the source through the mass operator, ``L Phi(T) + B g + M s``; zero on Dirichlet rows."""
-        F = self.conduction.apply(T, self.k.values(T), t)
+        F = self._fourth.apply(T, self.k.values(T), t)
         s = self.source_values(t, T)
         if np.ndim(s) == 0:
             F += float(s)  # the rows of M sum to one
         else:
-            F += self.conduction.mass @ np.asarray(s, dtype=float)
+            F += self._fourth.mass @ np.asarray(s, dtype=float)
         F[self._dirichlet] = 0.0
         return F
 
     def mass_jacobian(self, t: float, T: np.ndarray):
         """``dF/dT`` (n, n) of :meth:`mass_rate`, zero rows on Dirichlet particles."""
-        J = self.conduction.jacobian(T, self.k.values(T), None, t)
+        J = self._fourth.jacobian(T, self.k.values(T), None, t)
         if callable(self.source):
             dT = 1e-6 * (1.0 + np.abs(T))
             ds = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
                   - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
-            J = J + self.conduction.mass @ sp.diags(np.broadcast_to(ds, (self.n,)))
+            J = J + self._fourth.mass @ sp.diags(np.broadcast_to(ds, (self.n,)))
         return sp.csr_matrix(sp.diags(self.free.astype(float)) @ J)
 
     def mass_blocks(self):
@@ -533,7 +541,7 @@ class HeatModel:
         if isinstance(self.conduction, PositiveConduction):
             return complex(-2.0 * self.diagonal_bound(k, t), 0.0)
 
-        def matvec(v):
+        def generic(v):
             v = np.ravel(v).astype(float)
             if self.mass is not None:
                 out = self.conduction.apply(v, kk, t, homogeneous=True)
@@ -552,8 +560,9 @@ class HeatModel:
             out[~free] = 0.0
             return out
 
+        matvec = generic
         if self.linear is not None and np.allclose(kk[0], self.k.constant):
-            matvec = fast_matvec if fast_matvec is not None else self.linear.__matmul__  # noqa: F811
+            matvec = fast_matvec if fast_matvec is not None else self.linear.__matmul__
         op = spla.LinearOperator((self.n, self.n), matvec=matvec, dtype=float)
         if self.n <= 400:
             dense = np.column_stack([matvec(e) for e in np.eye(self.n)])
@@ -583,6 +592,7 @@ class HeatModel:
         ``|z - L_ii| <= -L_ii``, so ``-2 max(-L_ii)`` is the leftmost point of the spectrum's
         enclosure and ``dt <= c / max(-L_ii)`` (``c`` in :data:`fossph.positive.DISC_LIMIT`) is
         stable for the explicit integrators, with no eigenvalue solve."""
+        assert isinstance(self.conduction, PositiveConduction), "diagonal_bound is the positive stencils'"
         a = self.conduction.diagonal_bound(np.broadcast_to(np.asarray(k, dtype=float), (self.dim,)), t)
         a = a * self.inv_capacity
         return float(np.max(a[self.free])) if np.any(self.free) else 0.0
@@ -597,9 +607,10 @@ class HeatModel:
         offset = pts - self.particles.x[i]
         if np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None]):  # at particles: their values
             return T[i].astype(float)
-        if hasattr(self.conduction, "interpolate"):  # a high-order scheme's own interpolation
+        own_interpolate = getattr(self.conduction, "interpolate", None)
+        if own_interpolate is not None:  # a high-order scheme's own interpolation
             at = np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None], axis=1)
-            out = self.conduction.interpolate(T, pts)
+            out = own_interpolate(T, pts)
             out[at] = T[i[at]]
             return out
         grad = self.gradient.apply(T)

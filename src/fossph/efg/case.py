@@ -16,6 +16,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,7 @@ def parse(case, table) -> EFGOptions | None:
     basis = table.get("basis", "linear")
     if basis not in BASES:
         raise _fail("efg.basis", f"must be one of {', '.join(BASES)}, got {basis!r}")
-    opts = {}
+    opts: dict[str, Any] = {}
     for key in ("support", "nitsche"):
         if key in table:
             v = table[key]
@@ -138,7 +139,7 @@ def run_efg_case(case, outdir: Path, quiet: bool = False) -> int:
             table.append(float(t), row)
         probes = {}
         for j, k in enumerate(names):
-            entry = {"point": list(case.probes[k]), "times": [float(t) for t in res.times],
+            entry: dict[str, Any] = {"point": list(case.probes[k]), "times": [float(t) for t in res.times],
                      "values": [float(v) for v in values[:, j]]}
             if case.exact is not None:
                 ex = [float(case.exact(pts[j:j + 1], t)[0]) for t in res.times]

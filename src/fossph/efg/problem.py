@@ -138,7 +138,11 @@ class EFGProblem:
         self.edges = cell_edges(particles, cells)
         self.domain = _Field(self, domain_points(self.edges, self.order))
         self.wall = _Field(self, wall_points(self.edges, self.order, list(particles.walls)))
-        self._dirichlet_b = np.array([isinstance(self.conditions[w], Dirichlet) for w in self.wall.groups.wall],
+        wall_normal, wall_names = self.wall.groups.normal, self.wall.groups.wall
+        assert wall_normal is not None and wall_names is not None  # wall_points gives both
+        #: the outward normal (Gb, dim) and the wall name (Gb,) of each wall point group
+        self.wall_normal, self.wall_names = wall_normal, wall_names
+        self._dirichlet_b = np.array([isinstance(self.conditions[w], Dirichlet) for w in self.wall_names],
                                      dtype=bool)
         rc = np.broadcast_to(material.heat_capacity(self.n), (self.n,))
         self.capacity = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
@@ -149,9 +153,9 @@ class EFGProblem:
         lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
         self.k_ref = (self.k.constant if self.k.is_constant else self.k.maximum(*lo_hi)).max()
         # the cell size across the wall: the adjacent domain cell's extent along the normal axis
-        axis = np.argmax(np.abs(self.wall.groups.normal), axis=1) if self.wall.groups.normal.size else np.zeros(0, int)
+        axis = np.argmax(np.abs(self.wall_normal), axis=1) if self.wall_normal.size else np.zeros(0, int)
         width = np.array([np.diff(self.edges[a])[0 if s < 0 else -1] for a, s in
-                          zip(axis, self.wall.groups.normal[np.arange(axis.size), axis])]) if axis.size else np.zeros(0)
+                          zip(axis, self.wall_normal[np.arange(axis.size), axis])]) if axis.size else np.zeros(0)
         self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
         beta_t = self.boundaries.time_dependent()[1]
         self.linear = self.k.is_constant and not beta_t and not self._source_T
@@ -175,7 +179,7 @@ class EFGProblem:
         for name, cond in self.conditions.items():
             if isinstance(cond, Dirichlet):
                 continue
-            sel = gb.wall == name
+            sel = self.wall_names == name
             if not sel.any():
                 continue
             pts = gb.points[sel].reshape(-1, self.dim)
@@ -191,7 +195,7 @@ class EFGProblem:
         for name, cond in self.conditions.items():
             if not isinstance(cond, Dirichlet):
                 continue
-            sel = gb.wall == name
+            sel = self.wall_names == name
             if sel.any():
                 pts = gb.points[sel].reshape(-1, self.dim)
                 g[sel] = _evaluate(cond.value, pts, t).reshape(-1, gb.weights.shape[1])
@@ -199,7 +203,7 @@ class EFGProblem:
 
     def _normal_flux_operator(self, k: np.ndarray) -> np.ndarray:
         """``n . K grad phi`` at the wall points (Gb, q, nb) for conductivities k (Gb, q, dim)."""
-        return np.einsum("gd,gqd,gqdn->gqn", self.wall.groups.normal, k, self.wall.dphi, optimize=True)
+        return np.einsum("gd,gqd,gqdn->gqn", self.wall_normal, k, self.wall.dphi, optimize=True)
 
     def _k_at(self, T: np.ndarray) -> np.ndarray:
         return self.k.values(T.ravel()).reshape(T.shape + (self.dim,))
@@ -304,7 +308,7 @@ class EFGProblem:
         T = B.values(a)
         gT = B.gradients(a)
         k = self._k_at(T)
-        nrm = B.groups.normal
+        nrm = self.wall_normal
         flux = np.einsum("gd,gqd->gq", nrm, k * gT)  # n.K grad T
         Fv = self._normal_flux_operator(k)  # n.K grad phi
         e = np.where(dm, T - g, 0.0)

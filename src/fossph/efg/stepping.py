@@ -22,6 +22,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -31,6 +32,9 @@ from ..errors import InputError, NumericalError
 from ..stepping.implicit import OMEGA_MAX
 from ..stepping.solvers import backtrack, newton
 
+if TYPE_CHECKING:
+    from .problem import EFGProblem
+
 METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 
 
@@ -38,7 +42,7 @@ METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 class EFGResult:
     """Nodal parameters ``coefficients`` (m, n) at ``times`` (m,); ``temperatures`` (m, n) at the particles."""
 
-    problem: object
+    problem: EFGProblem
     times: np.ndarray
     coefficients: np.ndarray
     temperatures: np.ndarray
@@ -100,8 +104,8 @@ def integrate(problem, initial, times: Sequence[float], dt, method: str = "bdf2"
     """
     if method not in METHODS:
         raise InputError(f"EFG time method must be one of {', '.join(METHODS)}, got {method!r}")
-    times = np.asarray(list(times), dtype=float)
-    plan = _plan(times, dt, dt_min, growth)
+    out_times = np.asarray(list(times), dtype=float)
+    plan = _plan(out_times, dt, dt_min, growth)
     P = problem
     a = P.project(initial)
     S = P.shape_matrix(P.nodes)
@@ -135,10 +139,11 @@ def integrate(problem, initial, times: Sequence[float], dt, method: str = "bdf2"
                 rhs += (1 - theta) * h * (P.load(t) - P.K @ a)
             a_new = cache[key].solve(rhs)
         else:
+            extra = None
             if theta < 1.0:
                 r_old = P.residual(t, a, jacobian=False)[0] if r_old is None else r_old
-            a_new, its = _newton(P, a, c2, hist, theta * h, t + h,
-                                 (1 - theta) * h * r_old if theta < 1.0 else None, newton_tol, max_newton)
+                extra = (1 - theta) * h * r_old
+            a_new, its = _newton(P, a, c2, hist, theta * h, t + h, extra, newton_tol, max_newton)
             info["newton_iterations"] += its
             info["factorisations"] += its
             r_old = None
@@ -146,12 +151,12 @@ def integrate(problem, initial, times: Sequence[float], dt, method: str = "bdf2"
             raise NumericalError(f"EFG: the solution became non-finite at t = {t + h:.6g}")
         prev, h_prev, a = a, h, a_new
         t += h
-        while k < times.size and abs(t - times[k]) <= 1e-9 * max(1.0, times[k]):
+        while k < out_times.size and abs(t - out_times[k]) <= 1e-9 * max(1.0, out_times[k]):
             out.append(a.copy())
             k += 1
     seconds = time.perf_counter() - t0
     coef = np.array(out)
-    return EFGResult(P, times, coef, coef @ S.T.toarray() if P.n <= 4000 else np.array([S @ c for c in coef]),
+    return EFGResult(P, out_times, coef, coef @ S.T.toarray() if P.n <= 4000 else np.array([S @ c for c in coef]),
                      len(plan), seconds, info)
 
 

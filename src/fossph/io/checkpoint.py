@@ -90,8 +90,9 @@ def save_checkpoint(
     if not isinstance(info["user"], dict):
         raise InputError("checkpoint meta must be a dict")
     meta_str = json.dumps(info, allow_nan=False, sort_keys=True)
+    entries: dict[str, Any] = {"meta": np.array(meta_str), **arrays}  # no entry is named allow_pickle
     with atomic_write(p, "wb") as fh:
-        np.savez(fh, meta=np.array(meta_str), **arrays)
+        np.savez(fh, **entries)
     return p
 
 

@@ -556,7 +556,7 @@ def animate_2d(
     fig.set_layout_engine("none")  # freeze the layout so frames do not jitter
 
     def write(tmp: Path) -> None:
-        writer = PillowWriter(fps=fps)
+        writer = PillowWriter(fps=fps)  # type: ignore[arg-type]  # the stub says int; a float rate works
         with writer.saving(fig, str(tmp), DPI):
             for i, (t, T) in enumerate(zip(tv, fields)):
                 if i > 0:

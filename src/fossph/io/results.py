@@ -101,7 +101,8 @@ def load(directory: str | os.PathLike[str]) -> RunResults:
                 wall_tag = np.asarray(first.point_data["wall_tag"])
             if "normal" in first.point_data:
                 normal = np.asarray(first.point_data["normal"], dtype=float)[:, :dim]
-    probe_times, probes = np.zeros(0), {}
+    probe_times: np.ndarray = np.zeros(0)
+    probes: dict[str, np.ndarray] = {}
     if (d / "probes.csv").is_file():
         probe_times, probes = read_probes(d / "probes.csv")
     if times.size == 0 and summary.get("output_times"):

@@ -74,6 +74,8 @@ class ProbeTable:
     :meth:`resume` to continue an existing table after a restart.
     """
 
+    _fd: int | None  # the open descriptor: set by the first append, None once closed
+
     def __init__(self, path: str | os.PathLike[str], names: Sequence[str]) -> None:
         self.path = Path(path)
         self.names = _check_names(names)

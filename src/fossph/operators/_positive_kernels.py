@@ -17,10 +17,13 @@ Written as plain loops over small arrays so that the same functions run compiled
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .._numba import HAVE_NUMBA
 
+prange: Any  # numba's parallel range, or range
 if HAVE_NUMBA:
     import numba as nb
 

@@ -95,6 +95,7 @@ def _solve_moments(particles: Particles, pairs: Pairs, tests: np.ndarray, basis:
     vol = particles.volume[pairs.j]
     M = _sum_by_particle(pairs.i, (vol[:, None, None] * tests[:, :, None]) * basis[:, None, :], n)
     if self_tests is not None:
+        assert self_basis is not None  # given together
         M += particles.volume[:, None, None] * self_tests[:, :, None] * self_basis[:, None, :]
     want = np.ones(n, dtype=bool) if rows is None else rows
     _check_singular(particles, pairs, M, name, want)

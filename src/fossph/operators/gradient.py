@@ -54,7 +54,10 @@ class GradientOperator:
         self._kernel: Kernel | None = None  # set by the compiled assembly (to rebuild after release())
         #: particles whose rows are the intercept-fitted gradient (:func:`fitted_rows`), or None
         self.fitted: np.ndarray | None = None
-        self.counts = pairs.count(self.n) if counts is None else counts
+        if counts is None:
+            assert pairs is not None, "the neighbour counts come from the pairs when not given"
+            counts = pairs.count(self.n)
+        self.counts = counts
         self._blocks: list[sp.csr_matrix] | None = None
         self._side_cache: sp.csr_matrix | None = None
 
@@ -62,6 +65,7 @@ class GradientOperator:
     def pairs(self) -> Pairs:
         """The neighbour pairs (found again on first use when the assembly did not keep them)."""
         if self._pairs is None:
+            assert self._particles is not None and self._support is not None  # kept by the compiled assembly
             self._pairs = find_pairs(self._particles, self._support)
         return self._pairs
 
@@ -102,7 +106,8 @@ class GradientOperator:
         return True
 
     def _matrix(self) -> sp.csr_matrix:
-        if self._stacked is None:
+        if self._stacked is None:  # released: only a compiled gradient, which keeps these
+            assert self._particles is not None and self._kernel is not None
             self._stacked = _compiled_gradient(self._particles, self.scheme, self._kernel, self.fitted)._stacked
         return self._stacked
 
@@ -149,8 +154,9 @@ def pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel, scheme: str
         return -(dw / pairs.r)[:, None] * pairs.dx
     if scheme not in PAIR_VECTORS:
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
-    if PAIR_VECTORS[scheme] is not None:
-        return PAIR_VECTORS[scheme](particles, pairs, kernel)
+    vectors = PAIR_VECTORS[scheme]
+    if vectors is not None:
+        return vectors(particles, pairs, kernel)
     n, dim = particles.n, particles.dim
     w = particles.volume[pairs.j] * kernel.W(pairs.r, pairs.h)
     A = np.empty((n, dim, dim))

@@ -52,6 +52,8 @@ References
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -93,13 +95,13 @@ def _wall_normals(particles: Particles, boundaries: BoundarySet):
     """Flux-type wall normals by particle: ``nptr`` (n+1,), ``nrm`` (q, dim), and ``order``
     (q,), the position of each entry in the group-major order of ``boundaries.coefficients``."""
     n, dim = particles.n, particles.dim
-    owner, normals = [], []
+    owners, normals = [], []
     for idx, N, _, _ in boundaries.groups:
-        owner.append(np.repeat(idx, N.shape[1]))
+        owners.append(np.repeat(idx, N.shape[1]))
         normals.append(N.reshape(-1, dim))
-    if not owner:
+    if not owners:
         return np.zeros(n + 1, dtype=np.int64), np.zeros((0, dim)), np.zeros(0, dtype=np.int64)
-    owner = np.concatenate(owner)
+    owner = np.concatenate(owners)
     order = np.argsort(owner, kind="stable")
     nptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(owner, minlength=n), out=nptr[1:])
@@ -278,7 +280,7 @@ class PositiveConduction:
             raise positive_error(p, int(hopeless[0]), hopeless.size)
         fallback = np.flatnonzero(status == _pk.FALLBACK)
         nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(0)
-        self.stats = {
+        self.stats: dict[str, Any] = {
             "rows": int(rows.size),
             "classes": int(classes),
             "tables": len(self.tables),
@@ -295,7 +297,7 @@ class PositiveConduction:
                          and not np.any((self._wall_w > 0.0) & (beta < 0.0))
                          and not self.boundaries.time_dependent()[1])
 
-    def _widen(self, failed, geo, wns, status):
+    def _widen(self, failed: np.ndarray, geo, wns, status) -> dict[int, tuple[np.ndarray, list[np.ndarray]]]:
         """Stencils of the rows ``failed`` over wider candidate sets, for every table (least squares
         at the widest radius where one still has no positive stencil: reported)."""
         x, s, nptr, nrm = geo
@@ -360,9 +362,15 @@ class PositiveConduction:
         pad = 0.05 * (hi - lo) + 1e-3 * hi
         return np.maximum(lo - pad, 0.5 * lo), hi + pad
 
+    @property
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ratio box (there when the anisotropy ratio depends on T: more than one table)."""
+        assert self._box is not None
+        return self._box
+
     def _corner_tables(self) -> list[np.ndarray]:
         """``Khat`` at the 2^(dim-1) corners of the ratio box (bit a of the corner: the upper end of axis a+1)."""
-        lo, hi = self._box
+        lo, hi = self._bounds
         out = []
         for c in range(2 ** (self.dim - 1)):
             diag = [1.0] + [hi[a] if (c >> a) & 1 else lo[a] for a in range(self.dim - 1)]
@@ -385,7 +393,7 @@ class PositiveConduction:
             return self.W.data, self._wall_w
         k = np.broadcast_to(k, (self.n, self.dim))
         rho = k[:, 1:] / k[:, :1]
-        lo, hi = self._box
+        lo, hi = self._bounds
         if np.any(rho < lo) or np.any(rho > hi):  # rare: T left the range seen so far
             self._box = self._ratio_box(rho, self._box)
             self.tables = self._corner_tables()
@@ -496,7 +504,7 @@ class PositiveConduction:
             _, beta = self._wall_coefficients(t)
             wall = self._wall_w
             if len(self.tables) > 1:
-                lo = np.concatenate([[1.0], self._box[0]])
+                lo = np.concatenate([[1.0], self._bounds[0]])
                 corner = np.array([np.diag(kh) for kh in self.tables])  # (corners, dim)
                 wall = np.max([w * corner[c][self._wall_axis] for c, w in enumerate(self._wall_tables)], axis=0)
                 wall = wall / lo[self._wall_axis]

@@ -117,8 +117,8 @@ def share_cores(comm) -> int:
     try:
         import numba
     except ImportError:
-        numba = None
-    if numba is not None:
+        pass
+    else:
         if "NUMBA_NUM_THREADS" not in os.environ and local > 1:
             numba.set_num_threads(min(int(numba.get_num_threads()), threads))
         threads = int(numba.get_num_threads())

@@ -117,7 +117,7 @@ def connect(comm, domain: LocalDomain) -> LocalDomain:
         counts[r] = pos.size
     incoming = np.array(comm.alltoall(counts.tolist()), dtype=np.int64)
     reqs, bufs = [], {}
-    for r in np.flatnonzero(incoming):
+    for r in np.flatnonzero(incoming).tolist():
         bufs[int(r)] = np.empty(int(incoming[r]), dtype=np.int64)
         reqs.append(comm.Irecv(bufs[int(r)], source=int(r), tag=TAG_SETUP))
     wanted = {r: np.ascontiguousarray(domain.gid[pos]) for r, pos in domain.recv.items()}

@@ -177,7 +177,7 @@ class LatticePartition:
         # a neighbour j of an owned i has |c_a[j] - c_a[i]| < support * h_ij + jitter * max d_a
         ext_lo, ext_hi = [], []
         for a, c in enumerate(self.coords):
-            near = self.support * hmax if radius is None else self.radius
+            near = self.support * hmax if self.radius is None else self.radius
             reach = (near + jitter * float(spacings[a].max())) * (1 + 1e-9)
             ext_lo.append(int(np.searchsorted(c, c[self.lo[a]] - reach, side="left")))
             ext_hi.append(int(np.searchsorted(c, c[self.hi[a] - 1] + reach, side="right")))
@@ -185,8 +185,8 @@ class LatticePartition:
         grown = lattice_block(self.coords, ext_lo, ext_hi, smoothing=smoothing, jitter=jitter, seed=seed)
         gid, index = grown["gid"], grown["index"]
         owned_mask = self.part.contains(index)
-        near = self._near_owned if radius is None else self._within_radius
-        keep = owned_mask | near(grown["x"], grown["h"], owned_mask)
+        in_halo = self._near_owned if radius is None else self._within_radius
+        keep = owned_mask | in_halo(grown["x"], grown["h"], owned_mask)
         sel = np.flatnonzero(keep)
         walls = {}
         for name, (members, normal) in grown["walls"].items():

@@ -30,6 +30,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -46,6 +47,9 @@ from ..particles import Particles, Wall
 from .comm import agree, collective, mpi, share_cores
 from .halo import HaloExchange, connect, local_layout, radius_layout
 from .partition import rcb_partition
+
+if TYPE_CHECKING:
+    from .operator import LocalOperator
 
 #: schemes a DistributedModel assembles (the others need the self terms of all local particles)
 PARALLEL_SCHEMES = ("fo-ssph", "sph", "positive")
@@ -239,7 +243,8 @@ class DistributedModel:
         self.conduction = None
         self.linear = None  # no serial fast paths (the serial spectrum checks would read it)
         self.linear_rate: LinearRate | None = None  # the per-rank operator (self.operator) plays its part
-        self.operator = None  # the compiled per-rank operator of a linear problem (_build_operator)
+        #: the compiled per-rank operator of a linear problem (_build_operator)
+        self.operator: LocalOperator | None = None
         self._assemble()
         self._Tl = np.zeros(d.gid.size)
         self._ql = np.zeros((d.gid.size, self.dim))
@@ -272,13 +277,14 @@ class DistributedModel:
 
         self.operator = None
         self.local_conduction = None  # the positive stencils on the wide local particles
-        self.wide = None
+        self.wide: LocalOperator | None = None
         self.operator_why = self.operator_reason(compiled)
         # the positive stencils reach beyond the kernel support: their generic (k(T)) rate runs
         # on the wide halo too, one exchange a rate
         if self.operator_why is not None and self.scheme != "positive":
             return
         spec = rate_rows(self)
+        assert spec.reach is not None  # rate_rows gives the positive stencils theirs
         with collective(self.comm):
             layout, particles = wide(spec.reach(self.kernel.support, hmax, dmax))
             if not np.array_equal(layout.gid[layout.owned], self.gid):
@@ -326,6 +332,7 @@ class DistributedModel:
         if assembly.HAVE_NUMBA and self.gscheme in assembly.SCHEMES:
             G, touches = self._assemble_compiled()
             comps = _axis_blocks(G, dim)
+            del G  # comps are views of its rows
         else:
             comps, touches = self._assemble_pairs()
         # rows that need no halo value are computed while the halo messages travel
@@ -334,7 +341,7 @@ class DistributedModel:
         # one stored copy of the operator: the stacked gradient rows of each part (axis-major); the
         # divergence uses the same rows through per-axis views (see _axis_blocks)
         self._G_parts = [sp.vstack([c[rows_] for c in comps], format="csr") for rows_ in (self.interior, self.border)]
-        comps = G = None  # the parts hold the rows now
+        del comps  # the parts hold the rows now
         self._blocks = [_axis_blocks(G, dim) for G in self._G_parts]
         part_of = np.zeros(n, dtype=np.int8)
         part_of[self.border] = 1
@@ -551,6 +558,7 @@ class DistributedModel:
         """The positive-stencil rate on the owned rows from the exchanged wide local field: ``k``
         None for ``k(T)`` of the local temperatures, else frozen values (dim,)."""
         op, cond = self.wide, self.local_conduction
+        assert op is not None  # the positive scheme always builds its wide operator
         self._calls += 1
         x = np.zeros(op.n_loc)
         x[op.own] = T
@@ -679,6 +687,7 @@ class DistributedModel:
         dense = self.gather(cols)
         lam = None
         if self.rank == 0:
+            assert dense is not None  # gathered on rank 0
             ev = np.linalg.eigvals(dense)
             lam = complex(ev[np.argmax(np.abs(ev))])
         return self.comm.bcast(lam, root=0)
@@ -688,7 +697,9 @@ class DistributedModel:
         """Values at points (m, dim) on every rank (collective; see :class:`ProbeInterpolator`)."""
         from .output import ParallelProbes
 
-        return ParallelProbes(self, points)(T, root=None)
+        values = ParallelProbes(self, points)(T, root=None)
+        assert values is not None  # root=None: on every rank
+        return values
 
 
 def _axis_blocks(G: sp.csr_matrix, dim: int) -> list[sp.csr_matrix]:

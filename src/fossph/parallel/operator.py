@@ -65,7 +65,7 @@ class RateRows:
     at ``T = 0``.
     """
 
-    reach: Callable[[float, float, float], float]
+    reach: Callable[[float, float, float], float] | None  # None: from the model's options (rate_rows)
     build: Callable
 
 
@@ -236,9 +236,12 @@ class LocalOperator:
         self.own = np.ascontiguousarray(domain.owned, dtype=np.int64)
         self.n = self.own.size
         self._init_exchange(domain)
-        self.c = None
+        self.c: np.ndarray | None = None
+        #: the number of wide local particles it was built on (set by its model)
+        self.particles_n: int | None = None
+        self._parts: list[tuple[fast.StencilSplit, tuple]] = []
         if L is None:  # the exchange only (a nonlinear problem's generic rate on the wide halo)
-            self.L, self.nnz, self._parts, self.stencil_rows = None, 0, [], 0
+            self.L, self.nnz, self.stencil_rows = None, 0, 0
             self.rows = self.interior = self.border = np.zeros(0, dtype=np.int64)
             return
         L = sp.csr_matrix(L)
@@ -256,7 +259,6 @@ class LocalOperator:
             self.interior, self.border = self.rows[:0], self.rows
         # interior rows: the split may sweep over other rows (they receive the base value and the
         # border pass overwrites its own); border rows: no merged gaps, so they write their rows only
-        self._parts = []
         self._k = fast._kernels()
         for rows, gap in ((self.interior, fast.MERGE_GAP), (self.border, 0)):
             if rows.size:
@@ -266,7 +268,7 @@ class LocalOperator:
         self._c_loc = np.zeros(self.n_loc)
         self._zero = np.zeros(self.n_loc)
 
-    def _init_exchange(self, domain):
+    def _init_exchange(self, domain) -> None:
         # the exchange: owned values (local positions) to each neighbour, halo slots from each
         self._send = {int(r): np.ascontiguousarray(self.own[p]) for r, p in domain.send.items()}
         self._recv = {int(r): np.ascontiguousarray(p, dtype=np.int64) for r, p in domain.recv.items()}
@@ -280,7 +282,9 @@ class LocalOperator:
         self.messages = 0
         self.bytes_sent = 0
         self._buffers: list[np.ndarray] = []
-        self._last_out, self._last_t, self._last_method = None, None, None
+        self._last_out: np.ndarray | None = None
+        self._last_t: float | None = None
+        self._last_method: str | None = None
 
     @property
     def halo_size(self) -> int:

@@ -46,7 +46,11 @@ def rcb_partition(x: np.ndarray, nparts: int) -> np.ndarray:
 def balance(owner: np.ndarray | None, nparts: int, counts=None) -> dict:
     """Counts per part and the largest deviation from the mean count, relative to the mean
     (from the owner of each particle, or from the ``counts`` per part)."""
-    counts = np.bincount(owner, minlength=nparts) if counts is None else np.asarray(counts)
+    if counts is None:
+        assert owner is not None, "balance needs the owner of each particle or the counts"
+        counts = np.bincount(owner, minlength=nparts)
+    else:
+        counts = np.asarray(counts)
     mean = counts.mean()
     return {"counts": counts.tolist(), "mean": float(mean),
             "max_deviation": float(np.max(np.abs(counts - mean)) / mean)}

@@ -110,7 +110,7 @@ class HeatFEM:
             return dot(grad(u), grad(v))
 
         self.M = self.capacity * skfem.asm(mass, self.basis).tocsr()
-        self.K = None if self.nonlinear else float(k) * skfem.asm(stiffness, self.basis).tocsr()
+        self.K = None if callable(k) else float(k) * skfem.asm(stiffness, self.basis).tocsr()
         if self.nonlinear:
             kf, dkf = self.k, self.dk
 
@@ -158,7 +158,7 @@ class HeatFEM:
 
     # -- time stepping ------------------------------------------------------------------
     @staticmethod
-    def step_plan(times: Sequence[float], dt_min: float, dt_max: float, growth: float = 1.15) -> list[float]:
+    def step_plan(times: Sequence[float] | np.ndarray, dt_min: float, dt_max: float, growth: float = 1.15) -> list[float]:
         """Step sizes from t = 0 growing by ``growth`` from ``dt_min`` to ``dt_max``, fitted to hit every time."""
         plan: list[float] = []
         t, s = 0.0, dt_min / growth
@@ -185,18 +185,18 @@ class HeatFEM:
     def run(self, initial: float, times: Sequence[float], dt_max: float, dt_min: float | None = None,
             method: str = "bdf2", growth: float = 1.15, newton_tol: float = 1e-10) -> FEMResult:
         """Integrate from ``initial`` through the output ``times``; returns :class:`FEMResult`."""
-        times = np.asarray(list(times), dtype=float)
+        out_times = np.asarray(list(times), dtype=float)
         if method == "cn":
-            counts = times / dt_max
+            counts = out_times / dt_max
             if np.any(np.abs(counts - np.round(counts)) > 1e-6) or np.any(np.round(counts) < 1):
                 raise InputError("with method='cn' the output times must be multiples of dt_max")
             plan = [dt_max] * int(round(counts[-1]))
         elif method == "bdf2":
-            plan = self.step_plan(times, dt_min if dt_min is not None else dt_max * 1e-4, dt_max, growth)
+            plan = self.step_plan(out_times, dt_min if dt_min is not None else dt_max * 1e-4, dt_max, growth)
         else:
             raise InputError(f"FEM time method must be 'bdf2' or 'cn', got {method!r}")
         u = self.initial(initial)
-        prev, prev_dt = None, None
+        prev, prev_dt = None, 0.0  # the previous field and step (BDF2)
         t = 0.0
         out, k = [], 0
         cache: dict = {}
@@ -220,13 +220,13 @@ class HeatFEM:
                     u_new = self._linear_step(a0, rhs_hist, dt, cache)
             prev, prev_dt, u = u, dt, u_new
             t += dt
-            while k < times.size and abs(t - times[k]) <= 1e-9 * max(1.0, times[k]):
+            while k < out_times.size and abs(t - out_times[k]) <= 1e-9 * max(1.0, out_times[k]):
                 out.append(u.copy())
                 k += 1
         if not np.all(np.isfinite(u)):
             raise NumericalError("the FEM solution became non-finite")
         seconds = time.perf_counter() - t0
-        return FEMResult(self, times, np.array(out), len(plan), seconds,
+        return FEMResult(self, out_times, np.array(out), len(plan), seconds,
                          {"method": method, "order": self.order, "elements": self.elements,
                           "ndofs": int(self.ndofs), "newton_iterations": newton_its,
                           "factorisations": len(cache), "factor_seconds": self._factor_seconds,

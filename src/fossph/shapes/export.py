@@ -89,7 +89,10 @@ def write_domain(path, domain) -> Path:
     p = _target(path)
     if isinstance(domain, Polygon):
         names = domain.wall_names
-        pts, lines, tag, off = [], [], [], 0
+        pts: list[np.ndarray] = []
+        lines: list[np.ndarray] = []
+        tag: list[int] = []
+        off = 0
         for ring in domain.rings:
             k = ring.vertices.shape[0]
             pts.append(ring.vertices)
@@ -102,8 +105,8 @@ def write_domain(path, domain) -> Path:
         mesh, names = _extrusion_mesh(meshio, domain)
     elif isinstance(domain, Surface):
         names = domain.wall_names
-        tag = np.array([names.index(nm) for nm in domain.face_names], dtype=np.int64)
-        mesh = meshio.Mesh(domain.vertices, [("triangle", domain.faces)], cell_data={"wall": [tag]})
+        face_tag = np.array([names.index(nm) for nm in domain.face_names], dtype=np.int64)
+        mesh = meshio.Mesh(domain.vertices, [("triangle", domain.faces)], cell_data={"wall": [face_tag]})
     else:
         raise InputError(f"write_domain: unknown domain type {type(domain).__name__}")
     atomic_save(p, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
@@ -115,7 +118,10 @@ def _extrusion_mesh(meshio, dom: Extrusion):
     import shapely
 
     names = dom.wall_names
-    pts, quads, qtag, off = [], [], [], 0
+    pts: list[np.ndarray] = []
+    quads: list[np.ndarray] = []
+    qtag: list[int] = []
+    off = 0
     for ring in dom.polygon.rings:
         k = ring.vertices.shape[0]
         bottom = np.column_stack([ring.vertices, np.full(k, dom.z0)])

@@ -38,6 +38,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
@@ -181,10 +182,10 @@ def _walls(entries, dim: int) -> dict[str, Wall]:
         lists[0].append(idx)
         lists[1].append(n)
     walls = {}
-    for name, (idx, nr) in by_name.items():
+    for name, (parts, nr) in by_name.items():
         n = np.vstack(nr)
         n = n / np.linalg.norm(n, axis=1, keepdims=True)
-        walls[name] = Wall(np.concatenate(idx), n)
+        walls[name] = Wall(np.concatenate(parts), n)
     return walls
 
 
@@ -268,7 +269,7 @@ def _extrusion(dom: Extrusion, size: SizeFunction, d0, lattice, clearance, rng, 
     n2 = cap.n
     x = np.column_stack([np.tile(cap.x, (z.size, 1)), np.repeat(z, n2)])
     vol = np.tile(cap.volume, z.size) * dz
-    entries = []
+    entries: list[tuple[np.ndarray, str, npt.ArrayLike]] = []  # (index, wall, normal)
     for name, wall in cap.walls.items():
         nrm = np.column_stack([wall.normal, np.zeros(wall.index.size)])
         for k in range(z.size):

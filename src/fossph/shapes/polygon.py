@@ -261,7 +261,9 @@ class Polygon:
         length each particle represents and ``entries`` a list of
         ``(particle, wall name, normal (2,))``.
         """
-        xs, lengths, entries = [], [], []
+        xs: list[np.ndarray] = []
+        lengths: list[np.ndarray] = []
+        entries: list[tuple[int, str, np.ndarray]] = []
         offset = 0
         for ring in self.rings:
             x, ln, ent = _ring_points(ring, size, math.radians(self.corner_angle))
@@ -285,7 +287,9 @@ def _ring_points(ring: Ring, size: SizeFunction, corner: float):
     bis = n_e + np.roll(n_e, 1, axis=0)
     bis /= np.maximum(np.linalg.norm(bis, axis=1, keepdims=True), 1e-300)
 
-    pts, lens, entries = [], [], []
+    pts: list[np.ndarray] = []
+    lens: list[float] = []
+    entries: list[tuple[int, str, np.ndarray]] = []
 
     def add(x, length, ent):
         idx = len(pts)

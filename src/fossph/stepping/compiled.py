@@ -290,17 +290,16 @@ class LinearStepper:
         self.c = np.ascontiguousarray(c, dtype=float)
         self.has_c = bool(np.any(c[self.rows]))
         self._buffers: list[np.ndarray] = []  # allocated on first use: 3 (pc, euler) or 8 (rk4)
+        self.split: StencilSplit | None = None
         if self.backend == "compiled":
-            self.split = StencilSplit(L, self.rows)
+            self.split = s = StencilSplit(L, self.rows)
             self._k = _kernels()
-            s = self.split
             self._hargs = (np.zeros(self.n), False, s.chunk_start, s.chunk_count, s.chunk_stride, s.class_ptr,
                            s.offsets, s.coefs, s.sizes, s.exc_rows, s.exc_indptr, s.exc_indices, s.exc_data,
                            s.fix_rows)
             self._args = (self.c, self.has_c, s.chunk_start, s.chunk_count, s.chunk_stride, s.class_ptr, s.offsets, s.coefs,
                           s.sizes, s.exc_rows, s.exc_indptr, s.exc_indices, s.exc_data, s.fix_rows)
         else:
-            self.split = None
             self._apply = _FreeRows(L, self.rows, self.c)
 
     def apply(self, x: np.ndarray, base: np.ndarray, y: np.ndarray, a: float) -> None:
@@ -379,7 +378,8 @@ def sparse_steps(apply, rows: np.ndarray, method: str, t: float, segment: tuple[
     """
     a, b, m, k0 = segment
     cur, s, nxt = buffers[:3]
-    zero, r1, r2, r3, r4 = buffers[3:8] if method == "rk4" else (None,) * 5
+    if method == "rk4":
+        zero, r1, r2, r3, r4 = buffers[3:8]
     for k in range(k0, k1):
         tn = b if k + 1 == m else a + (k + 1) * (b - a) / m
         dt = tn - t

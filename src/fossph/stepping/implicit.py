@@ -45,6 +45,7 @@ time is shortened to land on it exactly.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -99,7 +100,8 @@ class ImplicitProblem:
                 raise InputError("solver 'chebyshev' needs numba: pip install 'fossph[fast]'")
         elif solver == "chebyshev":
             raise InputError("solver 'chebyshev' is for linear problems (nonlinear steps use Newton + LU)")
-        self.solver_used = None
+        #: the linear solver of the last step ("chebyshev" or the shifted solver's method)
+        self.solver_used: str | None = None
         self._forcing = None
         if rate is not None and rate.autonomous:
             self._forcing = self.forcing(0.0)
@@ -212,11 +214,11 @@ class MassImplicitProblem(ImplicitProblem):
         self.fast = None
         self.chebyshev_iterations = 0
         self.chebyshev_solves = 0
-        self.solver_used = None
+        self.solver_used: str | None = None
         self._E = None
         self._mass_lu, self.M_ff, self.M_fd = model.mass_blocks()
         self.linear = model.stiffness is not None
-        self._newton = None
+        self._newton: tuple[float, Any] | None = None  # (gamma, the LU of M - gamma J)
         self._forcing = None
         if self.linear:
             L = model.stiffness
@@ -283,6 +285,7 @@ class MassImplicitProblem(ImplicitProblem):
             if fresh:
                 self._newton = (gamma, self._factorise(gamma, t_new, T))
             r = self.M_ff @ x - gamma * self.model.mass_rate(t_new, T)[self.free] - b
+            assert self._newton is not None
             dx = self._newton[1].solve(-r)
             size = float(np.max(np.abs(dx))) if dx.size else 0.0
             if not np.isfinite(size):
@@ -332,7 +335,7 @@ class ImplicitIntegrator(Integrator):
             raise InputError(f"solver: unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
         self.solver = solver
         self.newton_tol = float(newton_tol)
-        self._problem = None
+        self._problem: ImplicitProblem | None = None
         self._model = None
         self.reset()
         self.newton_iterations = 0
@@ -350,6 +353,7 @@ class ImplicitIntegrator(Integrator):
         if self._model is not model:
             self._problem = implicit_problem(model, self.solver)
             self._model = model
+        assert self._problem is not None
         return self._problem
 
     def solver_info(self) -> dict:

@@ -59,7 +59,7 @@ class ShiftedSolver:
         if method == "amg" and not have_pyamg():
             raise InputError("solver 'amg' needs pyamg: pip install 'fossph[amg]'")
         self.method = method
-        self._pattern = None
+        self._pattern: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._cache: OrderedDict = OrderedDict()
         self._size = cache
         self.factorisations = 0
@@ -116,7 +116,7 @@ class ShiftedSolver:
         return x
 
 
-def _common_pattern(M: sp.spmatrix, A: sp.spmatrix):
+def _common_pattern(M: sp.spmatrix, A: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(indptr, indices, m, a)``: the union sparsity pattern of two (n, n) matrices (sorted CSR)
     with each one's values on it (zeros where it has no entry)."""
     M, A = sp.coo_matrix(M), sp.coo_matrix(A)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -159,7 +160,8 @@ def _fem(dim, walls, elements, dt_max, times, initial, k=1.0, dk=None, capacity=
 # -- case 2 ------------------------------------------------------------------------------------
 def run_square(cfg: Config):
     """Figs. 3a/3b and 4: the 2D dimensionless square, two boundary sets, fossph against FEM."""
-    out, data = {}, {}
+    out: dict[str, Any] = {}
+    data: dict[str, Any] = {}
     elements, dt_max = cfg.fem_2d
     for label, top in (("set1", "dirichlet"), ("set2", "insulated")):
         p = geometry.rectangle(cfg.square_n, smoothing=paper.CASE2["smoothing"])
@@ -219,7 +221,8 @@ def plate_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0) -> HeatMo
 def plate_l2(model: HeatModel, T: np.ndarray, t: float) -> float:
     """Relative L2 error against the exact series over the non-Dirichlet (computed) particles."""
     free = model.free
-    return exact.relative_l2(T[free], exact.plate(*model.particles.x[free].T, t))
+    x, y = model.particles.x[free].T
+    return exact.relative_l2(T[free], exact.plate(x, y, t))
 
 
 # -- EFG (Belytschko, Lu & Gu 1994; fossph.efg) ---------------------------------------------------
@@ -256,7 +259,7 @@ def run_plate(cfg: Config):
     ex = np.array([float(exact.plate(0.5, 0.5, t)) for t in times])
     tk = paper.TABLE2_TIMES
     index = {t: i for i, t in enumerate(times)}
-    out = {
+    out: dict[str, Any] = {
         "paper": {name: {key(t): v for t, v in row.items()} for name, row in paper.TABLE2.items()},
         "fossph": {key(t): float(centre[index[t]]) for t in tk},
         "exact": {key(t): float(ex[index[t]]) for t in tk},
@@ -283,16 +286,16 @@ def run_plate(cfg: Config):
     ec = efg.probe([[0.5, 0.5]])[:, 0]
     out["efg"] = {key(t): float(ec[i]) for i, t in enumerate(tk)}
     out["efg_error"] = {key(t): out["efg"][key(t)] - out["exact"][key(t)] for t in tk}
-    out["efg_l2"] = {key(t): exact.relative_l2(efg.at(t)[model.free], exact.plate(*model.particles.x[model.free].T, t))
-                     for t in tk if t > 0.001}
+    xf, yf = model.particles.x[model.free].T
+    out["efg_l2"] = {key(t): exact.relative_l2(efg.at(t)[model.free], exact.plate(xf, yf, t)) for t in tk if t > 0.001}
     out["efg_info"] = {**efg.info, "steps": efg.steps, "seconds": efg.seconds, "setup_s": efg_setup,
                        "dt_by_interval": list(EFG_TABLE2_DT)}
     if fem_available():
         elements, dt_max = cfg.fem_2d
         fem = _fem(2, PLATE_WALLS, elements, dt_max, tk, 0.0, k=10.0, capacity=10.0)
-        fc = {key(t): float(fem.evaluate([[0.5, 0.5]], t)[0]) for t in tk}
-        out["fem"] = fc
-        out["fem_error"] = {key(t): fc[key(t)] - out["exact"][key(t)] for t in tk}
+        fem_centre = {key(t): float(fem.evaluate([[0.5, 0.5]], t)[0]) for t in tk}
+        out["fem"] = fem_centre
+        out["fem_error"] = {key(t): fem_centre[key(t)] - out["exact"][key(t)] for t in tk}
         out["fem_info"] = fem.info
         out["fem_seconds"] = fem.seconds
     data = {"x": model.particles.x, "T": np.array([res.at(t) for t in cfg.fig5_times]), "times": cfg.fig5_times}
@@ -403,12 +406,12 @@ def run_table3(cfg: Config):
                 t0 = time.perf_counter()
                 fem = HeatFEM(2, elements, PLATE_WALLS, k=10.0, capacity=10.0, order=order)
                 assemble = time.perf_counter() - t0
-                res = fem.run(0.0, [cfg.table3_end], dt_max=dt, method="cn")
-                stepping = res.seconds - res.info["factor_seconds"]
-                out[name][key(n)] = stepping / res.steps
-                out[name + "_setup_s"][key(n)] = assemble + res.info["factor_seconds"]
-                out[name + "_centre_error"][key(n)] = float(res.evaluate([[0.5, 0.5]], cfg.table3_end)[0]) - ex
-                out[name + "_ndofs"][key(n)] = res.info["ndofs"]
+                fem_res = fem.run(0.0, [cfg.table3_end], dt_max=dt, method="cn")
+                stepping = fem_res.seconds - fem_res.info["factor_seconds"]
+                out[name][key(n)] = stepping / fem_res.steps
+                out[name + "_setup_s"][key(n)] = assemble + fem_res.info["factor_seconds"]
+                out[name + "_centre_error"][key(n)] = float(fem_res.evaluate([[0.5, 0.5]], cfg.table3_end)[0]) - ex
+                out[name + "_ndofs"][key(n)] = fem_res.info["ndofs"]
     return out, {}
 
 
@@ -460,7 +463,7 @@ def run_schemes(cfg: Config):
                     row["s_per_step_81"] = _time_steps(sim, cfg.timing_steps, cfg.timing_repeats)
             except FossphError as err:
                 row[f"plate_failure_{label}"] = f"{type(err).__name__}: {err}"
-        spectrum = {}
+        spectrum: dict[str, float | str] = {}
         for grading in cfg.spectrum_gradings:
             try:
                 spectrum[key(grading)] = max_real_eigenvalue(plate_model(cfg.spectrum_n, scheme, grading))

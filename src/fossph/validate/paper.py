@@ -6,6 +6,23 @@ labelled as the paper's. Keys are the paper's sizes and times.
 
 from __future__ import annotations
 
+from typing import TypedDict
+
+
+class CaseParameters(TypedDict):
+    """A case's particles per side, time step and smoothing length (in spacings)."""
+
+    n: int
+    dt: float
+    smoothing: float
+
+
+class NonlinearCaseParameters(CaseParameters):
+    """Case 4's parameters and its ``(beta, gamma)`` pairs of ``k = 1 + beta T + gamma T^2``."""
+
+    pairs: tuple[tuple[float, float], ...]
+
+
 #: Table 1: |error| of FO-SSPH at x = 0.5, case 1 (N particles, uniform, dt = 1e-4)
 TABLE1 = {
     21: {0.02: 0.00488063, 0.05: 0.00141239, 0.1: 0.00087740, 0.5: 0.00017878},
@@ -34,7 +51,7 @@ TABLE3 = {
 }
 
 #: the paper's parameters for each case (the paper's section 5)
-CASE1 = {"n": 31, "dt": 1e-4, "smoothing": 1.0}
-CASE2 = {"n": 51, "dt": 1e-4, "smoothing": 1.0}
-CASE3 = {"n": 81, "dt": 1e-4, "smoothing": 1.1}
-CASE4 = {"n": 101, "dt": 1e-4, "smoothing": 0.9, "pairs": ((-1.0, 0.3), (1.0, 1.0), (-2.0, 3.0))}
+CASE1: CaseParameters = {"n": 31, "dt": 1e-4, "smoothing": 1.0}
+CASE2: CaseParameters = {"n": 51, "dt": 1e-4, "smoothing": 1.0}
+CASE3: CaseParameters = {"n": 81, "dt": 1e-4, "smoothing": 1.1}
+CASE4: NonlinearCaseParameters = {"n": 101, "dt": 1e-4, "smoothing": 0.9, "pairs": ((-1.0, 0.3), (1.0, 1.0), (-2.0, 3.0))}

@@ -15,14 +15,22 @@ from .experiments import key
 
 SCHEME_NAMES = {"sph": "SPH (eq. 10)", "fo-ssph": "FO-SSPH (eqs. 16-17)", "cspm": "CSPM", "fpm": "FPM",
                 "msph": "MSPH", "brookshaw": "Brookshaw / Cleary-Monaghan", "positive": "positive stencils (M-matrix)"}
+
+
+def _summary(obj) -> str:
+    """The first line of ``obj``'s docstring ("" where docstrings are stripped, python -OO)."""
+    doc = obj.__doc__
+    return doc.strip().splitlines()[0] if doc else ""
+
+
 SCHEME_SOURCES = {
     "sph": "the paper's eqs. (10)-(12), conventional SPH gradient applied twice",
     "fo-ssph": "the paper's eqs. (16)-(19), symmetric corrected gradient applied twice",
-    "cspm": scheme_module.cspm_pair_vectors.__doc__.strip().splitlines()[0],
-    "fpm": scheme_module.fpm_pair_vectors.__doc__.strip().splitlines()[0],
-    "msph": laplacian_module.MSPHConduction.__doc__.strip().splitlines()[0],
-    "brookshaw": laplacian_module.BrookshawConduction.__doc__.strip().splitlines()[0],
-    "positive": positive_module.__doc__.strip().splitlines()[0],
+    "cspm": _summary(scheme_module.cspm_pair_vectors),
+    "fpm": _summary(scheme_module.fpm_pair_vectors),
+    "msph": _summary(laplacian_module.MSPHConduction),
+    "brookshaw": _summary(laplacian_module.BrookshawConduction),
+    "positive": _summary(positive_module),
 }
 
 
