@@ -5,9 +5,9 @@ equal steps, so every output lands exactly on its time and a step is never
 larger than ``dt`` (adaptive implicit runs shorten the step before an output instead).
 Linear autonomous problems step through the compiled kernels of :mod:`fossph.stepping.compiled`.
 Step times are computed as ``a + k (b - a) / m`` (not accumulated), which makes a run restarted from :meth:`Simulation.state`
-bit-identical to an uninterrupted one. The stable step, the growing-mode screen and the checks of
-the field are :mod:`fossph.stability`'s; :meth:`Simulation.stepper` and :meth:`Simulation.check_state`
-are where a run meets them.
+bit-identical to an uninterrupted one; that state and its checks on restore are :mod:`fossph.restart`'s.
+The stable step, the growing-mode screen and the checks of the field are :mod:`fossph.stability`'s;
+:meth:`Simulation.stepper` and :meth:`Simulation.check_state` are where a run meets them.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import numpy as np
 
 from .errors import InputError, NumericalError
 from .model import Model
+from .restart import RunState, StepHistory, validated_state
 from .stability import GROWTH_LIMIT as _GROWTH_LIMIT
 from .stability import DataRange, GrowthCheck, GrowthVerdict, StableStep, check_field, growth_verdict
 from .stability import growing_mode_error as refusal
@@ -341,100 +342,36 @@ class Simulation:
 
     # -- stepping ---------------------------------------------------------------------------
     def state(self) -> dict:
-        """Everything needed to continue this run exactly (for checkpoints).
+        """Everything needed to continue this run exactly (for checkpoints): the entries of a
+        :class:`fossph.restart.RunState`.
 
         Implicit integrators add their history (``prev``: the free temperatures one step back,
         ``h_prev``: that step); factorisations are rebuilt on restore from the same step sizes.
         """
-        a, b, m, k = self._segment if self._segment else (self.t, self.t, 0, 0)
-        out = {"t": self.t, "T": self.T.copy(), "steps": self.steps, "dt": self.dt,
-               "segment": np.array([a, b, m, k], dtype=float), "k_assumed": self.stable_step.k_assumed.copy(),
-               "lam": np.array([self.lam.real, self.lam.imag])}
+        history = None
         if self.implicit:
             hist = self._implicit.history()
-            out["h_prev"] = float(hist["h_prev"])
-            out["prev"] = hist.get("prev", np.zeros(0))
-            out["rejected"] = self.rejected
-            if self.adaptive:
-                out["ladder"] = float(self._controller.ladder or 0.0)
-        return out
-
-    def _validated_state(self, state: dict) -> dict:
-        """``state`` checked entry by entry (type, shape, finiteness) before any of it is used.
-
-        A checkpoint is a file a user can edit or damage; a bad entry raises :class:`InputError`
-        naming it instead of failing somewhere in the time loop.
-        """
-        if not isinstance(state, dict):
-            raise InputError(f"checkpoint state must be a dictionary, got {type(state).__name__}")
-        free = int(np.count_nonzero(self.model.free))
-
-        def entry(key, shape=(), integer=False, positive=False, nonnegative=False, optional=False):
-            if key not in state:
-                if optional:
-                    return None
-                raise InputError(f"checkpoint entry {key!r} is missing")
-            v = state[key]
-            if isinstance(v, (str, bytes)) or (isinstance(v, np.ndarray) and v.dtype.kind not in "biuf"):
-                raise InputError(f"checkpoint entry {key!r}: expected numbers, got {type(v).__name__} "
-                                 f"{getattr(v, 'dtype', '')}".rstrip())
-            try:
-                a = np.asarray(v, dtype=float)
-            except (TypeError, ValueError):
-                raise InputError(f"checkpoint entry {key!r}: expected numbers, got {type(v).__name__}") from None
-            if a.shape != shape:
-                raise InputError(f"checkpoint entry {key!r}: expected shape {shape}, got {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise InputError(f"checkpoint entry {key!r}: holds non-finite values")
-            if integer and not np.all(a == np.round(a)):
-                raise InputError(f"checkpoint entry {key!r}: expected an integer, got {a.tolist()}")
-            if (positive and not np.all(a > 0)) or (nonnegative and not np.all(a >= 0)):
-                raise InputError(f"checkpoint entry {key!r}: must be {'positive' if positive else '>= 0'}, "
-                                 f"got {a.tolist()}")
-            return a
-
-        T = entry("T", (self.model.n,))
-        out = {"T": T, "t": float(entry("t")), "steps": int(entry("steps", integer=True, nonnegative=True)),
-               "dt": float(entry("dt", positive=True)),
-               "segment": entry("segment", (4,)), "k_assumed": entry("k_assumed", (self.model.dim,), positive=True),
-               "lam": entry("lam", (2,))}
-        a, b, m, k = out["segment"]
-        if m != round(m) or k != round(k) or not 0 <= k <= m or m > MAX_STEPS:
-            raise InputError(f"checkpoint entry 'segment': not a valid step plan {out['segment'].tolist()}")
-        if self.implicit:
-            h_prev = entry("h_prev", nonnegative=True, optional=True)
-            out["h_prev"] = 0.0 if h_prev is None else float(h_prev)
-            prev = state.get("prev", np.zeros(0))
-            prev = entry("prev", (free,)) if np.size(prev) else np.zeros(0)
-            if out["h_prev"] > 0 and prev.size == 0:
-                raise InputError("checkpoint entry 'prev' is missing (the step before the checkpoint)")
-            out["prev"] = prev
-            rejected = entry("rejected", integer=True, nonnegative=True, optional=True)
-            out["rejected"] = 0 if rejected is None else int(rejected)
-            ladder = entry("ladder", nonnegative=True, optional=True)
-            out["ladder"] = 0.0 if ladder is None else float(ladder)
-        return out
+            history = StepHistory(float(hist["h_prev"]), hist.get("prev", np.zeros(0)), self.rejected,
+                                  float(self._controller.ladder or 0.0) if self.adaptive else None)
+        return RunState(self.t, self.T, self.steps, self.dt, self._segment, self.stable_step.k_assumed,
+                        self.lam, history).entries()
 
     def restore(self, state: dict) -> None:
-        """Continue from :meth:`state` (same model, integrator); every entry is checked first."""
-        if "T" in state and np.ndim(state["T"]) == 1 and np.shape(state["T"])[0] != self.model.n:
-            raise InputError(f"checkpoint has {np.shape(state['T'])[0]} particles, the problem has {self.model.n}")
-        state = self._validated_state(state)
-        T = state["T"]
-        self.T = T.copy()
-        self.t = float(state["t"])
-        self.steps = int(state["steps"])
-        self.dt = float(state["dt"])
-        a, b, m, k = np.asarray(state["segment"], dtype=float)
-        self._segment = (float(a), float(b), int(m), int(k)) if m > 0 else None
-        lam = np.asarray(state["lam"], dtype=float)
-        self.stable_step = StableStep(self.integrator, complex(lam[0], lam[1]), state["k_assumed"])
-        if self.implicit:
-            self._implicit.restore_history({"h_prev": state.get("h_prev", 0.0),
-                                             "prev": state.get("prev", np.zeros(0))})
-            self.rejected = int(state.get("rejected", 0))
-            if self.adaptive and float(state.get("ladder", 0.0)) > 0:
-                self._controller.ladder = float(state["ladder"])
+        """Continue from :meth:`state` (same model, integrator); every entry is checked first
+        (:func:`fossph.restart.validated_state`: a bad one raises :class:`InputError` naming it)."""
+        run = validated_state(state, n=self.model.n, dim=self.model.dim, n_free=int(np.count_nonzero(self.model.free)),
+                              implicit=self.implicit, max_steps=MAX_STEPS)
+        self.T = run.T.copy()
+        self.t = run.t
+        self.steps = run.steps
+        self.dt = run.dt
+        self._segment = run.segment
+        self.stable_step = StableStep(self.integrator, run.lam, run.k_assumed)
+        if run.history is not None:
+            self._implicit.restore_history({"h_prev": run.history.h_prev, "prev": run.history.prev})
+            self.rejected = run.history.rejected
+            if self.adaptive and (run.history.ladder or 0.0) > 0:
+                self._controller.ladder = run.history.ladder
 
     def advance_to(self, t_end: float, observers: Sequence[Observer] = ()) -> None:
         """Step exactly to ``t_end`` (>= current t)."""
