@@ -2,7 +2,8 @@
 
 Between consecutive output times ``a < b`` the run takes ``m = ceil((b - a) / dt)``
 equal steps, so every output lands exactly on its time and a step is never
-larger than ``dt`` (adaptive implicit runs shorten the step before an output instead).
+larger than ``dt`` (adaptive implicit runs shorten the step before an output instead: their
+error-controlled steps are :class:`fossph.stepping.adaptive.AdaptiveSteps`).
 Linear autonomous problems step through the compiled kernels of :mod:`fossph.stepping.compiled`.
 Step times are computed as ``a + k (b - a) / m`` (not accumulated), which makes a run restarted from :meth:`Simulation.state`
 bit-identical to an uninterrupted one; that state and its checks on restore are :mod:`fossph.restart`'s.
@@ -27,7 +28,7 @@ from .stability import DataRange, GrowthCheck, GrowthVerdict, StableStep, check_
 from .stability import growing_mode_error as refusal
 from .stepping import ImplicitIntegrator, Integrator, get_integrator
 from .stepping import compiled as fast
-from .stepping.adaptive import StepController
+from .stepping.adaptive import AdaptiveSteps
 
 #: most steps one run segment may take (a smaller dt is refused: its step count is absurd, and
 #: above 2^63 it no longer fits the compiled kernels' integers)
@@ -109,17 +110,18 @@ class Simulation:
         Implicit integrators have no limit; ``None`` turns on error-controlled ``adaptive``
         steps (with a given dt as the first step).
     integrator : explicit ``"pc"`` (the paper's predictor-corrector), ``"euler"``, ``"rk4"``;
-        implicit ``"backward-euler"``, ``"crank-nicolson"``, ``"bdf2"`` (:mod:`fossph.implicit`).
+        implicit ``"backward-euler"``, ``"crank-nicolson"``, ``"bdf2"`` (:mod:`fossph.stepping.implicit`).
     safety : fraction of the stable limit used when dt is chosen automatically.
     check_every : steps between finiteness / stability checks (also at every output).
     backend : explicit steps of linear autonomous problems: ``"auto"`` (compiled kernels when
         numba is installed, else in-place sparse products), ``"compiled"``, ``"sparse"``, or
-        ``"reference"`` (the model's ``rate`` at every stage); see :mod:`fossph.fast`.
-    adaptive : implicit integrators only: error-controlled step sizes (default: ``dt is None``).
+        ``"reference"`` (the model's ``rate`` at every stage); see :mod:`fossph.stepping.compiled`.
+    adaptive : implicit integrators only: error-controlled step sizes (default: ``dt is None``;
+        :class:`fossph.stepping.adaptive.AdaptiveSteps`).
     rtol, atol : adaptive steps: local error tolerance per step, relative and absolute [K];
         ``atol=None`` means ``rtol`` times the temperature scale of the data.
     solver : implicit linear solver, ``"auto"``, ``"direct"``, ``"chebyshev"``, ``"amg"`` or ``"ilu"``
-        (see :mod:`fossph.implicit`).
+        (see :mod:`fossph.stepping.implicit`).
 
     The stable step is :attr:`stable_step` (:class:`fossph.stability.StableStep`; ``lam`` and
     ``dt_limit`` read it), the growing-mode screen :attr:`growth_check`
@@ -205,27 +207,8 @@ class Simulation:
         if not self.adaptive:
             self.dt = float(dt)
             return
-        atol = rtol * self._scale if atol is None else atol
-        linear = getattr(self.model, "linear", None) is not None or getattr(self.model, "stiffness", None) is not None
-        self.dt = float(dt) if dt is not None else self._first_step(rtol, atol)
-        self._controller = StepController(getattr(integ, "error_order", integ.order), rtol, atol,
-                                          ladder=self.dt if linear else None)
-
-    def _first_step(self, rtol: float, atol: float) -> float:
-        """Initial adaptive step: ``0.01 |T| / |F(T)|`` in the error weights (Hairer et al.)."""
-        model = self.model
-        free = model.free
-        w = atol + rtol * np.abs(self.T[free])
-        d0 = float(np.sqrt(np.mean((self.T[free] / w) ** 2))) if free.any() else 0.0
-        d1 = float(np.sqrt(np.mean((model.rate(self.t, self.T)[free] / w) ** 2))) if free.any() else 0.0
-        if d1 <= 1e-12:
-            return 1e-6
-        if d0 < 1e-5:
-            # a (near) zero field: the step whose local error h^(p+1) |F| would be 1% of the weights
-            # (Hairer, Norsett and Wanner's second estimate); 0.01 |T| / |F| would be ~0
-            p = getattr(self.integrator, "error_order", self.integrator.order)
-            return float((0.01 / d1) ** (1.0 / (p + 1)))
-        return float(0.01 * d0 / d1)
+        self._adaptive_steps = AdaptiveSteps(self.model, integ, self.T, self.t, dt, rtol, atol, self._scale)
+        self.dt = self._adaptive_steps.h0
 
     def stepper(self):
         """The stepper of the explicit steps of a linear autonomous problem, or None (the
@@ -352,7 +335,7 @@ class Simulation:
         if self.implicit:
             hist = self._implicit.history()
             history = StepHistory(float(hist["h_prev"]), hist.get("prev", np.zeros(0)), self.rejected,
-                                  float(self._controller.ladder or 0.0) if self.adaptive else None)
+                                  float(self._adaptive_steps.controller.ladder or 0.0) if self.adaptive else None)
         return RunState(self.t, self.T, self.steps, self.dt, self._segment, self.stable_step.k_assumed,
                         self.lam, history).entries()
 
@@ -371,7 +354,7 @@ class Simulation:
             self._implicit.restore_history({"h_prev": run.history.h_prev, "prev": run.history.prev})
             self.rejected = run.history.rejected
             if self.adaptive and (run.history.ladder or 0.0) > 0:
-                self._controller.ladder = run.history.ladder
+                self._adaptive_steps.controller.ladder = run.history.ladder
 
     def advance_to(self, t_end: float, observers: Sequence[Observer] = ()) -> None:
         """Step exactly to ``t_end`` (>= current t)."""
@@ -379,7 +362,7 @@ class Simulation:
             raise InputError(f"cannot advance backwards from t = {self.t} to {t_end}")
         step_hooks = [o for o in observers if type(o).on_step is not Observer.on_step]
         if self.adaptive:
-            self._advance_adaptive(t_end, step_hooks)
+            self._adaptive_steps.advance(self, t_end, step_hooks)
             return
         if self._segment is None or self._segment[1] != t_end:
             count = _step_count(self.t, t_end, self.dt)
@@ -415,50 +398,6 @@ class Simulation:
                 o.on_step(self)
         self.t = t_end
         self._segment = None
-        self.check_state()
-
-    def _advance_adaptive(self, t_end: float, step_hooks) -> None:
-        """Error-controlled implicit steps to exactly ``t_end`` (see :mod:`fossph.implicit`)."""
-        integ, ctl, model = self._implicit, self._controller, self.model
-        free = model.free
-        if getattr(integ, "exact", False) and self.t < t_end:  # exact in time: one step to the output time
-            h = t_end - self.t
-            self.T, _ = integ.trial(model, self.t, self.T, h)
-            integ.commit(model, self.T, h)
-            self.steps += 1
-            self.t = t_end
-            self.dt = h
-            for o in step_hooks:
-                o.on_step(self)
-            self.check_state()
-            return
-        while self.t < t_end:
-            remaining = t_end - self.t
-            h = self.dt
-            landing = h >= remaining * (1 - 1e-12)
-            if landing:
-                h = remaining
-            elif h > 0.5 * remaining:
-                h = 0.5 * remaining  # two equal steps rather than a sliver at the end
-            T_new, err = integ.trial(model, self.t, self.T, h, estimate=True)
-            e = ctl.norm(err, T_new[free], self.T[free])
-            if e <= 1.0:
-                integ.commit(model, self.T, h)
-                self.T = T_new
-                self.t = t_end if landing else self.t + h
-                self.steps += 1
-                if h >= self.dt * (1 - 1e-12):  # a full step: let the controller grow it
-                    self.dt = ctl.propose(e, h)
-                if self.steps % self.check_every == 0:
-                    self.check_state()
-                for o in step_hooks:
-                    o.on_step(self)
-            else:
-                self.rejected += 1
-                self.dt = ctl.propose(e, h)
-                if self.dt < 1e-14 * max(1.0, abs(self.t)):
-                    raise NumericalError(f"adaptive step size underflow at t = {self.t:.6g}")
-        self.t = t_end
         self.check_state()
 
     def run(self, times: Iterable[float], observers: Sequence[Observer] = ()) -> Result:
