@@ -151,3 +151,35 @@ def test_implicit_integrators_have_no_step_limit():
     step = spectrum.StableStep.of(rod(), fs.get_integrator("backward-euler"), 0.0, 1.0)
     assert step.dt_limit == np.inf and step.lam == 0
     step.require(1e6)
+
+
+# --------------------------------------------------------------------------- the package's names
+def test_every_name_of_the_package_is_its_modules_and_the_old_path_is_the_package():
+    import importlib
+    import warnings
+
+    from fossph.stability import eigen, step, verdict
+
+    homes = {name: mod for mod in (eigen, step, verdict) for name in vars(mod)
+             if not name.startswith("_") and getattr(getattr(mod, name), "__module__", None) == mod.__name__}
+    for name in spectrum.__all__:
+        assert hasattr(spectrum, name), name
+        if name in homes:
+            assert getattr(spectrum, name) is getattr(homes[name], name), name
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        assert importlib.import_module("fossph.spectrum") is spectrum
+
+
+def test_the_screen_calls_the_estimates_by_the_packages_names(monkeypatch):
+    # replacing fossph.stability.rightmost_eigenvalues replaces it for growth_rate (and so for GrowthCheck)
+    m = plate_model(21)
+
+    def refuse(*args, **kw):
+        raise RuntimeError("called through the package")
+
+    monkeypatch.setattr(spectrum, "rightmost_eigenvalues", refuse)
+    with pytest.raises(RuntimeError, match="through the package"):
+        spectrum.growth_rate(m.linear, m.free, radius(m))
+    with pytest.raises(RuntimeError, match="through the package"):
+        spectrum.GrowthCheck(m).rate()

@@ -273,8 +273,8 @@ class Simulation:
         step. The two-pass schemes can have them on strongly irregular particle sets. On
         lattices the check screens for modes that would grow 100-fold within ``duration``
         (default: growing faster than 1e-5 of the spectral radius); a value <= 0 means none was
-        found (see :func:`fossph.spectrum.growth_rate`). None when not computed (nonlinear k(T),
-        or more than ``fossph.spectrum.MAX_PARTICLES`` particles). :attr:`growth_method` and
+        found (see :func:`fossph.stability.growth_rate`). None when not computed (nonlinear k(T),
+        or more than ``fossph.stability.MAX_PARTICLES`` free particles). :attr:`growth_method` and
         :attr:`growth_threshold` say how it was found (:class:`fossph.stability.GrowthCheck`).
         """
         self._growth = self.growth_check.rate(duration)
