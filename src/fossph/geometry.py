@@ -12,6 +12,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .errors import InputError
+from .kernels import get_kernel
+from .neighbors import find_pairs
 from .particles import Particles, Wall
 
 AXES = "xyz"
@@ -210,9 +212,6 @@ def sine_grading(amplitude: float) -> Grading:
 
 def number_density_volume(particles: Particles, kernel="cubic") -> np.ndarray:
     """The paper's volumes ``V_i = 1 / sum_j W_ij`` (number density, eq. 9), self term included."""
-    from .kernels import get_kernel
-    from .neighbors import find_pairs
-
     k = get_kernel(kernel, particles.dim)
     pairs = find_pairs(particles, k.support)
     nd = k.W(0.0, particles.h) + np.bincount(pairs.i, weights=k.W(pairs.r, pairs.h), minlength=particles.n)

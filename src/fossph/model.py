@@ -28,6 +28,7 @@ from .operators.laplacian import Conduction
 from .operators.positive import PositiveConduction
 from .particles import Particles
 from .stability import dominant_eigenvalue
+from .stepping import compiled as fast
 
 Source = float | np.ndarray | Callable | None
 
@@ -403,8 +404,6 @@ class HeatModel:
         autonomous rate (``backend`` "compiled" or "sparse", see
         :func:`fossph.stepping.compiled.choose_backend`), or None when the rate is not linear
         autonomous (:func:`fossph.stepping.compiled.fast_path_reason`)."""
-        from .stepping import compiled as fast
-
         return fast.LinearStepper(self, backend) if fast.fast_path_reason(self) is None else None
 
     def jacobian(self, t: float, T: np.ndarray) -> sp.csr_matrix:

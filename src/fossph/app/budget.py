@@ -21,6 +21,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import InputError
+
 __all__ = ["Estimate", "lattice_neighbours", "available_memory", "estimate_bytes", "require_fits"]
 
 
@@ -104,8 +106,6 @@ def available_memory() -> float | None:
         try:
             value = float(limit[:-1] if scale != 1 else limit) * scale
         except ValueError:
-            from ..errors import InputError
-
             raise InputError(f"FOSSPH_MEMORY_LIMIT: expected bytes or a size such as 4G, got {limit!r}") from None
         avail = value if avail is None else min(avail, value)
     return avail
@@ -117,8 +117,6 @@ MEMORY_SHARE = 0.8
 
 def require_fits(est: Estimate, field: str, available: float | None = None) -> None:
     """Raise :class:`~fossph.errors.InputError` naming ``field`` when ``est`` exceeds the memory available."""
-    from ..errors import InputError
-
     avail = available_memory() if available is None else available
     if avail is not None and est.nbytes > MEMORY_SHARE * avail:
         raise InputError(f"{field}: {est.text()}, more than {MEMORY_SHARE:.0%} of the {_size(avail)} of memory "

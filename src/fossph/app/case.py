@@ -60,6 +60,7 @@ from ..operators.fourth import STENCILS as FOURTH_STENCILS
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
 from ..stepping import EXPLICIT
+from .budget import estimate_bytes, require_fits
 from .exact_solutions import (
     EXACT_SOLUTIONS,
     ExactDoesNotFit,
@@ -314,8 +315,6 @@ class CaseFile:
 
     def _check_size(self) -> None:
         """Refuse, before anything is allocated, a problem whose set-up will not fit in memory."""
-        from .budget import estimate_bytes, require_fits
-
         support = float(KERNELS[self.kernel].support) * self.smoothing
         if self.shape_domain is None:
             count, field = float(np.prod([float(n) for n in self.n])), "domain.n"

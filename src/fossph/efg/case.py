@@ -20,8 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from .. import __version__
+from ..app.observers import RunLog
 from ..errors import FossphError, InputError
+from ..io.atomic import atomic_write
+from ..io.tables import ProbeTable, write_json
 from .mls import BASES
+from .problem import DEFAULT_NITSCHE, EFGProblem
 from .stepping import METHODS
 
 KEYS = ("basis", "support", "quadrature", "nitsche")
@@ -85,8 +90,6 @@ def parse(case, table) -> EFGOptions | None:
 
 def build(case):
     """``(problem, initial)`` of an EFG case file."""
-    from .problem import DEFAULT_NITSCHE, EFGProblem
-
     o = case.efg
     p = case.particles()
     material, source = case.material_and_source(p)
@@ -97,11 +100,6 @@ def build(case):
 
 def run_efg_case(case, outdir: Path, quiet: bool = False) -> int:
     """``fossph run`` of an EFG case: summary.json, probes.csv, fossph.log in ``outdir``."""
-    from .. import __version__
-    from ..app.observers import RunLog
-    from ..io.atomic import atomic_write
-    from ..io.tables import ProbeTable, write_json
-
     log = RunLog(outdir / "fossph.log")
     with atomic_write(outdir / "case.toml") as fh:
         fh.write(case.text)

@@ -22,7 +22,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -32,8 +32,11 @@ from ..errors import InputError, NumericalError
 from ..stepping.implicit import OMEGA_MAX
 from ..stepping.solvers import backtrack, newton
 
-if TYPE_CHECKING:
-    from .problem import EFGProblem
+
+class ShapeFunctions(Protocol):
+    """What a result needs of its :class:`~fossph.efg.problem.EFGProblem`: the MLS shape functions."""
+
+    def shape_matrix(self, points: Any) -> sp.csr_matrix: ...
 
 METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 
@@ -42,7 +45,7 @@ METHODS = ("bdf2", "crank-nicolson", "backward-euler")
 class EFGResult:
     """Nodal parameters ``coefficients`` (m, n) at ``times`` (m,); ``temperatures`` (m, n) at the particles."""
 
-    problem: EFGProblem
+    problem: ShapeFunctions
     times: np.ndarray
     coefficients: np.ndarray
     temperatures: np.ndarray

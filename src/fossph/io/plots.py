@@ -31,6 +31,8 @@ import numpy as np
 from fossph.errors import FossphError, InputError
 from fossph.io.atomic import atomic_save
 
+from ..geometry import spread_subset
+
 __all__ = [
     "plot_profiles_1d",
     "plot_contours_2d",
@@ -205,8 +207,6 @@ MAX_PLOT_POINTS = 200_000
 
 
 def _thinned(p: np.ndarray, fields: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
-    from ..geometry import spread_subset
-
     if p.shape[0] <= MAX_PLOT_POINTS:
         return p, fields
     idx = spread_subset(p, MAX_PLOT_POINTS)

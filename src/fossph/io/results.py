@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from .tables import read_json, read_probes
+from .vtk import read_series
 
 __all__ = ["RunResults", "load"]
 
@@ -86,8 +87,6 @@ def load(directory: str | os.PathLike[str]) -> RunResults:
     heat_flux = np.zeros((0, 0, max(dim, 1)))
     wall_tag = normal = None
     if (d / "fields.pvd").is_file():
-        from .vtk import read_series
-
         series = read_series(d)
         if series:
             first = series[0][1]

@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 from ..boundary import BoundarySet
 from ..material import Conductivity
 from ..particles import Particles
+from .positive import PositiveConduction, conductivity_shape
 
 #: rows within this many local spacings of a re-entrant flux corner particle take direct stencils
 REACH = 4.0
@@ -86,8 +87,6 @@ class CornerRows:
 
     def __init__(self, particles: Particles, boundaries: BoundarySet, conductivity: Conductivity,
                  free: np.ndarray, rows: np.ndarray, **options):
-        from .positive import PositiveConduction
-
         self.rows = np.asarray(rows, dtype=np.int64)
         self.operator = PositiveConduction(particles, boundaries, conductivity, free, rows=self.rows, **options)
         self.rows = self.operator.rows
@@ -122,8 +121,6 @@ def corner_conduction(particles: Particles, boundaries: BoundarySet, conductivit
     """The direct rows of a two-pass model at its re-entrant flux corners, or None where it has none
     (or where the per-axis conductivities have different temperature dependence: the positive
     stencils then take flux walls normal to an axis only, and corner normals are not)."""
-    from .positive import conductivity_shape
-
     if conductivity_shape(conductivity, particles.dim) is None:
         return None
     rows = corner_rows(particles, boundaries, free, reach)

@@ -60,8 +60,10 @@ import scipy.sparse as sp
 from ..boundary import BoundarySet
 from ..errors import InputError, ParticleError
 from ..material import Conductivity
+from ..neighbors import find_pairs
 from ..particles import Particles
 from . import _positive_kernels as _pk
+from . import assembly
 
 #: candidate radius in local spacings (2.2 d: the support of the paper's h = 1.1 d cubic kernel)
 RADIUS = 2.2
@@ -78,12 +80,9 @@ DISC_LIMIT = {"euler": 1.0, "pc": 1.0, "rk4": 1.3926}
 
 def _candidates(particles: Particles, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """CSR ``(indptr, indices)`` of the particles within ``radius (d_i + d_j) / 2`` of each."""
-    from . import assembly
-
     wide = particles.with_smoothing(radius / 2.0)
     if assembly.HAVE_NUMBA:
         return assembly.neighbour_csr(wide, 2.0)  # int32 column indices below 2^31 particles
-    from ..neighbors import find_pairs
 
     pairs = find_pairs(wide, 2.0)
     indptr = np.zeros(particles.n + 1, dtype=np.int64)

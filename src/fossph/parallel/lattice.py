@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..geometry import AXES, lattice_block, local_spacing
-from ..particles import Particles
+from ..particles import Particles, Wall
 from .halo import LocalDomain
 
 
@@ -238,6 +238,4 @@ class LatticePartition:
 
 
 def _wall(index, normal, dim):
-    from ..particles import Wall
-
     return Wall(index, normal if index.size else np.zeros((0, dim)))

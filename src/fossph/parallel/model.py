@@ -37,15 +37,21 @@ import scipy.sparse as sp
 
 from ..boundary import BoundarySet, Condition, Dirichlet
 from ..errors import FossphError, InputError, ParticleError
+from ..geometry import lattice_jitter
 from ..kernels import Kernel, get_kernel
 from ..material import Material
-from ..model import LinearRate, checked_source
+from ..model import ARPACK_MAX, LinearRate, checked_source
 from ..neighbors import Pairs, find_pairs
-from ..operators import MIN_NEIGHBOURS, pair_vectors
+from ..operators import MIN_NEIGHBOURS, assembly, check_moments, model_gradient_scheme, pair_vectors
 from ..operators.corners import reentrant_flux_corners
 from ..particles import Particles, Wall
+from ..stepping import compiled as fast
 from .comm import agree, collective, mpi, share_cores
+from .eigen import dominant_eigenvalue, largest_eigenvalue
 from .halo import HaloExchange, connect, local_layout, radius_layout
+from .lattice import LatticePartition
+from .operator import RATE_ROWS, LocalOperator, rate_rows, stencil_rtol
+from .output import ParallelProbes
 from .partition import rcb_partition
 
 if TYPE_CHECKING:
@@ -143,8 +149,6 @@ class DistributedModel:
         ``properties(owned_particles) -> (material, source)`` gives both on the owned particles
         (per-particle arrays then have the owned shape).
         """
-        from .lattice import LatticePartition
-
         self = cls.__new__(cls)
         self.comm = comm
         self.positive_options = dict(positive or {})
@@ -188,8 +192,6 @@ class DistributedModel:
         return self
 
     def _check_scheme(self, scheme):
-        from ..operators import model_gradient_scheme
-
         if scheme not in PARALLEL_SCHEMES:
             raise InputError(f"scheme: parallel runs support the schemes {', '.join(PARALLEL_SCHEMES)}; "
                              f"{scheme!r} runs serially")
@@ -252,10 +254,6 @@ class DistributedModel:
     def operator_reason(self, compiled: bool = True) -> str | None:
         """None when this model's rate runs as a compiled per-rank operator, else why not (the
         same answer on every rank: it depends on the problem data only)."""
-        from ..operators import assembly
-        from ..stepping import compiled as fast
-        from .operator import RATE_ROWS
-
         if not compiled:
             return "disabled (compiled=False)"
         if self.scheme not in RATE_ROWS:
@@ -273,8 +271,6 @@ class DistributedModel:
     def _build_operator(self, compiled: bool, wide: Callable, hmax: float, dmax: float) -> None:
         """For a linear problem, each rank's owned rows of the pre-composed rate ``L`` on the wide
         halo (``wide(radius) -> (layout, local particles)``) and the constant part (collective)."""
-        from .operator import LocalOperator, rate_rows, stencil_rtol
-
         self.operator = None
         self.local_conduction = None  # the positive stencils on the wide local particles
         self.wide: LocalOperator | None = None
@@ -327,7 +323,6 @@ class DistributedModel:
 
     def _assemble(self) -> None:
         n, dim = self.n, self.dim
-        from ..operators import assembly
 
         if assembly.HAVE_NUMBA and self.gscheme in assembly.SCHEMES:
             G, touches = self._assemble_compiled()
@@ -377,8 +372,6 @@ class DistributedModel:
     def _assemble_compiled(self):
         """The stacked gradient rows ``(dim n, n_local)`` of the owned particles through
         :mod:`fossph.assembly` (no pair arrays), and which rows touch the halo."""
-        from ..operators import assembly, check_moments
-
         local, owned = self.local_particles, np.asarray(self.domain.owned, dtype=np.int64)
         indptr, indices = assembly.neighbour_csr(local, self.kernel.support)
         indptr, indices = assembly.restrict_rows(indptr, indices, owned)
@@ -648,9 +641,6 @@ class DistributedModel:
         products are the compiled operator's when the model has one and ``k`` is its own
         conductivity. ``matvec`` (a serial fast path) is ignored.
         """
-        from ..model import ARPACK_MAX
-        from .eigen import dominant_eigenvalue, largest_eigenvalue
-
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
         if self.local_conduction is not None:
             # positive stencils: the Gershgorin enclosure, as the serial model (no eigenvalue solve)
@@ -665,8 +655,6 @@ class DistributedModel:
         elif self.n_global > ARPACK_MAX:  # the serial estimator, on distributed vectors
             lam = dominant_eigenvalue(self.comm, op, self.gid, self.n_global)
         else:
-            from ..geometry import lattice_jitter
-
             v0 = lattice_jitter(0, self.gid, 1)[:, 0]  # depends on the global ids only, no global array
             lam = largest_eigenvalue(self.comm, op, v0)
         self.raise_failures()
@@ -695,8 +683,6 @@ class DistributedModel:
     # -- probes ----------------------------------------------------------------------------------
     def interpolate(self, T: np.ndarray, points) -> np.ndarray:
         """Values at points (m, dim) on every rank (collective; see :class:`ProbeInterpolator`)."""
-        from .output import ParallelProbes
-
         values = ParallelProbes(self, points)(T, root=None)
         assert values is not None  # root=None: on every rank
         return values

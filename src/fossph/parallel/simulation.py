@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..runner import Result, Simulation
 from ..stepping import EXPLICIT, get_integrator
 from .model import DistributedModel
+from .output import ParallelProbes
 
 
 class ParallelSimulation(Simulation):
@@ -68,8 +69,6 @@ class ParallelResult(Result):
     owned: np.ndarray | None = None  # (m, n_owned): each rank's own temperatures at the outputs
 
     def probe(self, points, time: float | None = None) -> np.ndarray:
-        from .output import ParallelProbes
-
         probes = ParallelProbes(self.model, points)
         owned = self.temperatures if self.owned is None else self.owned
         if time is not None:
