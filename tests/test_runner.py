@@ -111,3 +111,21 @@ def test_the_parallel_simulation_replaces_no_private_method_of_the_serial_one():
     own = {name for name in vars(ParallelSimulation) if name.startswith("_") and not name.startswith("__")}
     assert not own & set(dir(fs.Simulation))
     assert {"stepper", "check_state"} <= set(dir(fs.Simulation))  # the extension points it documents
+
+
+def test_user_mistakes_of_the_implicit_options_are_one_line_input_errors():
+    """No TypeError or division warning for a missing dt, a zero rtol or a state that is not a dict."""
+    import warnings
+
+    from fossph import cases
+
+    model = cases.linear_1d(11).model
+    with pytest.raises(fs.InputError, match="dt: fixed implicit steps"):
+        fs.Simulation(model, 0.0, integrator="bdf2", adaptive=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(fs.InputError, match="rtol must be positive"):
+            fs.Simulation(model, 0.0, integrator="bdf2", rtol=0.0)
+    sim = fs.Simulation(model, 0.0, dt=1e-3, integrator="bdf2")
+    with pytest.raises(fs.InputError, match="must be a dictionary"):
+        sim.restore(5)

@@ -33,7 +33,7 @@ from .stepping import compiled as fast
 Source = float | np.ndarray | Callable | None
 
 #: above this many particles the explicit stability estimate uses
-#: :func:`fossph.spectrum.dominant_eigenvalue` instead of ARPACK (seconds at 1e6 particles)
+#: :func:`fossph.stability.dominant_eigenvalue` instead of ARPACK (seconds at 1e6 particles)
 ARPACK_MAX = 100_000
 #: a linear autonomous model above this many particles releases its gradient matrix after
 #: composing the rate (memory); the flux output rebuilds it on first use (compiled assembly only)
@@ -528,7 +528,7 @@ class HeatModel:
 
         Computed with ARPACK on the assembled operator (boundary conditions included,
         inhomogeneous parts dropped), above :data:`ARPACK_MAX` particles with power steps and
-        a short Arnoldi basis (:func:`fossph.spectrum.dominant_eigenvalue`); this is what
+        a short Arnoldi basis (:func:`fossph.stability.dominant_eigenvalue`); this is what
         limits an explicit time step.
         ``matvec`` may give a faster product with the same operator ``L`` (linear problems,
         e.g. :meth:`fossph.fast.LinearStepper.matvec`); it is used only when ``k`` is the

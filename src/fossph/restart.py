@@ -75,10 +75,10 @@ def validated_state(state: dict, *, n: int, dim: int, n_free: int, implicit: boo
     A bad entry raises :class:`InputError` naming it. Entries an older checkpoint may lack (the
     history's ``h_prev``, ``prev``, ``rejected``, ``ladder``) default to none.
     """
-    if "T" in state and np.ndim(state["T"]) == 1 and np.shape(state["T"])[0] != n:
-        raise InputError(f"checkpoint has {np.shape(state['T'])[0]} particles, the problem has {n}")
     if not isinstance(state, dict):
         raise InputError(f"checkpoint state must be a dictionary, got {type(state).__name__}")
+    if "T" in state and np.ndim(state["T"]) == 1 and np.shape(state["T"])[0] != n:
+        raise InputError(f"checkpoint has {np.shape(state['T'])[0]} particles, the problem has {n}")
 
     def entry(key, shape=(), integer=False, positive=False, nonnegative=False, optional=False):
         if key not in state:

@@ -205,6 +205,8 @@ class Simulation:
         integ.reset()
         self.adaptive = dt is None if adaptive is None else bool(adaptive)
         if not self.adaptive:
+            if dt is None:
+                raise InputError("dt: fixed implicit steps (adaptive=False) need a time step dt")
             self.dt = float(dt)
             return
         self._adaptive_steps = AdaptiveSteps(self.model, integ, self.T, self.t, dt, rtol, atol, self._scale)

@@ -1,4 +1,4 @@
-"""Deprecated: moved to :mod:`fossph.stability`; this name stays importable (it is that module)."""
+"""Deprecated: moved to :mod:`fossph.stability`; this name stays importable (it is that package)."""
 
 import importlib
 import sys

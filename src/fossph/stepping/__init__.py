@@ -5,7 +5,7 @@ implicit steps, adaptive step control and the compiled steppers of linear proble
 * :mod:`~fossph.stepping.explicit` -- forward Euler, the paper's predictor-corrector, RK4;
 * :mod:`~fossph.stepping.implicit` -- backward Euler, Crank-Nicolson, BDF2, Newton, steady state;
 * :mod:`~fossph.stepping.solvers` -- shifted linear solvers ``(I - gamma A) x = b``;
-* :mod:`~fossph.stepping.adaptive` -- error-controlled step sizes;
+* :mod:`~fossph.stepping.adaptive` -- error-controlled step sizes and the adaptive loop;
 * :mod:`~fossph.stepping.compiled` -- explicit steps and Chebyshev solves of linear problems in
   compiled kernels (numba) or in-place sparse products;
 * :mod:`~fossph.stepping.registry` -- :data:`INTEGRATORS` and :func:`get_integrator`.

@@ -125,6 +125,8 @@ class AdaptiveSteps:
     def __init__(self, model: Any, integrator: TrialIntegrator, T: np.ndarray, t: float, dt: float | None,
                  rtol: float, atol: float | None, scale: float):
         self.integrator = integrator
+        if not (np.isfinite(rtol) and rtol > 0):  # before the first-step estimate divides by it
+            raise InputError(f"rtol must be positive, got {rtol!r}")
         atol = rtol * scale if atol is None else atol
         linear = getattr(model, "linear", None) is not None or getattr(model, "stiffness", None) is not None
         #: the first step
