@@ -141,7 +141,7 @@ def operator_bytes(model) -> int:
     total = _nbytes(g.matrix())  # the gradient is stored once (stacked)
     if model.linear is not None:
         total += _nbytes(model.linear)
-    pr = g._pairs  # kept by the reference assembly only (no public accessor that does not build it)
+    pr = g.kept_pairs  # kept by the reference assembly only
     if pr is not None:
         total += pr.i.nbytes + pr.j.nbytes + pr.dx.nbytes + pr.r.nbytes + pr.h.nbytes
     return total

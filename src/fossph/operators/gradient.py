@@ -70,6 +70,11 @@ class GradientOperator:
         return self._pairs
 
     @property
+    def kept_pairs(self) -> Pairs | None:
+        """The neighbour pairs if the assembly kept them (the reference path), else None (never builds them)."""
+        return self._pairs
+
+    @property
     def _views(self) -> list[sp.csr_matrix]:
         """The row blocks ``G_a`` of the stacked matrix as CSR views (no copy of its data)."""
         if self._blocks is None:
