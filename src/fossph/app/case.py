@@ -787,11 +787,11 @@ class CaseFile:
             model = self.model(p)
         initial = self.initial_value()
         T0 = model.initial(initial)  # evaluates initial.T once: a bad expression fails here
-        self._check_conductivity_range(model, T0)
+        self.check_conductivity_range(model, T0)
         return cases.Case(self.name, model, initial, self.dt, self.times, self.exact, dict(self.probes),
                           self.description)
 
-    def _check_conductivity_range(self, model: HeatModel, T0: np.ndarray) -> None:
+    def check_conductivity_range(self, model: HeatModel, T0: np.ndarray) -> None:
         """Fail early (naming material.k) when k(T) is invalid over the initial and boundary temperatures."""
         if model.k.is_constant:
             return

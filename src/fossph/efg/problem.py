@@ -171,7 +171,7 @@ class EFGProblem:
         g1 = np.broadcast_to(np.asarray(self.source(pts, 0.0, T + 1.0), dtype=float), T.shape)
         return not np.array_equal(g0, g1)
 
-    def _wall_coefficients(self, t: float):
+    def wall_coefficients(self, t: float):
         """(alpha, beta) per wall Gauss point (Gb, q) of the flux-type walls (0 on Dirichlet walls)."""
         gb = self.wall.groups
         alpha = np.zeros(gb.weights.shape)
@@ -225,7 +225,7 @@ class EFGProblem:
         B = self.wall
         if B.weights.size == 0:
             return sp.csr_matrix((self.n, self.n))
-        _, beta = self._wall_coefficients(t)
+        _, beta = self.wall_coefficients(t)
         W = B.weights
         dmask = self._dirichlet_b[:, None]
         Fn = self._normal_flux_operator(k_b) * dmask[..., None]
@@ -250,7 +250,7 @@ class EFGProblem:
             f += D.vector(np.einsum("gq,gqn->gn", D.weights * G, D.phi), self.n)
         B = self.wall
         if B.weights.size:
-            alpha, _ = self._wall_coefficients(t)
+            alpha, _ = self.wall_coefficients(t)
             g = self._wall_dirichlet(t)
             dmask = self._dirichlet_b[:, None]
             if self.k.is_constant:
@@ -302,7 +302,7 @@ class EFGProblem:
 
     def _wall_residual(self, t, a, jacobian):
         B, n, W = self.wall, self.n, self.wall.weights
-        alpha, beta = self._wall_coefficients(t)
+        alpha, beta = self.wall_coefficients(t)
         g = self._wall_dirichlet(t)
         dm = self._dirichlet_b[:, None]
         T = B.values(a)

@@ -176,7 +176,7 @@ def _newton(P, a, c2, hist, gh, t_new, extra, tol, maxit):
 def steady_state(problem, t: float = 0.0, guess=None, tol: float = 1e-10, max_iter: int = 50) -> np.ndarray:
     """Nodal parameters of the steady field ``R(t, a) = 0`` (Newton with backtracking for k(T))."""
     P = problem
-    if P.boundaries.dirichlet.size == 0 and not any(np.any(b != 0) for b in P._wall_coefficients(t)[1:]):
+    if P.boundaries.dirichlet.size == 0 and not any(np.any(b != 0) for b in P.wall_coefficients(t)[1:]):
         raise InputError("EFG steady state: the steady problem is singular (no Dirichlet, Robin or convective "
                          "wall fixes the temperature level)")
     if P.linear:

@@ -107,7 +107,7 @@ class MPIRanks(Ranks):
                                          kernel=case.kernel, positive=positive)
         initial = case.initial_value()
         with collective(comm):
-            case._check_conductivity_range(model, model.initial(initial))
+            case.check_conductivity_range(model, model.initial(initial))
         with phases("stable time step"):
             sim = ParallelSimulation(model, initial, dt=case.dt, integrator=case.integrator, safety=case.safety)
         self.balance = balance(None, self.size, model.counts())
