@@ -479,6 +479,14 @@ class DistributedModel:
         except Exception:  # noqa: BLE001 - keep the original when its class takes other arguments
             return exc
 
+    def local_field(self, T: np.ndarray, tag: int = 31) -> np.ndarray:
+        """Owned values ``T`` (n,) with the halo's from their owners: the local field over
+        ``domain.gid`` (collective; the model's own buffer, valid until the next exchange)."""
+        Tl = self._Tl
+        Tl[self.domain.owned] = T
+        self.halo.exchange(T, Tl, tag)
+        return Tl
+
     # -- the rate ------------------------------------------------------------------------------
     def _gradient(self, T: np.ndarray) -> np.ndarray:
         """grad T (dim, n) on owned rows, exchanging the halo temperatures."""

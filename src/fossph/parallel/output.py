@@ -53,9 +53,7 @@ class ParallelProbes:
 
     def __call__(self, T: np.ndarray, root: int | None = 0) -> np.ndarray | None:
         model = self.model
-        Tl = model._Tl
-        Tl[model.domain.owned] = T
-        model.halo.exchange(T, Tl, 31)
+        Tl = model.local_field(T)
         local = np.zeros(self._m)
         if self.mine.size:
             grad = (self._rows @ Tl).reshape(model.dim, self.mine.size).T
