@@ -163,7 +163,8 @@ def test_nonlinear_against_fem_and_kirchhoff(run, nonlinear_reference):
     assert odd_even >= 0.8 * mine["0.01"]
     assert run["odd_even_vs_fem_first_time"] == pytest.approx(odd_even, abs=1e-4)
     for name, (diffs, _) in nonlinear_reference.items():
-        for t in diffs:  # the quick FEM's own error (50 P2 elements, dt 2e-3) is ~1e-3 at t = 0.01
+        for t in diffs:  # the quick FEM's own error (50 P2 elements, steps growing by 1.06 up to 5e-3)
+            # against this reference is below 3e-4 at every output time
             assert abs(nl["runs"][name]["max_vs_fem_by_time"][t] - diffs[t]) <= 2e-3, (name, t)
     assert nl["runs"]["1,1"]["dt_kind"] == "automatic"  # the paper's 1e-4 is unstable there
     assert nl["runs"]["-1,0.3"]["sag"] == "below the linear profile"

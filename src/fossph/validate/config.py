@@ -34,6 +34,9 @@ class Config:
     #: FEM references: (elements per axis, largest time step), P2, BDF2
     fem_2d: tuple[int, float] = (32, 2.5e-4)
     fem_1d: tuple[int, float] = (100, 5e-4)
+    #: ratio of consecutive BDF2 steps of the 1D (case 4) reference while they grow from 1e-7 to the
+    #: largest step: its error at the first output time (0.01) is set by this ramp, not by the largest step
+    fem_1d_growth: float = 1.15
     #: Table 3: lattice sizes and the end time of each timed run (dt = 1e-4, both codes)
     table3_sizes: tuple[int, ...] = paper.TABLE3_SIZES
     table3_end: float = 0.1
@@ -54,7 +57,11 @@ QUICK = Config(
     table1_sizes=(21, 41, 81),
     nonlinear_late=1.0,
     fem_2d=(16, 1e-3),
-    fem_1d=(50, 2e-3),
+    # a gentler ramp to larger steps: 2/3 of the steps of (50, 2e-3) at growth 1.15; against a fine
+    # reference (400 cells, scipy BDF) the error is at most 3e-4 at every output time, where (50, 2e-3)
+    # at 1.15 had 1.6e-3 at t = 0.01 and 8e-5 / 5e-6 at 0.1 / 0.5 (now 2.6e-4 / 3e-5)
+    fem_1d=(50, 5e-3),
+    fem_1d_growth=1.06,
     table3_end=0.05,
     timing_steps=100,
     timing_repeats=2,

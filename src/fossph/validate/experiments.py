@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from .. import geometry
+from ..blas import one_thread
 from ..boundary import Dirichlet, Flux
 from ..errors import FossphError, StabilityError
 from ..material import Conductivity, Material
@@ -149,11 +150,12 @@ def fem_available() -> bool:
     return True
 
 
-def _fem(dim, walls, elements, dt_max, times, initial, k=1.0, dk=None, capacity=1.0):
+def _fem(dim, walls, elements, dt_max, times, initial, k=1.0, dk=None, capacity=1.0, growth=1.15):
     from ..reference.fem import HeatFEM
 
     problem = HeatFEM(dim, elements, walls, k=k, dk=dk, capacity=capacity, order=2)
-    res = problem.run(initial, times, dt_max=dt_max, dt_min=min(1e-7, dt_max * 1e-4))
+    res = problem.run(initial, times, dt_max=dt_max, dt_min=min(1e-7, dt_max * 1e-4), growth=growth)
+    res.info["growth"] = growth
     return res
 
 
@@ -335,7 +337,7 @@ def run_nonlinear(cfg: Config):
         if fem_available():
             fem = _fem(1, {"xmin": 0.0, "xmax": 1.0}, elements, dt_max, times, 0.0,
                        k=lambda T, b=beta, g=gamma: 1.0 + b * T + g * T * T,
-                       dk=lambda T, b=beta, g=gamma: b + 2.0 * g * T)
+                       dk=lambda T, b=beta, g=gamma: b + 2.0 * g * T, growth=cfg.fem_1d_growth)
             per_time = {key(t): float(np.max(np.abs(res.at(t) - fem.evaluate(x[:, None], t))))
                         for t in cfg.nonlinear_times}
             out[name] = max(per_time.values())
@@ -343,8 +345,10 @@ def run_nonlinear(cfg: Config):
             # odd-even (checkerboard) part of the difference: |e_{i-1} - 2 e_i + e_{i+1}| / 4 is a for (+a, -a, ...)
             diff0 = res.at(cfg.nonlinear_times[0]) - fem.evaluate(x[:, None], cfg.nonlinear_times[0])
             run["odd_even_vs_fem_first_time"] = float(np.max(np.abs(diff0[:-2] - 2 * diff0[1:-1] + diff0[2:])) / 4)
+            # the positive stencils are compared with FEM at the output times only: no late time (the
+            # explicit steps to each output time do not depend on later outputs)
             psim, _ = simulation(nonlinear_model(beta, gamma, scheme="positive"), 0.0, paper.CASE4["dt"])
-            pres = psim.run(times)
+            pres = psim.run(cfg.nonlinear_times)
             run["positive_dt"] = psim.dt
             run["positive_max_vs_fem_by_time"] = {
                 key(t): float(np.max(np.abs(pres.at(t) - fem.evaluate(x[:, None], t)))) for t in cfg.nonlinear_times}
@@ -427,9 +431,17 @@ def _time_steps(sim: Simulation, steps: int, repeats: int) -> float:
 
 
 def max_real_eigenvalue(model: HeatModel) -> float:
-    """Largest real part of the eigenvalues of the linear operator on the free particles (dense)."""
+    """Largest real part of the eigenvalues of the linear operator on the free particles (dense).
+
+    The operators are not symmetric, and on graded lattices all but Brookshaw's and the positive
+    stencils' have complex eigenvalues (so no symmetric matrix is similar to them): the general
+    ``eigvals``. At ``spectrum_n`` <= 21 this is small dense work, on one BLAS thread
+    (:func:`fossph.blas.one_thread`): two threads beside another process took 4-5x longer here, for
+    the same eigenvalues (bit for bit at 15 x 15, to 1e-11 relative at 21 x 21).
+    """
     L = model.linear[model.free][:, model.free].toarray()
-    return float(np.linalg.eigvals(L).real.max())
+    with one_thread():
+        return float(np.linalg.eigvals(L).real.max())
 
 
 def run_schemes(cfg: Config):

@@ -270,8 +270,9 @@ def _nonlinear(L, r):
           "difference, it says the difference is smooth rather than a particle-to-particle sawtooth.", ""]
     if "fem" in first:
         fi = first["fem"]
+        ramp = f"growing by a factor {fi['growth']:g} " if "growth" in fi else ""
         L += [f"FEM reference: scikit-fem P{fi['order']}, {fi['elements']} elements, BDF2 with Newton's method "
-              f"(steps up to {fi['dt_max']:g}).", ""]
+              f"(steps {ramp}up to {fi['dt_max']:g}).", ""]
     L += [_img("fig6.png", "Fig. 6"), "", _img("fig7.png", "Fig. 7"), ""]
 
 
