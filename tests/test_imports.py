@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import importlib.util
 import multiprocessing
+import os
 import pathlib
 import subprocess
 import sys
@@ -70,17 +71,27 @@ def test_every_module_imports_on_its_own():
 
 def _check_all(ctx) -> None:
     failed = {}
-    for name in MODULES:
-        if name.endswith(".__main__"):
-            continue  # importing one runs its command (they are two-line wrappers of main())
-        parent, child = ctx.Pipe(duplex=False)
-        proc = ctx.Process(target=_import_alone, args=(name, child))
-        proc.start()
-        child.close()
+    names = [n for n in MODULES if not n.endswith(".__main__")]  # importing one runs its command
+    workers = max(1, min(4, os.cpu_count() or 1))  # forked children, each imports one module
+    running: list = []
+
+    def collect(item) -> None:
+        name, proc, parent = item
         status, text = parent.recv() if parent.poll(120) else ("error", "no answer in 120 s")
         proc.join(30)
         if status == "error":
             failed[name] = text
+
+    for name in names:
+        if len(running) >= workers:
+            collect(running.pop(0))
+        parent, child = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_import_alone, args=(name, child))
+        proc.start()
+        child.close()
+        running.append((name, proc, parent))
+    for item in running:
+        collect(item)
     if failed:
         raise SystemExit("\n".join(f"{k}:\n{v}" for k, v in failed.items()))
     print(f"{len(MODULES)} modules imported on their own (the __main__ wrappers are run, not imported)")

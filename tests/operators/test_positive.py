@@ -142,7 +142,7 @@ def test_anisotropy_ratio_moving_with_temperature(axis):
     # an explicit run at the bound of the largest corner's diagonal agrees with an implicit one
     model = models[0]
     r1 = fs.Simulation(model, initial=0.0, dt=None).run([0.002]).at(0.002)
-    r2 = fs.Simulation(model, initial=0.0, dt=2e-5, integrator="bdf2").run([0.002]).at(0.002)
+    r2 = fs.Simulation(model, initial=0.0, dt=5e-5, integrator="bdf2").run([0.002]).at(0.002)  # ~1e-4 off r1
     assert np.abs(r1 - r2).max() < 5e-3
 
 
@@ -333,3 +333,19 @@ def test_every_integrator_and_a_bit_identical_restart(integrator):
     assert np.array_equal(again.run([0.04]).at(0.04), full)
     ref = fs.Simulation(model, initial=0.0, dt=2e-5, integrator="crank-nicolson").run([0.04]).at(0.04)
     assert np.abs(full - ref).max() < (5e-3 if integrator in ("backward-euler", "euler") else 2e-3)
+
+
+def test_a_temperature_outside_the_ratios_seen_rebuilds_the_stencils_mid_rate():
+    """Adaptive BDF2 on a moving anisotropy ratio: a trial step overshoots the temperatures seen, the
+    corner tables are rebuilt inside the rate, and the rate must use the rebuilt stencils (it once
+    mixed the old pattern with the new weights: a shape error)."""
+    k = Conductivity.polynomial([1.0, 1.0], beta=[0.0, 1.5])
+    p = fs.rectangle(41, jitter=0.6, seed=2)
+    walls = {w: fs.Flux(0.0) for w in p.walls}
+    walls["ymin"], walls["ymax"] = fs.Dirichlet(0.0), fs.Dirichlet(1.0)
+    model = fs.HeatModel(p, Material(k=k), walls, scheme="positive")
+    nnz = model.conduction.W.nnz
+    r1 = fs.Simulation(model, initial=0.0, dt=None).run([0.002]).at(0.002)
+    r2 = fs.Simulation(model, initial=0.0, integrator="bdf2", rtol=1e-5).run([0.002]).at(0.002)
+    assert model.conduction.W.nnz != nnz  # the stencils were rebuilt during the run
+    assert np.abs(r1 - r2).max() < 5e-3

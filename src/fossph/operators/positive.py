@@ -457,8 +457,9 @@ class PositiveConduction:
         """``div(K grad T)`` (n,) with per-particle conductivity ``k`` ((n, dim), or constant); zero
         on rows not built. ``homogeneous`` drops the known fluxes (the linearised operator)."""
         kref = self._kref(k, self.n)
-        W = self.W
+        # the weights first: a temperature outside the ratios seen so far rebuilds the stencils (W)
         data, wall = self._weights(np.asarray(k, dtype=float) if np.ndim(k) == 2 else k)
+        W = self.W
         if len(self.tables) == 1 and self._is_uniform(kref):
             out = float(kref[0]) * (W @ T - self._rowsum * T)
         else:
@@ -477,8 +478,8 @@ class PositiveConduction:
         """``d apply(T) / dT`` (n, n) for conductivity values ``k`` and derivatives ``kp`` (n, dim)
         (weights held at their current blend where the anisotropy ratio moves with T)."""
         kref, dref = self._kref(k, self.n), self._kref(kp, self.n)
+        data, wall = self._weights(np.asarray(k, dtype=float))  # may rebuild W (see apply)
         W = self.W
-        data, wall = self._weights(np.asarray(k, dtype=float))
         i, j = self._rowp, W.indices
         dT = T[j] - T[i]
         off = data * (0.5 * (kref[i] + kref[j]) + 0.5 * dref[j] * dT)
