@@ -4,15 +4,14 @@ and the summary (``summary.json``).
 :func:`prepare_output` checks and empties the output directory (only fossph's own files);
 :func:`summary_head` and :func:`summary_steps` write the entries every ``summary.json`` has, in the
 one :data:`RUN_FORMAT`; :func:`output_rows` reads the probe values at the output times back.
-The serial command (:mod:`fossph.cli`) and the MPI runs (:mod:`fossph.parallel.run`) add what is
-their own (a field error, the partition) to the same summary.
+The run itself, serial or on MPI ranks, is :func:`fossph.app.session.run_case`; what a run on ranks
+adds to the summary (the partition) comes from its :class:`~fossph.app.ranks.Ranks`.
 """
 
 from __future__ import annotations
 
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -141,15 +140,3 @@ def run_info(info: dict) -> dict:
     """A run's ``info`` as JSON can hold it: strings, integers, booleans and finite floats."""
     return {k: v for k, v in info.items()
             if isinstance(v, (str, int, bool)) or (isinstance(v, float) and math.isfinite(v))}
-
-
-def probe_rows(outdir: Path, case: CaseFile) -> dict:
-    """``{probe: {point, times, values}}`` at the output times, from ``probes.csv``."""
-    times, values = output_rows(outdir, case)
-    return {name: {"point": list(point), "times": times.tolist(), "values": json_list(values.get(name, np.zeros(0)))}
-            for name, point in case.probes.items()}
-
-
-def elapsed(start: float, prior: float = 0.0) -> float:
-    """Wall time of a run since ``start`` (``time.perf_counter``) plus that of earlier sessions."""
-    return prior + time.perf_counter() - start
