@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from fossph import Material, exact, geometry
-from fossph.analysis import observed_order
+from fossph.reference.norms import observed_order
 from fossph.boundary import Convection, Dirichlet, Flux, Robin
 from fossph.efg import EFGProblem
 from fossph.validate import experiments, paper
@@ -115,7 +115,7 @@ def table3(sizes, steps):
         res = experiments.efg_plate_problem(n).run(0.0, [steps * 1e-4], dt=1e-4, method="crank-nicolson")
         rows["EFG"][n] = (res.seconds - res.info["factor_seconds"]) / res.steps
         if experiments.fem_available():
-            from fossph.fem import HeatFEM
+            from fossph.reference.fem import HeatFEM
 
             fem = HeatFEM(2, n - 1, experiments.PLATE_WALLS, k=10.0, capacity=10.0, order=1)
             r = fem.run(0.0, [steps * 1e-4], dt_max=1e-4, method="cn")

@@ -7,7 +7,7 @@ Each line prints the best of ``--repeat`` runs against its limit and OK or SLOW;
 status is 1 if any check is slower than its limit. The tests keep the correctness of the same
 calls (tests/reference/test_exact.py, tests/app/test_expressions.py, tests/validate/test_validate.py):
 
-* ``fossph.exact.kirchhoff_steady_1d`` on 10 000 points: under 0.5 s;
+* ``fossph.reference.exact.kirchhoff_steady_1d`` on 10 000 points: under 0.5 s;
 * the expression ``9**9**9`` and ``x**x**x**99`` on three points (both overflow to inf without
   big-integer arithmetic): under 1 s each;
 * Table 3 of the paper as ``fossph validate --quick`` measures it (plate 21^2, 41^2, 81^2 to
@@ -27,7 +27,7 @@ import fossph as fs
 try:  # the case-file layer moved from fossph.io to fossph.app (issue 12); either import works
     from fossph.app.expressions import Expression
 except ImportError:  # pragma: no cover - older layout
-    from fossph.io.expressions import Expression
+    from fossph.app.expressions import Expression
 
 
 def best_of(fn, repeat: int) -> float:

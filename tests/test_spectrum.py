@@ -1,4 +1,4 @@
-"""Spectral checks (fossph.spectrum): the iterative resolvent gives the LU's eigenvalues."""
+"""Spectral checks (fossph.stability): the iterative resolvent gives the LU's eigenvalues."""
 
 import numpy as np
 import pytest
@@ -154,10 +154,7 @@ def test_implicit_integrators_have_no_step_limit():
 
 
 # --------------------------------------------------------------------------- the package's names
-def test_every_name_of_the_package_is_its_modules_and_the_old_path_is_the_package():
-    import importlib
-    import warnings
-
+def test_every_name_of_the_package_is_its_modules():
     from fossph.stability import eigen, step, verdict
 
     homes = {name: mod for mod in (eigen, step, verdict) for name in vars(mod)
@@ -166,9 +163,6 @@ def test_every_name_of_the_package_is_its_modules_and_the_old_path_is_the_packag
         assert hasattr(spectrum, name), name
         if name in homes:
             assert getattr(spectrum, name) is getattr(homes[name], name), name
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        assert importlib.import_module("fossph.spectrum") is spectrum
 
 
 def test_the_screen_calls_the_estimates_by_the_packages_names(monkeypatch):

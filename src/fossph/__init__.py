@@ -12,6 +12,7 @@ Typical use::
 """
 
 from . import cases, ordering
+from ._version import __version__
 from .boundary import Convection, Dirichlet, Flux, Robin
 from .errors import FossphError, InputError, NumericalError, ParticleError, StabilityError
 from .geometry import block, box, interval, lattice, number_density_volume, rectangle, sine_grading
@@ -23,13 +24,10 @@ from .operators import GradientOperator, gradient_operator
 from .particles import Particles, Wall
 from .reference import exact
 from .runner import Observer, Result, Simulation
-from .stepping import compiled as fast  # fs.fast: the old name of the compiled steppers
 from .stepping import get_integrator, implicit, steady_state
 
-__version__ = "0.1.0"
-
 __all__ = [
-    "cases", "exact", "fast", "implicit", "ordering", "steady_state", "Convection", "Dirichlet", "Flux", "Robin",
+    "__version__", "cases", "exact", "implicit", "ordering", "steady_state", "Convection", "Dirichlet", "Flux", "Robin",
     "FossphError", "InputError",
     "NumericalError", "ParticleError", "StabilityError", "block", "box", "interval", "lattice",
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",

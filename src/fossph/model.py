@@ -176,8 +176,8 @@ class HeatModel:
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
     scheme : ``"fo-ssph"`` (default, the paper's method) or ``"sph"`` (conventional); the
         comparison schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the paper's) and the
-        direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.schemes`;
-        ``"positive"``, the positive (M-matrix) stencils of :mod:`fossph.positive` (every wall type,
+        direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.operators.laplacian`;
+        ``"positive"``, the positive (M-matrix) stencils of :mod:`fossph.operators.positive` (every wall type,
         no growing modes on any particle set).
     kernel : kernel name or instance (default cubic spline, the paper's); for ``"positive"`` it is
         used only by the gradient of the flux output and of :meth:`interpolate`.
@@ -186,7 +186,7 @@ class HeatModel:
         That scheme has a mass operator: the system is ``M C dT/dt = F(t, T)`` (:attr:`mass`,
         :meth:`mass_rate`), and :meth:`rate` solves with ``M C``.
     positive : options of the positive stencils (``radius``, ``decay``; see
-        :class:`fossph.positive.PositiveConduction`).
+        :class:`fossph.operators.positive.PositiveConduction`).
     """
 
     def __init__(self, particles: Particles, material: Material, boundaries: Mapping[str, Condition],
@@ -212,7 +212,7 @@ class HeatModel:
         self.scheme = scheme
         self._kernel = kernel
         self._gradient = None
-        # direct-Laplacian schemes (fossph.schemes, fossph.positive) replace div(k grad T); None for
+        # direct-Laplacian schemes (fossph.operators.laplacian, fossph.operators.positive) replace div(k grad T); None for
         # gradient schemes
         self.conduction: Conduction | PositiveConduction | FourthOrderConduction | None = None
         #: the mass operator ``M C`` (n, n) of a compact scheme (``scheme="fourth-order"``), else None
@@ -531,7 +531,7 @@ class HeatModel:
         a short Arnoldi basis (:func:`fossph.stability.dominant_eigenvalue`); this is what
         limits an explicit time step.
         ``matvec`` may give a faster product with the same operator ``L`` (linear problems,
-        e.g. :meth:`fossph.fast.LinearStepper.matvec`); it is used only when ``k`` is the
+        e.g. :meth:`fossph.stepping.compiled.LinearStepper.matvec`); it is used only when ``k`` is the
         problem's own constant conductivity.
         """
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
@@ -589,7 +589,7 @@ class HeatModel:
         """Positive stencils: ``max_i (-L_ii)`` over the free particles for conductivity ``k``
         (per axis, at its maximum). Every eigenvalue of the rate lies in a Gershgorin disc
         ``|z - L_ii| <= -L_ii``, so ``-2 max(-L_ii)`` is the leftmost point of the spectrum's
-        enclosure and ``dt <= c / max(-L_ii)`` (``c`` in :data:`fossph.positive.DISC_LIMIT`) is
+        enclosure and ``dt <= c / max(-L_ii)`` (``c`` in :data:`fossph.operators.positive.DISC_LIMIT`) is
         stable for the explicit integrators, with no eigenvalue solve."""
         assert isinstance(self.conduction, PositiveConduction), "diagonal_bound is the positive stencils'"
         a = self.conduction.diagonal_bound(np.broadcast_to(np.asarray(k, dtype=float), (self.dim,)), t)

@@ -3,7 +3,7 @@
 Neighbour pairs of particles that are close in space should be close in memory, so
 that the sparse operators read the temperature field from cache. The lattice
 generators of :mod:`fossph.geometry` already give lexicographic order, which is local
-(and keeps rows of equal stencil consecutive, which :mod:`fossph.fast` exploits);
+(and keeps rows of equal stencil consecutive, which :mod:`fossph.stepping.compiled` exploits);
 particles from elsewhere (meshers, point clouds, shuffled input) can be sorted with::
 
     perm = fossph.ordering.hilbert_order(p.x)

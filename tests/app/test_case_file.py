@@ -339,14 +339,7 @@ OLD_NAMES = {
 
 
 def test_old_names_of_the_case_module_still_import():
-    """Each name app.case held is still there (and through the deprecated io.case), the same object."""
-    import importlib
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        old_path = importlib.import_module("fossph.io.case")
-    assert old_path is case_module
+    """Each name app.case held is still there, the same object."""
     for module, names in OLD_NAMES.items():
         for old, new in names.items():
             assert getattr(case_module, old) is getattr(module, new), (old, module.__name__, new)

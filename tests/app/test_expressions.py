@@ -1,4 +1,4 @@
-"""Tests of the safe expression evaluator in fossph.io.expressions."""
+"""Tests of the safe expression evaluator in fossph.app.expressions."""
 
 from __future__ import annotations
 

@@ -284,7 +284,7 @@ def test_sigterm_during_set_up_in_a_subprocess(tmp_path):
     path = write_case(tmp_path, ROD.replace("n = 21", "n = 41"))
     env = {**ENV, "FOSSPH_TEST_SETUP_DELAY": "30"}
     proc = subprocess.Popen([sys.executable, "-c", (
-        "import os, sys, time; import fossph.io.case as c; real = c.CaseFile.particles\n"
+        "import os, sys, time; import fossph.app.case as c; real = c.CaseFile.particles\n"
         "def slow(self):\n    print('set-up', flush=True); time.sleep(30); return real(self)\n"
         "c.CaseFile.particles = slow\nfrom fossph.cli import main\nsys.exit(main(sys.argv[1:]))"),
         "run", str(path), "-o", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -1,4 +1,4 @@
-"""Compiled assembly (fossph.assembly): the same neighbours, gradients and composed rate as the
+"""Compiled assembly (fossph.operators.assembly): the same neighbours, gradients and composed rate as the
 reference path, and the cheap dominant-eigenvalue estimate used above ARPACK_MAX particles."""
 
 import numpy as np

@@ -289,14 +289,15 @@ def _case2_reference():
 
 
 def test_case_file_selects_positive_scheme(tmp_path):
-    from fossph.io.case import CaseFile  # the old path: the test reads fs.io.case below
+    from fossph.app.case import CaseFile
+    from fossph.app.examples import examples_dir
 
-    case = CaseFile.load(fs.io.case._examples_dir() / "plate.toml",
+    case = CaseFile.load(examples_dir() / "plate.toml",
                          ["scheme.name=positive", "scheme.decay=4", "domain.n=21"])
     model = case.model()
     assert model.scheme == "positive" and model.conduction.decay == 4.0
     with pytest.raises(InputError, match="scheme.radius"):
-        CaseFile.load(fs.io.case._examples_dir() / "plate.toml", ["scheme.radius=2"])
+        CaseFile.load(examples_dir() / "plate.toml", ["scheme.radius=2"])
 
 
 def test_stencils_do_not_depend_on_which_rows_are_built():

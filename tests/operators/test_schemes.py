@@ -1,4 +1,4 @@
-"""Comparison schemes (fossph.schemes): each reproduces exactly the fields it claims to."""
+"""Comparison schemes (fossph.operators.corrected, .laplacian): each reproduces exactly the fields it claims to."""
 
 import numpy as np
 import pytest

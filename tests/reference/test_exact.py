@@ -1,4 +1,4 @@
-"""Independent checks of the exact/reference solutions in :mod:`fossph.exact`.
+"""Independent checks of the exact/reference solutions in :mod:`fossph.reference.exact`.
 
 Each solution is checked against what defines it (PDE residual by finite
 differences, boundary and initial data, steady limits), never against itself.

@@ -1,4 +1,4 @@
-"""The scikit-fem reference (fossph.fem) against exact solutions."""
+"""The scikit-fem reference (fossph.reference.fem) against exact solutions."""
 
 import numpy as np
 import pytest

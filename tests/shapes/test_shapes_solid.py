@@ -160,21 +160,24 @@ def test_paraview_output_carries_tags_and_normals(tmp_path):
 
 
 def test_particles_from_spec(tmp_path):
+    """The case file's [domain] table of a shapes domain (fossph.app.shapes)."""
+    from fossph.app.shapes import particles_from_spec
+
     plate = {"type": "polygon", "vertices": [[-1, -1], [1, -1], [1, 1], [-1, 1]],
              "holes": [{"center": [0, 0], "radius": 0.4}], "names": {"left": [3]}, "hole_names": ["hole"],
              "spacing": 0.1, "smoothing": 1.2}
-    p = shapes.particles_from_spec(plate)
+    p = particles_from_spec(plate)
     q = shapes.generate(shapes.Polygon([(-1, -1), (1, -1), (1, 1), (-1, 1)], holes=[shapes.circle((0, 0), 0.4)],
                                        names={"left": [3]}, hole_names=["hole"]), 0.1, smoothing=1.2)
     assert np.array_equal(p.x, q.x) and list(p.walls) == ["outer", "left", "hole"]
-    graded = shapes.particles_from_spec({**plate, "spacing": "0.05 + 0.05 * abs(x)"})
+    graded = particles_from_spec({**plate, "spacing": "0.05 + 0.05 * abs(x)"})
     assert np.allclose(graded.spacing, 0.05 + 0.05 * np.abs(graded.x[:, 0]))
-    ext = shapes.particles_from_spec({"type": "extrusion", "vertices": L_SHAPE, "z": [0, 0.2], "spacing": 0.1})
+    ext = particles_from_spec({"type": "extrusion", "vertices": L_SHAPE, "z": [0, 0.2], "spacing": 0.1})
     assert ext.dim == 3 and {"zmin", "zmax", "outer"} == set(ext.walls)
-    box = shapes.particles_from_spec({"type": "box", "upper": [1, 1, 1], "spacing": 0.25})
+    box = particles_from_spec({"type": "box", "upper": [1, 1, 1], "spacing": 0.25})
     assert box.n == 125
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "ball.stl")
-    ball = shapes.particles_from_spec({"type": "surface", "file": "ball.stl", "spacing": 0.25}, base=tmp_path)
+    ball = particles_from_spec({"type": "surface", "file": "ball.stl", "spacing": 0.25}, base=tmp_path)
     assert list(ball.walls) == ["surface"]
     for spec, words in (({"type": "polygn"}, "did you mean 'polygon'"),
                         ({**plate, "spacng": 1}, "unknown key 'spacng'"),
@@ -184,5 +187,5 @@ def test_particles_from_spec(tmp_path):
                         ({"type": "extrusion", "vertices": L_SHAPE, "spacing": 0.1}, "z must be [z0, z1]"),
                         ({"type": "polygon", "vertices": [[0, 0], [1, 1], [1, 0], [0, 1]], "spacing": 0.1}, "Self-intersection")):
         with pytest.raises(fs.InputError) as err:
-            shapes.particles_from_spec(spec, base=tmp_path)
+            particles_from_spec(spec, base=tmp_path)
         assert words in str(err.value) and "\n" not in str(err.value), spec

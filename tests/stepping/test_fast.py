@@ -1,4 +1,4 @@
-"""Fast explicit path (fossph.fast): same temperatures as the reference path, safe automatic dt."""
+"""Fast explicit path (fossph.stepping.compiled): same temperatures as the reference path, safe automatic dt."""
 
 import numpy as np
 import pytest

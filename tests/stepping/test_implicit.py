@@ -1,4 +1,4 @@
-"""Implicit integrators, Newton for k(T), adaptive steps and the steady state (fossph.implicit)."""
+"""Implicit integrators, Newton for k(T), adaptive steps and the steady state (fossph.stepping.implicit)."""
 
 import numpy as np
 import pytest

@@ -367,8 +367,8 @@ class CaseFile:
                                    "this build supports (5e7)")
 
     def _shape_domain(self, d: dict) -> None:
-        """``polygon`` / ``extrusion`` / ``surface`` domains (keys: :mod:`fossph.shapes.spec`)."""
-        from ..shapes.spec import GEOMETRY_KEYS, domain_from_spec
+        """``polygon`` / ``extrusion`` / ``surface`` domains (keys: :mod:`fossph.app.shapes`)."""
+        from .shapes import GEOMETRY_KEYS, domain_from_spec
 
         kind = d["type"]
         check_keys(d, "domain", ("type", "spacing", "lattice", "clearance", *sorted(GEOMETRY_KEYS[kind])),
@@ -778,7 +778,7 @@ class CaseFile:
         """Assemble the case: particles, model, initial field, times, exact solution, probes.
 
         ``phase(name)`` (optional) is a context manager wrapped around each phase of the set-up
-        (:class:`fossph.io.observers.SetupPhases`).
+        (:class:`fossph.app.observers.SetupPhases`).
         """
         phase = phase or (lambda name: contextlib.nullcontext())
         with phase("particles"):

@@ -1,8 +1,8 @@
 """Implicit time stepping of ``M da/dt + R(t, a) = 0`` and the steady state, for :class:`EFGProblem`.
 
-The integrators of :mod:`fossph.implicit` solve ``x - gamma F(x) = rhs`` for a particle rate
+The integrators of :mod:`fossph.stepping.implicit` solve ``x - gamma F(x) = rhs`` for a particle rate
 ``F`` (identity mass); EFG has a consistent mass matrix, so the same three methods are written
-here with M, with the variable-step BDF2 coefficients of :class:`fossph.implicit.BDF2`
+here with M, with the variable-step BDF2 coefficients of :class:`fossph.stepping.implicit.BDF2`
 (``w = h / h_prev``, ``a2 = (1 + 2w)/(1 + w)``, ``a1 = -(1 + w)``, ``a0 = w^2/(1 + w)``):
 
 * ``backward-euler``: ``M (x - a) + h R(t + h, x) = 0``;
@@ -12,7 +12,7 @@ here with M, with the variable-step BDF2 coefficients of :class:`fossph.implicit
 Linear problems (``R = K a - f(t)``) factorise ``c M + h' K`` once per distinct step (SuperLU,
 cached); nonlinear ones use Newton's method with the analytic Jacobian of
 :meth:`EFGProblem.residual`. Steps: a constant ``dt``, or with ``dt_min`` a geometric ramp from
-``dt_min`` to ``dt`` fitted to land on every output time (:meth:`fossph.fem.HeatFEM.step_plan`),
+``dt_min`` to ``dt`` fitted to land on every output time (:meth:`fossph.reference.fem.HeatFEM.step_plan`),
 which resolves the start of discontinuous data (the plate) without a small step throughout.
 """
 

@@ -1,4 +1,4 @@
-"""Numba kernels of the compiled assembly path (:mod:`fossph.assembly`): cell-list neighbour
+"""Numba kernels of the compiled assembly path (:mod:`fossph.operators.assembly`): cell-list neighbour
 search straight to CSR, gradient rows written straight into the stacked gradient matrix, and
 the two-pass operator product ``L = C sum_a G_a B_a``, all without per-pair Python arrays.
 

@@ -1,4 +1,4 @@
-"""Compiled kernels of the positive-stencil scheme (:mod:`fossph.positive`).
+"""Compiled kernels of the positive-stencil scheme (:mod:`fossph.operators.positive`).
 
 One stencil is the solution of a small strictly convex quadratic programme
 

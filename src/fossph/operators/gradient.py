@@ -11,7 +11,8 @@ pair vector ``g_ij``:
 The divergence of a vector field uses the same pair vectors:
 ``(div q)_i = sum_a sum_j V_j (q_j^a - q_i^a) g_ij^a`` (the paper's eqs. 12 and 19).
 
-The comparison schemes of :mod:`fossph.schemes` are registered here too: the gradients
+The comparison schemes of :mod:`fossph.operators.corrected` and :mod:`fossph.operators.laplacian`
+are registered here too: the gradients
 ``cspm``, ``fpm`` and ``msph`` (pair vectors of the same form) and the direct-Laplacian
 schemes ``msph`` and ``brookshaw`` (:data:`CONDUCTION_SCHEMES`), which :class:`fossph.HeatModel`
 uses in place of ``div(k grad T)``.
@@ -48,7 +49,7 @@ class GradientOperator:
         self.dim = stacked.shape[0] // self.n
         self._stacked = stacked
         self._pairs = pairs
-        #: assembled by :mod:`fossph.assembly` (numba), which keeps no pairs
+        #: assembled by :mod:`fossph.operators.assembly` (numba), which keeps no pairs
         self.compiled = pairs is None
         self._particles, self._support = particles, support
         self._kernel: Kernel | None = None  # set by the compiled assembly (to rebuild after release())
@@ -179,7 +180,7 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
     """Assemble the gradient operator of ``scheme`` (one of :data:`SCHEMES`) on ``particles``.
 
     ``compiled`` (default: when numba is installed, no ``pairs`` are given and the scheme is
-    FO-SSPH or SPH) uses the compiled assembly of :mod:`fossph.assembly` (same matrix to
+    FO-SSPH or SPH) uses the compiled assembly of :mod:`fossph.operators.assembly` (same matrix to
     rounding, a fraction of the time and memory); False forces the reference path.
 
     ``fitted`` (FO-SSPH only; particle indices, e.g. the flux-wall particles
@@ -230,7 +231,7 @@ def _check_counts(particles: Particles, counts: np.ndarray, scheme: str) -> None
 
 
 def _compiled_gradient(particles: Particles, scheme: str, k: Kernel, fitted=None) -> GradientOperator:
-    """FO-SSPH or SPH through :mod:`fossph.assembly`; only the neighbour counts are kept."""
+    """FO-SSPH or SPH through :mod:`fossph.operators.assembly`; only the neighbour counts are kept."""
     indptr, indices = assembly.neighbour_csr(particles, k.support)
     counts = np.diff(indptr).astype(np.int32)
     _check_counts(particles, counts, scheme)

@@ -5,7 +5,7 @@ and assembles them from its owned and halo particles with the core's neighbour s
 (:func:`fossph.neighbors.find_pairs`) and pair vectors (:func:`fossph.operators.pair_vectors`),
 keeping the owned rows only: the FO-SSPH moment matrix of an owned particle sums over all its
 neighbours, which the halo provides. The state vector seen by the integrators is the owned
-temperatures (n_own,), so every explicit integrator of :mod:`fossph.integrators` runs unchanged.
+temperatures (n_own,), so every explicit integrator of :mod:`fossph.stepping` runs unchanged.
 
 A rate evaluation (the paper's eq. 19) is::
 
@@ -371,7 +371,7 @@ class DistributedModel:
 
     def _assemble_compiled(self):
         """The stacked gradient rows ``(dim n, n_local)`` of the owned particles through
-        :mod:`fossph.assembly` (no pair arrays), and which rows touch the halo."""
+        :mod:`fossph.operators.assembly` (no pair arrays), and which rows touch the halo."""
         local, owned = self.local_particles, np.asarray(self.domain.owned, dtype=np.int64)
         indptr, indices = assembly.neighbour_csr(local, self.kernel.support)
         indptr, indices = assembly.restrict_rows(indptr, indices, owned)

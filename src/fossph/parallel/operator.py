@@ -2,7 +2,7 @@
 
 A linear problem (constant k, time-independent Robin/convection coefficients, no source
 depending on T) has the rate ``F(T) = L T + c``. Serially :class:`fossph.HeatModel` pre-composes
-``L`` and :class:`fossph.fast.LinearStepper` steps it in compiled kernels. Here every rank holds
+``L`` and :class:`fossph.stepping.compiled.LinearStepper` steps it in compiled kernels. Here every rank holds
 the **owned rows of L**, with columns over its owned particles and a *wide* halo: every particle
 within the reach of the rows (:class:`RateRows.reach`). One rate evaluation is then::
 
@@ -12,8 +12,8 @@ within the reach of the rows (:class:`RateRows.reach`). One rate evaluation is t
     border rows
 
 against two exchanges (T, then q) and two uncompiled sparse products in the two-pass rate of
-:class:`~fossph.parallel.model.DistributedModel`. The kernels are those of :mod:`fossph.fast`
-(:class:`fossph.fast.StencilSplit`, ``apply``): on lattices the owned rows fall into a few
+:class:`~fossph.parallel.model.DistributedModel`. The kernels are those of :mod:`fossph.stepping.compiled`
+(:class:`fossph.stepping.compiled.StencilSplit`, ``apply``): on lattices the owned rows fall into a few
 stencil classes swept as shifted contiguous vectors; other rows are CSR.
 
 **Schemes.** :data:`RATE_ROWS` maps a scheme name to a :class:`RateRows`: how far its rows
@@ -21,7 +21,7 @@ reach (for the halo) and a function building the owned rows of L from the rank's
 particles. Any scheme whose linear rate is a sparse matrix of local rows works by adding an
 entry; the two-pass gradient schemes (``fo-ssph``, ``sph``) compose ``L = C D B`` from gradient
 rows of the owned particles and of their neighbours (:func:`gradient_rate_rows`, the compiled
-assembly of :mod:`fossph.assembly`), so their rows reach two kernel supports. A direct scheme
+assembly of :mod:`fossph.operators.assembly`), so their rows reach two kernel supports. A direct scheme
 (one stencil per particle, such as a positive / M-matrix Laplacian whose stencil for particle
 i lies within about 2.2-3.5 local spacings d_i) returns its owned rows directly and reaches
 ``max stencil radius``; see :func:`register`.
@@ -77,7 +77,7 @@ def gradient_rate_rows(model, particles, owned):
     placed into a local stacked ``(dim n_loc, n_loc)`` matrix, the flux operator ``B`` built
     from the wall conditions of the local particles (``B = Mq K G - Mt`` with flux walls, as
     :class:`fossph.HeatModel` does) and the divergence product taken over the owned rows only
-    (:func:`fossph.assembly.divergence_product`, zero ``rowscale`` elsewhere). Local particles
+    (:func:`fossph.operators.assembly.divergence_product`, zero ``rowscale`` elsewhere). Local particles
     are numbered in increasing global index, so every sum runs in the serial order.
     """
 
@@ -126,12 +126,12 @@ def gradient_rate_rows(model, particles, owned):
 
 
 def positive_rate_rows(model, particles, owned):
-    """The positive (M-matrix) stencils of :mod:`fossph.positive` on the owned rows.
+    """The positive (M-matrix) stencils of :mod:`fossph.operators.positive` on the owned rows.
 
     Built from the wide local particles (which hold every candidate within the widest stencil
     radius of an owned particle, so each owned row finds the serial stencil), with the wall
     conditions of the local particles; ``L = diag(cfree) W(k)`` as :class:`fossph.HeatModel`
-    composes it. The local :class:`~fossph.positive.PositiveConduction` is kept on the model
+    composes it. The local :class:`~fossph.operators.positive.PositiveConduction` is kept on the model
     (``model.local_conduction``) for the generic rate (``k(T)``: pair conductivities from the
     exchanged temperatures). Returns ``(None, None)`` for a nonlinear problem.
     """
@@ -201,7 +201,7 @@ def register(scheme: str, reach: Callable[[float, float, float], float], build: 
 
 def stencil_rtol(particles) -> float:
     """The tolerance under which lattice rows count as one stencil class: the serial
-    :data:`fossph.fast.STENCIL_RTOL`, or the rounding of the pair offsets ``x_j - x_i`` relative
+    :data:`fossph.stepping.compiled.STENCIL_RTOL`, or the rounding of the pair offsets ``x_j - x_i`` relative
     to the spacing where coordinates are large against it (``4 eps max|x| / min d``: a rank whose
     particles lie at x in [1, 2] with d = 1/640 has values equal to 3e-13 only, and its rows
     would all fall to CSR)."""
@@ -359,7 +359,7 @@ class LocalOperator:
         self._apply(x, self._zero, y, 1.0)
         return y[self.own]
 
-    # -- the stepper (the interface of fossph.fast.LinearStepper.advance) -----------------------
+    # -- the stepper (the interface of fossph.stepping.compiled.LinearStepper.advance) -----------------------
     backend = "compiled-mpi"
 
     def advance(self, method: str, T: np.ndarray, t: float, segment, k1: int):

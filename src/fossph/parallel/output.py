@@ -31,7 +31,7 @@ __all__ = ["ParallelProbes", "ParallelProbeSampler", "checkpoint_path", "checkpo
 class ParallelProbes:
     """First-order values at points (m, dim): ``T_i + (grad T)_i . (p - x_i)``, i the nearest particle.
 
-    The serial :class:`fossph.io.observers.ProbeInterpolator`, with the nearest particle chosen
+    The serial :class:`fossph.app.observers.ProbeInterpolator`, with the nearest particle chosen
     over all ranks (smallest distance, then smallest global index) and evaluated by its owner.
     Calling is collective; the values arrive on ``root`` (every rank with ``root=None``).
     """

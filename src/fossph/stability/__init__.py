@@ -16,8 +16,6 @@ explicit step, the growing-mode screen and its verdict, and the run-time checks 
   (:func:`ritz_values`) and the dominant eigenvalue (:func:`dominant_eigenvalue`), with the
   reductions (:class:`Reductions`, :data:`LOCAL`) that make them serve MPI runs too.
 
-``fossph.spectrum`` is a deprecated alias of this package.
-
 Growing modes. A heat-conduction discretisation must not have them: every eigenvalue of
 ``L`` restricted to the free (non-Dirichlet) particles should have a non-positive
 real part. The two-pass first-derivative schemes lose this on strongly irregular

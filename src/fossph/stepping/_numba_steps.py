@@ -1,4 +1,4 @@
-"""Numba kernels of :mod:`fossph.fast`, at module level so numba's on-disk cache works
+"""Numba kernels of :mod:`fossph.stepping.compiled`, at module level so numba's on-disk cache works
 (functions compiled inside a function are recompiled in every process).
 
 Imported only when the compiled backend is used; needs numba.

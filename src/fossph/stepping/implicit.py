@@ -14,7 +14,7 @@ with the rate ``F`` of :class:`fossph.model.HeatModel`:
 
 **Linear problems** (``model.linear`` = ``L``): ``(I - gamma L_ff) x = rhs + gamma (L_fd g + c_f)``;
 with numba installed (the ``fast`` extra) it is solved by Chebyshev iteration on the
-compiled operator of :mod:`fossph.fast` (no factorisation; the spectrum lies in
+compiled operator of :mod:`fossph.stepping.compiled` (no factorisation; the spectrum lies in
 ``[1, 1 + gamma rho]`` with rho the rate's spectral radius, widened by 5%) while
 ``1 + gamma rho <= 2500``; otherwise ``I - gamma L_ff`` is factorised once per distinct gamma
 (sparse LU, cached) or, for large problems, solved by GMRES preconditioned with algebraic
@@ -53,7 +53,6 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
 from . import compiled as fast
-from .adaptive import StepController as StepController  # fossph.implicit.StepController, the old path
 from .base import Integrator
 from .solvers import (
     CHEBYSHEV_KAPPA,

@@ -194,7 +194,7 @@ def _plate(L, r):
     L += ["## Case 3: dimensional plate (Table 2, Fig. 5)", ""]
     L += [f"Centre temperature [C]; fossph FO-SSPH {r['n']} x {r['n']}, h = {paper.CASE3['smoothing']:g} d0, "
           f"dt = {r['dt']:g} s ({r['dt_kind']}), {r['steps']} steps in {r['seconds']:.2f} s. **exact** is the "
-          f"transient double sine series (`fossph.exact.plate`); its steady centre value is "
+          f"transient double sine series (`fossph.reference.exact.plate`); its steady centre value is "
           f"{r['exact_steady_centre']:.6g} C (the paper quotes {paper.TABLE2_STEADY:g} C).", ""]
     header = ["method"] + [f"{t} s" for t in times]
     rows = [[f"paper: {name}"] + [str(row[t]) for t in times] for name, row in r["paper"].items()]
@@ -351,6 +351,6 @@ def _schemes(L, r, meta):
     header = ["scheme"] + [f"grading {g}" for g in grads]
     rows = [[SCHEME_NAMES.get(s, s)] + [_g(d["max_real_eigenvalue"][g], 4) for g in grads] for s, d in r.items()]
     L += _table(header, rows)
-    L += ["Formulas (docstrings of `fossph.schemes` / `fossph.operators`):", ""]
+    L += ["Formulas (docstrings of `fossph.operators.corrected` / `fossph.operators`):", ""]
     L += [f"- **{SCHEME_NAMES.get(s, s)}**: {SCHEME_SOURCES.get(s, '')}" for s in r]
     L += [""]

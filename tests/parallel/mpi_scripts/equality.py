@@ -2,7 +2,7 @@
 
 Run under mpiexec: ``mpiexec -n P python equality.py OUT.json [reference]``. Rank 0 also runs the
 serial problem and writes the comparison to OUT.json. ``reference``: both sides assemble with the
-pair-array path (as without numba) instead of fossph.assembly.
+pair-array path (as without numba) instead of fossph.operators.assembly.
 """
 
 import json

@@ -1,4 +1,5 @@
-"""Domains and particles from a plain mapping (a case file's ``[domain]`` table).
+"""A case file's ``[domain]`` table of a :mod:`fossph.shapes` domain: the domain and its particles
+from a plain mapping.
 
 Schema of ``spec`` (keys not listed are an error)::
 
@@ -40,6 +41,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..particles import Particles
+from .expressions import Expression, suggest
 
 GEOMETRY_KEYS = {
     "polygon": {"vertices", "holes", "file", "names", "hole_names", "corner_angle"},
@@ -51,8 +53,6 @@ PARTICLE_KEYS = {"spacing", "lattice", "smoothing", "clearance", "jitter", "seed
 
 
 def _suggest(name, options) -> str:
-    from ..app.expressions import suggest
-
     return suggest(name, sorted(options))
 
 
@@ -64,7 +64,7 @@ def _path(value, base, field: str) -> Path:
 
 
 def _ring(value, field: str):
-    from .polygon import circle
+    from ..shapes.polygon import circle
 
     if isinstance(value, Mapping):
         extra = set(value) - {"center", "radius", "segments"}
@@ -77,8 +77,8 @@ def _ring(value, field: str):
 
 def domain_from_spec(spec: Mapping, base=None, field: str = "domain"):
     """The domain object described by ``spec`` (see the module docstring)."""
-    from .polygon import Polygon, read_polygon
-    from .solid import Box, Extrusion, read_surface
+    from ..shapes.polygon import Polygon, read_polygon
+    from ..shapes.solid import Box, Extrusion, read_surface
 
     if not isinstance(spec, Mapping):
         raise InputError(f"{field}: expected a table, got {type(spec).__name__}")
@@ -128,15 +128,13 @@ def particles_from_spec(spec: Mapping, base=None, field: str = "domain") -> Part
     ``base`` is the directory relative file paths are resolved against (the case
     file's directory).
     """
-    from .generate import generate
+    from ..shapes.generate import generate
 
     domain = domain_from_spec(spec, base, field)
     if "spacing" not in spec:
         raise InputError(f"{field}.spacing: missing (a number, or an expression of x, y, z)")
     spacing = spec["spacing"]
     if isinstance(spacing, str):
-        from ..app.expressions import Expression
-
         names = ("x", "y") if domain.dim == 2 else ("x", "y", "z")
         expr = Expression(spacing, variables=names, field=f"{field}.spacing")
 
