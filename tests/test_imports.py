@@ -5,7 +5,10 @@ numpy and scipy but no fossph module, so that the hundred imports take seconds, 
 import that works only after some other fossph module was loaded fails here. The package and the
 command are also imported in a fresh interpreter. The cycle check reads the import statements
 (module level and inside functions) and fails on any cycle among fossph's modules, so that no
-function-level import is left that exists only to break one.
+function-level import is left that exists only to break one. The same graph holds the layers: the
+numerical core imports nothing of the application layer, the parallel runs, validation or plots
+(:data:`LAYERS`), no module imports the package's ``__init__`` for a name, and case files are read
+in ``fossph.app`` only. The old module paths that moved are gone (fossph has never been released).
 """
 
 from __future__ import annotations
@@ -42,9 +45,6 @@ MODULES = _modules()
 
 
 def _import_alone(name: str, conn) -> None:
-    import warnings
-
-    warnings.simplefilter("ignore", DeprecationWarning)  # the old paths warn by design
     try:
         if any(m == "fossph" or m.startswith("fossph.") for m in sys.modules):
             conn.send(("error", "fossph was already imported in the child"))
@@ -186,3 +186,137 @@ if __name__ == "__main__":
         except ImportError:
             pass
     _check_all(multiprocessing.get_context("fork"))
+
+
+# --------------------------------------------------------------------------- layers
+#: the numerical core (the solver, usable without case files, MPI, validation or plots)
+CORE = ("kernels", "particles", "geometry", "neighbors", "ordering", "material", "boundary", "operators",
+        "stepping", "stability", "model", "reference", "efg")
+#: (the layer, what it must not import, directly or through other modules)
+LAYERS = [(CORE, ("app", "cli", "validate", "parallel", "io.plots")), (("shapes",), ("app",))]
+#: edges of the graph that break a layer and are known; each names the item of its issue that removes it
+KNOWN = {
+    # issue 21 item 3 removes fossph.efg.case (EFG runs on the common path of run_case)
+    ("fossph.efg.case", "fossph.app.observers"),
+    ("fossph.efg.case", "fossph"),
+}
+
+
+def _in(module: str, layer) -> bool:
+    rel = module.removeprefix("fossph.")
+    return any(rel == part or rel.startswith(part + ".") for part in layer)
+
+
+def layer_violations() -> list[str]:
+    """Each module of a layer that reaches a module it must not import, with the chain of imports."""
+    graph = {m: {e for e in _edges(m) if (m, e) not in KNOWN} for m in MODULES}
+    out = []
+    for layer, banned in LAYERS:
+        for start in (m for m in MODULES if _in(m, layer)):
+            came_from = {start: ""}
+            todo = [start]
+            while todo:
+                v = todo.pop()
+                for w in sorted(graph[v]):
+                    if w in came_from:
+                        continue
+                    came_from[w] = v
+                    if _in(w, banned):
+                        chain = [w]
+                        while chain[-1] != start:
+                            chain.append(came_from[chain[-1]])
+                        out.append(" -> ".join(reversed(chain)))
+                    else:
+                        todo.append(w)
+    return out
+
+
+def test_layers():
+    assert layer_violations() == []
+
+
+def test_layer_check_sees_an_indirect_import(tmp_path, monkeypatch):
+    """The check itself: a core module reaching the application layer through another module."""
+    (tmp_path / "m.py").write_text("def f():\n    from .io import tables\n")
+    (tmp_path / "t.py").write_text("from ..app.case import CaseFile\n")
+    fake = {"fossph.model": (tmp_path / "m.py", False), "fossph.io.tables": (tmp_path / "t.py", False),
+            "fossph.app.case": (tmp_path / "t.py", False)}
+    monkeypatch.setattr(sys.modules[__name__], "MODULES", fake)
+    assert layer_violations() == ["fossph.model -> fossph.io.tables -> fossph.app.case"]
+
+
+def _imports(name: str) -> list[tuple[str, str]]:
+    """(module, name) of every import in ``name``'s text; name is "" for ``import module``."""
+    path, package = MODULES[name]
+    base = name if package else name.rpartition(".")[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [(a.name, "") for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            if node.level:
+                parts = base.split(".")
+                mod = ".".join(parts[: len(parts) - node.level + 1] + ([node.module] if node.module else []))
+            out += [(mod, a.name) for a in node.names]
+    return out
+
+
+def test_no_module_imports_the_package_init_for_a_name():
+    """``__version__`` lives in the leaf ``fossph._version``; names come from the module that defines them."""
+    found = [f"{m}: {mod}{' ' + name if name else ''}" for m in MODULES if m != "fossph"
+             for mod, name in _imports(m)
+             if mod == "fossph" and f"fossph.{name}" not in MODULES and (m, "fossph") not in KNOWN]
+    assert found == []
+
+
+def test_case_files_are_read_in_the_application_layer():
+    readers = sorted(m for m in MODULES for mod, _ in _imports(m) if mod == "tomllib")
+    assert readers and all(_in(m, ("app",)) for m in readers), readers
+
+
+#: the module paths that moved (issue 12 and before) and no longer import
+REMOVED = ("analysis", "assembly", "exact", "fast", "fem", "implicit", "integrators", "positive", "schemes",
+           "spectrum", "io.budget", "io.case", "io.expressions", "io.observers", "shapes.spec", "_deprecated")
+
+
+@pytest.mark.parametrize("old", REMOVED)
+def test_old_module_paths_are_gone(old):
+    assert f"fossph.{old}" not in MODULES
+    out = subprocess.run([sys.executable, "-c", f"import fossph.{old}"], capture_output=True, text=True, timeout=120)
+    assert out.returncode != 0 and "ModuleNotFoundError" in out.stderr, out.stderr[-2000:]
+
+
+def test_no_alias_of_a_removed_path():
+    import fossph
+
+    assert not hasattr(fossph, "fast")
+    assert all("deprecat" not in path.read_text().lower() for path, _ in MODULES.values())
+
+
+def test_nothing_names_a_removed_path():
+    """Code, docstrings, tests, docs, benchmarks and examples name each module by its path (CHANGELOG.md
+    keeps the history)."""
+    import re
+
+    root = SRC.parent.parent
+    old = re.compile(r"(?<![\w.])fossph\.(" + "|".join(re.escape(o) for o in REMOVED) + r")\b")
+    texts = [p for d in ("src", "tests", "benchmarks", "docs") for p in (root / d).rglob("*")
+             if p.suffix in (".py", ".md", ".toml", ".rst", ".txt")] + [root / "README.md"]
+    tests_of_removal = {pathlib.Path(__file__).resolve(), pathlib.Path(__file__).resolve().with_name("test_doc_paths.py")}
+    found = [f"{p.relative_to(root)}:{i}: {line.strip()}" for p in texts if p.resolve() not in tests_of_removal and p.is_file()
+             for i, line in enumerate(p.read_text(errors="replace").splitlines(), 1) if old.search(line)]
+    assert found == [], "\n".join(found)
+
+
+def test_the_version_has_one_source():
+    """``fossph._version`` is the leaf module that pyproject.toml reads the version from."""
+    import tomllib
+
+    import fossph
+    from fossph import _version
+
+    project = tomllib.loads((SRC.parent.parent / "pyproject.toml").read_text())
+    assert "version" not in project["project"] and "version" in project["project"]["dynamic"]
+    assert project["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "fossph._version.__version__"}
+    assert fossph.__version__ is _version.__version__ and _imports("fossph._version") == []

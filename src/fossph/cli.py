@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from . import __version__
+from ._version import __version__
 from .app import session
 from .app.case import UNSET, CaseFile, example_path, list_examples
 from .app.exits import exit_for, is_bug

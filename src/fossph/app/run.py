@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import InputError
 from ..io.atomic import DirectoryLock, ensure_directory
 from ..io.tables import read_json, read_probes, same_time

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..errors import FossphError, InputError
 from ..geometry import spread_subset
 from ..io.atomic import DirectoryLock, atomic_write

@@ -1,1 +1,2 @@
-"""Input/output for fossph: case files, user expressions and result files."""
+"""Files of fossph runs: results, checkpoints, VTK fields, tables and plots (case files are read in
+:mod:`fossph.app`)."""

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from fossph._version import __version__
 from fossph.errors import InputError
 from fossph.io.atomic import atomic_write
 from fossph.io.tables import _to_json
@@ -32,15 +33,6 @@ VERSION = 1
 _KEY_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _RESERVED = frozenset({"meta", "file", "allow_pickle", "args", "kwds"})
 _SCALAR_TYPES = {"bool": bool, "int": int, "float": float, "str": str}
-
-
-def _fossph_version() -> str:
-    try:
-        from fossph import __version__
-
-        return str(__version__)
-    except ImportError:  # pragma: no cover
-        return "unknown"
 
 
 def save_checkpoint(
@@ -83,7 +75,7 @@ def save_checkpoint(
     info = {
         "format": FORMAT,
         "version": VERSION,
-        "fossph_version": _fossph_version(),
+        "fossph_version": __version__,
         "scalars": scalars,
         "user": _to_json(meta if meta is not None else {}, "meta"),
     }

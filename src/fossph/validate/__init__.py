@@ -24,7 +24,7 @@ __all__ = ["run_validation", "Config", "FULL", "QUICK"]
 def _meta(cfg: Config) -> dict:
     import scipy
 
-    from .. import __version__
+    from .._version import __version__
 
     try:
         import skfem
