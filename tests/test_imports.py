@@ -270,6 +270,12 @@ def test_no_module_imports_the_package_init_for_a_name():
     assert found == []
 
 
+def test_every_known_exception_is_still_there():
+    """An exception whose import went must go from :data:`KNOWN` too (so none outlives its reason)."""
+    for module, target in KNOWN:
+        assert module in MODULES and target in {m for m, _ in _imports(module)}, (module, target)
+
+
 def test_case_files_are_read_in_the_application_layer():
     readers = sorted(m for m in MODULES for mod, _ in _imports(m) if mod == "tomllib")
     assert readers and all(_in(m, ("app",)) for m in readers), readers
