@@ -23,6 +23,7 @@ from fossph import Material, exact, geometry
 from fossph.analysis import observed_order
 from fossph.boundary import Convection, Dirichlet, Flux, Robin
 from fossph.efg import EFGProblem
+from fossph.paper_cases import PLATE
 from fossph.validate import experiments, paper
 
 PI = np.pi
@@ -117,7 +118,7 @@ def table3(sizes, steps):
         if experiments.fem_available():
             from fossph.fem import HeatFEM
 
-            fem = HeatFEM(2, n - 1, experiments.PLATE_WALLS, k=10.0, capacity=10.0, order=1)
+            fem = HeatFEM(2, n - 1, PLATE.dirichlet, k=PLATE.k, capacity=PLATE.rho * PLATE.cp, order=1)
             r = fem.run(0.0, [steps * 1e-4], dt_max=1e-4, method="cn")
             rows["FEM P1"][n] = (r.seconds - r.info["factor_seconds"]) / r.steps
     print("| method | " + " | ".join(f"{n} x {n}" for n in sizes) + " |")

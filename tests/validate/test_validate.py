@@ -9,6 +9,7 @@ import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
 import fossph as fs
+from fossph.paper_cases import NONLINEAR_1D, NONLINEAR_PAIRS
 from fossph.validate import experiments, paper
 from fossph.validate.cli import main
 
@@ -135,9 +136,9 @@ def nonlinear_reference():
     difference at each output time and the odd-even part of the difference at the first."""
     times = (0.01, 0.05, 0.1, 0.5)
     out = {}
-    for beta, gamma in paper.CASE4["pairs"]:
+    for beta, gamma in NONLINEAR_PAIRS.values():
         model = experiments.nonlinear_model(beta, gamma)
-        sim, _ = experiments.simulation(model, 0.0, paper.CASE4["dt"])
+        sim, _ = experiments.simulation(model, 0.0, NONLINEAR_1D.dt)
         res = sim.run(times)
         ref = fd_reference(beta, gamma, times)
         assert np.allclose(model.particles.x[:, 0], np.linspace(0.0, 1.0, 401)[::4])  # particles on nodes

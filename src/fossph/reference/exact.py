@@ -35,6 +35,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..errors import InputError
+from ..paper_cases import PLATE
 
 __all__ = [
     "linear_1d",
@@ -156,7 +157,11 @@ def _sinh_ratio(n: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.exp(npi * (y - 1.0)) * (-np.expm1(-2.0 * npi * y)) / (-np.expm1(-2.0 * npi))
 
 
-def plate_steady(x, y, t_top: float = 500.0, t_side: float = 100.0, nterms: int = 20001):
+#: the paper's plate (case 3): the defaults of :func:`plate_steady` and :func:`plate`
+_TOP, _SIDE, _INIT = PLATE.dirichlet["ymax"], PLATE.dirichlet["xmin"], PLATE.initial
+
+
+def plate_steady(x, y, t_top: float = _TOP, t_side: float = _SIDE, nterms: int = 20001):
     r"""Case 3, steady state (the paper's eq. 25): Holman's series for the unit square.
 
     The wall ``y = 1`` is held at ``t_top``; the walls ``x = 0``, ``x = 1`` and
@@ -177,7 +182,7 @@ def plate_steady(x, y, t_top: float = 500.0, t_side: float = 100.0, nterms: int 
         Coordinates in [0, 1] (metres for the 1 m plate), broadcast together
         (e.g. both ``(n,)``).
     t_top, t_side : float
-        Wall temperatures (e.g. degrees C).
+        Wall temperatures (e.g. degrees C); default the paper's plate (:data:`fossph.paper_cases.PLATE`).
     nterms : int
         Highest ``n`` kept. Terms decay like ``exp(-n pi (1 - y)) / n`` and are
         dropped once they are below ``e^-40`` relative, so the cost is only paid
@@ -268,7 +273,7 @@ def plate_nterms(t, diffusivity: float = 1.0) -> int:
     return int(min(max(n, _PLATE_MIN_TERMS), _PLATE_MAX_TERMS))
 
 
-def plate(x, y, t, t_top: float = 500.0, t_side: float = 100.0, t_init: float = 0.0,
+def plate(x, y, t, t_top: float = _TOP, t_side: float = _SIDE, t_init: float = _INIT,
           diffusivity: float = 1.0, nterms: int | None = None):
     r"""Case 3, transient: the unit plate starting at ``t_init`` with fixed wall values.
 
@@ -298,7 +303,7 @@ def plate(x, y, t, t_top: float = 500.0, t_side: float = 100.0, t_init: float = 
     t : array_like
         Times ``>= 0`` (s when ``D`` is in m^2/s).
     t_top, t_side, t_init : float
-        Top-wall, side/bottom-wall and initial temperatures (e.g. C).
+        Top-wall, side/bottom-wall and initial temperatures (e.g. C); default the paper's plate.
     diffusivity : float
         ``D = k / (rho c_p)`` (m^2/s); the paper's plate has ``D = 1``.
     nterms : int or None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..paper_cases import LINEAR_1D, LINEAR_1D_GRADING, NONLINEAR_1D, PLATE, SQUARE_DIRICHLET
 from . import paper
 
 
@@ -15,21 +16,21 @@ class Config:
     #: case 1 (Table 1, Fig. 2): particle counts
     table1_sizes: tuple[int, ...]
     #: case 1 figure (Fig. 1) and scheme table: particles and output times
-    fig1_n: int = paper.CASE1["n"]
-    fig1_times: tuple[float, ...] = (0.02, 0.05, 0.1, 0.5)
+    fig1_n: int = LINEAR_1D.n
+    fig1_times: tuple[float, ...] = LINEAR_1D.times
     #: grading amplitude of the non-uniform particles (``fossph.sine_grading``), 1D and 2D
-    grading_1d: float = 0.5
+    grading_1d: float = LINEAR_1D_GRADING
     grading_2d: float = 0.2
     #: case 2 (Figs. 3-4)
-    square_n: int = paper.CASE2["n"]
-    square_times: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5)
+    square_n: int = SQUARE_DIRICHLET.n
+    square_times: tuple[float, ...] = SQUARE_DIRICHLET.times
     #: case 3 (Fig. 5, Table 2)
-    plate_n: int = paper.CASE3["n"]
+    plate_n: int = PLATE.n
     #: lattice sizes of the fourth-order scheme's Table 2 rows
     fourth_plate_sizes: tuple[int, ...] = (11, 21)
     fig5_times: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5)
     #: case 4 (Figs. 6-7): output times and the late time compared with the Kirchhoff steady state
-    nonlinear_times: tuple[float, ...] = (0.01, 0.05, 0.1, 0.5)
+    nonlinear_times: tuple[float, ...] = NONLINEAR_1D.times
     nonlinear_late: float = 1.5
     #: FEM references: (elements per axis, largest time step), P2, BDF2
     fem_2d: tuple[int, float] = (32, 2.5e-4)

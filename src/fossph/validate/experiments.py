@@ -13,20 +13,16 @@ from typing import Any
 
 import numpy as np
 
-from .. import geometry
+from .. import cases, geometry
 from ..blas import one_thread
-from ..boundary import Dirichlet, Flux
 from ..errors import FossphError, StabilityError
-from ..material import Conductivity, Material
 from ..model import HeatModel
+from ..paper_cases import LINEAR_1D, NONLINEAR_1D, NONLINEAR_PAIRS, PLATE, SQUARE_DIRICHLET, SQUARE_INSULATED_TOP
 from ..reference import exact
 from ..reference.norms import observed_order
 from ..runner import Simulation
 from . import paper
 from .config import Config
-
-PLATE_WALLS = {"xmin": 100.0, "xmax": 100.0, "ymin": 100.0, "ymax": 500.0}
-
 
 def key(v: float | int) -> str:
     """JSON key of a size (``"21"``) or a time (``"0.02"``, ``"1.0"``)."""
@@ -51,26 +47,21 @@ def fourth_simulation(model: HeatModel, initial) -> Simulation:
     return Simulation(model, initial, dt=None, integrator="sdirk4", rtol=FOURTH_RTOL, atol=FOURTH_RTOL * 1e-2)
 
 
-def _dirichlet(values: dict[str, float]) -> dict:
-    return {w: Dirichlet(v) for w, v in values.items()}
-
-
 # -- case 1 ------------------------------------------------------------------------------------
 def linear_1d_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0, volumes: str = "lattice") -> HeatModel:
     """The paper's case 1 on ``n`` particles; ``volumes`` ``"lattice"`` (fossph's default) or ``"number-density"``."""
-    p = geometry.interval(n, smoothing=paper.CASE1["smoothing"],
-                          grading=geometry.sine_grading(grading) if grading else None)
+    p = cases.particles(LINEAR_1D, n, grading=geometry.sine_grading(grading) if grading else None)
     if volumes == "number-density":
         p = p.with_volume(geometry.number_density_volume(p))
-    return HeatModel(p, Material(k=1.0), _dirichlet({"xmin": 0.0, "xmax": 1.0}), scheme=scheme)
+    return HeatModel(p, cases.material(LINEAR_1D), cases.conditions(LINEAR_1D), scheme=scheme)
 
 
 def _case1_run(n, scheme, grading, volumes, times):
     model = linear_1d_model(n, scheme, grading, volumes)
     if scheme == "fourth-order":
-        sim, dt_kind = fourth_simulation(model, 0.0), "sdirk4"
+        sim, dt_kind = fourth_simulation(model, LINEAR_1D.initial), "sdirk4"
     else:
-        sim, dt_kind = simulation(model, 0.0, paper.CASE1["dt"])
+        sim, dt_kind = simulation(model, LINEAR_1D.initial, LINEAR_1D.dt)
     res = sim.run(times)
     x = model.particles.x[:, 0]
     mid = int(np.argmin(np.abs(x - 0.5)))
@@ -165,15 +156,12 @@ def run_square(cfg: Config):
     out: dict[str, Any] = {}
     data: dict[str, Any] = {}
     elements, dt_max = cfg.fem_2d
-    for label, top in (("set1", "dirichlet"), ("set2", "insulated")):
-        p = geometry.rectangle(cfg.square_n, smoothing=paper.CASE2["smoothing"])
-        bcs = _dirichlet({w: 1.0 for w in ("xmin", "xmax", "ymin", "ymax")})
-        fem_walls = {w: 1.0 for w in ("xmin", "xmax", "ymin", "ymax")}
-        if top == "insulated":
-            bcs["ymax"] = Flux(0.0)
-            del fem_walls["ymax"]
-        model = HeatModel(p, Material(k=1.0), bcs)
-        sim, dt_kind = simulation(model, -1.0, paper.CASE2["dt"])
+    for label, case in (("set1", SQUARE_DIRICHLET), ("set2", SQUARE_INSULATED_TOP)):
+        p = cases.particles(case, cfg.square_n)
+        bcs = cases.conditions(case)
+        fem_walls = dict(case.dirichlet)  # the FEM reference's other walls are insulated
+        model = HeatModel(p, cases.material(case), bcs)
+        sim, dt_kind = simulation(model, case.initial, case.dt)
         t0 = time.perf_counter()
         res = sim.run(cfg.square_times)
         wall = time.perf_counter() - t0
@@ -185,14 +173,15 @@ def run_square(cfg: Config):
         figdata = {"x": p.x, "T": res.temperatures, "line_x": p.x[on_line, 0],
                    "line_T": res.temperatures[:, on_line], "line_y": line_y}
         # the positive stencils on the same particles, at their own explicit bound
-        psim, _ = simulation(HeatModel(p, Material(k=1.0), bcs, scheme="positive"), -1.0, paper.CASE2["dt"])
+        psim, _ = simulation(HeatModel(p, cases.material(case), bcs, scheme="positive"), case.initial, case.dt)
         pres = psim.run(cfg.square_times)
         figdata["positive_line_T"] = pres.temperatures[:, on_line]
         entry["positive_dt"] = psim.dt
         # the fourth-order scheme on the same particles (Mehrstellen inside, RBF-FD on the insulated wall)
-        fres = fourth_simulation(HeatModel(p, Material(k=1.0), bcs, scheme="fourth-order"), -1.0).run(cfg.square_times)
+        fres = fourth_simulation(HeatModel(p, cases.material(case), bcs, scheme="fourth-order"), case.initial).run(
+            cfg.square_times)
         if fem_available():
-            fem = _fem(2, fem_walls, elements, dt_max, cfg.square_times, -1.0)
+            fem = _fem(2, fem_walls, elements, dt_max, cfg.square_times, case.initial)
             xs = np.linspace(0.0, 1.0, 201)
             fine = np.column_stack([xs, np.full_like(xs, line_y)])
             diff = {key(t): float(np.max(np.abs(res.at(t) - fem.evaluate(p.x, t)))) for t in cfg.square_times}
@@ -215,9 +204,8 @@ def run_square(cfg: Config):
 # -- case 3 ------------------------------------------------------------------------------------
 def plate_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0) -> HeatModel:
     """The paper's dimensional plate on an ``n x n`` lattice (h = 1.1 d)."""
-    p = geometry.rectangle(n, smoothing=paper.CASE3["smoothing"],
-                           grading=geometry.sine_grading(grading) if grading else None)
-    return HeatModel(p, Material(k=10.0, rho=1.0, cp=10.0), _dirichlet(PLATE_WALLS), scheme=scheme)
+    p = cases.particles(PLATE, n, grading=geometry.sine_grading(grading) if grading else None)
+    return HeatModel(p, cases.material(PLATE), cases.conditions(PLATE), scheme=scheme)
 
 
 def plate_l2(model: HeatModel, T: np.ndarray, t: float) -> float:
@@ -237,8 +225,7 @@ def efg_plate_problem(n: int, **kw):
     """The plate on the same ``n x n`` particles as FO-SSPH, for :class:`fossph.efg.EFGProblem`."""
     from ..efg import EFGProblem
 
-    p = geometry.rectangle(n, smoothing=paper.CASE3["smoothing"])
-    return EFGProblem(p, Material(k=10.0, rho=1.0, cp=10.0), _dirichlet(PLATE_WALLS), **kw)
+    return EFGProblem(cases.particles(PLATE, n), cases.material(PLATE), cases.conditions(PLATE), **kw)
 
 
 def efg_plate(n: int, times=paper.TABLE2_TIMES, dt=EFG_TABLE2_DT, method: str = "bdf2"):
@@ -246,14 +233,14 @@ def efg_plate(n: int, times=paper.TABLE2_TIMES, dt=EFG_TABLE2_DT, method: str = 
     t0 = time.perf_counter()
     problem = efg_plate_problem(n)
     setup = time.perf_counter() - t0
-    return problem.run(0.0, times, dt=dt, method=method), setup
+    return problem.run(PLATE.initial, times, dt=dt, method=method), setup
 
 
 def run_plate(cfg: Config):
     """Fig. 5 and Table 2: centre temperature against the paper, the exact series and FEM."""
     times = tuple(sorted(set(paper.TABLE2_TIMES) | set(cfg.fig5_times)))
     model = plate_model(cfg.plate_n)
-    sim, dt_kind = simulation(model, 0.0, paper.CASE3["dt"])
+    sim, dt_kind = simulation(model, PLATE.initial, PLATE.dt)
     t0 = time.perf_counter()
     res = sim.run(times)
     wall = time.perf_counter() - t0
@@ -273,7 +260,7 @@ def run_plate(cfg: Config):
         "n": cfg.plate_n, "dt": sim.dt, "dt_kind": dt_kind, "steps": res.steps, "seconds": wall,
     }
     # the positive stencils beside FO-SSPH, at their own explicit bound (below the paper's dt)
-    psim, _ = simulation(plate_model(cfg.plate_n, "positive"), 0.0, None)
+    psim, _ = simulation(plate_model(cfg.plate_n, "positive"), PLATE.initial, None)
     pc = psim.run(tk).probe([[0.5, 0.5]])[:, 0]
     out["positive"] = {key(t): float(pc[i]) for i, t in enumerate(tk)}
     out["positive_error"] = {key(t): out["positive"][key(t)] - out["exact"][key(t)] for t in tk}
@@ -281,7 +268,7 @@ def run_plate(cfg: Config):
     # the fourth-order scheme on much smaller lattices (its point: the same accuracy with few particles)
     out["fourth"] = {}
     for n in cfg.fourth_plate_sizes:
-        fc = fourth_simulation(plate_model(n, "fourth-order"), 0.0).run(tk).probe([[0.5, 0.5]])[:, 0]
+        fc = fourth_simulation(plate_model(n, "fourth-order"), PLATE.initial).run(tk).probe([[0.5, 0.5]])[:, 0]
         out["fourth"][key(n)] = {key(t): float(fc[i]) for i, t in enumerate(tk)}
     out["fourth_error"] = {m: {key(t): v[key(t)] - out["exact"][key(t)] for t in tk} for m, v in out["fourth"].items()}
     efg, efg_setup = efg_plate(cfg.plate_n, tk)
@@ -294,7 +281,7 @@ def run_plate(cfg: Config):
                        "dt_by_interval": list(EFG_TABLE2_DT)}
     if fem_available():
         elements, dt_max = cfg.fem_2d
-        fem = _fem(2, PLATE_WALLS, elements, dt_max, tk, 0.0, k=10.0, capacity=10.0)
+        fem = _fem(2, PLATE.dirichlet, elements, dt_max, tk, PLATE.initial, k=PLATE.k, capacity=PLATE.rho * PLATE.cp)
         fem_centre = {key(t): float(fem.evaluate([[0.5, 0.5]], t)[0]) for t in tk}
         out["fem"] = fem_centre
         out["fem_error"] = {key(t): fem_centre[key(t)] - out["exact"][key(t)] for t in tk}
@@ -305,10 +292,9 @@ def run_plate(cfg: Config):
 
 
 # -- case 4 ------------------------------------------------------------------------------------
-def nonlinear_model(beta: float, gamma: float, n: int = paper.CASE4["n"], scheme: str = "fo-ssph") -> HeatModel:
-    p = geometry.interval(n, smoothing=paper.CASE4["smoothing"])
-    return HeatModel(p, Material(k=Conductivity.polynomial(1.0, beta, gamma)), _dirichlet({"xmin": 0.0, "xmax": 1.0}),
-                     scheme=scheme)
+def nonlinear_model(beta: float, gamma: float, n: int = NONLINEAR_1D.n, scheme: str = "fo-ssph") -> HeatModel:
+    c = NONLINEAR_1D
+    return HeatModel(cases.particles(c, n), cases.material(c, (beta, gamma)), cases.conditions(c), scheme=scheme)
 
 
 def run_nonlinear(cfg: Config):
@@ -318,15 +304,16 @@ def run_nonlinear(cfg: Config):
     data: dict = {"times": cfg.nonlinear_times, "late": cfg.nonlinear_late, "pairs": {}}
     times = tuple(cfg.nonlinear_times) + (cfg.nonlinear_late,)
     elements, dt_max = cfg.fem_1d
-    for beta, gamma in paper.CASE4["pairs"]:
+    c = NONLINEAR_1D
+    for beta, gamma in NONLINEAR_PAIRS.values():
         name = f"{beta:g},{gamma:g}"
         model = nonlinear_model(beta, gamma)
-        sim, dt_kind = simulation(model, 0.0, paper.CASE4["dt"])
+        sim, dt_kind = simulation(model, c.initial, c.dt)
         t0 = time.perf_counter()
         res = sim.run(times)
         wall = time.perf_counter() - t0
         x = model.particles.x[:, 0]
-        steady = exact.kirchhoff_steady_1d(x, 1.0, beta, gamma)
+        steady = exact.kirchhoff_steady_1d(x, c.k, beta, gamma)
         late = res.at(cfg.nonlinear_late)
         mid = int(np.argmin(np.abs(x - 0.5)))
         run = {"dt": sim.dt, "dt_kind": dt_kind, "steps": res.steps, "seconds": wall,
@@ -335,8 +322,8 @@ def run_nonlinear(cfg: Config):
         out["late_vs_steady"][name] = float(np.max(np.abs(late - steady)))
         pdata = {"x": x, "T": res.temperatures[:-1], "late": late, "steady": steady}
         if fem_available():
-            fem = _fem(1, {"xmin": 0.0, "xmax": 1.0}, elements, dt_max, times, 0.0,
-                       k=lambda T, b=beta, g=gamma: 1.0 + b * T + g * T * T,
+            fem = _fem(1, c.dirichlet, elements, dt_max, times, c.initial,
+                       k=lambda T, b=beta, g=gamma: c.k + b * T + g * T * T, capacity=c.rho * c.cp,
                        dk=lambda T, b=beta, g=gamma: b + 2.0 * g * T, growth=cfg.fem_1d_growth)
             per_time = {key(t): float(np.max(np.abs(res.at(t) - fem.evaluate(x[:, None], t))))
                         for t in cfg.nonlinear_times}
@@ -347,7 +334,7 @@ def run_nonlinear(cfg: Config):
             run["odd_even_vs_fem_first_time"] = float(np.max(np.abs(diff0[:-2] - 2 * diff0[1:-1] + diff0[2:])) / 4)
             # the positive stencils are compared with FEM at the output times only: no late time (the
             # explicit steps to each output time do not depend on later outputs)
-            psim, _ = simulation(nonlinear_model(beta, gamma, scheme="positive"), 0.0, paper.CASE4["dt"])
+            psim, _ = simulation(nonlinear_model(beta, gamma, scheme="positive"), c.initial, c.dt)
             pres = psim.run(cfg.nonlinear_times)
             run["positive_dt"] = psim.dt
             run["positive_max_vs_fem_by_time"] = {
@@ -370,14 +357,14 @@ def run_nonlinear(cfg: Config):
 # -- Table 3 -----------------------------------------------------------------------------------
 def run_table3(cfg: Config):
     """Seconds per time step: fossph (explicit predictor-corrector) and the FEM reference (CN, one LU)."""
-    dt = paper.CASE3["dt"]
+    dt = PLATE.dt
     out: dict = {"fossph": {}, "fossph_setup_s": {}, "fossph_centre_error": {}, "end_time": cfg.table3_end,
                  "dt": dt, "paper": {m: {key(n): v for n, v in row.items()} for m, row in paper.TABLE3.items()}}
     ex = float(exact.plate(0.5, 0.5, cfg.table3_end))
     for n in cfg.table3_sizes:
         t0 = time.perf_counter()
         model = plate_model(n)
-        sim = Simulation(model, 0.0, dt=dt)
+        sim = Simulation(model, PLATE.initial, dt=dt)
         setup = time.perf_counter() - t0
         t0 = time.perf_counter()
         res = sim.run([cfg.table3_end])
@@ -390,7 +377,7 @@ def run_table3(cfg: Config):
         t0 = time.perf_counter()
         problem = efg_plate_problem(n)
         assemble = time.perf_counter() - t0
-        res = problem.run(0.0, [cfg.table3_end], dt=dt, method="crank-nicolson")
+        res = problem.run(PLATE.initial, [cfg.table3_end], dt=dt, method="crank-nicolson")
         stepping = res.seconds - res.info["factor_seconds"]
         out["efg"][key(n)] = stepping / res.steps
         out["efg_setup_s"][key(n)] = assemble + res.info["factor_seconds"]
@@ -408,9 +395,9 @@ def run_table3(cfg: Config):
             for n in cfg.table3_sizes:
                 elements = (n - 1) // order  # the same n x n nodes as the particles
                 t0 = time.perf_counter()
-                fem = HeatFEM(2, elements, PLATE_WALLS, k=10.0, capacity=10.0, order=order)
+                fem = HeatFEM(2, elements, PLATE.dirichlet, k=PLATE.k, capacity=PLATE.rho * PLATE.cp, order=order)
                 assemble = time.perf_counter() - t0
-                fem_res = fem.run(0.0, [cfg.table3_end], dt_max=dt, method="cn")
+                fem_res = fem.run(PLATE.initial, [cfg.table3_end], dt_max=dt, method="cn")
                 stepping = fem_res.seconds - fem_res.info["factor_seconds"]
                 out[name][key(n)] = stepping / fem_res.steps
                 out[name + "_setup_s"][key(n)] = assemble + fem_res.info["factor_seconds"]
@@ -462,7 +449,7 @@ def run_schemes(cfg: Config):
             try:
                 t0 = time.perf_counter()
                 model = plate_model(cfg.plate_n, scheme, grading)
-                sim, dt_kind = simulation(model, 0.0, paper.CASE3["dt"])
+                sim, dt_kind = simulation(model, PLATE.initial, PLATE.dt)
                 setup = time.perf_counter() - t0
                 res = sim.run([t])
                 centre = float(res.probe([[0.5, 0.5]], t)[0])

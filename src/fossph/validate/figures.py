@@ -8,7 +8,7 @@ import numpy as np
 
 from ..io.atomic import atomic_save
 from ..io.plots import DPI, plot_contours_2d
-from . import paper
+from ..paper_cases import NONLINEAR_1D
 
 SCHEME_STYLE = {"sph": ("SPH", "s"), "fo-ssph": ("FO-SSPH", "o"), "positive": ("positive stencils", "^")}
 
@@ -157,6 +157,6 @@ def fig6_7(outdir: Path, data: dict) -> list[Path]:
         ax7[0][c].legend(fontsize="x-small")
     ax6[0][0].set_ylabel("T")
     ax7[0][0].set_ylabel("T")
-    fig6.suptitle(f"Fig. 6: case 4, FO-SSPH ({paper.CASE4['n']} particles, h = {paper.CASE4['smoothing']:g} d0)")
+    fig6.suptitle(f"Fig. 6: case 4, FO-SSPH ({NONLINEAR_1D.n} particles, h = {NONLINEAR_1D.smoothing:g} d0)")
     fig7.suptitle("Fig. 7: case 4, FO-SSPH against the FEM reference")
     return [_save(fig6, outdir / "fig6.png"), _save(fig7, outdir / "fig7.png")]

@@ -1,26 +1,13 @@
 """The paper's own numbers (Jiang, Ouyang et al., Acta Phys. Sin. 60 (2011) 090206).
 
 These are the only numbers typed into the validation report, and every one is shown there
-labelled as the paper's. Keys are the paper's sizes and times.
+labelled as the paper's. Keys are the paper's sizes and times. The cases' parameters (particles,
+steps, walls, materials) are :mod:`fossph.paper_cases`.
 """
 
 from __future__ import annotations
 
-from typing import TypedDict
-
-
-class CaseParameters(TypedDict):
-    """A case's particles per side, time step and smoothing length (in spacings)."""
-
-    n: int
-    dt: float
-    smoothing: float
-
-
-class NonlinearCaseParameters(CaseParameters):
-    """Case 4's parameters and its ``(beta, gamma)`` pairs of ``k = 1 + beta T + gamma T^2``."""
-
-    pairs: tuple[tuple[float, float], ...]
+from ..paper_cases import LINEAR_1D, PLATE
 
 
 #: Table 1: |error| of FO-SSPH at x = 0.5, case 1 (N particles, uniform, dt = 1e-4)
@@ -30,10 +17,10 @@ TABLE1 = {
     81: {0.02: 0.00044263, 0.05: 0.00002418, 0.1: 0.00014297, 0.5: 0.00001415},
     121: {0.02: 0.00026292, 0.05: 0.00000732, 0.1: 0.00007688, 0.5: 0.00001022},
 }
-TABLE1_TIMES = (0.02, 0.05, 0.1, 0.5)
+TABLE1_TIMES = LINEAR_1D.times
 
 #: Table 2: centre temperature of the plate [C] (FO-SSPH 81 x 81, h = 1.1 d0, dt = 1e-4 s)
-TABLE2_TIMES = (0.001, 0.01, 0.05, 0.1, 0.5, 1.0)
+TABLE2_TIMES = PLATE.times
 TABLE2 = {
     "FO-SSPH": dict(zip(TABLE2_TIMES, (0.00, 0.358, 80.69, 154.93, 199.96, 199.98))),
     "EFG": dict(zip(TABLE2_TIMES, (0.00, 0.365, 80.72, 154.87, 199.95, 199.98))),
@@ -49,9 +36,3 @@ TABLE3 = {
     "EFG": dict(zip(TABLE3_SIZES, (0.952, 23.210, 1223.322))),
     "FEM": dict(zip(TABLE3_SIZES, (0.470, 18.561, 999.211))),
 }
-
-#: the paper's parameters for each case (the paper's section 5)
-CASE1: CaseParameters = {"n": 31, "dt": 1e-4, "smoothing": 1.0}
-CASE2: CaseParameters = {"n": 51, "dt": 1e-4, "smoothing": 1.0}
-CASE3: CaseParameters = {"n": 81, "dt": 1e-4, "smoothing": 1.1}
-CASE4: NonlinearCaseParameters = {"n": 101, "dt": 1e-4, "smoothing": 0.9, "pairs": ((-1.0, 0.3), (1.0, 1.0), (-2.0, 3.0))}

@@ -10,6 +10,7 @@ from ..operators import CONDUCTION_SCHEMES
 from ..operators import corrected as scheme_module
 from ..operators import laplacian as laplacian_module
 from ..operators import positive as positive_module
+from ..paper_cases import LINEAR_1D, NONLINEAR_1D, PLATE
 from . import paper
 from .experiments import key
 
@@ -96,7 +97,7 @@ def _case1(L, r):
         return
     times = [key(t) for t in paper.TABLE1_TIMES]
     L += ["## Case 1: 1D linear transient (Table 1, Figs. 1-2)", ""]
-    L += [f"|error| at x = 0.5 against the exact series; dt = {paper.CASE1['dt']:g} (the paper's), h = d0. "
+    L += [f"|error| at x = 0.5 against the exact series; dt = {LINEAR_1D.dt:g} (the paper's), h = d0. "
           f"fossph's default volumes are the lattice volumes (product of local spacings, column **lattice**); "
           f"the paper's number-density volumes V = 1/sum_j W_ij are column **nd**; column **positive** is the "
           f"positive-stencil scheme (docs/method.md) at its own explicit bound where 1e-4 is above it; column "
@@ -192,7 +193,7 @@ def _plate(L, r):
         return
     times = [key(t) for t in paper.TABLE2_TIMES]
     L += ["## Case 3: dimensional plate (Table 2, Fig. 5)", ""]
-    L += [f"Centre temperature [C]; fossph FO-SSPH {r['n']} x {r['n']}, h = {paper.CASE3['smoothing']:g} d0, "
+    L += [f"Centre temperature [C]; fossph FO-SSPH {r['n']} x {r['n']}, h = {PLATE.smoothing:g} d0, "
           f"dt = {r['dt']:g} s ({r['dt_kind']}), {r['steps']} steps in {r['seconds']:.2f} s. **exact** is the "
           f"transient double sine series (`fossph.exact.plate`); its steady centre value is "
           f"{r['exact_steady_centre']:.6g} C (the paper quotes {paper.TABLE2_STEADY:g} C).", ""]
@@ -241,8 +242,8 @@ def _nonlinear(L, r):
     if r is None:
         return
     L += ["## Case 4: 1D nonlinear conductivity (Figs. 6-7)", ""]
-    L += [f"k = 1 + beta T + gamma T^2, {paper.CASE4['n']} particles, h = {paper.CASE4['smoothing']:g} d0. "
-          f"dt is the paper's {paper.CASE4['dt']:g} where that is stable, otherwise fossph's automatic step. "
+    L += [f"k = 1 + beta T + gamma T^2, {NONLINEAR_1D.n} particles, h = {NONLINEAR_1D.smoothing:g} d0. "
+          f"dt is the paper's {NONLINEAR_1D.dt:g} where that is stable, otherwise fossph's automatic step. "
           f"Late time t = {r['late_time']:g} is compared with the exact Kirchhoff steady state.", ""]
     names = list(r["runs"])
     first = r["runs"][names[0]]
