@@ -24,6 +24,7 @@ from ..runner import Simulation
 from . import paper
 from .config import Config
 
+
 def key(v: float | int) -> str:
     """JSON key of a size (``"21"``) or a time (``"0.02"``, ``"1.0"``)."""
     return str(v) if isinstance(v, (int, np.integer)) else repr(float(v))
