@@ -118,7 +118,7 @@ def table3(sizes, steps):
         if experiments.fem_available():
             from fossph.fem import HeatFEM
 
-            fem = HeatFEM(2, n - 1, PLATE.dirichlet, k=PLATE.k, capacity=PLATE.rho * PLATE.cp, order=1)
+            fem = HeatFEM(2, n - 1, dict(PLATE.dirichlet), k=PLATE.k, capacity=PLATE.rho * PLATE.cp, order=1)
             r = fem.run(0.0, [steps * 1e-4], dt_max=1e-4, method="cn")
             rows["FEM P1"][n] = (r.seconds - r.info["factor_seconds"]) / r.steps
     print("| method | " + " | ".join(f"{n} x {n}" for n in sizes) + " |")

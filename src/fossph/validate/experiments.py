@@ -396,7 +396,7 @@ def run_table3(cfg: Config):
             for n in cfg.table3_sizes:
                 elements = (n - 1) // order  # the same n x n nodes as the particles
                 t0 = time.perf_counter()
-                fem = HeatFEM(2, elements, PLATE.dirichlet, k=PLATE.k, capacity=PLATE.rho * PLATE.cp, order=order)
+                fem = HeatFEM(2, elements, dict(PLATE.dirichlet), k=PLATE.k, capacity=PLATE.rho * PLATE.cp, order=order)
                 assemble = time.perf_counter() - t0
                 fem_res = fem.run(PLATE.initial, [cfg.table3_end], dt_max=dt, method="cn")
                 stepping = fem_res.seconds - fem_res.info["factor_seconds"]
