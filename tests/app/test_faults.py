@@ -360,3 +360,57 @@ def test_out_of_memory_is_one_line(run_cli, monkeypatch):
     monkeypatch.setattr(cli.CaseFile, "load", classmethod(oom))
     code, _, err = run_cli("check", "plate")
     assert code == 2 and err.startswith("fossph: error: out of memory") and len(err.strip().splitlines()) == 1
+
+
+# -- issue 21, item 9: faults seen from outside ------------------------------------------------
+def _listing(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir())
+
+
+@pytest.mark.parametrize("output", ["", "  "])
+def test_blank_output_directory_is_refused_leaving_nothing(tmp_path, run_cli, monkeypatch, output):
+    path = write_case(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    line = error_of(run_cli, "run", path, "-o", output)
+    assert line.startswith("fossph: error: -o '") and "': the output directory is blank" in line
+    assert _listing(work) == []  # no .fossph.lock, no directory named "  "
+    (work / "notes.txt").write_text("mine")
+    error_of(run_cli, "run", path, "-o", output, "--force")
+    assert _listing(work) == ["notes.txt"]
+
+
+def test_output_directory_with_a_control_character_is_refused(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write_case(tmp_path)
+    line = error_of(run_cli, "run", path, "-o", "out\nput")
+    assert "-o 'out\\nput': the output directory name contains the control character U+000A" in line
+    assert _listing(tmp_path) == [path.name]
+
+
+def test_refused_output_directory_keeps_no_lock_file(tmp_path, run_cli, monkeypatch):
+    """``-o .`` is the current directory, under the rules of any other: not empty, it needs --force;
+    refused, it is left as it was (no ``.fossph.lock``)."""
+    path = write_case(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "notes.txt").write_text("mine")
+    monkeypatch.chdir(work)
+    line = error_of(run_cli, "run", path, "-o", ".")
+    assert "output directory . exists and is not empty" in line
+    assert _listing(work) == ["notes.txt"]
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "data.csv").write_text("1,2\n")
+    assert "exists and is not empty" in error_of(run_cli, "run", path, "-o", other)
+    assert _listing(other) == ["data.csv"]
+    code, _, err = run_cli("run", path, "-o", ".", "--force", "-q")  # with --force it runs here
+    assert code == 0, err
+    assert json.loads((work / "summary.json").read_text())["status"] == "completed"
+    assert (work / "notes.txt").read_text() == "mine"
+
+
+def test_blank_restart_directory_is_refused(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert "--restart '': the run directory is blank" in error_of(run_cli, "run", "--restart", "")

@@ -46,31 +46,63 @@ def remove_run_files(d: Path) -> None:
             f.unlink(missing_ok=True)
 
 
+def output_path(text: str | Path, option: str = "-o") -> Path:
+    """The directory named by ``-o DIR`` (or ``--restart DIR``): refused when blank or holding a control
+    character (``-o ""`` would otherwise be the current directory, unasked; ``-o .`` names it)."""
+    what = "run" if option == "--restart" else "output"
+    raw = str(text)
+    if not raw.strip():
+        raise InputError(f"{option} {raw!r}: the {what} directory is blank; name one (-o . for the current "
+                         "directory)" if option == "-o" else f"{option} {raw!r}: the {what} directory is blank")
+    bad = next((c for c in raw if ord(c) < 32 or ord(c) == 127), None)
+    if bad is not None:
+        raise InputError(f"{option} {raw!r}: the {what} directory name contains the control character "
+                         f"U+{ord(bad):04X}")
+    return Path(raw)
+
+
+def _refusal(d: Path, default: bool, force: bool) -> InputError | None:
+    """Why ``d`` cannot take this run's output (None: it can)."""
+    if d.exists() and not d.is_dir():
+        return InputError(f"output directory {d} exists and is not a directory")
+    if d.is_dir() and any(f.name != DirectoryLock.NAME for f in d.iterdir()):
+        if default and not force and not is_fossph_run(d):
+            return InputError(f"output directory {d} exists and was not written by fossph; "
+                              "choose another one with -o DIR, or use --force")
+        if not default and not force:
+            return InputError(f"output directory {d} exists and is not empty; use --force to replace "
+                              "the fossph files in it, or choose another with -o DIR")
+    return None
+
+
 def prepare_output(output: str | Path | None, name: str, force: bool, lock: DirectoryLock | None = None) -> Path:
     """The output directory: ``-o DIR`` or ``results/<name>``, checked and emptied of an earlier run.
 
     The default directory may replace an earlier fossph run (a ``summary.json`` of ours);
     an explicit directory that exists and is not empty needs ``force``.  Only fossph's own
     file names are ever removed.  ``lock`` (a :class:`DirectoryLock`) is taken on the directory
-    before anything in it is touched.
+    before anything in it is touched; a directory refused is left as it was (checked before
+    the lock file is created, and again once the lock is held).
     """
     default = output is None
-    d = Path("results") / name if output is None else Path(output)
-    if d.exists() and not d.is_dir():
-        raise InputError(f"output directory {d} exists and is not a directory")
+    d = Path("results") / name if output is None else output_path(output)
+    refused = _refusal(d, default, force)
+    if refused is not None:
+        raise refused
     if lock is not None:
         existed = d.is_dir()
+        had_lock_file = (d / DirectoryLock.NAME).exists()
         ensure_directory(d)
         lock.acquire(d)
         if not existed:
             return d
+        refused = _refusal(d, default, force)  # another run filled it between the checks
+        if refused is not None:
+            lock.release()
+            if not had_lock_file:
+                (d / DirectoryLock.NAME).unlink(missing_ok=True)
+            raise refused
     if d.is_dir() and any(f.name != DirectoryLock.NAME for f in d.iterdir()):
-        if default and not force and not is_fossph_run(d):
-            raise InputError(f"output directory {d} exists and was not written by fossph; "
-                             "choose another one with -o DIR, or use --force")
-        if not default and not force:
-            raise InputError(f"output directory {d} exists and is not empty; use --force to replace "
-                             "the fossph files in it, or choose another with -o DIR")
         ensure_directory(d)
         remove_run_files(d)
         clean_stale_temporaries(d)

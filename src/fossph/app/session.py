@@ -44,6 +44,7 @@ from .ranks import SERIAL, Ranks
 from .run import (
     clean_stale_temporaries,
     json_list,
+    output_path,
     output_rows,
     peak_memory_mib,
     prepare_output,
@@ -438,7 +439,7 @@ def restart(directory: str, case_arg: str | None, overrides, output: str | None,
             skip_mode_check: bool = False, ranks: Ranks = SERIAL) -> int:
     """``fossph run --restart DIR``: continue the run in DIR from its checkpoint (the same case;
     on MPI ranks the same number of ranks)."""
-    d = Path(directory)
+    d = output_path(directory, "--restart")
     with ranks.collective():
         if overrides:
             raise InputError("--set / --unset cannot be used with --restart: the case is the one stored in "
