@@ -19,6 +19,7 @@ from test_cli import ENV, ROD, StopAfter, one_line_error, run_cli, write_case  #
 from fossph import cli
 from fossph.io.atomic import DirectoryLock
 from fossph.io.checkpoint import load_checkpoint, save_checkpoint
+from fossph.io.vtk import read_pvd
 
 POLYGON = """
 name = "poly"
@@ -414,3 +415,57 @@ def test_refused_output_directory_keeps_no_lock_file(tmp_path, run_cli, monkeypa
 def test_blank_restart_directory_is_refused(tmp_path, run_cli, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert "--restart '': the run directory is blank" in error_of(run_cli, "run", "--restart", "")
+
+
+KILL_AFTER_FINAL_CHECKPOINT = """
+import os, signal, sys
+from fossph.app import observers
+real = observers.Checkpointer.save
+
+def save(self, sim, status="running"):
+    path = real(self, sim, status)
+    if status == "completed":  # the window between the final checkpoint and the final summary
+        os.kill(os.getpid(), signal.SIGKILL)
+    return path
+
+observers.Checkpointer.save = save
+from fossph.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+VTK_TEMPORARIES = (".fields_000002.tmpk1ll3d.vtu", ".fields.tmpk1ll3d.pvd", ".summary.tmpk1ll3d.json")
+
+
+def test_restart_after_a_kill_between_the_final_checkpoint_and_the_summary_completes_it(tmp_path, run_cli):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-c", KILL_AFTER_FINAL_CHECKPOINT, "run", str(write_case(tmp_path)),
+                           "-o", str(out), "-q"], capture_output=True, text=True, env=ENV, timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    checkpoint = load_checkpoint(out / "checkpoint.npz")
+    assert checkpoint["meta"]["status"] == "completed"
+    assert json.loads((out / "summary.json").read_text())["status"] == "running"  # what the kill left
+    for name in VTK_TEMPORARIES:  # and what a kill in a write leaves
+        (out / name).write_bytes(b"partial")
+    code, _, err = run_cli("run", "--restart", out, "-q")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == int(checkpoint["steps"]) == 200
+    assert summary["t"] == pytest.approx(0.02) and summary["restarts"] == 1
+    assert summary["probes"]["mid"]["times"] == pytest.approx([0.0, 0.01, 0.02])
+    assert not list(out.glob(".*.tmp*")), sorted(p.name for p in out.iterdir())
+    assert [t for t, _ in read_pvd(out / "fields.pvd")] == pytest.approx([0.0, 0.01, 0.02])
+
+
+def test_restart_of_a_completed_run_removes_stale_temporaries(tmp_path, run_cli, capsys):
+    path = write_case(tmp_path)
+    out = tmp_path / "run"
+    code, _, err = run_cli("run", path, "-o", out, "-q")
+    assert code == 0, err
+    before = json.loads((out / "summary.json").read_text())
+    for name in VTK_TEMPORARIES:
+        (out / name).write_bytes(b"partial")
+    code, stdout, err = run_cli("run", "--restart", out)
+    assert code == 0, err
+    assert "is complete; nothing to continue" in stdout and "removed 3 temporary file(s)" in err
+    assert not list(out.glob(".*.tmp*"))
+    assert json.loads((out / "summary.json").read_text()) == before

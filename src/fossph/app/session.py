@@ -464,20 +464,33 @@ def restart(directory: str, case_arg: str | None, overrides, output: str | None,
                              "a restart must continue the same case")
         if case_arg is not None and CaseFile.load(case_arg).data != case.data:
             raise InputError(f"--restart {d}: {case_arg} is not the case of that run (see {d / 'case.toml'})")
-    if ranks.allreduce(int(meta.get("status") == "completed"), "max"):
-        if not quiet and ranks.root:
-            print(f"fossph: the run in {d} is complete; nothing to continue")
-        return 0
     with DirectoryLock() as lock:
         removed: list[str] = []
+        complete = False
         with ranks.collective():
             if ranks.root:
                 lock.acquire(d)
                 removed = clean_stale_temporaries(d)  # again, now that no other run can be writing them
-        if removed and not quiet:
+                complete = meta.get("status") == "completed" and _summary_completed(d)
+        if removed and not quiet and ranks.root:
             print(f"fossph: removed {len(removed)} temporary file(s) of an interrupted write: {', '.join(removed)}",
                   file=sys.stderr)
+        if ranks.bcast(complete):
+            if not quiet and ranks.root:
+                print(f"fossph: the run in {d} is complete; nothing to continue")
+            return 0
+        # a checkpoint at the end whose run was killed before its summary: run_case restores it, has no
+        # step left to take and writes the final checkpoint, the summary and the plots
         return run_case(case, d, quiet=quiet, resume=(state, meta), skip_mode_check=skip_mode_check, ranks=ranks)
+
+
+def _summary_completed(d: Path) -> bool:
+    """Whether ``d/summary.json`` is the completed summary of a fossph run."""
+    try:
+        summary = read_json(d / "summary.json")
+    except InputError:
+        return False
+    return isinstance(summary, dict) and summary.get("status") == "completed"
 
 
 def checked_meta(meta: Any, path: Path) -> dict:
