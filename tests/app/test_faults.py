@@ -469,3 +469,26 @@ def test_restart_of_a_completed_run_removes_stale_temporaries(tmp_path, run_cli,
     assert "is complete; nothing to continue" in stdout and "removed 3 temporary file(s)" in err
     assert not list(out.glob(".*.tmp*"))
     assert json.loads((out / "summary.json").read_text()) == before
+
+
+def test_temporaries_of_every_file_a_run_writes_are_stale_temporaries(tmp_path):
+    """What a kill in any atomic write leaves (``.STEM.tmpXXXX.EXT``, as :mod:`fossph.io.atomic` names
+    it) is removed, for each file a serial or MPI run writes; files of other names stay."""
+    import tempfile
+
+    from fossph.app.run import clean_stale_temporaries
+
+    written = ["case.toml", "summary.json", "probes.csv", "profiles.csv", "checkpoint.npz", "checkpoint.r0003.npz",
+               "fields.pvd", "fields_000043.vtu", "fields_000043_0001.vtu", "fields_000043.pvtu", "contours.png",
+               "animation.gif"]
+    left = []
+    for name in written:
+        stem, ext = name.rsplit(".", 1)
+        fd, tmp = tempfile.mkstemp(dir=tmp_path, prefix=f".{stem}.tmp", suffix=f".{ext}")
+        os.close(fd)
+        left.append(Path(tmp).name)
+    others = ["mine.tmp.txt", ".notes.tmpab.csv", "fields_000043.vtu"]
+    for name in others:
+        (tmp_path / name).write_text("not a temporary")
+    assert sorted(clean_stale_temporaries(tmp_path)) == sorted(left)
+    assert _listing(tmp_path) == sorted(others)

@@ -109,10 +109,15 @@ def prepare_output(output: str | Path | None, name: str, force: bool, lock: Dire
     return ensure_directory(d)
 
 
-#: temporary files of interrupted atomic writes (``.probes.tmpXXXX.csv``, ``.checkpoint.tmpXXXX.npz``)
-STALE_TEMPORARIES = (".case.tmp*.toml", ".summary.tmp*.json", ".probes.tmp*.csv", ".checkpoint.tmp*.npz",
-                     ".fields*.tmp*.vtu", ".fields*.tmp*.pvd", ".fields*.tmp*.pvtu", ".*.tmp*.png",
-                     ".*.tmp*.gif")
+def _temporaries(name: str) -> str:
+    """The temporary files :mod:`fossph.io.atomic` writes ``name`` through: ``.STEM.tmpXXXX.EXT``."""
+    stem, _, ext = name.rpartition(".")
+    return f".{stem}.tmp*.{ext}"
+
+
+#: temporary files of interrupted atomic writes, of every file a run writes (``.probes.tmpXXXX.csv``,
+#: ``.fields_000043.tmpXXXX.vtu``, ``.fields.tmpXXXX.pvd``, ``.checkpoint.r0001.tmpXXXX.npz``, ...)
+STALE_TEMPORARIES = tuple(_temporaries(name) for name in (*RUN_FILES, *RUN_GLOBS))
 
 
 def clean_stale_temporaries(d: Path) -> list[str]:
