@@ -492,3 +492,37 @@ def test_temporaries_of_every_file_a_run_writes_are_stale_temporaries(tmp_path):
         (tmp_path / name).write_text("not a temporary")
     assert sorted(clean_stale_temporaries(tmp_path)) == sorted(left)
     assert _listing(tmp_path) == sorted(others)
+
+
+PLATE_HEXAGONAL = POLYGON.replace("vertices = [[0, 0], [1, 0], [1, 1], [0, 1]]",
+                                  "vertices = [[-1, -1], [1, -1], [1, 1], [-1, 1]]\n"
+                                  "holes = [{center = [0, 0], radius = 0.4}]\nlattice = \"hexagonal\"")
+PLATE_HEXAGONAL = PLATE_HEXAGONAL.replace("[time]", "[boundary.hole0]\ntype = \"flux\"\nvalue = 0.0\n[time]")
+
+
+def test_polygon_size_bomb_is_refused_from_the_geometry_before_generating(tmp_path, run_cli, monkeypatch):
+    """A square with a round hole on the hexagonal lattice at ~1.6e7 particles: the set-up of generated
+    particles needs more per particle than a box lattice's (19 neighbours within 2 d, not 13; measured
+    ~2 kB, app.budget), so the estimate of a lattice (~17 GiB) let it through to ~20 s of generation and
+    an out-of-memory set-up; it is refused from the estimate, naming the domain, count and memory."""
+    pytest.importorskip("shapely")
+    import importlib
+
+    import fossph.app.budget as budget
+
+    generate = importlib.import_module("fossph.shapes.generate")  # the module (the package exports the function)
+
+    def no_generation(*args, **kwargs):
+        raise AssertionError("particles were generated")
+
+    monkeypatch.setattr(generate, "generate", no_generation)
+    monkeypatch.setattr(budget, "available_memory", lambda: 24 * 2**30)
+    path = write_case(tmp_path, PLATE_HEXAGONAL.replace("SPACING", "5e-4"))
+    for command in ("run", "check"):
+        t0 = time.perf_counter()
+        line = error_of(run_cli, command, path, *(["-o", tmp_path / "out"] if command == "run" else []))
+        assert time.perf_counter() - t0 < 10
+        assert ("domain.spacing: about 1.62e+07 particles in the polygon of area 3.497 at spacing 0.0005 "
+                "(hexagonal lattice) with ~19 neighbours each need ~30.4 GiB (estimate), more than 80% of the "
+                "24 GiB of memory available") in line, line
+    assert not (tmp_path / "out").exists()

@@ -12,6 +12,17 @@ The model of the set-up peak per particle is ``256 B + 12 B x (L + dim m)`` (one
 per row of the composed rate, the lattice points within twice the support), times 2.5 without
 numba (pair arrays).  Measured peaks (README, benchmarks) lie below it: 2D cubic h = 1.1 d,
 1001^2: ~1.0 kB measured, 1.5 kB estimated.
+
+Particles generated in a shapes domain (:func:`estimate_generated`) are counted from the geometry
+before any is generated (:func:`fossph.shapes.count.expected_size`), their neighbours on the
+lattice they are drawn on (the hexagonal lattices hold more at one spacing), and the model is
+multiplied by :data:`GENERATED`: measured set-up peaks at h = d, cubic kernel, above the peak
+after loading the case (FO-SSPH, numba): square lattice in the unit square 1.26 kB (3.9e5
+particles; the box lattice of that size 1.27 kB), in a square with a round hole 1.51 kB (4.4e5,
+1.3x), hexagonal lattice in the unit square 2.02 kB (3.7e5; the model with its 19 / 61
+neighbours gives 1.44 kB, 1.4x).  Generation's own peak, ~70 B per candidate point drawn over
+the bounding box (measured 33 B square, 67 B hexagonal, in a thin ring), counts where it is the
+larger (a thin domain in a large box).
 """
 
 from __future__ import annotations
@@ -23,7 +34,13 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["Estimate", "lattice_neighbours", "available_memory", "estimate_bytes", "require_fits"]
+__all__ = ["Estimate", "lattice_neighbours", "available_memory", "estimate_bytes", "estimate_generated",
+           "require_fits", "GENERATED", "CANDIDATE_BYTES"]
+
+#: the set-up of generated particles over the model of a lattice's (measured 1.3-1.4x, module docstring)
+GENERATED = 1.4
+#: bytes of generation's peak per candidate point drawn over the bounding box (measured 33-67 B)
+CANDIDATE_BYTES = 70.0
 
 
 @dataclass(frozen=True)
@@ -31,9 +48,11 @@ class Estimate:
     particles: float
     neighbours: float  # per particle, itself included
     nbytes: float
+    where: str = ""  # the domain in words (generated particles), e.g. "polygon of area 1 at spacing 0.01 ..."
 
     def text(self) -> str:
-        return (f"about {self.particles:.3g} particles with ~{self.neighbours:.3g} neighbours each need "
+        where = f" in the {self.where}" if self.where else ""
+        return (f"about {self.particles:.3g} particles{where} with ~{self.neighbours:.3g} neighbours each need "
                 f"~{_size(self.nbytes)} (estimate)")
 
 
@@ -72,6 +91,27 @@ def estimate_bytes(particles: float, support_over_d: float, dim: int, compiled: 
             compiled = False
     per = (256.0 + 12.0 * (rate + dim * m)) * (1.0 if compiled else 2.5)
     return Estimate(n, m, n * per)
+
+
+def _numba_present() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def estimate_generated(size, support_over_d: float, compiled: bool | None = None) -> Estimate:
+    """The peak of generating and setting up the particles of a shapes domain, from ``size`` (a
+    :class:`fossph.shapes.count.SizeEstimate`) before any is generated; see the module docstring."""
+    from ..shapes.count import lattice_neighbours as neighbours
+
+    n = float(size.particles)
+    m = min(neighbours(support_over_d, size.dim, size.lattice), n)
+    rate = min(neighbours(2 * support_over_d, size.dim, size.lattice), n)
+    compiled = _numba_present() if compiled is None else compiled
+    per = GENERATED * (256.0 + 12.0 * (rate + size.dim * m)) * (1.0 if compiled else 2.5)
+    return Estimate(n, m, max(n * per, CANDIDATE_BYTES * float(size.candidates)), size.text)
 
 
 def available_memory() -> float | None:

@@ -60,7 +60,7 @@ from ..operators.fourth import STENCILS as FOURTH_STENCILS
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
 from ..stepping import EXPLICIT
-from .budget import estimate_bytes, require_fits
+from .budget import estimate_bytes, estimate_generated, require_fits
 from .exact_solutions import (
     EXACT_SOLUTIONS,
     ExactDoesNotFit,
@@ -317,15 +317,14 @@ class CaseFile:
         """Refuse, before anything is allocated, a problem whose set-up will not fit in memory."""
         support = float(KERNELS[self.kernel].support) * self.smoothing
         if self.shape_domain is None:
-            count, field = float(np.prod([float(n) for n in self.n])), "domain.n"
-        else:
-            from ..shapes.generate import CELL, domain_measure
+            field = "domain.n"
+            est = estimate_bytes(float(np.prod([float(n) for n in self.n])), support, self.dim)
+        else:  # counted from the geometry before anything is generated
+            from ..shapes.count import expected_size
 
-            cell = CELL[(self.dim, self.shape_options["lattice"])]
-            d = self._spacing_samples if self._spacing_samples is not None else np.array([self.shape_spacing])
-            count = domain_measure(self.shape_domain) * float(np.mean(1.0 / (cell * d**self.dim)))
+            d = self._spacing_samples if self._spacing_samples is not None else self.shape_spacing
             field = "domain.spacing"
-        est = estimate_bytes(count, support, self.dim)
+            est = estimate_generated(expected_size(self.shape_domain, d, self.shape_options["lattice"]), support)
         self.size_estimate = est
         if support > 6.0:  # a wide kernel, not the particle count, makes it large
             field = "particles.smoothing"

@@ -17,8 +17,9 @@ Typical use::
     shapes.write_particles("plate.vtu", p)
 """
 
+from .count import domain_measure, expected_size
 from .export import write_domain, write_particles
-from .generate import LATTICES, domain_measure, generate, relax_points
+from .generate import LATTICES, generate, relax_points
 from .polygon import Polygon, circle, read_polygon
 from .quality import QualityReport, quality_report
 from .solid import Box, Extrusion, Surface, closest_point_on_triangle, read_surface, rectangle_polygon
@@ -26,6 +27,6 @@ from .spec import particles_from_spec
 
 __all__ = [
     "Box", "Extrusion", "LATTICES", "Polygon", "QualityReport", "Surface", "circle", "closest_point_on_triangle",
-    "domain_measure", "generate", "particles_from_spec", "quality_report", "read_polygon", "read_surface",
+    "domain_measure", "expected_size", "generate", "particles_from_spec", "quality_report", "read_polygon", "read_surface",
     "rectangle_polygon", "relax_points", "write_domain", "write_particles",
 ]

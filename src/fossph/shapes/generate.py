@@ -43,14 +43,12 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..particles import Particles, Wall
+from .count import CELL, domain_measure, expected_size
 from .polygon import Polygon
 from .solid import Extrusion, Surface
 
 SizeFunction = Callable[[np.ndarray], np.ndarray]
 LATTICES = {2: ("square", "hexagonal"), 3: ("cubic", "hexagonal")}
-#: cell volume of each lattice in units of d^dim
-CELL = {(2, "square"): 1.0, (2, "hexagonal"): math.sqrt(3.0) / 2.0,
-        (3, "cubic"): 1.0, (3, "hexagonal"): 1.0 / math.sqrt(2.0)}
 #: largest number of candidate points drawn for graded interiors
 MAX_CANDIDATES = 30_000_000
 #: repulsion range of the relaxation, in units of the pair spacing (d_i + d_j) / 2; 1.0 left
@@ -126,7 +124,7 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
     rng = np.random.default_rng(seed)
     lo, hi = domain.bounds
     if d0 is not None:
-        estimate = domain_measure(domain) / (CELL[(dim, lattice)] * d0**dim)
+        estimate = expected_size(domain, d0, lattice).particles
         if estimate > max_particles:
             raise InputError(f"spacing {d0:g} gives about {estimate:.3g} particles, more than "
                              f"max_particles = {max_particles}")
@@ -165,11 +163,6 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
     if jitter > 0:
         x = _jitter(domain, x, d, interior, jitter, clearance, rng, near)
     return Particles(x=x, volume=vol, spacing=d, h=smoothing * d, walls=_walls(entries, dim))
-
-
-def domain_measure(domain) -> float:
-    """Area (2D) or volume (3D) of a domain."""
-    return float(domain.area if isinstance(domain, Polygon) else domain.volume)
 
 
 def _walls(entries, dim: int) -> dict[str, Wall]:
