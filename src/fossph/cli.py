@@ -23,7 +23,7 @@ from .app.case import UNSET, CaseFile, example_path, list_examples
 from .app.exits import exit_for, is_bug
 from .app.figures import draw_plots
 from .app.observers import SetupPhases
-from .app.run import prepare_output
+from .app.run import output_path, prepare_output
 from .app.session import SKIP_RISK, run_case
 from .errors import InputError
 from .io.atomic import atomic_write, ensure_directory
@@ -187,7 +187,7 @@ def cmd_examples(args) -> int:
     if args.dir is None:
         sys.stdout.write(text)
         return 0
-    target = ensure_directory(args.dir) / f"{args.name}.toml"
+    target = ensure_directory(output_path(args.dir, "fossph examples NAME DIR:")) / f"{args.name}.toml"
     if target.exists() and not args.force:
         raise InputError(f"{target} exists; use --force to replace it")
     with atomic_write(target) as fh:

@@ -526,3 +526,9 @@ def test_polygon_size_bomb_is_refused_from_the_geometry_before_generating(tmp_pa
                 "(hexagonal lattice) with ~19 neighbours each need ~30.4 GiB (estimate), more than 80% of the "
                 "24 GiB of memory available") in line, line
     assert not (tmp_path / "out").exists()
+
+
+def test_blank_directory_for_an_example_is_refused(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert "fossph examples NAME DIR: '': the output directory is blank" in error_of(run_cli, "examples", "plate", "")
+    assert _listing(tmp_path) == []
