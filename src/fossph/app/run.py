@@ -52,8 +52,8 @@ def output_path(text: str | Path, option: str = "-o") -> Path:
     what = "run" if option == "--restart" else "output"
     raw = str(text)
     if not raw.strip():
-        raise InputError(f"{option} {raw!r}: the {what} directory is blank; name one (-o . for the current "
-                         "directory)" if option == "-o" else f"{option} {raw!r}: the {what} directory is blank")
+        hint = "; name one (-o . for the current directory)" if option == "-o" else ""
+        raise InputError(f"{option} {raw!r}: the {what} directory is blank{hint}")
     bad = next((c for c in raw if ord(c) < 32 or ord(c) == 127), None)
     if bad is not None:
         raise InputError(f"{option} {raw!r}: the {what} directory name contains the control character "
