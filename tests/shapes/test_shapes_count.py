@@ -26,9 +26,9 @@ def test_lattice_neighbours_are_the_shells_of_the_lattice(dim, lattice, radius, 
 
 @pytest.mark.parametrize("dim, lattice", [(2, "square"), (2, "hexagonal"), (3, "cubic"), (3, "hexagonal")])
 def test_lattice_neighbours_of_a_large_ball_approach_its_volume_over_the_cell(dim, lattice):
-    r = 15.0
+    r = 9.9  # counted point by point (above 10 spacings in 3D, 60 in 2D, the ball's volume is the count)
     ball = math.pi ** (dim / 2) / math.gamma(dim / 2 + 1) * r**dim / shapes.count.CELL[(dim, lattice)]
-    assert lattice_neighbours(r, dim, lattice) == pytest.approx(ball, rel=0.03)
+    assert lattice_neighbours(r, dim, lattice) == pytest.approx(ball, rel=0.02)
 
 
 def _plate():

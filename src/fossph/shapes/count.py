@@ -46,7 +46,7 @@ _LATTICES = {
 }
 
 #: above this radius (in spacings) the neighbours are counted by the ball's volume over the cell
-_EXACT_RADIUS = {2: 60.0, 3: 16.0}
+_EXACT_RADIUS = {2: 60.0, 3: 10.0}
 
 
 def domain_measure(domain) -> float:
