@@ -19,6 +19,7 @@ from test_cli import ENV, ROD, StopAfter, one_line_error, run_cli, write_case  #
 from fossph import cli
 from fossph.io.atomic import DirectoryLock
 from fossph.io.checkpoint import load_checkpoint, save_checkpoint
+from fossph.io.vtk import read_pvd
 
 POLYGON = """
 name = "poly"
@@ -360,3 +361,174 @@ def test_out_of_memory_is_one_line(run_cli, monkeypatch):
     monkeypatch.setattr(cli.CaseFile, "load", classmethod(oom))
     code, _, err = run_cli("check", "plate")
     assert code == 2 and err.startswith("fossph: error: out of memory") and len(err.strip().splitlines()) == 1
+
+
+# -- issue 21, item 9: faults seen from outside ------------------------------------------------
+def _listing(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir())
+
+
+@pytest.mark.parametrize("output", ["", "  "])
+def test_blank_output_directory_is_refused_leaving_nothing(tmp_path, run_cli, monkeypatch, output):
+    path = write_case(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    line = error_of(run_cli, "run", path, "-o", output)
+    assert line.startswith("fossph: error: -o '") and "': the output directory is blank" in line
+    assert _listing(work) == []  # no .fossph.lock, no directory named "  "
+    (work / "notes.txt").write_text("mine")
+    error_of(run_cli, "run", path, "-o", output, "--force")
+    assert _listing(work) == ["notes.txt"]
+
+
+def test_output_directory_with_a_control_character_is_refused(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write_case(tmp_path)
+    line = error_of(run_cli, "run", path, "-o", "out\nput")
+    assert "-o 'out\\nput': the output directory name contains the control character U+000A" in line
+    assert _listing(tmp_path) == [path.name]
+
+
+def test_refused_output_directory_keeps_no_lock_file(tmp_path, run_cli, monkeypatch):
+    """``-o .`` is the current directory, under the rules of any other: not empty, it needs --force;
+    refused, it is left as it was (no ``.fossph.lock``)."""
+    path = write_case(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "notes.txt").write_text("mine")
+    monkeypatch.chdir(work)
+    line = error_of(run_cli, "run", path, "-o", ".")
+    assert "output directory . exists and is not empty" in line
+    assert _listing(work) == ["notes.txt"]
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "data.csv").write_text("1,2\n")
+    assert "exists and is not empty" in error_of(run_cli, "run", path, "-o", other)
+    assert _listing(other) == ["data.csv"]
+    code, _, err = run_cli("run", path, "-o", ".", "--force", "-q")  # with --force it runs here
+    assert code == 0, err
+    assert json.loads((work / "summary.json").read_text())["status"] == "completed"
+    assert (work / "notes.txt").read_text() == "mine"
+
+
+def test_blank_restart_directory_is_refused(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert "--restart '': the run directory is blank" in error_of(run_cli, "run", "--restart", "")
+
+
+KILL_AFTER_FINAL_CHECKPOINT = """
+import os, signal, sys
+from fossph.app import observers
+real = observers.Checkpointer.save
+
+def save(self, sim, status="running"):
+    path = real(self, sim, status)
+    if status == "completed":  # the window between the final checkpoint and the final summary
+        os.kill(os.getpid(), signal.SIGKILL)
+    return path
+
+observers.Checkpointer.save = save
+from fossph.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+VTK_TEMPORARIES = (".fields_000002.tmpk1ll3d.vtu", ".fields.tmpk1ll3d.pvd", ".summary.tmpk1ll3d.json")
+
+
+def test_restart_after_a_kill_between_the_final_checkpoint_and_the_summary_completes_it(tmp_path, run_cli):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-c", KILL_AFTER_FINAL_CHECKPOINT, "run", str(write_case(tmp_path)),
+                           "-o", str(out), "-q"], capture_output=True, text=True, env=ENV, timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    checkpoint = load_checkpoint(out / "checkpoint.npz")
+    assert checkpoint["meta"]["status"] == "completed"
+    assert json.loads((out / "summary.json").read_text())["status"] == "running"  # what the kill left
+    for name in VTK_TEMPORARIES:  # and what a kill in a write leaves
+        (out / name).write_bytes(b"partial")
+    code, _, err = run_cli("run", "--restart", out, "-q")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["steps"] == int(checkpoint["steps"]) == 200
+    assert summary["t"] == pytest.approx(0.02) and summary["restarts"] == 1
+    assert summary["probes"]["mid"]["times"] == pytest.approx([0.0, 0.01, 0.02])
+    assert not list(out.glob(".*.tmp*")), sorted(p.name for p in out.iterdir())
+    assert [t for t, _ in read_pvd(out / "fields.pvd")] == pytest.approx([0.0, 0.01, 0.02])
+
+
+def test_restart_of_a_completed_run_removes_stale_temporaries(tmp_path, run_cli, capsys):
+    path = write_case(tmp_path)
+    out = tmp_path / "run"
+    code, _, err = run_cli("run", path, "-o", out, "-q")
+    assert code == 0, err
+    before = json.loads((out / "summary.json").read_text())
+    for name in VTK_TEMPORARIES:
+        (out / name).write_bytes(b"partial")
+    code, stdout, err = run_cli("run", "--restart", out)
+    assert code == 0, err
+    assert "is complete; nothing to continue" in stdout and "removed 3 temporary file(s)" in err
+    assert not list(out.glob(".*.tmp*"))
+    assert json.loads((out / "summary.json").read_text()) == before
+
+
+def test_temporaries_of_every_file_a_run_writes_are_stale_temporaries(tmp_path):
+    """What a kill in any atomic write leaves (``.STEM.tmpXXXX.EXT``, as :mod:`fossph.io.atomic` names
+    it) is removed, for each file a serial or MPI run writes; files of other names stay."""
+    import tempfile
+
+    from fossph.app.run import clean_stale_temporaries
+
+    written = ["case.toml", "summary.json", "probes.csv", "profiles.csv", "checkpoint.npz", "checkpoint.r0003.npz",
+               "fields.pvd", "fields_000043.vtu", "fields_000043_0001.vtu", "fields_000043.pvtu", "contours.png",
+               "animation.gif"]
+    left = []
+    for name in written:
+        stem, ext = name.rsplit(".", 1)
+        fd, tmp = tempfile.mkstemp(dir=tmp_path, prefix=f".{stem}.tmp", suffix=f".{ext}")
+        os.close(fd)
+        left.append(Path(tmp).name)
+    others = ["mine.tmp.txt", ".notes.tmpab.csv", "fields_000043.vtu"]
+    for name in others:
+        (tmp_path / name).write_text("not a temporary")
+    assert sorted(clean_stale_temporaries(tmp_path)) == sorted(left)
+    assert _listing(tmp_path) == sorted(others)
+
+
+PLATE_HEXAGONAL = POLYGON.replace("vertices = [[0, 0], [1, 0], [1, 1], [0, 1]]",
+                                  "vertices = [[-1, -1], [1, -1], [1, 1], [-1, 1]]\n"
+                                  "holes = [{center = [0, 0], radius = 0.4}]\nlattice = \"hexagonal\"")
+PLATE_HEXAGONAL = PLATE_HEXAGONAL.replace("[time]", "[boundary.hole0]\ntype = \"flux\"\nvalue = 0.0\n[time]")
+
+
+def test_polygon_size_bomb_is_refused_from_the_geometry_before_generating(tmp_path, run_cli, monkeypatch):
+    """A square with a round hole on the hexagonal lattice at ~1.6e7 particles: the set-up of generated
+    particles needs more per particle than a box lattice's (19 neighbours within 2 d, not 13; measured
+    ~2 kB, app.budget), so the estimate of a lattice (~17 GiB) let it through to ~20 s of generation and
+    an out-of-memory set-up; it is refused from the estimate, naming the domain, count and memory."""
+    pytest.importorskip("shapely")
+    import importlib
+
+    import fossph.app.budget as budget
+
+    generate = importlib.import_module("fossph.shapes.generate")  # the module (the package exports the function)
+
+    def no_generation(*args, **kwargs):
+        raise AssertionError("particles were generated")
+
+    monkeypatch.setattr(generate, "generate", no_generation)
+    monkeypatch.setattr(budget, "available_memory", lambda: 24 * 2**30)
+    path = write_case(tmp_path, PLATE_HEXAGONAL.replace("SPACING", "5e-4"))
+    for command in ("run", "check"):
+        t0 = time.perf_counter()
+        line = error_of(run_cli, command, path, *(["-o", tmp_path / "out"] if command == "run" else []))
+        assert time.perf_counter() - t0 < 10
+        assert ("domain.spacing: about 1.62e+07 particles in the polygon of area 3.497 at spacing 0.0005 "
+                "(hexagonal lattice) with ~19 neighbours each need ~30.4 GiB (estimate), more than 80% of the "
+                "24 GiB of memory available") in line, line
+    assert not (tmp_path / "out").exists()
+
+
+def test_blank_directory_for_an_example_is_refused(tmp_path, run_cli, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert "fossph examples NAME DIR: '': the output directory is blank" in error_of(run_cli, "examples", "plate", "")
+    assert _listing(tmp_path) == []

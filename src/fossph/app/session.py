@@ -44,6 +44,7 @@ from .ranks import SERIAL, Ranks
 from .run import (
     clean_stale_temporaries,
     json_list,
+    output_path,
     output_rows,
     peak_memory_mib,
     prepare_output,
@@ -438,7 +439,7 @@ def restart(directory: str, case_arg: str | None, overrides, output: str | None,
             skip_mode_check: bool = False, ranks: Ranks = SERIAL) -> int:
     """``fossph run --restart DIR``: continue the run in DIR from its checkpoint (the same case;
     on MPI ranks the same number of ranks)."""
-    d = Path(directory)
+    d = output_path(directory, "--restart")
     with ranks.collective():
         if overrides:
             raise InputError("--set / --unset cannot be used with --restart: the case is the one stored in "
@@ -463,20 +464,33 @@ def restart(directory: str, case_arg: str | None, overrides, output: str | None,
                              "a restart must continue the same case")
         if case_arg is not None and CaseFile.load(case_arg).data != case.data:
             raise InputError(f"--restart {d}: {case_arg} is not the case of that run (see {d / 'case.toml'})")
-    if ranks.allreduce(int(meta.get("status") == "completed"), "max"):
-        if not quiet and ranks.root:
-            print(f"fossph: the run in {d} is complete; nothing to continue")
-        return 0
     with DirectoryLock() as lock:
         removed: list[str] = []
+        complete = False
         with ranks.collective():
             if ranks.root:
                 lock.acquire(d)
                 removed = clean_stale_temporaries(d)  # again, now that no other run can be writing them
-        if removed and not quiet:
+                complete = meta.get("status") == "completed" and _summary_completed(d)
+        if removed and not quiet and ranks.root:
             print(f"fossph: removed {len(removed)} temporary file(s) of an interrupted write: {', '.join(removed)}",
                   file=sys.stderr)
+        if ranks.bcast(complete):
+            if not quiet and ranks.root:
+                print(f"fossph: the run in {d} is complete; nothing to continue")
+            return 0
+        # a checkpoint at the end whose run was killed before its summary: run_case restores it, has no
+        # step left to take and writes the final checkpoint, the summary and the plots
         return run_case(case, d, quiet=quiet, resume=(state, meta), skip_mode_check=skip_mode_check, ranks=ranks)
+
+
+def _summary_completed(d: Path) -> bool:
+    """Whether ``d/summary.json`` is the completed summary of a fossph run."""
+    try:
+        summary = read_json(d / "summary.json")
+    except InputError:
+        return False
+    return isinstance(summary, dict) and summary.get("status") == "completed"
 
 
 def checked_meta(meta: Any, path: Path) -> dict:
