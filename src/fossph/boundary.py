@@ -1,114 +1,40 @@
 """Boundary conditions on tagged walls, compiled once onto particle subsets.
 
-Conditions (per wall):
+The conditions themselves live in :mod:`fossph.conditions` (the protocol
+:class:`Condition`, the table of condition types kept by :func:`register_condition`, and the
+built-in walls :class:`Dirichlet`, :class:`Flux`, :class:`Robin`, :class:`Convection`,
+:class:`VariableConvection`); they are re-exported here.
 
-* :class:`Dirichlet` ``T = g(x, t)`` -- the particle holds the value;
-* :class:`Flux` ``k dT/dn = q_in(x, t)`` -- prescribed heat flux *into* the body
-  [W/m^2] (``Flux(0)`` is an insulated wall);
-* :class:`Robin` the paper's form (eq. 4) ``k dT/dn + b T = 0``;
-* :class:`Convection` ``-k dT/dn = h (T - T_inf)`` with ``h``, ``T_inf`` constants or functions of t.
-
-``n`` is the outward normal. All flux-type conditions fix the outward normal
-heat flux ``q.n = alpha + beta T`` on the wall particles, which then evolve by
-the heat equation (the paper's section 4): after the particle gradient gives ``q``, its
-normal component is replaced. At a particle on several walls (a corner),
-**Dirichlet wins** over any flux-type condition; several Dirichlet walls meeting
-at a particle give it the mean of their values; several flux-type walls impose
-all their normal components at once (least-change projection of ``q``).
+Held walls (Dirichlet) fix the particle's value. Flux-type walls fix the outward normal heat
+flux ``q.n = g(x, t, T)``; the particles then evolve by the heat equation (Jiang, Ouyang et al.,
+Acta Physica Sinica 60, 090206, 2011, section 4): after the particle gradient gives ``q``, its
+normal component is replaced. The schemes see ``g`` through its linearisation at the field,
+``q.n = alpha + beta T`` with ``beta = dg/dT`` (exact, and independent of T, for affine
+conditions). At a particle on several walls (a corner), **Dirichlet wins** over any flux-type
+condition; several Dirichlet walls meeting at a particle give it the mean of their values;
+several flux-type walls impose all their normal components at once (least-change projection
+of ``q``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 
 import numpy as np
 import scipy.sparse as sp
 
+from .conditions import (AffineCondition, Condition, Convection, Dirichlet, Flux, Robin, VariableConvection,
+                         condition_types, register_condition)
 from .errors import InputError
 from .particles import Particles
 
-Value = float | Callable
+__all__ = ["BoundarySet", "Condition", "AffineCondition", "register_condition", "condition_types",
+           "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection", "registered"]
 
 
-def _evaluate(value, x: np.ndarray, t: float) -> np.ndarray:
-    """A constant, or ``value(x, t)`` with x of shape (m, dim), broadcast to (m,)."""
-    if callable(value):
-        out = np.asarray(value(x, t), dtype=float)
-    else:
-        out = np.asarray(value, dtype=float)
-    return np.broadcast_to(out, (x.shape[0],))
-
-
-def _of_time(value, t: float) -> float:
-    return float(value(t)) if callable(value) else float(value)
-
-
-def _check_number(name: str, value, positive: bool = False) -> None:
-    if callable(value):
-        return
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number or a callable, got {value!r}") from None
-    if not np.isfinite(v) or (positive and v < 0):
-        raise InputError(f"{name} must be {'non-negative and ' if positive else ''}finite, got {value!r}")
-
-
-@dataclass(frozen=True)
-class Dirichlet:
-    """Prescribed temperature ``T = value`` (a number or ``f(x, t)`` with x of shape (m, dim))."""
-
-    value: Value
-
-    def __post_init__(self):
-        _check_number("Dirichlet value", self.value)
-
-
-@dataclass(frozen=True)
-class Flux:
-    """Prescribed heat flux into the body ``k dT/dn = value`` [W/m^2]; ``Flux(0.0)`` is insulated."""
-
-    value: Value = 0.0
-
-    def __post_init__(self):
-        _check_number("Flux value", self.value)
-
-    def coefficients(self, x, t):
-        return -_evaluate(self.value, x, t), 0.0
-
-
-@dataclass(frozen=True)
-class Robin:
-    """The paper's Robin condition ``k dT/dn + b T = 0`` (b a number or a function of t)."""
-
-    b: Value
-
-    def __post_init__(self):
-        _check_number("Robin b", self.b)
-
-    def coefficients(self, x, t):
-        return 0.0, _of_time(self.b, t)
-
-
-@dataclass(frozen=True)
-class Convection:
-    """Convective wall ``-k dT/dn = h (T - t_inf)``; ``h`` [W/(m^2 K)] >= 0, both numbers or functions of t."""
-
-    h: Value
-    t_inf: Value
-
-    def __post_init__(self):
-        _check_number("Convection h", self.h, positive=True)
-        _check_number("Convection t_inf", self.t_inf)
-
-    def coefficients(self, x, t):
-        h = _of_time(self.h, t)
-        return -h * _of_time(self.t_inf, t), h
-
-
-Condition = Dirichlet | Flux | Robin | Convection
-CONDITIONS = (Dirichlet, Flux, Robin, Convection)
+def registered(cond) -> bool:
+    """Whether ``cond`` is an instance of a class in the table of wall conditions."""
+    return isinstance(cond, tuple(condition_types().values()))
 
 
 class BoundarySet:
@@ -129,33 +55,40 @@ class BoundarySet:
         for name in particles.walls:
             if name not in conditions:
                 raise InputError(f"wall {name!r} has no boundary condition (walls: {', '.join(particles.walls)})")
-            if not isinstance(conditions[name], CONDITIONS):
-                raise InputError(f"wall {name!r}: {conditions[name]!r} is not a boundary condition")
+            if not registered(conditions[name]):
+                hint = (" (its class is not registered: fossph.boundary.register_condition)"
+                        if isinstance(conditions[name], Condition) else "")
+                raise InputError(f"wall {name!r}: {conditions[name]!r} is not a boundary condition{hint}")
         self.conditions = dict(conditions)
+        #: whether a flux-type condition is nonlinear in T (then no linear rate is pre-composed)
+        self.nonlinear = any(not c.linear and not c.held for c in self.conditions.values())
         n = particles.n
         self.dirichlet_mask = np.zeros(n, dtype=bool)
         for name, wall in particles.walls.items():
-            if isinstance(conditions[name], Dirichlet):
+            if conditions[name].held:
                 self.dirichlet_mask[wall.index] = True
         self.dirichlet = np.flatnonzero(self.dirichlet_mask)
-        self._dirichlet_walls: list[tuple[np.ndarray, np.ndarray, Dirichlet]] = []
+        self._dirichlet_walls: list[tuple[np.ndarray, np.ndarray, Condition]] = []
         for name, w in particles.walls.items():
             cond = conditions[name]
-            if isinstance(cond, Dirichlet):
+            if cond.held:
                 self._dirichlet_walls.append((np.searchsorted(self.dirichlet, w.index), w.index, cond))
         self._dirichlet_count = np.zeros(self.dirichlet.size)
         for pos, _, _ in self._dirichlet_walls:
             np.add.at(self._dirichlet_count, pos, 1.0)
         self._dirichlet_constant = None
-        if not any(callable(c.value) for _, _, c in self._dirichlet_walls):
+        if not any(c.time_dependent()[0] for _, _, c in self._dirichlet_walls):
             self._dirichlet_constant = self._dirichlet_evaluate(0.0)
             self._dirichlet_constant.setflags(write=False)
+        #: the temperatures over which a nonlinear wall is linearised where no field is given (the
+        #: stable-step estimate's frozen operator; :meth:`linearise_over`)
+        self.span = self.value_range(0.0) or (0.0, 0.0)
 
         # flux-type constraints on particles not held by Dirichlet
         rows: list[tuple[int, np.ndarray, str]] = []  # (particle, normal, wall name)
         for name, wall in particles.walls.items():
             cond = conditions[name]
-            if isinstance(cond, Dirichlet):
+            if cond.held:
                 continue
             free = ~self.dirichlet_mask[wall.index]
             for p, nrm in zip(wall.index[free], wall.normal[free]):
@@ -216,11 +149,28 @@ class BoundarySet:
         x = self.particles.x
         out = np.zeros(self.dirichlet.size)
         for pos, index, cond in self._dirichlet_walls:
-            np.add.at(out, pos, _evaluate(cond.value, x[index], t))
+            np.add.at(out, pos, cond.values(x[index], t))
         return out / np.where(self._dirichlet_count > 0, self._dirichlet_count, 1.0)
 
-    def coefficients(self, t: float):
-        """Per group, the outward normal flux ``q.n = alpha + beta T`` as arrays ``alpha, beta`` (g, m)."""
+    def linearise_over(self, lo: float, hi: float) -> None:
+        """Linearise nonlinear walls over temperatures in ``[lo, hi]`` where no field is given
+        (:attr:`span`): their slope ``beta`` is then the largest ``dg/dT`` there, as the stable step
+        takes k(T) at its largest over the range (:class:`fossph.stability.step.StableStep`)."""
+        self.span = (float(lo), float(hi))
+
+    def wall_coefficients(self, cond: Condition, x: np.ndarray, t: float, T: np.ndarray | None = None):
+        """``(alpha, beta)`` of the flux-type condition ``cond`` at the points ``x`` (m, dim): its
+        linearisation at the temperatures ``T`` (m,), or, without them, over :attr:`span`."""
+        if cond.linear:
+            return cond.coefficients(x, t, T)
+        if T is None:
+            return cond.frozen(x, t, *self.span)
+        return cond.coefficients(x, t, np.asarray(T, dtype=float))
+
+    def coefficients(self, t: float, T: np.ndarray | None = None):
+        """Per group, the outward normal flux ``q.n = alpha + beta T`` as arrays ``alpha, beta`` (g, m):
+        the linearisation at the field ``T`` (n,) (``beta = dg/dT``, ``alpha = g - beta T``; exact for
+        affine conditions, which ignore T); without T, nonlinear walls are taken over :attr:`span`."""
         x = self.particles.x
         out = []
         for idx, N, _, slots in self.groups:
@@ -228,41 +178,45 @@ class BoundarySet:
             beta = np.zeros_like(alpha)
             for s, walls in enumerate(slots):
                 for name, members in walls.items():
-                    cond = self.conditions[name]
-                    assert not isinstance(cond, Dirichlet)  # the groups hold flux-type walls only
-                    a, b = cond.coefficients(x[idx[members]], t)
+                    cond = self.conditions[name]  # the groups hold flux-type walls only
+                    at = idx[members]
+                    a, b = self.wall_coefficients(cond, x[at], t, None if T is None else T[at])
                     alpha[members, s] = a
                     beta[members, s] = b
             out.append((alpha, beta))
         return out
 
-    def entry_coefficients(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(alpha, beta)`` of every flux-type wall entry, flattened in group-major order (the order of
-        the direct schemes' wall columns)."""
-        coefs = self.coefficients(t)
+    def entry_coefficients(self, t: float, T: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(alpha, beta)`` of every flux-type wall entry at the field ``T`` (see :meth:`coefficients`),
+        flattened in group-major order (the order of the direct schemes' wall columns)."""
+        coefs = self.coefficients(t, T)
         if not coefs:
             return np.zeros(0), np.zeros(0)
         return (np.concatenate([a.ravel() for a, _ in coefs]), np.concatenate([b.ravel() for _, b in coefs]))
 
     def apply_flux(self, t: float, T: np.ndarray, q: np.ndarray, homogeneous: bool = False) -> None:
-        """Impose the outward normal flux ``q.n = alpha + beta T`` in place on ``q`` (n, dim).
+        """Impose the outward normal flux ``q.n = alpha + beta T`` in place on ``q`` (n, dim), the
+        linearisation taken at ``T`` itself (so ``q.n = g(x, t, T)`` exactly).
 
-        With ``homogeneous`` the constant part ``alpha`` is dropped (linearised operator).
+        With ``homogeneous`` the constant part ``alpha`` is dropped (linearised operator; ``T`` is
+        then a direction, and nonlinear walls are linearised over :attr:`span`).
         """
-        for (idx, N, P, _), (alpha, beta) in zip(self.groups, self.coefficients(t)):
+        for (idx, N, P, _), (alpha, beta) in zip(self.groups, self.coefficients(t, None if homogeneous else T)):
             v = beta * T[idx][:, None] if homogeneous else alpha + beta * T[idx][:, None]
             qg = q[idx]
             q[idx] = qg + np.einsum("gdk,gk->gd", P, v - np.einsum("gmd,gd->gm", N, qg))
 
-    def flux_matrices(self, t: float):
+    def flux_matrices(self, t: float, T: np.ndarray | None = None):
         """The flux correction as matrices on the axis-major stacked flux ``Q = q.T.ravel()``:
-        ``Q' = Mq Q + Mt T + a`` with ``Mq`` (dim n, dim n), ``Mt`` (dim n, n), ``a`` (dim n,)."""
+        ``Q' = Mq Q + Mt T + a`` with ``Mq`` (dim n, dim n), ``Mt`` (dim n, n), ``a`` (dim n,), the
+        wall conditions linearised at the field ``T`` (see :meth:`coefficients`): ``Mt`` holds
+        ``dg/dT``, the derivative of the corrected flux."""
         n, dim = self.particles.n, self.particles.dim
         keep = np.ones(n, dtype=bool)
         rows, cols, vals = [], [], []
         trow, tcol, tval = [], [], []
         a_vec = np.zeros(dim * n)
-        for (idx, N, P, _), (alpha, beta) in zip(self.groups, self.coefficients(t)):
+        for (idx, N, P, _), (alpha, beta) in zip(self.groups, self.coefficients(t, T)):
             keep[idx] = False
             block = np.eye(dim)[None] - np.einsum("gdk,gke->gde", P, N)  # (g, dim, dim)
             pb = np.einsum("gdk,gk->gd", P, beta)
@@ -294,13 +248,9 @@ class BoundarySet:
         """Whether ``(alpha, beta)`` of the flux-type conditions depend on time."""
         alpha = beta = False
         for cond in self.conditions.values():
-            if isinstance(cond, Flux):
-                alpha |= callable(cond.value)
-            elif isinstance(cond, Robin):
-                beta |= callable(cond.b)
-            elif isinstance(cond, Convection):
-                alpha |= callable(cond.h) or callable(cond.t_inf)
-                beta |= callable(cond.h)
+            if not cond.held:
+                a, b = cond.time_dependent()
+                alpha, beta = alpha or a, beta or b
         return alpha, beta
 
     def value_range(self, t: float = 0.0) -> tuple[float, float] | None:
@@ -308,10 +258,25 @@ class BoundarySet:
         vals = []
         if self.dirichlet.size:
             vals.append(self.dirichlet_values(t))
-        for cond in self.conditions.values():
-            if isinstance(cond, Convection):
-                vals.append(np.atleast_1d(_of_time(cond.t_inf, t)))
+        for name, cond in self.conditions.items():
+            if not cond.held:
+                vals.append(np.asarray(cond.imposed(self.particles.x[self.particles.walls[name].index], t),
+                                       dtype=float).ravel())
+        vals = [v for v in vals if v.size]
         if not vals:
             return None
         v = np.concatenate(vals)
         return float(v.min()), float(v.max())
+
+    def adds_heat(self, t: float = 0.0) -> bool:
+        """Whether a wall adds heat of its own (a prescribed non-zero flux): then no maximum principle
+        bounds the solution by its data (:class:`fossph.stability.step.DataRange`)."""
+        return any(cond.ambient(t) is None for cond in self.conditions.values())
+
+    def ambient_range(self, t: float = 0.0) -> tuple[float, float] | None:
+        """(min, max) of the temperatures the walls draw the field towards at time t (Robin's 0,
+        a convective T_inf), or None where none do; see :meth:`adds_heat`."""
+        vals = [np.asarray(a, dtype=float).ravel() for a in (c.ambient(t) for c in self.conditions.values())
+                if a is not None]
+        v = np.concatenate(vals) if vals else np.zeros(0)
+        return (float(v.min()), float(v.max())) if v.size else None

@@ -265,7 +265,7 @@ class HeatModel:
         Dirichlet particles. Returns None otherwise.
         """
         alpha_t, beta_t = self.boundaries.time_dependent()
-        if not self.k.is_constant or beta_t or callable(self.source):
+        if not self.k.is_constant or beta_t or callable(self.source) or self.boundaries.nonlinear:
             return None
         if self.mass is not None:  # M C dT/dt = stiffness T + F(t, 0): no pre-composed dT/dt
             self._const_rate = None
@@ -428,7 +428,7 @@ class HeatModel:
                 self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
             Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
             if self.boundaries.has_flux:
-                Mq, Mt, _ = self.boundaries.flux_matrices(t)
+                Mq, Mt, _ = self.boundaries.flux_matrices(t, T)
                 Jq = Mq @ Jq + Mt
             J = -(D @ Jq)
             if self.corner is not None:

@@ -320,7 +320,7 @@ def test_checkpoint_every_forms():
 #: what fossph.app.case defined before it was split (issue 12), with the name each has now
 OLD_NAMES = {
     schema: {"AXES": "AXES", "DOMAIN_TYPES": "DOMAIN_TYPES", "SHAPE_TYPES": "SHAPE_TYPES",
-             "BOUNDARY_KEYS": "BOUNDARY_KEYS", "SECTIONS": "SECTIONS", "UNIT_KEYS": "UNIT_KEYS",
+             "SECTIONS": "SECTIONS", "UNIT_KEYS": "UNIT_KEYS",
              "GRADINGS": "GRADINGS", "VOLUMES": "VOLUMES", "MAX_SMOOTHING": "MAX_SMOOTHING",
              "MAX_NESTING": "MAX_NESTING", "_NAME_RE": "NAME_RE", "_PROBE_RE": "KEY_RE", "_CONTROL_RE": "CONTROL_RE",
              "_MAX_OUTPUTS": "MAX_OUTPUTS", "_choices": "core_choices", "_describe": "describe", "_join": "dotted",

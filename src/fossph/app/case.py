@@ -75,7 +75,6 @@ from .expressions import Expression, suggest
 from .overrides import UNSET, apply_overrides, dump_toml, override_text, parse_override, reconcile, toml_key, toml_value
 from .schema import (
     AXES,
-    BOUNDARY_KEYS,
     CONTROL_RE,
     DOMAIN_TYPES,
     GRADINGS,
@@ -89,6 +88,7 @@ from .schema import (
     UNIT_KEYS,
     VOLUMES,
     boolean,
+    boundary_keys,
     check_keys,
     check_nesting,
     core_choices,
@@ -171,6 +171,34 @@ def _checkpoint_every(v: Any, field: str) -> tuple[float | None, int | None]:
             return (amount * {"s": 1.0, "min": 60.0, "h": 3600.0}[unit]) or None, None
     raise fail(field, f"expected seconds of wall time (a number, '10 min', '2 h') or '<N> steps', "
                       f"got {describe(v)}")
+
+
+class _WallReader:
+    """The :class:`fossph.boundary.CaseReader` of one ``[boundary.<wall>]`` table: each key read as a
+    number or an expression, with the one-line messages of the case file."""
+
+    def __init__(self, case: "CaseFile", spec: dict, field: str):
+        self.case, self.spec, self.field = case, spec, field
+
+    def _raw(self, key: str, default):
+        if key in self.spec:
+            return self.spec[key]
+        if default is None:
+            raise fail(f"{self.field}.{key}", "missing (this key is required)")
+        return default
+
+    def space_time(self, key: str, default: float | None = None):
+        value = expression(self._raw(key, default), f"{self.field}.{key}", (*self.case.axes, "t"))
+        return self.case._callable_xt(value)
+
+    def time(self, key: str, default: float | None = None):
+        return self.case._callable_t(expression(self._raw(key, default), f"{self.field}.{key}", ("t",)))
+
+    def number(self, key: str, default: float | None = None, positive: bool = False) -> float:
+        return number(self._raw(key, default), f"{self.field}.{key}", positive=positive)
+
+    def fail(self, key: str, message: str) -> InputError:
+        return fail(f"{self.field}.{key}", message)
 
 
 class CaseFile:
@@ -552,30 +580,24 @@ class CaseFile:
         self.conditions = {w: self._condition(spec, f"boundary.{w}") for w, spec in self.boundary_specs.items()}
 
     def _condition(self, spec: dict, field: str):
+        keys = boundary_keys()
         if "type" not in spec:
-            raise fail(f"{field}.type", f"missing (this key is required); choose one of {', '.join(BOUNDARY_KEYS)}")
-        kind = string(spec["type"], f"{field}.type", tuple(BOUNDARY_KEYS))
-        allowed = BOUNDARY_KEYS[kind]
+            raise fail(f"{field}.type", f"missing (this key is required); choose one of {', '.join(keys)}")
+        kind = string(spec["type"], f"{field}.type", tuple(keys))
+        allowed = keys[kind]
         for key in spec:
             if key not in allowed:
-                other = [t for t, keys in BOUNDARY_KEYS.items() if key in keys]
+                other = [t for t, names in keys.items() if key in names]
                 hint = f" (a key of a {other[0]!r} wall)" if other else suggest(key, allowed)
                 raise fail(f"{field}.{key}", f"not a key of a {kind!r} wall{hint}; allowed: {', '.join(allowed)}")
-        space_time = (*self.axes, "t")
-        if kind == "dirichlet":
-            check_keys(spec, field, allowed, required=("value",))
-            return bc.Dirichlet(self._callable_xt(expression(spec["value"], f"{field}.value", space_time)))
-        if kind == "flux":
-            return bc.Flux(self._callable_xt(expression(spec.get("value", 0.0), f"{field}.value", space_time)))
-        if kind == "robin":
-            check_keys(spec, field, allowed, required=("b",))
-            return bc.Robin(self._callable_t(expression(spec["b"], f"{field}.b", ("t",))))
-        check_keys(spec, field, allowed, required=("h", "t_inf"))
-        h = expression(spec["h"], f"{field}.h", ("t",))
-        if isinstance(h, float) and h < 0:
-            raise fail(f"{field}.h", f"must not be negative, got {h:g}")
-        return bc.Convection(self._callable_t(h), self._callable_t(expression(spec["t_inf"], f"{field}.t_inf",
-                                                                              ("t",))))
+        cls = bc.condition_types()[kind]
+        check_keys(spec, field, allowed, required=cls.required)
+        try:
+            return cls.from_case(_WallReader(self, spec, field))
+        except InputError as err:
+            if str(err).startswith(f"{field}"):
+                raise
+            raise fail(field, str(err)) from None
 
     def _coordinates(self, x: np.ndarray) -> dict[str, np.ndarray]:
         return {a: x[:, i] for i, a in enumerate(self.axes)}

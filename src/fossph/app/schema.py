@@ -21,12 +21,13 @@ from typing import Any, TypeGuard, TypeVar
 import numpy as np
 
 from .. import operators
+from ..boundary import condition_types
 from ..errors import InputError
 from ..stepping import INTEGRATORS, solvers
 from ..stepping import compiled as fast
 from .expressions import Expression, suggest
 
-__all__ = ["AXES", "DOMAIN_TYPES", "SHAPE_TYPES", "BOUNDARY_KEYS", "SECTIONS", "UNIT_KEYS", "GRADINGS", "VOLUMES",
+__all__ = ["AXES", "DOMAIN_TYPES", "SHAPE_TYPES", "boundary_keys", "SECTIONS", "UNIT_KEYS", "GRADINGS", "VOLUMES",
            "NAME_RE", "KEY_RE", "CONTROL_RE", "MAX_OUTPUTS", "MAX_SMOOTHING", "MAX_NESTING", "core_choices",
            "describe", "dotted", "fail", "is_number", "table", "check_keys", "number", "integer", "string",
            "boolean", "per_axis", "expression", "check_nesting", "plain_text"]
@@ -35,12 +36,6 @@ AXES = "xyz"
 DOMAIN_TYPES = {"interval": 1, "rectangle": 2, "box": 3, "polygon": 2, "extrusion": 3, "surface": 3}
 #: domain types built by :mod:`fossph.shapes` (needs the ``geometry`` extra)
 SHAPE_TYPES = ("polygon", "extrusion", "surface")
-BOUNDARY_KEYS = {
-    "dirichlet": ("type", "value"),
-    "flux": ("type", "value"),
-    "robin": ("type", "b"),
-    "convection": ("type", "h", "t_inf"),
-}
 SECTIONS = ("name", "description", "exact", "domain", "particles", "scheme", "efg", "material", "source",
             "initial", "boundary", "time", "probes", "reference", "output", "units")
 #: keys of the optional ``[units]`` table (plain text for axis labels, e.g. length = "m")
@@ -69,6 +64,12 @@ def core_choices() -> dict[str, tuple[str, ...]]:
         "backend": tuple(fast.BACKENDS),
         "solver": tuple(solvers.SOLVERS),
     }
+
+
+def boundary_keys() -> dict[str, tuple[str, ...]]:
+    """The keys of a ``[boundary.<wall>]`` table by its ``type``, read from the table of wall
+    conditions (:func:`fossph.boundary.register_condition`: a plugin's conditions appear here)."""
+    return {name: ("type", *cls.keys) for name, cls in condition_types().items()}
 
 
 def describe(v: Any) -> str:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..boundary import BoundarySet, Dirichlet, _evaluate
+from ..boundary import BoundarySet
 from ..errors import InputError
 from ..material import Material
 from ..model import checked_source
@@ -142,7 +142,7 @@ class EFGProblem:
         assert wall_normal is not None and wall_names is not None  # wall_points gives both
         #: the outward normal (Gb, dim) and the wall name (Gb,) of each wall point group
         self.wall_normal, self.wall_names = wall_normal, wall_names
-        self._dirichlet_b = np.array([isinstance(self.conditions[w], Dirichlet) for w in self.wall_names],
+        self._dirichlet_b = np.array([self.conditions[w].held for w in self.wall_names],
                                      dtype=bool)
         rc = np.broadcast_to(material.heat_capacity(self.n), (self.n,))
         self.capacity = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
@@ -158,7 +158,7 @@ class EFGProblem:
                           zip(axis, self.wall_normal[np.arange(axis.size), axis])]) if axis.size else np.zeros(0)
         self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
         beta_t = self.boundaries.time_dependent()[1]
-        self.linear = self.k.is_constant and not beta_t and not self._source_T
+        self.linear = self.k.is_constant and not beta_t and not self._source_T and not self.boundaries.nonlinear
         self.M = self.domain.matrix(_gram(self.domain.weights * self.capacity, self.domain.phi, self.domain.phi),
                                     self.n)
         self.K = self.stiffness(0.0) if self.linear else None
@@ -171,19 +171,21 @@ class EFGProblem:
         g1 = np.broadcast_to(np.asarray(self.source(pts, 0.0, T + 1.0), dtype=float), T.shape)
         return not np.array_equal(g0, g1)
 
-    def wall_coefficients(self, t: float):
-        """(alpha, beta) per wall Gauss point (Gb, q) of the flux-type walls (0 on Dirichlet walls)."""
+    def wall_coefficients(self, t: float, T: np.ndarray | None = None):
+        """(alpha, beta) per wall Gauss point (Gb, q) of the flux-type walls (0 on Dirichlet walls):
+        the linearisation ``q.n ~ alpha + beta T`` at the wall-point temperatures ``T`` (Gb, q) (see
+        :meth:`fossph.boundary.BoundarySet.coefficients`; exact for affine walls, which ignore T)."""
         gb = self.wall.groups
         alpha = np.zeros(gb.weights.shape)
         beta = np.zeros(gb.weights.shape)
         for name, cond in self.conditions.items():
-            if isinstance(cond, Dirichlet):
+            if cond.held:
                 continue
             sel = self.wall_names == name
             if not sel.any():
                 continue
             pts = gb.points[sel].reshape(-1, self.dim)
-            a, b = cond.coefficients(pts, t)
+            a, b = self.boundaries.wall_coefficients(cond, pts, t, None if T is None else T[sel].ravel())
             alpha[sel] = np.broadcast_to(a, (pts.shape[0],)).reshape(-1, gb.weights.shape[1])
             beta[sel] = np.broadcast_to(b, (pts.shape[0],)).reshape(-1, gb.weights.shape[1])
         return alpha, beta
@@ -193,12 +195,12 @@ class EFGProblem:
         gb = self.wall.groups
         g = np.zeros(gb.weights.shape)
         for name, cond in self.conditions.items():
-            if not isinstance(cond, Dirichlet):
+            if not cond.held:
                 continue
             sel = self.wall_names == name
             if sel.any():
                 pts = gb.points[sel].reshape(-1, self.dim)
-                g[sel] = _evaluate(cond.value, pts, t).reshape(-1, gb.weights.shape[1])
+                g[sel] = cond.values(pts, t).reshape(-1, gb.weights.shape[1])
         return g
 
     def _normal_flux_operator(self, k: np.ndarray) -> np.ndarray:
@@ -302,10 +304,10 @@ class EFGProblem:
 
     def _wall_residual(self, t, a, jacobian):
         B, n, W = self.wall, self.n, self.wall.weights
-        alpha, beta = self.wall_coefficients(t)
+        T = B.values(a)
+        alpha, beta = self.wall_coefficients(t, T)
         g = self._wall_dirichlet(t)
         dm = self._dirichlet_b[:, None]
-        T = B.values(a)
         gT = B.gradients(a)
         k = self._k_at(T)
         nrm = self.wall_normal

@@ -169,8 +169,8 @@ class FourthOrderConduction:
         k = sum(w * self._kref(mid + x * half) for x, w in zip(_GAUSS_X, _GAUSS_W))
         return half * k
 
-    def _wall_coefficients(self, t: float):
-        return self.boundaries.entry_coefficients(t)
+    def _wall_coefficients(self, t: float, T: np.ndarray | None = None):
+        return self.boundaries.entry_coefficients(t, T)
 
     @staticmethod
     def _scalar(k) -> float:
@@ -200,7 +200,7 @@ class FourthOrderConduction:
         else:
             out = np.bincount(self._rowp, weights=self.W.data * self.phi_differences(T), minlength=self.n)
         if self.wall_w.size:
-            alpha, beta = self._wall_coefficients(t)
+            alpha, beta = self._wall_coefficients(t, None if homogeneous else T)
             v = beta * T[self.wall_rows]
             if not homogeneous:
                 v = v + alpha
@@ -214,7 +214,7 @@ class FourthOrderConduction:
         off = self.W.data * kref[self.W.indices]
         diag = -self.rowsum * kref
         if self.wall_w.size:
-            _, beta = self._wall_coefficients(t)
+            _, beta = self._wall_coefficients(t, T)
             diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
         J = sp.csr_matrix((off, self.W.indices, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
         return sp.csr_matrix(J)

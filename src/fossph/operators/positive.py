@@ -294,7 +294,7 @@ class PositiveConduction:
         _, beta = self._wall_coefficients(0.0)
         self.m_matrix = (fallback.size == 0 and self.stats["negative_weights"] == 0
                          and not np.any((self._wall_w > 0.0) & (beta < 0.0))
-                         and not self.boundaries.time_dependent()[1])
+                         and not self.boundaries.time_dependent()[1] and not self.boundaries.nonlinear)
 
     def _widen(self, failed: np.ndarray, geo, wns, status) -> dict[int, tuple[np.ndarray, list[np.ndarray]]]:
         """Stencils of the rows ``failed`` over wider candidate sets, for every table (least squares
@@ -424,9 +424,9 @@ class PositiveConduction:
         return self._rowp_cache
 
     # -- the operator -----------------------------------------------------------------------
-    def _wall_coefficients(self, t: float):
+    def _wall_coefficients(self, t: float, T: np.ndarray | None = None):
         """(alpha, beta) of every wall entry, in group-major order."""
-        return self.boundaries.entry_coefficients(t)
+        return self.boundaries.entry_coefficients(t, T)
 
     @staticmethod
     def _kref(k, n: int) -> np.ndarray:
@@ -467,7 +467,7 @@ class PositiveConduction:
             pair = data * (0.5 * (kref[rows] + kref[cols])) * (T[cols] - T[rows])
             out = np.bincount(rows, weights=pair, minlength=self.n)
         if wall.size:
-            alpha, beta = self._wall_coefficients(t)
+            alpha, beta = self._wall_coefficients(t, None if homogeneous else T)
             v = beta * T[self._wall_rows]
             if not homogeneous:
                 v = v + alpha
@@ -485,7 +485,7 @@ class PositiveConduction:
         off = data * (0.5 * (kref[i] + kref[j]) + 0.5 * dref[j] * dT)
         diag = np.bincount(i, weights=data * (-0.5 * (kref[i] + kref[j]) + 0.5 * dref[i] * dT), minlength=self.n)
         if wall.size:
-            _, beta = self._wall_coefficients(t)
+            _, beta = self._wall_coefficients(t, T)
             diag -= np.bincount(self._wall_rows, weights=wall * beta, minlength=self.n)
         J = sp.csr_matrix((off, j, W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
         return sp.csr_matrix(J)

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
-from ..boundary import BoundarySet, Condition, Dirichlet
+from ..boundary import BoundarySet, Condition
 from ..errors import FossphError, InputError, ParticleError
 from ..geometry import lattice_jitter
 from ..kernels import Kernel, get_kernel
@@ -264,6 +264,8 @@ class DistributedModel:
             return "the conductivity depends on T"
         if self.boundaries.time_dependent()[1]:
             return "Robin/convection coefficients depend on time"
+        if self.boundaries.nonlinear:
+            return "a wall condition is nonlinear in T"
         if callable(self.source):
             return "the source is a function (it may depend on T)"
         return None
@@ -455,7 +457,7 @@ class DistributedModel:
         model (``compiled``)."""
         op = self.operator
         ok = (op is not None and op.c is not None
-              and not any(isinstance(c, Dirichlet) and callable(c.value) for c in self.conditions.values()))
+              and not any(c.held and c.time_dependent()[0] for c in self.conditions.values()))
         return op if self.allreduce(int(ok), "min") else None
 
     def _safe(self, fn, shape):

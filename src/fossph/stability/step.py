@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 
-from ..boundary import Flux, Robin
 from ..errors import NumericalError, StabilityError
 
 
@@ -48,6 +47,9 @@ class StableStep:
         k = conductivity_bound(model, lo, hi)
         if getattr(integrator, "implicit", False):
             return cls(integrator, complex(0.0, 0.0), k)
+        walls = getattr(model, "boundaries", None)
+        if walls is not None and walls.nonlinear:  # walls nonlinear in T: their largest slope over the range
+            walls.linearise_over(lo, hi)
         return cls(integrator, model.jacobian_radius(k, t, matvec=matvec), k)
 
     def require(self, dt: float) -> None:
@@ -87,12 +89,12 @@ class DataRange:
         principle bounds the solution (a source, or a flux wall that heats or cools)."""
         if model.source is not None:
             return None
-        conds = model.boundaries.conditions.values()
-        if any(isinstance(c, Flux) and (callable(c.value) or c.value != 0.0) for c in conds):
+        if model.boundaries.adds_heat(t):
             return None
         lo, hi = model.temperature_range(T, t)
-        if any(isinstance(c, Robin) for c in conds):
-            lo, hi = min(lo, 0.0), max(hi, 0.0)
+        ambient = model.boundaries.ambient_range(t)
+        if ambient is not None:
+            lo, hi = min(lo, ambient[0]), max(hi, ambient[1])
         return cls(model, lo, hi)
 
     def check(self, T: np.ndarray, t: float, scale: float, dt: float, dt_limit: float) -> None:

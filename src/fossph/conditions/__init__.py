@@ -1,0 +1,13 @@
+"""Wall conditions: the protocol (:class:`Condition`), the one table of condition types
+(:func:`register_condition`, :func:`condition_types`) and the built-in conditions.
+
+:mod:`fossph.boundary` compiles them onto particles (:class:`fossph.boundary.BoundarySet`);
+docs/extending.md shows how to add one from outside the package.
+"""
+
+from .affine import Convection, Dirichlet, Flux, Robin
+from .base import AffineCondition, CaseReader, Condition, condition_types, register_condition
+from .nonlinear import VariableConvection
+
+__all__ = ["Condition", "AffineCondition", "CaseReader", "register_condition", "condition_types",
+           "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection"]
