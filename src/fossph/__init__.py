@@ -12,7 +12,7 @@ Typical use::
 """
 
 from . import cases, ordering
-from .boundary import Convection, Dirichlet, Flux, Robin
+from .boundary import Convection, Dirichlet, Flux, Robin, VariableConvection, register_condition
 from .errors import FossphError, InputError, NumericalError, ParticleError, StabilityError
 from .geometry import block, box, interval, lattice, number_density_volume, rectangle, sine_grading
 from .io.results import RunResults, load
@@ -31,6 +31,7 @@ __version__ = "0.1.0"
 __all__ = [
     "cases", "exact", "fast", "implicit", "ordering", "steady_state", "Convection", "Dirichlet", "Flux", "Robin",
     "FossphError", "InputError",
+    "VariableConvection", "register_condition",
     "NumericalError", "ParticleError", "StabilityError", "block", "box", "interval", "lattice",
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",
     "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "HeatModel",

@@ -23,8 +23,17 @@ from collections.abc import Mapping
 import numpy as np
 import scipy.sparse as sp
 
-from .conditions import (AffineCondition, Condition, Convection, Dirichlet, Flux, Robin, VariableConvection,
-                         condition_types, register_condition)
+from .conditions import (
+    AffineCondition,
+    Condition,
+    Convection,
+    Dirichlet,
+    Flux,
+    Robin,
+    VariableConvection,
+    condition_types,
+    register_condition,
+)
 from .errors import InputError
 from .particles import Particles
 

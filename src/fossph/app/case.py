@@ -73,6 +73,7 @@ from .exact_solutions import (
 from .examples import example_path, examples_dir, list_examples
 from .expressions import Expression, suggest
 from .overrides import UNSET, apply_overrides, dump_toml, override_text, parse_override, reconcile, toml_key, toml_value
+from .plugins import load_plugins
 from .schema import (
     AXES,
     CONTROL_RE,
@@ -293,6 +294,9 @@ class CaseFile:
     def _validate(self, data: dict, default_name: str) -> None:
         check_keys(data, "", SECTIONS, required=("domain", "material", "initial", "boundary", "time"),
                    what="section or key")
+        if "plugins" in data:  # first: the conditions and schemes they register are named below
+            origin = Path(self.origin)
+            load_plugins(data["plugins"], origin.parent if origin.is_file() else None)
         name = data.get("name", default_name)
         name = string(name, "name")
         if not NAME_RE.fullmatch(name):
