@@ -170,9 +170,7 @@ class BoundarySet:
     def wall_coefficients(self, cond: Condition, x: np.ndarray, t: float, T: np.ndarray | None = None):
         """``(alpha, beta)`` of the flux-type condition ``cond`` at the points ``x`` (m, dim): its
         linearisation at the temperatures ``T`` (m,), or, without them, over :attr:`span`."""
-        if cond.linear:
-            return cond.coefficients(x, t, T)
-        if T is None:
+        if T is None:  # exact for affine conditions; the stable-step linearisation of the others
             return cond.frozen(x, t, *self.span)
         return cond.coefficients(x, t, np.asarray(T, dtype=float))
 

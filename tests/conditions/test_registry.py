@@ -197,3 +197,32 @@ def test_bad_plugins_name_the_entry(plugins, message, tmp_path, monkeypatch):
     assert msg.startswith(message) and "\n" not in msg, msg
     if "broken" in plugins:
         assert msg.endswith("failed: RuntimeError: bad thing"), msg
+
+
+def test_data_range_reads_the_conditions(table):
+    from fossph.stability.step import DataRange
+
+    p = fs.interval(6)
+
+    def data_range(wall):
+        model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(1.0), "xmax": wall})
+        dr = DataRange.of(model, model.initial(2.0), 0.0)
+        return None if dr is None else (dr.lo, dr.hi)
+
+    assert data_range(fs.VariableConvection(1.0, 0.1, 3.0)) == (1.0, 3.0)  # T_inf imposed
+    assert data_range(fs.Robin(0.5)) == (0.0, 2.0)  # relaxes towards 0
+    assert data_range(fs.Flux(0.0)) == (1.0, 2.0)
+    assert data_range(fs.Flux(1.0)) is None  # adds heat: no maximum principle
+
+    @dataclass(frozen=True)
+    class Heater(AffineCondition):
+        type_name = "test-heater"
+
+        def affine(self, x, t):
+            return -1.0, 0.0
+
+        def ambient(self, t):
+            return None
+
+    register_condition(Heater)
+    assert data_range(Heater()) is None
