@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from .conditions import (
     AffineCondition,
+    CaseReader,
     Condition,
     Convection,
     Dirichlet,
@@ -37,7 +38,7 @@ from .conditions import (
 from .errors import InputError
 from .particles import Particles
 
-__all__ = ["BoundarySet", "Condition", "AffineCondition", "register_condition", "condition_types",
+__all__ = ["BoundarySet", "Condition", "AffineCondition", "CaseReader", "register_condition", "condition_types",
            "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection", "registered"]
 
 
