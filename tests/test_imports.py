@@ -190,8 +190,8 @@ if __name__ == "__main__":
 
 # --------------------------------------------------------------------------- layers
 #: the numerical core (the solver, usable without case files, MPI, validation or plots)
-CORE = ("kernels", "particles", "geometry", "neighbors", "ordering", "material", "boundary", "operators",
-        "stepping", "stability", "model", "reference", "efg")
+CORE = ("kernels", "particles", "geometry", "neighbors", "ordering", "material", "boundary", "conditions", "operators",
+        "stepping", "stability", "model", "reference", "efg", "paper_cases")
 #: (the layer, what it must not import, directly or through other modules)
 LAYERS = [(CORE, ("app", "cli", "validate", "parallel", "io.plots")), (("shapes",), ("app",))]
 #: edges of the graph that break a layer and are known; each names the item of its issue that removes it
