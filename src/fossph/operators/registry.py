@@ -74,3 +74,30 @@ def conduction_operator(particles: Particles, scheme: str, kernel: str | Kernel,
     if cls is None:
         return None
     return cls(particles, pairs, get_kernel(kernel, particles.dim), free, has_flux)
+
+
+# -- the scheme registry (fossph.operators.protocol) ----------------------------------------------
+from .protocol import SchemeSpec  # noqa: E402
+
+_REGISTRY: dict[str, SchemeSpec] = {}
+
+
+def register_scheme(spec: SchemeSpec) -> None:
+    """Add a scheme (its :class:`~fossph.operators.protocol.SchemeSpec`) under ``spec.name``; a
+    name already registered is refused."""
+    if spec.name in _REGISTRY:
+        raise InputError(f"scheme: {spec.name!r} is registered already")
+    _REGISTRY[spec.name] = spec
+
+
+def get_scheme(name: str) -> SchemeSpec:
+    """The registry entry of scheme ``name``; one-line InputError naming ``scheme`` otherwise."""
+    spec = _REGISTRY.get(name)
+    if spec is None:
+        raise InputError(f"scheme: unknown scheme {name!r}; choose one of {', '.join(_REGISTRY)}")
+    return spec
+
+
+def scheme_names() -> tuple[str, ...]:
+    """Every registered scheme name, in registration order."""
+    return tuple(_REGISTRY)
