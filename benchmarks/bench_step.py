@@ -85,16 +85,16 @@ def main():
           f"{'B/part':>7} {'marginal':>8} {'nnz/row':>7} {'stencil':>7} backend")
     for dim, sizes in ((2, args.sizes2d), (3, args.sizes3d)):
         base = baseline(dim) if sizes else 0.0
-        for n, scheme in ((n, s) for n in sizes for s in args.schemes):
+        for n, name in ((n, s) for n in sizes for s in args.schemes):
             cmd = [sys.executable, __file__, "--one", str(dim), str(n), "--repeat", str(args.repeat),
-                   "--backend", args.backend, "--steps", str(args.steps), "--schemes", scheme]
+                   "--backend", args.backend, "--steps", str(args.steps), "--schemes", name]
             out = subprocess.run(cmd, capture_output=True, text=True, env=os.environ)
             if out.returncode != 0:
                 print(f"{n}^{dim}: failed: {out.stderr.strip().splitlines()[-1:]}")
                 continue
             r = json.loads(out.stdout.strip().splitlines()[-1])
             lat = " x ".join([str(n)] * dim)
-            print(f"{scheme:>9} {lat:>12} {r['particles']:>10} {r['setup_s']:8.2f} {r['sim_s']:7.2f} {r['ms_step']:9.4f} "
+            print(f"{name:>9} {lat:>12} {r['particles']:>10} {r['setup_s']:8.2f} {r['sim_s']:7.2f} {r['ms_step']:9.4f} "
                   f"{r['mps']:7.1f} {r['bytes_per_particle']:7.0f} "
                   f"{(r['bytes_per_particle'] * r['particles'] - base) / r['particles']:8.0f} {r['nnz_row']:7.1f} "
                   f"{r['stencil_rows']:7.0%} {r['backend']}", flush=True)

@@ -94,7 +94,7 @@ def run_skfem(n: int = 81, dt: float = 1e-3, times=TABLE2, order: int = 1, theta
 
 
 # --------------------------------------------------------------------------- FiPy
-def run_fipy(n: int = 81, dt: float = 1e-3, times=TABLE2, scheme: str = "cn"):
+def run_fipy(n: int = 81, dt: float = 1e-3, times=TABLE2, method: str = "cn"):
     """FiPy finite volumes on n x n cells, backward Euler or Crank-Nicolson, LU solver checked
     against the initial residual (FiPy's default residual test freezes the solution here).
 
@@ -120,14 +120,14 @@ def run_fipy(n: int = 81, dt: float = 1e-3, times=TABLE2, scheme: str = "cn"):
         h = (target - t) / m
         for _ in range(m):
             T.updateOld()
-            if scheme == "cn":
+            if method == "cn":
                 eq.solve(var=T, dt=0.5 * h, solver=solver)
                 T.setValue(2.0 * T.value - T.old.value)
             else:
                 eq.solve(var=T, dt=h, solver=solver)
         t = target
         out.append(float(np.asarray(T.value)[centre]))
-    return time.perf_counter() - t0, np.array(out), {"cells": n * n, "dt": dt, "scheme": scheme}
+    return time.perf_counter() - t0, np.array(out), {"cells": n * n, "dt": dt, "scheme": method}
 
 
 def best_of(fn, repeat: int, *args, **kw):

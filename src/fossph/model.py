@@ -20,12 +20,8 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
-from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator, model_gradient_scheme
-from .operators.assembly import divergence_product
-from .operators.corners import corner_conduction
-from .operators.fourth import FOURTH, FourthOrderConduction
-from .operators.laplacian import Conduction
-from .operators.positive import PositiveConduction
+from .operators.protocol import ConductionOperator
+from .operators.registry import check_capabilities, check_options, get_scheme
 from .particles import Particles
 from .stability import dominant_eigenvalue
 from .stepping import compiled as fast
@@ -174,28 +170,33 @@ class HeatModel:
     boundaries : one condition per wall name of ``particles.walls``.
     source : volumetric heat source G [W/m^3]: a number, an (n,) array, or a
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
-    scheme : ``"fo-ssph"`` (default, the paper's method) or ``"sph"`` (conventional); the
-        comparison schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the paper's) and the
-        direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.schemes`;
-        ``"positive"``, the positive (M-matrix) stencils of :mod:`fossph.positive` (every wall type,
-        no growing modes on any particle set).
-    kernel : kernel name or instance (default cubic spline, the paper's); for ``"positive"`` it is
-        used only by the gradient of the flux output and of :meth:`interpolate`.
-    fourth : options of ``scheme="fourth-order"`` (``stencil``: ``"auto"``, ``"mehrstellen"`` or
-        ``"rbf-fd"``; ``rbf``: RBF-FD options; see :class:`fossph.operators.fourth.FourthOrderConduction`).
-        That scheme has a mass operator: the system is ``M C dT/dt = F(t, T)`` (:attr:`mass`,
-        :meth:`mass_rate`), and :meth:`rate` solves with ``M C``.
-    positive : options of the positive stencils (``radius``, ``decay``; see
-        :class:`fossph.positive.PositiveConduction`).
+    scheme : a registered scheme name (:func:`fossph.operators.registry.scheme_names`):
+        ``"fo-ssph"`` (default, the paper's method) or ``"sph"`` (conventional); the comparison
+        schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the paper's) and the direct-Laplacian
+        ``"msph"``, ``"brookshaw"`` (Dirichlet walls only); ``"positive"``, the positive (M-matrix)
+        stencils (every wall type, no growing modes on any particle set); ``"fourth-order"``, with a
+        mass operator: the system is ``M C dT/dt = F(t, T)`` (:attr:`mass`, :meth:`mass_rate`), and
+        :meth:`rate` solves with ``M C``.
+    kernel : kernel name or instance (default cubic spline, the paper's); for the direct schemes it
+        is used only by the gradient of the flux output and of :meth:`interpolate`.
+    options : the scheme's options (its registry entry's :attr:`~fossph.operators.protocol.SchemeSpec.options`:
+        ``radius``, ``decay`` for ``"positive"``, see :class:`fossph.operators.positive.PositiveConduction`;
+        ``stencil``, ``rbf`` for ``"fourth-order"``, see :class:`fossph.operators.fourth.FourthOrderConduction`).
+
+    The model reaches the scheme only through its :class:`~fossph.operators.protocol.ConductionOperator`
+    (:attr:`conduction`) and its registry entry (:attr:`spec`): one code path for every scheme.
     """
 
     def __init__(self, particles: Particles, material: Material, boundaries: Mapping[str, Condition],
                  source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
-                 positive: dict | None = None, fourth: dict | None = None):
+                 options: Mapping[str, Any] | None = None):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
         if not isinstance(material, Material):
             raise InputError("material must be a fossph Material")
+        #: the scheme's registry entry (:class:`fossph.operators.protocol.SchemeSpec`)
+        self.spec = spec = get_scheme(scheme)
+        self.options = check_options(spec, options)
         self.particles = particles
         self.material = material
         self.n, self.dim = particles.n, particles.dim
@@ -207,50 +208,32 @@ class HeatModel:
         if self.capacity.strides == (0,):
             self.inv_capacity = np.broadcast_to(self.inv_capacity[0], (self.n,))
         self.boundaries = BoundarySet(particles, boundaries)
-        self.free = ~self.boundaries.dirichlet_mask
+        # weakly imposed Dirichlet walls (e.g. Nitsche) hold no particle
+        weak = spec.capabilities.weak_dirichlet
+        self.free = np.ones(self.n, dtype=bool) if weak else ~self.boundaries.dirichlet_mask
+        self._dirichlet = np.zeros(0, dtype=np.int64) if weak else self.boundaries.dirichlet
         self.source = self._check_source(source)
         self.scheme = scheme
         self._kernel = kernel
-        self._gradient = None
-        # direct-Laplacian schemes (fossph.schemes, fossph.positive) replace div(k grad T); None for
-        # gradient schemes
-        self.conduction: Conduction | PositiveConduction | FourthOrderConduction | None = None
-        #: the mass operator ``M C`` (n, n) of a compact scheme (``scheme="fourth-order"``), else None
+        check_capabilities(spec, self.boundaries, self.k)
+        #: the scheme's conduction operator (:class:`fossph.operators.protocol.ConductionOperator`)
+        self.conduction: ConductionOperator = spec.factory(particles, self.boundaries, self.k, self.free, kernel,
+                                                           self.options)
+        #: the mass operator ``M C`` (n, n) of a scheme with one (``scheme="fourth-order"``), else None
         self.mass = None
         self.definite_pencil = False
         #: linear problems with a mass operator: ``F = stiffness @ T + F(t, 0)`` (n, n), else None
         self.stiffness = None
         self._mass_solver = None
-        if fourth and scheme != FOURTH:
-            raise InputError(f"fourth-order options given for scheme {scheme!r}")
-        if scheme == FOURTH:
-            model_gradient_scheme(scheme)
-            if positive:
-                raise InputError(f"positive-stencil options given for scheme {scheme!r}")
-            self.conduction = FourthOrderConduction(particles, self.boundaries, self.k, self.free, **(fourth or {}))
+        unit_mass = self.conduction.mass
+        if unit_mass is not None:
             if self.capacity.strides == (0,):  # uniform: a scalar factor
-                self.mass = sp.csr_matrix(self.conduction.mass * float(self.capacity[0]))
+                self.mass = sp.csr_matrix(unit_mass * float(self.capacity[0]))
             else:
-                self.mass = sp.csr_matrix(self.conduction.mass @ sp.diags(self.capacity))
+                self.mass = sp.csr_matrix(unit_mass @ sp.diags(self.capacity))
             #: a symmetric-definite pencil (L, M C): no eigenvalue of (M C)^-1 L off the negative real axis
-            self.definite_pencil = self.conduction.definite and self.capacity.strides == (0,)
-        elif scheme == POSITIVE:
-            model_gradient_scheme(scheme)
-            self.conduction = PositiveConduction(particles, self.boundaries, self.k, self.free,
-                                                 **(positive or {}))
-        else:
-            if positive:
-                raise InputError(f"positive-stencil options given for scheme {scheme!r}")
-            self._gradient = gradient_operator(particles, model_gradient_scheme(scheme), kernel)
-            if scheme in CONDUCTION_SCHEMES:
-                self.conduction = conduction_operator(particles, scheme, kernel, self.gradient.pairs,
-                                                      self.free, self.boundaries.has_flux)
-        #: two-pass schemes: direct rows at re-entrant flux corners (fossph.operators.corners), else None
-        self.corner = None if self.conduction is not None else corner_conduction(
-            particles, self.boundaries, self.k, self.free)
-        self._dirichlet = self.boundaries.dirichlet
+            self.definite_pencil = bool(self.conduction.definite) and self.capacity.strides == (0,)
         self._const_rate = None
-        self._E = None
         #: a linear problem's pre-composed operator ``L`` (n, n), else None (see :attr:`linear_rate`)
         self.linear = self._assemble_linear()
         #: a linear problem's rate ``F = L T + c(t)`` (:class:`LinearRate`), else None
@@ -269,68 +252,35 @@ class HeatModel:
             return None
         if self.mass is not None:  # M C dT/dt = stiffness T + F(t, 0): no pre-composed dT/dt
             self._const_rate = None
-            L = self.conduction.matrix(self.k.constant)
-            L.data *= np.repeat(self.free.astype(float), np.diff(L.indptr))
+            L = self.conduction.matrix(self.k.constant, 0.0, self.free.astype(float))
             L.eliminate_zeros()
             self.stiffness = L
             return None
-        # the constant part first: computed with the gradient alone, it does not add to the
-        # memory peak of composing L (the gradient and L both held)
+        # the constant part first: computed before L is composed, it does not add to the memory
+        # peak of composing it (the scheme's own operators and L both held)
         self._const_rate = None if alpha_t else self.generic_rate(0.0, np.zeros(self.n))
-        if self._gradient is not None:
-            self.gradient.release_divergence()
-        kaxis = np.broadcast_to(np.asarray(self.k.constant, dtype=float), (self.dim,))
         cfree = np.where(self.free, self.inv_capacity, 0.0)
-        if self.conduction is not None:
-            L = self.conduction.matrix(self.k.constant)  # rows scaled in place by C^-1 (0 on Dirichlet rows)
-            L.data *= np.repeat(cfree, np.diff(L.indptr))
-        else:
-            # the flux operator B (q = -B T + inhomogeneous parts), so that L = C D B
-            if self.boundaries.has_flux:
-                Mq, Mt, _ = self.boundaries.flux_matrices(0.0)
-                B = sp.csr_matrix(Mq @ sp.diags(np.repeat(kaxis, self.n)) @ self._G - Mt)
-                bscale = np.ones(self.dim)
-            else:
-                B, bscale = self._G, kaxis
-            L = self._divergence_product(B, bscale, cfree)
-            if self.corner is not None:
-                L = self.corner.replace_matrix(L, self.k.constant, cfree)
-        L = sp.csr_matrix(L)
-        if not (self.conduction is None and self.gradient.compiled):  # the compiled product is canonical
-            L.sum_duplicates()  # canonical form: later scipy calls (abs, indexing) would do it in place
-            L.eliminate_zeros()
-        L = _prune_cancelled(L)
-        if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE and self._gradient is not None:
-            self.gradient.release()  # the pre-composed rate does not need it
+        L = _prune_cancelled(self.conduction.matrix(self.k.constant, 0.0, cfree))
+        if self._const_rate is not None and self.n > RELEASE_GRADIENT_ABOVE:
+            self.conduction.release()  # the pre-composed rate does not need the scheme's own operators
         return L
 
     @property
     def gradient(self):
-        """The particle gradient (:class:`fossph.operators.GradientOperator`): the scheme's own, or
-        FO-SSPH for a direct-Laplacian scheme (built on first use for ``"positive"``, whose rate
-        does not need it)."""
-        if self._gradient is None:
-            self._gradient = gradient_operator(self.particles, model_gradient_scheme(self.scheme), self._kernel)
-        return self._gradient
+        """The particle gradient of the flux output (:class:`fossph.operators.GradientOperator`): the
+        scheme's own for a two-pass scheme, else FO-SSPH's (built on first use where the rate does
+        not need it)."""
+        return getattr(self.conduction, "gradient")
+
+    @property
+    def corner(self):
+        """A two-pass scheme's direct rows at re-entrant flux corners (:mod:`fossph.operators.corners`), else None."""
+        return getattr(self.conduction, "corner", None)
 
     @property
     def _G(self):
         """The stacked gradient matrix ``(dim n, n)`` (see :meth:`GradientOperator.matrix`)."""
         return self.gradient.matrix()
-
-    def _divergence_product(self, B, bscale, rowscale):
-        """``diag(rowscale) D diag(bscale) B`` with the divergence D of the gradient (compiled
-        when the gradient came from the compiled assembly, else scipy products); ``bscale``
-        (dim,): one factor per axis."""
-        if self.gradient.compiled:  # compiled assembly: numba is there
-            B = B if B.has_sorted_indices else B.sorted_indices()
-            return divergence_product(self._G, B, bscale, rowscale)
-        return sp.diags(rowscale) @ (self._D @ (sp.diags(np.repeat(bscale, self.n)) @ B))
-
-    @property
-    def _D(self):
-        """The divergence matrix ``(n, dim n)`` (see :meth:`GradientOperator.divergence_matrix`)."""
-        return self.gradient.divergence_matrix()
 
     def _check_source(self, source):
         return checked_source(source, self.n)
@@ -345,12 +295,15 @@ class HeatModel:
         return self.source
 
     def constrain(self, t: float, T: np.ndarray) -> None:
-        """Set Dirichlet particles of ``T`` (in place) to their values at time t."""
-        if self.boundaries.dirichlet.size:
-            T[self.boundaries.dirichlet] = self.boundaries.dirichlet_values(t)
+        """Set Dirichlet particles of ``T`` (in place) to their values at time t (none where the
+        scheme imposes Dirichlet walls weakly)."""
+        if self._dirichlet.size:
+            T[self._dirichlet] = self.boundaries.dirichlet_values(t)
 
     def initial(self, value) -> np.ndarray:
-        """An initial field from a number, an (n,) array or a callable ``T0(x)``; Dirichlet values applied."""
+        """An initial state from a number, an (n,) array or a callable ``T0(x)``: the temperatures with
+        the Dirichlet values applied, as the scheme's unknowns (:meth:`ConductionOperator.project`,
+        the temperatures themselves for particle schemes)."""
         if callable(value):
             T = np.asarray(value(self.particles.x), dtype=float)
             T = np.broadcast_to(T, (self.n,)).copy() if T.ndim <= 1 and T.size in (1, self.n) else T
@@ -365,15 +318,16 @@ class HeatModel:
         self.constrain(0.0, T)
         if before is not None:
             self.consistent_start(before, T)
-        return T
+        return self.conduction.project(T)
+
+    def temperatures(self, state: np.ndarray) -> np.ndarray:
+        """The particle temperatures (n,) of a state (:meth:`ConductionOperator.temperatures`: the
+        state itself for particle schemes)."""
+        return self.conduction.temperatures(state)
 
     def flux(self, t: float, T: np.ndarray, k: np.ndarray | None = None, homogeneous: bool = False) -> np.ndarray:
         """Heat flux ``q = -k grad T`` (n, dim) with the wall conditions imposed."""
-        grad = (self._G @ T).reshape(self.dim, self.n).T
-        q = -(self.k.values(T) if k is None else k) * grad
-        if self.boundaries.has_flux:
-            self.boundaries.apply_flux(t, T, q, homogeneous)
-        return q
+        return self.conduction.flux(T, self.k.values(self.temperatures(T)) if k is None else k, t, homogeneous)
 
     def rate(self, t: float, T: np.ndarray) -> np.ndarray:
         """``dT/dt`` (n,); zero on Dirichlet particles."""
@@ -406,86 +360,66 @@ class HeatModel:
         autonomous (:func:`fossph.stepping.compiled.fast_path_reason`)."""
         return fast.LinearStepper(self, backend) if fast.fast_path_reason(self) is None else None
 
-    def jacobian(self, t: float, T: np.ndarray) -> sp.csr_matrix:
-        """``dF / dT`` (n, n) at the field ``T``, zero rows on Dirichlet particles; analytic in the
-        operator (``k'`` and a source's ``dG/dT``, taken as pointwise, by central differences).
-
-        ``q = Mq (-k(T) (G T)) + Mt T + a`` (wall projection), ``F = (src - D q) / (rho c_p)``:
-        ``dq/dT = -Mq (diag(k) G + diag(k' (G T)) E) + Mt`` with E stacking ``dim`` identities.
-        """
-        n, dim = self.n, self.dim
+    def _k_derivative(self, T: np.ndarray):
+        """``k(T)`` and ``k'(T)`` (n, dim) (the derivative by central differences) and the step used."""
         k = self.k.values(T)  # (n, dim)
         dT = 1e-6 * (1.0 + np.abs(T))
         kp = (self.k.values(T + dT) - self.k.values(T - dT)) / (2.0 * dT)[:, None]
-        own_jacobian = getattr(self.conduction, "jacobian", None)
-        if own_jacobian is not None:  # a direct conduction operator with its own derivative
-            J = own_jacobian(T, k, kp, t)
-        else:
-            G, D = self._G, self._D
-            gT = G @ T
-            kvec = k.T.ravel()
-            if self._E is None:
-                self._E = sp.vstack([sp.identity(n, format="csr")] * dim, format="csr")
-            Jq = -(sp.diags(kvec) @ G + sp.diags(kp.T.ravel() * gT) @ self._E)
-            if self.boundaries.has_flux:
-                Mq, Mt, _ = self.boundaries.flux_matrices(t)
-                Jq = Mq @ Jq + Mt
-            J = -(D @ Jq)
-            if self.corner is not None:
-                J = self.corner.replace_jacobian(J, T, k, kp, t)
+        return k, kp, dT
+
+    def _source_derivative(self, t: float, T: np.ndarray, dT: np.ndarray) -> np.ndarray:
+        """``dG/dT`` (n,) of a callable source, taken as pointwise, by central differences."""
+        src = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
+               - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
+        return np.broadcast_to(src, (self.n,))
+
+    def jacobian(self, t: float, T: np.ndarray) -> sp.csr_matrix:
+        """``dF / dT`` (n, n) at the field ``T``, zero rows on Dirichlet particles: the scheme's
+        :meth:`ConductionOperator.jacobian` with ``k'`` and a source's ``dG/dT`` (taken as
+        pointwise, both by central differences)."""
+        k, kp, dT = self._k_derivative(T)
+        J = self.conduction.jacobian(T, k, kp, t)
         if callable(self.source):
-            src = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
-                   - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
-            J = J + sp.diags(np.broadcast_to(src, (n,)))
+            J = J + sp.diags(self._source_derivative(t, T, dT))
         return sp.csr_matrix(sp.diags(np.where(self.free, self.inv_capacity, 0.0)) @ J)
 
     def generic_rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """The paper's eq. (19) pass by pass (gradient, flux with wall conditions, divergence, source),
-        never through the pre-composed linear rate: what :meth:`rate` evaluates for nonlinear problems,
-        and the reference its fast path is tested against."""
+        """The rate from the scheme's conduction term and the source (for FO-SSPH the paper's
+        eq. (19) pass by pass), never through the pre-composed linear rate: what :meth:`rate`
+        evaluates for nonlinear problems, and the reference its fast path is tested against."""
         if self.mass is not None:
             return self._mass_solve(t, self.mass_rate(t, T))
-        if self.conduction is not None:
-            dT = self.conduction.apply(T, self.k.values(T), t) + self.source_values(t, T)
-            dT *= self.inv_capacity
-            dT[self._dirichlet] = 0.0
-            return dT
-        q = self.flux(t, T)
-        dT = self.gradient.divergence_flat(q.T.ravel())
-        if self.corner is not None:
-            self.corner.replace(dT, T, self.k.values(T), t, -1.0)
-        dT = self.source_values(t, T) - dT
+        dT = self.conduction.apply(T, self.k.values(T), t) + self.source_values(t, T)
         dT *= self.inv_capacity
         dT[self._dirichlet] = 0.0
         return dT
 
     # -- models with a mass operator (scheme "fourth-order") -----------------------------------------
-    @property
-    def _fourth(self) -> FourthOrderConduction:
-        """The conduction operator of a model with a mass operator."""
-        assert isinstance(self.conduction, FourthOrderConduction)
-        return self.conduction
-
     def mass_rate(self, t: float, T: np.ndarray) -> np.ndarray:
-        """``F(t, T)`` (n,) of ``M C dT/dt = F`` (scheme ``"fourth-order"``): conduction, wall fluxes
-        and the source through the mass operator, ``L Phi(T) + B g + M s``; zero on Dirichlet rows."""
-        F = self._fourth.apply(T, self.k.values(T), t)
+        """``F(t, T)`` (n,) of ``M C dT/dt = F`` (a scheme with a mass operator): conduction, wall
+        fluxes and the source through the mass operator, ``L Phi(T) + B g + M s``; zero on Dirichlet rows."""
+        F = self.conduction.apply(T, self.k.values(T), t)
         s = self.source_values(t, T)
         if np.ndim(s) == 0:
             F += float(s)  # the rows of M sum to one
         else:
-            F += self._fourth.mass @ np.asarray(s, dtype=float)
+            F += self._unit_mass @ np.asarray(s, dtype=float)
         F[self._dirichlet] = 0.0
         return F
 
+    @property
+    def _unit_mass(self) -> sp.csr_matrix:
+        """The scheme's own mass operator ``M`` (rows summing to one)."""
+        M = self.conduction.mass
+        assert M is not None, "only a scheme with a mass operator has one"
+        return M
+
     def mass_jacobian(self, t: float, T: np.ndarray):
         """``dF/dT`` (n, n) of :meth:`mass_rate`, zero rows on Dirichlet particles."""
-        J = self._fourth.jacobian(T, self.k.values(T), None, t)
+        k, kp, dT = self._k_derivative(T)
+        J = self.conduction.jacobian(T, k, kp, t)
         if callable(self.source):
-            dT = 1e-6 * (1.0 + np.abs(T))
-            ds = (np.asarray(self.source(self.particles.x, t, T + dT), dtype=float)
-                  - np.asarray(self.source(self.particles.x, t, T - dT), dtype=float)) / (2.0 * dT)
-            J = J + self._fourth.mass @ sp.diags(np.broadcast_to(ds, (self.n,)))
+            J = J + self._unit_mass @ sp.diags(self._source_derivative(t, T, dT))
         return sp.csr_matrix(sp.diags(self.free.astype(float)) @ J)
 
     def mass_blocks(self):
@@ -537,25 +471,16 @@ class HeatModel:
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
         free = self.free
         fast_matvec = matvec
-        if isinstance(self.conduction, PositiveConduction):
+        if self.spec.capabilities.step_bound:  # the Gershgorin enclosure: no eigenvalue solve
             return complex(-2.0 * self.diagonal_bound(k, t), 0.0)
 
         def generic(v):
             v = np.ravel(v).astype(float)
+            out = self.conduction.apply(v, kk, t, homogeneous=True)
             if self.mass is not None:
-                out = self.conduction.apply(v, kk, t, homogeneous=True)
                 out[~free] = 0.0
                 return self._mass_solve(t, out, homogeneous=True)
-            if self.conduction is not None:
-                out = self.conduction.apply(v, kk, t, homogeneous=True) * self.inv_capacity
-                out[~free] = 0.0
-                return out
-            q = -kk * (self._G @ v).reshape(self.dim, self.n).T
-            if self.boundaries.has_flux:
-                self.boundaries.apply_flux(t, v, q, homogeneous=True)
-            out = -self.gradient.divergence_flat(q.T.ravel()) * self.inv_capacity
-            if self.corner is not None:
-                self.corner.replace(out, v, kk, t, self.inv_capacity, homogeneous=True)
+            out *= self.inv_capacity
             out[~free] = 0.0
             return out
 
@@ -590,9 +515,11 @@ class HeatModel:
         (per axis, at its maximum). Every eigenvalue of the rate lies in a Gershgorin disc
         ``|z - L_ii| <= -L_ii``, so ``-2 max(-L_ii)`` is the leftmost point of the spectrum's
         enclosure and ``dt <= c / max(-L_ii)`` (``c`` in :data:`fossph.positive.DISC_LIMIT`) is
-        stable for the explicit integrators, with no eigenvalue solve."""
-        assert isinstance(self.conduction, PositiveConduction), "diagonal_bound is the positive stencils'"
+        stable for the explicit integrators, with no eigenvalue solve (a scheme whose capabilities
+        declare ``step_bound``)."""
         a = self.conduction.diagonal_bound(np.broadcast_to(np.asarray(k, dtype=float), (self.dim,)), t)
+        if a is None:
+            raise InputError(f"scheme {self.scheme!r} has no diagonal step bound (positive stencils have one)")
         a = a * self.inv_capacity
         return float(np.max(a[self.free])) if np.any(self.free) else 0.0
 
@@ -604,16 +531,13 @@ class HeatModel:
         pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
         i = self.particles.nearest(pts)
         offset = pts - self.particles.x[i]
-        if np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None]):  # at particles: their values
-            return T[i].astype(float)
-        own_interpolate = getattr(self.conduction, "interpolate", None)
-        if own_interpolate is not None:  # a high-order scheme's own interpolation
-            at = np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None], axis=1)
-            out = own_interpolate(T, pts)
-            out[at] = T[i[at]]
-            return out
-        grad = self.gradient.apply(T)
-        return T[i] + np.einsum("md,md->m", grad[i], pts - self.particles.x[i])
+        Tp = self.temperatures(T)
+        at = np.all(np.abs(offset) <= 1e-9 * self.particles.spacing[i][:, None], axis=1)
+        if np.all(at):  # at particles: their values
+            return Tp[i].astype(float)
+        out = np.array(self.conduction.interpolate(T, pts), dtype=float)
+        out[at] = Tp[i[at]]
+        return out
 
     def temperature_range(self, T: np.ndarray, t: float = 0.0) -> tuple[float, float]:
         """(min, max) over a field and the temperatures the boundary conditions impose."""

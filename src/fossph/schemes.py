@@ -11,8 +11,7 @@ from .operators.corrected import (
                                   kernel_hessian,
                                   msph_pair_vectors,
 )
-from .operators.laplacian import ETA, BrookshawConduction, Conduction, MSPHConduction
-from .operators.registry import CONDUCTION_SCHEMES as CONDUCTION
+from .operators.laplacian import CONDUCTION, ETA, BrookshawConduction, Conduction, MSPHConduction
 
 moved("fossph.schemes", "fossph.operators.corrected and fossph.operators.laplacian")
 

@@ -85,7 +85,7 @@ def error(text=BASE_1D, *overrides) -> str:
 def test_defaults_and_times():
     c = case()
     assert c.name == "rod" and c.dim == 1 and c.n == [21]
-    assert c.scheme == "fo-ssph" and c.kernel == "cubic" and c.integrator == "pc"
+    assert (c.scheme, c.kernel, c.integrator) == ("fo-ssph", "cubic", "pc")
     assert c.dt is None and c.safety == 0.9
     assert c.times == (0.05, 0.1)  # end appended
     assert c.output.vtk and c.output.plots and not c.output.animation
@@ -218,7 +218,7 @@ def test_plate_example_is_the_papers_case():
 
 def test_overrides_and_toml_round_trip():
     c = case(BASE_2D, "domain.n=5", "scheme.name=sph", "time.output=[0.002, 0.004]", 'initial.T="x*y"')
-    assert c.n == [5, 5] and c.scheme == "sph" and c.times == (0.002, 0.004, 0.01)
+    assert (c.n, c.scheme, c.times) == ([5, 5], "sph", (0.002, 0.004, 0.01))
     again = CaseFile.from_text(c.text, "case.toml", "test")
     assert again.data == c.data  # the stored text reproduces the effective case
     data = {"a": 1, "b": 0.1, "c": "x \"q\" \u00e9", "d": [1, 2.5], "t": {"k": {"theta": [1.0, 2.0]}},

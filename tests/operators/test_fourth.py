@@ -292,7 +292,7 @@ def test_options_and_refusals(tmp_path):
     with pytest.raises(InputError, match="uniform tensor lattice"):
         fs.HeatModel(fs.rectangle(9, jitter=0.4, seed=1), Material(),
                      {w: fs.Dirichlet(0.0) for w in "xmin xmax ymin ymax".split()},
-                     scheme="fourth-order", fourth={"stencil": "mehrstellen"})
+                     scheme="fourth-order", options={"stencil": "mehrstellen"})
     k = Conductivity.function([lambda T: 1 + T, lambda T: 2 + 0 * T])  # ratio moves with T
     with pytest.raises(InputError, match="one temperature dependence"):
         fs.HeatModel(fs.rectangle(9), Material(k=k), {w: fs.Dirichlet(0.0) for w in "xmin xmax ymin ymax".split()},

@@ -252,10 +252,10 @@ def test_case4_close_to_fine_reference():
                   dk=lambda T: beta + 2 * gamma * T, order=2).run(0.0, [0.01], dt_max=2e-5, dt_min=1e-7)
     x = fs.interval(101).x
     errors = {}
-    for scheme in ("positive", "fo-ssph"):
-        case = fs.cases.nonlinear_1d(beta, gamma, n=101, scheme=scheme)
+    for name in ("positive", "fo-ssph"):
+        case = fs.cases.nonlinear_1d(beta, gamma, n=101, scheme=name)
         r = fs.Simulation(case.model, initial=0.0, dt=1e-5).run([0.01])
-        errors[scheme] = np.abs(r.at(0.01) - ref.evaluate(x, 0.01)).max()
+        errors[name] = np.abs(r.at(0.01) - ref.evaluate(x, 0.01)).max()
     assert errors["positive"] <= 2e-3
     assert errors["fo-ssph"] > 5 * errors["positive"]  # the odd-even mode of the two-pass operator
 
@@ -294,7 +294,7 @@ def test_case_file_selects_positive_scheme(tmp_path):
     case = CaseFile.load(fs.io.case._examples_dir() / "plate.toml",
                          ["scheme.name=positive", "scheme.decay=4", "domain.n=21"])
     model = case.model()
-    assert model.scheme == "positive" and model.conduction.decay == 4.0
+    assert (model.scheme, model.conduction.decay) == ("positive", 4.0)
     with pytest.raises(InputError, match="scheme.radius"):
         CaseFile.load(fs.io.case._examples_dir() / "plate.toml", ["scheme.radius=2"])
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
+from fossph.boundary import BoundarySet
 from fossph.errors import InputError, ParticleError
 from fossph.kernels import get_kernel
 from fossph.neighbors import find_pairs
@@ -54,7 +55,7 @@ def test_msph_reproduces_quadratic_fields_gradient_and_laplacian(name):
     G = fs.gradient_operator(p, "msph")
     assert np.abs(G.apply(f) - g).max() <= 1e-9 * np.abs(g).max()
     k = get_kernel("cubic", p.dim)
-    lap = schemes.MSPHConduction(p, find_pairs(p, k.support), k)
+    lap = schemes.MSPHConduction(p, held(p), None, None, k, pairs=find_pairs(p, k.support))
     kk = np.array([1.0, 2.0, 0.5])[: p.dim]  # anisotropic: sum_a k_a f_,aa
     expected = float(np.sum(kk * np.diag(Q)))
     assert np.abs(lap.matrix(kk) @ f - expected).max() <= 1e-8 * abs(expected)
@@ -74,14 +75,19 @@ def test_msph_conduction_nonlinear_conductivity_is_exact_for_quadratics():
     x = p.x[:, 0]
     T = 0.5 + x - 0.8 * x**2
     k = get_kernel("cubic", 1)
-    lap = schemes.MSPHConduction(p, find_pairs(p, k.support), k)
+    lap = schemes.MSPHConduction(p, held(p), None, None, k, pairs=find_pairs(p, k.support))
     expected = (1 + T) * (-1.6) + (1 - 1.6 * x) ** 2
     assert np.abs(lap.apply(T, (1 + T)[:, None]) - expected).max() <= 1e-9
 
 
+def held(p):
+    """The walls of ``p`` held at T = 0 (compiled)."""
+    return BoundarySet(p, {w: fs.Dirichlet(0.0) for w in p.walls})
+
+
 def brookshaw(p, free=None):
     k = get_kernel("cubic", p.dim)
-    return schemes.BrookshawConduction(p, find_pairs(p, k.support), k, free)
+    return schemes.BrookshawConduction(p, held(p), None, free, k, pairs=find_pairs(p, k.support))
 
 
 def test_brookshaw_constants_conservation_and_harmonic_mean():
@@ -120,9 +126,9 @@ def test_brookshaw_on_a_uniform_lattice_is_the_three_point_laplacian_divided_by_
 def test_direct_schemes_refuse_flux_walls_and_brookshaw_anisotropy():
     p = fs.rectangle(9, smoothing=1.1)
     bcs = {w: fs.Dirichlet(0.0) for w in ("xmin", "xmax", "ymin")} | {"ymax": fs.Flux(0.0)}
-    for scheme in ("msph", "brookshaw"):
-        with pytest.raises(InputError, match=f"scheme '{scheme}' .* Dirichlet walls only"):
-            fs.HeatModel(p, fs.Material(k=1.0), bcs, scheme=scheme)
+    for name in ("msph", "brookshaw"):
+        with pytest.raises(InputError, match=f"scheme '{name}' .* Dirichlet walls only"):
+            fs.HeatModel(p, fs.Material(k=1.0), bcs, scheme=name)
     walls = {w: fs.Dirichlet(0.0) for w in ("xmin", "xmax", "ymin", "ymax")}
     with pytest.raises(InputError, match="isotropic"):
         fs.HeatModel(p, fs.Material(k=[1.0, 2.0]), walls, scheme="brookshaw")
@@ -173,9 +179,9 @@ def test_direct_schemes_nonlinear_conductivity_reach_the_kirchhoff_steady_state(
 
 
 def test_scheme_registry_lists_every_scheme():
-    from fossph.operators import MODEL_SCHEMES, SCHEMES
+    from fossph.operators import SCHEMES, scheme_names
 
     assert set(SCHEMES) == {"fo-ssph", "sph", "cspm", "fpm", "msph"}
-    assert set(MODEL_SCHEMES) == set(SCHEMES) | {"brookshaw", "positive", "fourth-order"}
+    assert set(scheme_names()) == set(SCHEMES) | {"brookshaw", "positive", "fourth-order"}
     with pytest.raises(InputError, match="unknown scheme 'kgc'"):
         fs.HeatModel(fs.interval(5), fs.Material(), {"xmin": fs.Dirichlet(0), "xmax": fs.Dirichlet(0)}, scheme="kgc")

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 
 import fossph as fs
-import fossph.model
+import fossph.operators.twopass
 from fossph.boundary import BoundarySet
 from fossph.reference.norms import observed_order
 
@@ -115,7 +115,7 @@ def model_of(p, condition, scheme):
         return fs.HeatModel(p, fs.Material(k=1.0), walls(condition), scheme=scheme)
     fitted = BoundarySet(p, walls(condition)).flux_particles
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(fossph.model, "gradient_operator", functools.partial(fs.gradient_operator, fitted=fitted))
+        mp.setattr(fossph.operators.twopass, "gradient_operator", functools.partial(fs.gradient_operator, fitted=fitted))
         return fs.HeatModel(p, fs.Material(k=1.0), walls(condition))
 
 

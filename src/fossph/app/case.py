@@ -56,7 +56,7 @@ from ..errors import InputError, NumericalError, ParticleError, StabilityError
 from ..kernels import KERNELS
 from ..material import Conductivity, Material
 from ..model import HeatModel
-from ..operators.fourth import STENCILS as FOURTH_STENCILS
+from ..operators.registry import get_scheme, option_owner, scheme_names
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
 from ..stepping import EXPLICIT
@@ -274,24 +274,7 @@ class CaseFile:
         self.description = plain_text(data.get("description", ""), "description")
         self._domain(table(data["domain"], "domain"))
         self._particles(table(data.get("particles", {}), "particles"))
-        scheme = table(data.get("scheme", {}), "scheme")
-        check_keys(scheme, "scheme", ("name", "radius", "decay", "stencil"))
-        self.scheme = string(scheme.get("name", "fo-ssph"), "scheme.name", core_choices()["scheme"])
-        #: options of the positive stencils (scheme "positive"): candidate radius, decay
-        self.positive: dict[str, float] = {}
-        for key in ("radius", "decay"):
-            if key in scheme:
-                if self.scheme != "positive":
-                    raise fail(f"scheme.{key}", f"is an option of scheme 'positive', not of {self.scheme!r}")
-                self.positive[key] = number(scheme[key], f"scheme.{key}", positive=True)
-        if self.positive.get("radius", 2.0) <= 1.0:
-            raise fail("scheme.radius", f"must be > 1 (local spacings), got {self.positive['radius']!r}")
-        #: options of the fourth-order scheme: the stencil family
-        self.fourth: dict[str, str] = {}
-        if "stencil" in scheme:
-            if self.scheme != "fourth-order":
-                raise fail("scheme.stencil", f"is an option of scheme 'fourth-order', not of {self.scheme!r}")
-            self.fourth["stencil"] = string(scheme["stencil"], "scheme.stencil", FOURTH_STENCILS)
+        self._scheme(table(data.get("scheme", {}), "scheme"))
         self._material(table(data["material"], "material"))
         self._source(table(data.get("source", {}), "source"))
         initial = table(data["initial"], "initial")
@@ -330,6 +313,31 @@ class CaseFile:
         if support > 6.0:  # a wide kernel, not the particle count, makes it large
             field = "particles.smoothing"
         require_fits(est, field)
+
+    def _scheme(self, scheme: dict) -> None:
+        """``[scheme]``: the name and the scheme's options, checked against its registry entry's schema."""
+        keys = dict.fromkeys(o.name for name in scheme_names() for o in get_scheme(name).options if o.in_case_file)
+        check_keys(scheme, "scheme", ("name", *keys))
+        self.scheme = string(scheme.get("name", "fo-ssph"), "scheme.name", core_choices()["scheme"])
+        spec = get_scheme(self.scheme)
+        #: the scheme's options (``HeatModel(..., options=)``)
+        self.options: dict[str, Any] = {}
+        for key, value in scheme.items():
+            if key == "name":
+                continue
+            opt, field = spec.option(key), f"scheme.{key}"
+            if opt is None or not opt.in_case_file:
+                raise fail(field, f"is an option of scheme {option_owner(key)!r}, not of {self.scheme!r}")
+            if opt.type is str:
+                v: Any = string(value, field, opt.choices)
+            elif opt.type is int:
+                v = integer(value, field, minimum=1) if opt.positive else integer(value, field)
+            else:
+                v = number(value, field, positive=opt.positive)
+            complaint = opt.check(v) if opt.check is not None else None
+            if complaint:
+                raise fail(field, complaint)
+            self.options[key] = v
 
     def _domain(self, d: dict) -> None:
         self.shape_domain = None
@@ -761,10 +769,10 @@ class CaseFile:
         material, source = self.material_and_source(p)
         try:
             return HeatModel(p, material, self.conditions, source=source, scheme=self.scheme, kernel=self.kernel,
-                             positive=self.positive or None, fourth=self.fourth or None)
+                             options=self.options or None)
         except ParticleError as err:
-            # direct schemes: the stencils need neighbours (the particle set); kernel schemes: the support
-            field = "particles" if self.scheme in ("positive", "fourth-order") else "particles.smoothing"
+            # kernel schemes: the support; direct stencils: the neighbours (the particle set)
+            field = "particles.smoothing" if get_scheme(self.scheme).capabilities.kernel_support else "particles"
             raise InputError(f"{field}: {err}") from None
 
     def initial_value(self):

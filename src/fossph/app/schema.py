@@ -64,7 +64,7 @@ _T = TypeVar("_T")
 def core_choices() -> dict[str, tuple[str, ...]]:
     """Names the core accepts (looked up, so new schemes and integrators appear here by themselves)."""
     return {
-        "scheme": tuple(operators.MODEL_SCHEMES),
+        "scheme": operators.scheme_names(),
         "integrator": tuple(INTEGRATORS),
         "backend": tuple(fast.BACKENDS),
         "solver": tuple(solvers.SOLVERS),

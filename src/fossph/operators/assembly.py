@@ -32,8 +32,14 @@ from ..neighbors import EDGE_RTOL
 from ..particles import Particles
 
 #: numba (the ``fast`` extra) present: :func:`fossph.operators.gradient_operator` uses this path
-#: schemes whose gradient this module assembles
-SCHEMES = ("fo-ssph", "sph")
+#: schemes whose gradient this module assembles, and whether their pair vectors are the kernel's
+#: derivative (SPH, the paper's eq. 10) rather than its moment-corrected values (FO-SSPH, eqs. 16-17)
+SCHEMES = {"fo-ssph": False, "sph": True}
+
+
+def compiles(name: str) -> bool:
+    """Whether this module assembles the gradient scheme ``name``."""
+    return name in SCHEMES
 #: pairs per chunk when evaluating kernel values (bounds the numpy temporaries)
 CHUNK_PAIRS = 1 << 20
 #: kernels whose shape functions the compiled path compiles (codes of _numba_assembly._shape; others go through numpy)

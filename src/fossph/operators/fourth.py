@@ -29,12 +29,14 @@ from scipy.spatial import cKDTree
 
 from ..boundary import BoundarySet
 from ..errors import InputError
+from ..kernels import Kernel
 from ..material import Conductivity
 from ..particles import Particles
 from . import mehrstellen
+from .output import GradientOutput, scale_rows
 from .positive import conductivity_shape
+from .protocol import ConductionOperator
 from .rbffd import STENCIL_FACTOR, RBFFDLaplacian, exponents, gfd_weights
-from .registry import FOURTH
 
 #: stencil families: on a uniform lattice Mehrstellen inside and RBF-FD on flux walls ("auto"),
 #: or RBF-FD everywhere
@@ -44,13 +46,14 @@ _GAUSS_X = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
 
 
-class FourthOrderConduction:
+class FourthOrderConduction(GradientOutput, ConductionOperator):
     """The fourth-order conduction operator (see the module docstring).
 
     Parameters
     ----------
     particles, boundaries, conductivity : as for :class:`fossph.operators.positive.PositiveConduction`.
     free : (n,) bool, the particles whose rate is computed (non-Dirichlet).
+    kernel : the kernel of the FO-SSPH gradient of the flux output only.
     stencil : ``"auto"`` (Mehrstellen on a uniform lattice, RBF-FD elsewhere), ``"mehrstellen"``
         (refused unless the particles are a uniform lattice) or ``"rbf-fd"``.
     rbf : options of :class:`fossph.operators.rbffd.RBFFDLaplacian` (``method``, ``stencil``,
@@ -61,14 +64,16 @@ class FourthOrderConduction:
     (n, n) csr mass operator ``M`` (identity on rows without a compact stencil), ``stats``.
     """
 
-    name = FOURTH
+    name = "fourth-order"
     m_matrix = False
 
     def __init__(self, particles: Particles, boundaries: BoundarySet, conductivity: Conductivity,
-                 free: np.ndarray | None = None, stencil: str = "auto", rbf: dict | None = None):
+                 free: np.ndarray | None = None, kernel: str | Kernel = "cubic", stencil: str = "auto",
+                 rbf: dict | None = None):
         if stencil not in STENCILS:
             raise InputError(f"fourth-order stencil must be one of {', '.join(STENCILS)}, got {stencil!r}")
-        self.particles, self.boundaries, self.conductivity = particles, boundaries, conductivity
+        self._output(particles, boundaries, kernel)
+        self.conductivity = conductivity
         self.n, self.dim = n, dim = particles.n, particles.dim
         self.free = np.ones(n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
         khat = conductivity_shape(conductivity, dim)
@@ -177,9 +182,10 @@ class FourthOrderConduction:
         return float(np.ravel(np.asarray(k, dtype=float))[0])
 
     # -- the operator --------------------------------------------------------------------------------
-    def matrix(self, k, t: float = 0.0) -> sp.csr_matrix:
+    def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
         """(n, n) operator for a constant conductivity ``k`` (per axis; the first axis' value is
-        ``k_ref``), the Robin / convection coefficients at time t on the diagonal."""
+        ``k_ref``), the Robin / convection coefficients at time t on the diagonal, rows scaled by
+        ``rowscale``."""
         kref = self._scalar(k)
         L = self._L1 * kref
         if self.wall_w.size:
@@ -191,7 +197,7 @@ class FourthOrderConduction:
             else:
                 L.data[self._diag_pos[rows]] -= robin[rows]
         L.sort_indices()
-        return L
+        return scale_rows(L, rowscale)
 
     def apply(self, T: np.ndarray, k, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``L Phi(T) + B g`` (n,); ``homogeneous`` drops the known fluxes (alpha)."""
@@ -218,3 +224,20 @@ class FourthOrderConduction:
             diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
         J = sp.csr_matrix((off, self.W.indices, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
         return sp.csr_matrix(J)
+
+    def describe(self) -> list[str]:
+        """One line on the stencils."""
+        st = self.stats
+        parts = [f"fourth-order: {st['nnz_per_row']:.1f} nonzeros per row (max {st['nnz_max']})"]
+        if st["mehrstellen_rows"]:
+            parts.append(f"{st['mehrstellen_rows']} compact Mehrstellen rows (with a mass operator)")
+        if st["rbf_rows"]:
+            rbf = st["rbf"]
+            kind = (f"PHS r^{rbf['power']} + degree-{rbf['degree']} polynomials" if rbf["method"] == "phs"
+                    else f"least-norm, exact for degree {rbf['degree']}")
+            text = (f"{st['rbf_rows']} RBF-FD rows ({kind}, {rbf['stencil']} particles, "
+                    f"{rbf['hermite_rows']} with the wall flux in the stencil")
+            if rbf.get("hyperviscosity"):
+                text += f", hyperviscosity {rbf['hyperviscosity']:g} of order {rbf['hyper_order']}"
+            parts.append(text + ")")
+        return [", ".join(parts)]

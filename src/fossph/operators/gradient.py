@@ -11,10 +11,9 @@ pair vector ``g_ij``:
 The divergence of a vector field uses the same pair vectors:
 ``(div q)_i = sum_a sum_j V_j (q_j^a - q_i^a) g_ij^a`` (the paper's eqs. 12 and 19).
 
-The comparison schemes of :mod:`fossph.schemes` are registered here too: the gradients
-``cspm``, ``fpm`` and ``msph`` (pair vectors of the same form) and the direct-Laplacian
-schemes ``msph`` and ``brookshaw`` (:data:`CONDUCTION_SCHEMES`), which :class:`fossph.HeatModel`
-uses in place of ``div(k grad T)``.
+The gradients of the comparison schemes ``cspm``, ``fpm`` and ``msph`` (pair vectors of the same
+form, :mod:`fossph.operators.corrected`) are registered here too (:data:`PAIR_VECTORS`); the
+schemes a :class:`fossph.HeatModel` takes are those of :mod:`fossph.operators.registry`.
 """
 
 from __future__ import annotations
@@ -27,8 +26,30 @@ from ..kernels import Kernel, get_kernel
 from ..neighbors import Pairs, find_pairs
 from ..particles import Particles
 from . import assembly
+from .corrected import cspm_pair_vectors, fpm_pair_vectors, msph_pair_vectors
 from .moments import MIN_MOMENT_RATIO, check_moments, moment_error
-from .registry import MIN_NEIGHBOURS, PAIR_VECTORS, SCHEMES
+
+
+def sph_pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel) -> np.ndarray:
+    """Conventional SPH (the paper's eq. 10): ``g_ij = grad_i W_ij = dW/dr (x_i - x_j) / r``."""
+    dw = kernel.dW(pairs.r, pairs.h)
+    return -(dw / pairs.r)[:, None] * pairs.dx
+
+
+#: gradient schemes: name -> pair-vector function ``(particles, pairs, kernel) -> g (m, dim)``
+#: (None: FO-SSPH's moment-corrected vectors, built in :func:`pair_vectors`)
+PAIR_VECTORS = {
+    "fo-ssph": None,
+    "sph": sph_pair_vectors,
+    "cspm": cspm_pair_vectors,
+    "fpm": fpm_pair_vectors,
+    "msph": msph_pair_vectors,
+}
+#: the gradient scheme names
+SCHEMES = tuple(PAIR_VECTORS)
+#: fewest neighbours a particle needs, per gradient scheme, as a function of the dimension
+MIN_NEIGHBOURS = {"fo-ssph": lambda d: d, "sph": lambda d: 1, "cspm": lambda d: d, "fpm": lambda d: d,
+                  "msph": lambda d: d + d * (d + 1) // 2}
 
 
 class GradientOperator:
@@ -154,9 +175,6 @@ class GradientOperator:
 
 def pair_vectors(particles: Particles, pairs: Pairs, kernel: Kernel, scheme: str) -> np.ndarray:
     """The pair vectors ``g_ij`` (m, dim) of a scheme (see module docstring)."""
-    if scheme == "sph":
-        dw = kernel.dW(pairs.r, pairs.h)
-        return -(dw / pairs.r)[:, None] * pairs.dx
     if scheme not in PAIR_VECTORS:
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     vectors = PAIR_VECTORS[scheme]
@@ -191,9 +209,9 @@ def gradient_operator(particles: Particles, scheme: str = "fo-ssph", kernel: str
         raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     k = get_kernel(kernel, particles.dim)
     if compiled is None:
-        compiled = assembly.HAVE_NUMBA and pairs is None and scheme in assembly.SCHEMES
+        compiled = assembly.HAVE_NUMBA and pairs is None and assembly.compiles(scheme)
     if compiled:
-        if pairs is not None or scheme not in assembly.SCHEMES:
+        if pairs is not None or not assembly.compiles(scheme):
             raise InputError(f"the compiled assembly builds {' and '.join(assembly.SCHEMES)} from the particles only")
         return _compiled_gradient(particles, scheme, k, fitted)
     if pairs is None:
@@ -234,7 +252,7 @@ def _compiled_gradient(particles: Particles, scheme: str, k: Kernel, fitted=None
     indptr, indices = assembly.neighbour_csr(particles, k.support)
     counts = np.diff(indptr).astype(np.int32)
     _check_counts(particles, counts, scheme)
-    if scheme == "sph":
+    if assembly.SCHEMES[scheme]:  # SPH: the kernel's derivative
         w = assembly.pair_kernel_values(particles, k, indptr, indices, derivative=True)
         G = assembly.gradient_matrix(particles, indptr, indices, w, None)
     else:

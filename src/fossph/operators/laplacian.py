@@ -13,11 +13,16 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..boundary import BoundarySet
 from ..errors import InputError
-from ..kernels import Kernel
+from ..kernels import Kernel, get_kernel
+from ..material import Conductivity
 from ..neighbors import Pairs
 from ..particles import Particles
 from .corrected import _msph_weights
+from .gradient import gradient_operator
+from .output import GradientOutput, scale_rows
+from .protocol import ConductionOperator
 
 #: Brookshaw's regularisation ``eta = ETA * h_ij`` in ``r^2 + eta^2`` (Monaghan's usual 0.1)
 ETA = 0.1
@@ -34,34 +39,48 @@ def _pair_matrix(n: int, pairs: Pairs, weights: np.ndarray) -> sp.csr_matrix:
     return A
 
 
-class Conduction:
-    """A direct approximation of the conduction term ``C(T) = div(k grad T)`` (n,).
+class Conduction(GradientOutput, ConductionOperator):
+    """A direct approximation of the conduction term ``C(T) = div(k grad T)`` (n,) (Dirichlet walls only).
 
     ``matrix(k)`` is the (n, n) operator for a constant conductivity ``k`` (dim,);
     ``apply(T, k)`` evaluates ``C(T)`` with a per-particle conductivity ``k`` (n, dim).
-    Rows of Dirichlet particles are zero. Flux-type walls are not supported.
+    Rows of Dirichlet particles are zero. Flux-type walls are not supported. The neighbour pairs
+    are FO-SSPH's (within the kernel support), whose gradient gives the flux output, unless
+    ``pairs`` are given.
     """
 
     name = ""
 
-    def __init__(self, particles: Particles, pairs: Pairs, kernel: Kernel, free: np.ndarray | None = None,
-                 has_flux: bool = False):
-        if has_flux:
+    def __init__(self, particles: Particles, boundaries: BoundarySet, conductivity: Conductivity | None = None,
+                 free: np.ndarray | None = None, kernel: str | Kernel = "cubic", *, pairs: Pairs | None = None):
+        if boundaries.has_flux:
             raise InputError(
                 f"scheme {self.name!r} replaces div(k grad T) directly and supports Dirichlet walls only; "
                 f"use a gradient scheme (fo-ssph, sph, cspm, fpm) for flux, Robin or convective walls"
             )
-        self.particles = particles
+        self._output(particles, boundaries, kernel)
+        if pairs is None:
+            self._gradient = gradient_operator(particles, "fo-ssph", kernel)
+            pairs = self._gradient.pairs
         self.pairs = pairs
-        self.kernel = kernel
+        self.kernel = get_kernel(kernel, particles.dim)
         self.n, self.dim = particles.n, particles.dim
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+        self.stats: dict = {"rows": int(np.count_nonzero(self.free)), "pairs": int(pairs.i.size)}
 
-    def matrix(self, k) -> sp.csr_matrix:
+    def _matrix(self, k) -> sp.csr_matrix:
         raise NotImplementedError
+
+    def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
+        """The (n, n) operator for a constant conductivity ``k``, rows scaled by ``rowscale``."""
+        return scale_rows(self._matrix(k), rowscale)
 
     def apply(self, T: np.ndarray, k: np.ndarray, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``C(T)``; ``t`` and ``homogeneous`` matter only to schemes with flux walls."""
+        raise NotImplementedError
+
+    def jacobian(self, T: np.ndarray, k, kp, t: float = 0.0) -> sp.csr_matrix:
+        """``dC/dT`` (n, n) for conductivity values ``k`` and their derivatives ``kp`` (n, dim)."""
         raise NotImplementedError
 
 
@@ -76,15 +95,16 @@ class MSPHConduction(Conduction):
 
     name = "msph"
 
-    def __init__(self, particles, pairs, kernel, free=None, has_flux=False):
-        super().__init__(particles, pairs, kernel, free, has_flux)
+    def __init__(self, particles, boundaries, conductivity=None, free=None, kernel="cubic", *, pairs=None):
+        super().__init__(particles, boundaries, conductivity, free, kernel, pairs=pairs)
+        pairs, kernel = self.pairs, self.kernel
         grad, hess = _msph_weights(particles, pairs, kernel, rows=self.free)
         vol = particles.volume[pairs.j]
         keep = self.free[pairs.i]
         self._grad = [_pair_matrix(self.n, pairs, np.where(keep, vol * grad[:, a], 0.0)) for a in range(self.dim)]
         self._hess = [_pair_matrix(self.n, pairs, np.where(keep, vol * hess[:, a, a], 0.0)) for a in range(self.dim)]
 
-    def matrix(self, k) -> sp.csr_matrix:
+    def _matrix(self, k) -> sp.csr_matrix:
         k = np.broadcast_to(np.asarray(k, dtype=float), (self.dim,))
         out = sum(k[a] * self._hess[a] for a in range(self.dim))
         return sp.csr_matrix(out)
@@ -95,6 +115,18 @@ class MSPHConduction(Conduction):
         for a in range(self.dim):
             out += k[:, a] * (self._hess[a] @ T) + (self._grad[a] @ k[:, a]) * (self._grad[a] @ T)
         return out
+
+
+    def jacobian(self, T, k, kp, t=0.0):
+        """``sum_a diag(k_a) H_a + diag(k'_a H_a T) + diag(G_a T) G_a diag(k'_a) + diag(G_a k_a) G_a``."""
+        k = np.broadcast_to(k, (self.n, self.dim))
+        kp = np.broadcast_to(kp, (self.n, self.dim))
+        J = sp.csr_matrix((self.n, self.n))
+        for a in range(self.dim):
+            H, G = self._hess[a], self._grad[a]
+            J = J + (sp.diags(k[:, a]) @ H + sp.diags(kp[:, a] * (H @ T)) + sp.diags(G @ T) @ G @ sp.diags(kp[:, a])
+                     + sp.diags(G @ k[:, a]) @ G)
+        return sp.csr_matrix(J)
 
 
 class BrookshawConduction(Conduction):
@@ -114,9 +146,10 @@ class BrookshawConduction(Conduction):
 
     name = "brookshaw"
 
-    def __init__(self, particles, pairs, kernel, free=None, has_flux=False):
-        super().__init__(particles, pairs, kernel, free, has_flux)
-        dw = kernel.dW(pairs.r, pairs.h)
+    def __init__(self, particles, boundaries, conductivity=None, free=None, kernel="cubic", *, pairs=None):
+        super().__init__(particles, boundaries, conductivity, free, kernel, pairs=pairs)
+        pairs = self.pairs
+        dw = self.kernel.dW(pairs.r, pairs.h)
         # (x_i - x_j) . grad_i W = r W'(r)
         self._f = particles.volume[pairs.j] * pairs.r * dw / (pairs.r**2 + (ETA * pairs.h) ** 2)
         self._keep = self.free[pairs.i]
@@ -128,7 +161,7 @@ class BrookshawConduction(Conduction):
             k = k[:, 0]
         return k
 
-    def matrix(self, k) -> sp.csr_matrix:
+    def _matrix(self, k) -> sp.csr_matrix:
         k = np.atleast_1d(np.asarray(k, dtype=float))
         if k.size > 1 and not np.allclose(k, k[0]):
             raise InputError("scheme 'brookshaw' needs an isotropic conductivity")
@@ -142,6 +175,22 @@ class BrookshawConduction(Conduction):
         flux = np.where(self._keep, kbar * self._f * (T[self.pairs.i] - T[self.pairs.j]), 0.0)
         return np.bincount(self.pairs.i, weights=flux, minlength=self.n)
 
+
+    def jacobian(self, T, k, kp, t=0.0):
+        """``dC_i/dT_j = -kbar_ij f_ij + f_ij (T_i - T_j) 4 k_i^2 / (k_i + k_j)^2 k'_j`` (j != i), the
+        diagonal minus the sum of the first terms plus the derivative of ``kbar`` in ``k_i``."""
+        k = self._isotropic(np.broadcast_to(k, (self.n, self.dim)) if np.ndim(k) else np.full(self.n, float(k)))
+        kp = np.broadcast_to(kp, (self.n, self.dim))[:, 0] if np.ndim(kp) else np.full(self.n, float(kp))
+        i, j = self.pairs.i, self.pairs.j
+        ki, kj = k[i], k[j]
+        f = np.where(self._keep, self._f, 0.0)
+        kbar = 4.0 * ki * kj / (ki + kj)
+        dT = T[i] - T[j]
+        s2 = (ki + kj) ** 2
+        off = -kbar * f + f * dT * 4.0 * ki**2 / s2 * kp[j]
+        diag = np.bincount(i, weights=kbar * f + f * dT * 4.0 * kj**2 / s2 * kp[i], minlength=self.n)
+        J = sp.csr_matrix((off, (i, j)), shape=(self.n, self.n)) + sp.diags(diag)
+        return sp.csr_matrix(J)
 
 #: direct-Laplacian schemes by name
 CONDUCTION: dict[str, type[Conduction]] = {c.name: c for c in (MSPHConduction, BrookshawConduction)}

@@ -59,11 +59,14 @@ import scipy.sparse as sp
 
 from ..boundary import BoundarySet
 from ..errors import InputError, ParticleError
+from ..kernels import Kernel
 from ..material import Conductivity
 from ..neighbors import find_pairs
 from ..particles import Particles
 from . import _positive_kernels as _pk
 from . import assembly
+from .output import GradientOutput, scale_rows
+from .protocol import ConductionOperator
 
 #: candidate radius in local spacings (2.2 d: the support of the paper's h = 1.1 d cubic kernel)
 RADIUS = 2.2
@@ -124,7 +127,7 @@ def conductivity_shape(k: Conductivity, dim: int) -> np.ndarray | None:
     return None
 
 
-class PositiveConduction:
+class PositiveConduction(GradientOutput, ConductionOperator):
     """The positive-stencil conduction operator on a particle set (see the module docstring).
 
     Parameters
@@ -132,6 +135,7 @@ class PositiveConduction:
     particles, boundaries : the particles and their compiled wall conditions.
     conductivity : the material's :class:`fossph.material.Conductivity` (for ``dim`` axes).
     free : (n,) bool, the particles whose rate is computed (non-Dirichlet).
+    kernel : the kernel of the FO-SSPH gradient of the flux output and the interpolation only.
     radius : candidate radius in local spacings; ``decay``: preference of near candidates.
     rows : optional (r,) particle indices: build only these rows (others are zero), e.g. the
         particles a process owns in a parallel run.
@@ -147,14 +151,13 @@ class PositiveConduction:
     m_matrix = True
 
     def __init__(self, particles: Particles, boundaries: BoundarySet, conductivity: Conductivity,
-                 free: np.ndarray | None = None, radius: float = RADIUS, decay: float = DECAY,
-                 rows: np.ndarray | None = None):
+                 free: np.ndarray | None = None, kernel: str | Kernel = "cubic", radius: float = RADIUS,
+                 decay: float = DECAY, rows: np.ndarray | None = None):
         if not (np.isfinite(radius) and radius > 1.0):
             raise InputError(f"positive stencil radius must be > 1 local spacing, got {radius!r}")
         if not (np.isfinite(decay) and decay >= 0.0):
             raise InputError(f"positive stencil decay must be >= 0, got {decay!r}")
-        self.particles = particles
-        self.boundaries = boundaries
+        self._output(particles, boundaries, kernel)
         self.n, self.dim = particles.n, particles.dim
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
         self.radius, self.decay = float(radius), float(decay)
@@ -342,6 +345,16 @@ class PositiveConduction:
         return (f"{fb.size} row(s) found no positive stencil within {WIDER[-1]:g} spacings and use "
                 f"least-squares weights (not an M-matrix there): {where}{more}")
 
+    def describe(self) -> list[str]:
+        """The stencils in one line, and a warning line on least-squares fallback rows."""
+        st = self.stats
+        lines = [f"positive: {st['nnz_per_row']:.1f} nonzeros per row (max {st['nnz_max']}), {st['classes']} "
+                 f"distinct stencils over {st['rows']} rows, radius {st['radius']:g} d, {st['widened']} rows "
+                 f"widened, {st['fallback'].size} least-squares fallback rows"]
+        if st["fallback"].size:
+            lines.append("warning: " + self.fallback_text())
+        return lines
+
     # -- a temperature-dependent anisotropy ratio --------------------------------------------
     def _sample_temperatures(self) -> np.ndarray:
         rng = self.boundaries.value_range(0.0)
@@ -441,9 +454,10 @@ class PositiveConduction:
     def _is_uniform(self, kref: np.ndarray) -> bool:
         return kref.strides == (0,) or bool(np.all(kref == kref[0]))
 
-    def matrix(self, k, t: float = 0.0) -> sp.csr_matrix:
+    def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
         """The (n, n) operator for a constant conductivity ``k`` ((dim,) per axis; the Robin /
-        convection coefficients at time t on the diagonal, the known fluxes left out)."""
+        convection coefficients at time t on the diagonal, the known fluxes left out), rows scaled
+        by ``rowscale``."""
         kref = float(np.atleast_1d(np.asarray(k, dtype=float))[0])
         diag = -kref * self._rowsum
         if self._wall_w.size:
@@ -451,7 +465,7 @@ class PositiveConduction:
             diag -= np.bincount(self._wall_rows, weights=self._wall_w * beta, minlength=self.n)
         L = sp.csr_matrix(kref * self.W + sp.diags(diag))
         L.sort_indices()
-        return L
+        return scale_rows(L, rowscale)
 
     def apply(self, T: np.ndarray, k, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``div(K grad T)`` (n,) with per-particle conductivity ``k`` ((n, dim), or constant); zero

@@ -41,7 +41,8 @@ if TYPE_CHECKING:
 
 __all__ = ["ConductionOperator", "Capabilities", "Option", "SchemeSpec", "SchemeFactory", "WALL_KINDS"]
 
-#: the wall-condition kinds (case-file ``type`` names) a scheme may support
+#: the wall-condition kinds a scheme may support (the condition classes' names in lower case,
+#: :func:`fossph.operators.registry.wall_kind`)
 WALL_KINDS = ("dirichlet", "flux", "robin", "convection")
 
 
@@ -168,9 +169,10 @@ class Capabilities:
 class Option:
     """One option of a scheme: a key of the ``[scheme]`` table of case files and of ``options=``.
 
-    ``type`` is ``float``, ``int`` or ``str``; ``choices`` the allowed strings; ``positive`` asks for
-    a number > 0; ``check(value)`` returns a complaint (``"must be > 1 (local spacings), got 1.0"``)
-    or None. Values are checked with the usual one-line messages naming ``scheme.<name>``.
+    ``type`` is ``float``, ``int``, ``str`` or ``dict``; ``choices`` the allowed strings; ``positive``
+    asks for a number > 0; ``check(value)`` returns a complaint (``"must be > 1 (local spacings), got
+    1.0"``) or None. Case files check the values with the usual one-line messages naming
+    ``scheme.<name>``; ``in_case_file`` False: an option given from Python only (``options=``).
     """
 
     name: str
@@ -180,17 +182,23 @@ class Option:
     choices: tuple[str, ...] | None = None
     positive: bool = False
     check: Callable[[Any], str | None] | None = None
+    in_case_file: bool = True
 
 
 @dataclass(frozen=True)
 class SchemeSpec:
-    """A scheme's registry entry: its name, factory, options schema, capabilities and description."""
+    """A scheme's registry entry: its name, factory, options schema, capabilities and description.
+
+    ``advice`` is what a refusal on a growing mode tells the user to change (None: the generic
+    advice for particle schemes, :func:`fossph.stability.verdict.growing_mode_error`).
+    """
 
     name: str
     factory: SchemeFactory
     description: str
     capabilities: Capabilities = field(default_factory=Capabilities)
     options: tuple[Option, ...] = ()
+    advice: str | None = None
 
     def option(self, key: str) -> Option | None:
         """The option named ``key``, or None."""

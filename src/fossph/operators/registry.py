@@ -1,98 +1,68 @@
 """The registry of particle schemes: every scheme name a model, a case file or the CLI accepts.
 
-* gradient schemes (:data:`PAIR_VECTORS`): ``fo-ssph`` and ``sph`` (:mod:`fossph.operators.gradient`),
-  the corrected ``cspm``, ``fpm`` and ``msph`` (:mod:`fossph.operators.corrected`); a model with one
-  of these takes the paper's two-pass form ``q = -k grad T``, ``dT/dt = -div q / (rho c_p)``;
-* direct-Laplacian schemes (:data:`CONDUCTION_SCHEMES`, :mod:`fossph.operators.laplacian`): ``msph``
-  and ``brookshaw`` replace ``div(k grad T)`` as a whole;
+Each scheme is one :class:`~fossph.operators.protocol.SchemeSpec`: its factory (a
+:class:`~fossph.operators.protocol.ConductionOperator`), the options of the ``[scheme]`` table of
+case files and of ``HeatModel(..., options=)``, and its capabilities, which the model, the
+case-file checks, MPI runs, ``fossph check`` and ``fossph validate`` read. The built-in schemes:
+
+* the paper's two-pass form ``q = -k grad T``, ``dT/dt = -div q / (rho c_p)``
+  (:mod:`fossph.operators.twopass`) with the gradients ``fo-ssph`` and ``sph``
+  (:mod:`fossph.operators.gradient`) and the corrected ``cspm`` and ``fpm``
+  (:mod:`fossph.operators.corrected`);
+* the direct Laplacians ``msph`` and ``brookshaw`` (:mod:`fossph.operators.laplacian`);
 * ``positive`` (:mod:`fossph.operators.positive`): direct positive (M-matrix) stencils;
 * ``fourth-order`` (:mod:`fossph.operators.fourth`): compact Mehrstellen stencils with a mass
   operator on uniform lattices, RBF-FD stencils of degree 4 elsewhere.
 
-``msph`` names both the MSPH gradient (as a gradient scheme) and the MSPH Laplacian (as a model
-scheme): a :class:`fossph.HeatModel` with ``scheme="msph"`` uses the Laplacian.
-
-A new scheme is one function or class in its module and one entry here.
+``msph`` names both the MSPH gradient (:data:`fossph.operators.gradient.SCHEMES`) and the MSPH
+Laplacian (this scheme). A new scheme is one class and one :func:`register_scheme` call.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
+from ..boundary import BoundarySet
 from ..errors import InputError
-from ..kernels import Kernel, get_kernel
-from ..neighbors import Pairs
+from ..kernels import Kernel
+from ..material import Conductivity
 from ..particles import Particles
-from .corrected import cspm_pair_vectors, fpm_pair_vectors, msph_pair_vectors
+from .fourth import STENCILS, FourthOrderConduction
+from .gradient import MIN_NEIGHBOURS
 from .laplacian import BrookshawConduction, MSPHConduction
+from .positive import DECAY, RADIUS, PositiveConduction, conductivity_shape
+from .protocol import WALL_KINDS, Capabilities, ConductionOperator, Option, SchemeSpec
+from .twopass import TwoPassConduction
 
-#: gradient schemes: name -> pair-vector function ``(particles, pairs, kernel) -> g (m, dim)``
-#: (``fo-ssph`` and ``sph`` are built in :func:`pair_vectors`)
-PAIR_VECTORS = {
-    "fo-ssph": None,
-    "sph": None,
-    "cspm": cspm_pair_vectors,
-    "fpm": fpm_pair_vectors,
-    "msph": msph_pair_vectors,
-}
-SCHEMES = tuple(PAIR_VECTORS)
-
-#: direct-Laplacian schemes: name -> :class:`fossph.operators.laplacian.Conduction` subclass. A model with one
-#: of these uses it for ``div(k grad T)`` and FO-SSPH for its gradient (interpolation, flux output).
-CONDUCTION_SCHEMES = {c.name: c for c in (MSPHConduction, BrookshawConduction)}
-#: the positive-stencil scheme (:mod:`fossph.operators.positive`): a direct conduction operator with every
-#: wall type, built from the particles, the wall conditions and the conductivity
-POSITIVE = "positive"
-#: the fourth-order scheme (:mod:`fossph.operators.fourth`): Mehrstellen stencils with a mass operator
-#: on uniform lattices, RBF-FD stencils elsewhere
-FOURTH = "fourth-order"
-MODEL_SCHEMES = tuple(dict.fromkeys(SCHEMES + tuple(CONDUCTION_SCHEMES) + (POSITIVE, FOURTH)))
-
-#: fewest neighbours a particle needs, per scheme, as a function of the dimension
-MIN_NEIGHBOURS = {"fo-ssph": lambda d: d, "sph": lambda d: 1, "cspm": lambda d: d, "fpm": lambda d: d,
-                   "msph": lambda d: d + d * (d + 1) // 2}
-
-
-def model_gradient_scheme(scheme: str) -> str:
-    """The gradient scheme a :class:`fossph.HeatModel` with ``scheme`` assembles (its own, or
-    FO-SSPH for a direct-Laplacian scheme)."""
-    if scheme in CONDUCTION_SCHEMES or scheme in (POSITIVE, FOURTH):
-        return "fo-ssph"
-    if scheme not in SCHEMES:
-        raise InputError(f"scheme: unknown scheme {scheme!r}; choose one of {', '.join(MODEL_SCHEMES)}")
-    return scheme
-
-
-def conduction_operator(particles: Particles, scheme: str, kernel: str | Kernel, pairs: Pairs,
-                        free: np.ndarray | None = None, has_flux: bool = False):
-    """The direct conduction operator of a direct-Laplacian ``scheme``; None for a gradient scheme.
-
-    ``free`` (bool (n,)) marks the particles whose rate is computed (non-Dirichlet);
-    ``has_flux`` True (flux-type walls present) raises :class:`InputError` for these schemes.
-    """
-    cls = CONDUCTION_SCHEMES.get(scheme)
-    if cls is None:
-        return None
-    return cls(particles, pairs, get_kernel(kernel, particles.dim), free, has_flux)
-
-
-# -- the scheme registry (fossph.operators.protocol) ----------------------------------------------
-from .protocol import SchemeSpec  # noqa: E402
+__all__ = ["register_scheme", "unregister_scheme", "get_scheme", "scheme_names", "check_options",
+           "check_capabilities", "wall_kind", "model_gradient_scheme"]
 
 _REGISTRY: dict[str, SchemeSpec] = {}
 
 
-def register_scheme(spec: SchemeSpec) -> None:
-    """Add a scheme (its :class:`~fossph.operators.protocol.SchemeSpec`) under ``spec.name``; a
-    name already registered is refused."""
+def register_scheme(spec: SchemeSpec) -> SchemeSpec:
+    """Add a scheme (its :class:`~fossph.operators.protocol.SchemeSpec`) under ``spec.name`` and
+    return it; a name already registered is refused."""
+    if not isinstance(spec, SchemeSpec):
+        raise InputError(f"register_scheme takes a SchemeSpec, got {type(spec).__name__}")
     if spec.name in _REGISTRY:
         raise InputError(f"scheme: {spec.name!r} is registered already")
     _REGISTRY[spec.name] = spec
+    return spec
+
+
+def unregister_scheme(name: str) -> None:
+    """Remove scheme ``name`` from the registry (e.g. a test's own scheme)."""
+    get_scheme(name)
+    del _REGISTRY[name]
 
 
 def get_scheme(name: str) -> SchemeSpec:
     """The registry entry of scheme ``name``; one-line InputError naming ``scheme`` otherwise."""
-    spec = _REGISTRY.get(name)
+    spec = _REGISTRY.get(name) if isinstance(name, str) else None
     if spec is None:
         raise InputError(f"scheme: unknown scheme {name!r}; choose one of {', '.join(_REGISTRY)}")
     return spec
@@ -101,3 +71,120 @@ def get_scheme(name: str) -> SchemeSpec:
 def scheme_names() -> tuple[str, ...]:
     """Every registered scheme name, in registration order."""
     return tuple(_REGISTRY)
+
+
+def model_gradient_scheme(scheme: str) -> str:
+    """The gradient scheme of the flux output of a model with ``scheme`` (its capabilities' ``gradient``)."""
+    return get_scheme(scheme).capabilities.gradient
+
+
+def option_owner(key: str) -> str | None:
+    """The first registered scheme with an option ``key`` (for "is an option of scheme ..." messages)."""
+    return next((s.name for s in _REGISTRY.values() if s.option(key) is not None), None)
+
+
+def check_options(spec: SchemeSpec, options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``options`` of a model with scheme ``spec`` as a dict; one-line InputError naming the key of
+    one the scheme does not have (the values are checked by the scheme's operator)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise InputError(f"options: expected a dict of scheme {spec.name!r} options, got {type(options).__name__}")
+    for key in options:
+        if spec.option(key) is None:
+            owner = option_owner(key)
+            if owner is not None:
+                raise InputError(f"options: {key!r} is an option of scheme {owner!r}, not of {spec.name!r}")
+            known = ", ".join(o.name for o in spec.options) or "none"
+            raise InputError(f"options: {key!r} is not an option of scheme {spec.name!r} (its options: {known})")
+    return dict(options)
+
+
+_KIND_TEXT = {"dirichlet": "Dirichlet", "flux": "flux", "robin": "Robin", "convection": "convective"}
+
+
+def wall_kind(condition: Any) -> str:
+    """The kind of a wall condition: its ``kind`` attribute, else its class name in lower case
+    (``dirichlet``, ``flux``, ``robin``, ``convection``)."""
+    return str(getattr(condition, "kind", type(condition).__name__.lower()))
+
+
+def check_capabilities(spec: SchemeSpec, boundaries: BoundarySet, conductivity: Conductivity) -> None:
+    """Refuse, in one line naming the scheme and the offending wall or field, what the scheme does
+    not support: a wall condition kind (on a wall with particles not held by a Dirichlet wall), a
+    temperature-dependent or an anisotropic conductivity."""
+    cap, name = spec.capabilities, spec.name
+    held = boundaries.dirichlet_mask
+    for wall, cond in boundaries.conditions.items():
+        kind = wall_kind(cond)
+        if kind in cap.walls or kind == "dirichlet":
+            continue
+        if not np.any(~held[boundaries.particles.walls[wall].index]):
+            continue  # every particle of the wall is held by a Dirichlet wall
+        supported = " and ".join(_KIND_TEXT.get(w, w) for w in WALL_KINDS if w in cap.walls)
+        others = ", ".join(s.name for s in _REGISTRY.values() if kind in s.capabilities.walls)
+        raise InputError(f"boundary.{wall}: scheme {name!r} supports {supported} walls only; wall {wall!r} is "
+                         f"{_KIND_TEXT.get(kind, kind)} (schemes with {_KIND_TEXT.get(kind, kind)} walls: {others})")
+    if not cap.nonlinear_k and not conductivity.is_constant:
+        raise InputError(f"material.k: scheme {name!r} needs a conductivity that does not depend on T")
+    if not cap.anisotropic:
+        shape = conductivity_shape(conductivity, boundaries.particles.dim)
+        if shape is None or not np.allclose(np.diag(shape), 1.0):
+            raise InputError(f"material.k: scheme {name!r} needs an isotropic conductivity")
+
+
+# -- the built-in schemes -----------------------------------------------------------------------
+def _two_pass(gradient: str):
+    def factory(particles: Particles, boundaries: BoundarySet, conductivity: Conductivity, free: np.ndarray,
+                kernel: str | Kernel, options: Mapping[str, Any]) -> ConductionOperator:
+        return TwoPassConduction(particles, boundaries, conductivity, free, kernel, gradient=gradient, **options)
+
+    return factory
+
+
+def _direct(cls):
+    def factory(particles: Particles, boundaries: BoundarySet, conductivity: Conductivity, free: np.ndarray,
+                kernel: str | Kernel, options: Mapping[str, Any]) -> ConductionOperator:
+        return cls(particles, boundaries, conductivity, free, kernel, **options)
+
+    return factory
+
+
+def _radius_check(r: float) -> str | None:
+    return None if r > 1.0 else f"must be > 1 (local spacings), got {r!r}"
+
+
+_TWO_PASS_TEXT = {
+    "fo-ssph": "FO-SSPH, the paper's first-order symmetric SPH gradient in two passes (eqs. 16-19)",
+    "sph": "conventional SPH, the kernel gradient in two passes (the paper's eq. 12)",
+    "cspm": "the corrected CSPM gradient (Chen, Beraun & Carney 1999) in two passes",
+    "fpm": "the finite particle method's gradient (Liu, Xie & Liu 2005) in two passes",
+}
+for _g, _text in _TWO_PASS_TEXT.items():
+    register_scheme(SchemeSpec(
+        _g, _two_pass(_g), _text,
+        Capabilities(mpi=_g in ("fo-ssph", "sph"), min_neighbours=MIN_NEIGHBOURS[_g], gradient=_g)))
+register_scheme(SchemeSpec(
+    "msph", _direct(MSPHConduction), "the MSPH Laplacian (Zhang & Batra 2004), Dirichlet walls only",
+    Capabilities(walls=frozenset({"dirichlet"}), min_neighbours=MIN_NEIGHBOURS["msph"])))
+register_scheme(SchemeSpec(
+    "brookshaw", _direct(BrookshawConduction),
+    "the Brookshaw (1985) Laplacian with Cleary & Monaghan's harmonic mean, Dirichlet walls only",
+    Capabilities(walls=frozenset({"dirichlet"}), anisotropic=False, min_neighbours=MIN_NEIGHBOURS["sph"])))
+register_scheme(SchemeSpec(
+    "positive", _direct(PositiveConduction), "positive (M-matrix) stencils: no growing modes on any particle set",
+    Capabilities(mpi=True, growing_modes="absent", step_bound=True, kernel_support=False),
+    options=(Option("radius", float, RADIUS, "candidate radius in local spacings", positive=True,
+                    check=_radius_check),
+             Option("decay", float, DECAY, "preference of near candidates, weights penalised by (r/d)^decay",
+                    positive=True))))
+register_scheme(SchemeSpec(
+    "fourth-order", _direct(FourthOrderConduction),
+    "fourth order: compact Mehrstellen stencils with a mass operator on lattices, RBF-FD elsewhere",
+    Capabilities(mass=True, kernel_support=False),
+    options=(Option("stencil", str, "auto", "the stencil family", choices=STENCILS),
+             Option("rbf", dict, None, "options of the RBF-FD rows (fossph.operators.rbffd.RBFFDLaplacian)",
+                    in_case_file=False)),
+    advice=("The fourth-order scheme's RBF-FD rows are unstable on this particle set; add hyperviscosity "
+            "(HeatModel(..., options={'rbf': {'hyperviscosity': 0.05}})), larger stencils "
+            "(options={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")))

@@ -16,9 +16,9 @@ how failures on one rank stop every rank.
 from __future__ import annotations
 
 from .comm import RankFailure, collective, world
-from .model import PARALLEL_SCHEMES, DistributedModel
+from .model import DistributedModel, parallel_schemes
 from .partition import balance, rcb_partition
 from .simulation import ParallelSimulation
 
-__all__ = ["DistributedModel", "ParallelSimulation", "PARALLEL_SCHEMES", "RankFailure", "collective", "world",
+__all__ = ["DistributedModel", "ParallelSimulation", "parallel_schemes", "RankFailure", "collective", "world",
            "rcb_partition", "balance"]

@@ -42,8 +42,9 @@ from ..kernels import Kernel, get_kernel
 from ..material import Material
 from ..model import ARPACK_MAX, LinearRate, checked_source
 from ..neighbors import Pairs, find_pairs
-from ..operators import MIN_NEIGHBOURS, assembly, check_moments, model_gradient_scheme, pair_vectors
+from ..operators import MIN_NEIGHBOURS, assembly, check_moments, pair_vectors
 from ..operators.corners import reentrant_flux_corners
+from ..operators.registry import check_options, get_scheme, scheme_names
 from ..particles import Particles, Wall
 from ..stepping import compiled as fast
 from .comm import agree, collective, mpi, share_cores
@@ -57,8 +58,14 @@ from .partition import rcb_partition
 if TYPE_CHECKING:
     from .operator import LocalOperator
 
-#: schemes a DistributedModel assembles (the others need the self terms of all local particles)
-PARALLEL_SCHEMES = ("fo-ssph", "sph", "positive")
+
+
+def parallel_schemes() -> tuple[str, ...]:
+    """The schemes a DistributedModel assembles: those whose capabilities declare ``mpi`` (the
+    others need the self terms of all local particles)."""
+    return tuple(name for name in scheme_names() if get_scheme(name).capabilities.mpi)
+
+
 TAG_T, TAG_Q = 21, 22
 #: largest problem whose stability eigenvalue is computed from the dense operator (as in serial)
 DENSE_LIMIT = 400
@@ -93,9 +100,9 @@ class DistributedModel:
     def __init__(self, comm, particles: Particles, material: Material, boundaries: dict[str, Condition],
                  source=None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
                  owner: np.ndarray | None = None, overlap: bool = True, compiled: bool = True,
-                 positive: dict | None = None):
+                 options: dict | None = None):
         self.comm = comm
-        self.positive_options = dict(positive or {})
+        self.options = dict(options or {})
         self.rank, self.size = comm.rank, comm.size
         self.threads = share_cores(comm)
         self.failure: tuple[int, BaseException] | None = None
@@ -137,7 +144,7 @@ class DistributedModel:
                      smoothing: float = 1.0, jitter: float = 0.0, seed: int | None = 0,
                      scheme: str = "fo-ssph", kernel: str | Kernel = "cubic", overlap: bool = True,
                      properties: Callable | None = None, compiled: bool = True,
-                     positive: dict | None = None) -> "DistributedModel":
+                     options: dict | None = None) -> "DistributedModel":
         """A model on the lattice of ``coords`` (one coordinate array per axis, as
         :func:`fossph.geometry.lattice`) whose particles are generated distributed: each rank builds
         only its owned index block and its halo (:class:`~fossph.parallel.lattice.LatticePartition`),
@@ -151,7 +158,7 @@ class DistributedModel:
         """
         self = cls.__new__(cls)
         self.comm = comm
-        self.positive_options = dict(positive or {})
+        self.options = dict(options or {})
         self.rank, self.size = comm.rank, comm.size
         self.threads = share_cores(comm)
         self.failure = None
@@ -192,21 +199,26 @@ class DistributedModel:
         return self
 
     def _check_scheme(self, scheme):
-        if scheme not in PARALLEL_SCHEMES:
-            raise InputError(f"scheme: parallel runs support the schemes {', '.join(PARALLEL_SCHEMES)}; "
+        spec = get_scheme(scheme)
+        if not spec.capabilities.mpi:
+            raise InputError(f"scheme: parallel runs support the schemes {', '.join(parallel_schemes())}; "
                              f"{scheme!r} runs serially")
-        if self.positive_options and scheme != "positive":
-            raise InputError(f"positive-stencil options given for scheme {scheme!r}")
+        self.options = check_options(spec, self.options)
+        #: the scheme's registry entry (:class:`fossph.operators.protocol.SchemeSpec`)
+        self.spec = spec
         self.scheme = scheme
+        #: the scheme's stencils reach beyond the kernel support (positive stencils): the rate is one
+        #: exchange of T on a wide halo and the direct stencils, not the two-pass gradient form
+        self.direct = not spec.capabilities.kernel_support
         #: the gradient rows every rank assembles (heat-flux output, probes, the two-pass rate):
         #: the scheme's own, FO-SSPH for the positive stencils
-        self.gscheme = model_gradient_scheme(scheme)
+        self.gscheme = spec.capabilities.gradient
 
     def _check_corners(self, particles: Particles, boundaries: dict[str, Condition]) -> None:
         """Refuse a two-pass scheme on a geometry with re-entrant flux-type corners: serial runs replace
         the rows there by direct stencils (docs/method.md, "Flux walls at re-entrant corners"), which
         parallel runs do not, so the answers would differ."""
-        if self.scheme == "positive":
+        if self.direct:
             return
         marked = reentrant_flux_corners(particles, BoundarySet(particles, boundaries))
         if marked.size:
@@ -277,7 +289,7 @@ class DistributedModel:
         self.operator_why = self.operator_reason(compiled)
         # the positive stencils reach beyond the kernel support: their generic (k(T)) rate runs
         # on the wide halo too, one exchange a rate
-        if self.operator_why is not None and self.scheme != "positive":
+        if self.operator_why is not None and not self.direct:
             return
         spec = rate_rows(self)
         assert spec.reach is not None  # rate_rows gives the positive stencils theirs
@@ -324,7 +336,7 @@ class DistributedModel:
     def _assemble(self) -> None:
         n, dim = self.n, self.dim
 
-        if assembly.HAVE_NUMBA and self.gscheme in assembly.SCHEMES:
+        if assembly.HAVE_NUMBA and assembly.compiles(self.gscheme):
             G, touches = self._assemble_compiled()
             comps = _axis_blocks(G, dim)
             del G  # comps are views of its rows
@@ -377,7 +389,7 @@ class DistributedModel:
         indptr, indices = assembly.restrict_rows(indptr, indices, owned)
         counts = np.diff(indptr)
         self._check_counts(counts)
-        if self.gscheme == "sph":
+        if assembly.SCHEMES[self.gscheme]:  # SPH: the kernel's derivative
             w = assembly.pair_kernel_values(local, self.kernel, indptr, indices, derivative=True, rows=owned)
             G = assembly.gradient_matrix(local, indptr, indices, w, None, rows=owned)
         else:

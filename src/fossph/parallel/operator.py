@@ -90,7 +90,7 @@ def gradient_rate_rows(model, particles, owned):
     del own_cols
     ip, ind = assembly.restrict_rows(indptr, indices, rows)
     del indptr, indices
-    if model.scheme == "sph":
+    if assembly.SCHEMES[model.gscheme]:  # SPH: the kernel's derivative
         w = assembly.pair_kernel_values(particles, kernel, ip, ind, derivative=True, rows=rows)
         Gr = assembly.gradient_matrix(particles, ip, ind, w, None, rows=rows)
     else:
@@ -142,7 +142,7 @@ def positive_rate_rows(model, particles, owned):
     free[owned] = model.free
     bounds = BoundarySet(particles, model.conditions)
     try:
-        cond = PositiveConduction(particles, bounds, model.k, free, rows=owned, **model.positive_options)
+        cond = PositiveConduction(particles, bounds, model.k, free, rows=owned, **model.options)
     except ParticleError as err:  # name the particle by its global index
         raise model.global_particle(err, model.wide_gid) from None
     model.local_conduction = cond
@@ -182,8 +182,8 @@ RATE_ROWS: dict[str, RateRows] = {
 def rate_rows(model) -> RateRows:
     """The :class:`RateRows` of ``model.scheme`` (the positive stencils' reach from its options)."""
     spec = RATE_ROWS[model.scheme]
-    if model.scheme == "positive" and spec.reach is None:
-        return RateRows(_positive_reach(model.positive_options), spec.build)
+    if spec.reach is None:  # the positive stencils: the reach from the model's options
+        return RateRows(_positive_reach(model.options), spec.build)
     return spec
 
 

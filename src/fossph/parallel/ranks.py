@@ -92,19 +92,19 @@ class MPIRanks(Ranks):
         if case.implicit:
             raise InputError(f"time.integrator: {case.integrator!r} is implicit; parallel runs support the "
                              f"explicit integrators pc, euler, rk4 (run implicit ones serially)")
-        comm, positive = self.comm, getattr(case, "positive", None)
+        comm, options = self.comm, getattr(case, "options", None)
         with phases("particles, neighbours and operators"):
             if distributed_generation(case):  # lattice domains: each rank generates its own particles and halo only
                 model = DistributedModel.from_lattice(comm, case.lattice_coordinates(), None, case.conditions,
                                                       smoothing=case.smoothing, jitter=case.jitter, seed=case.seed,
                                                       scheme=case.scheme, kernel=case.kernel,
-                                                      properties=case.material_and_source, positive=positive)
+                                                      properties=case.material_and_source, options=options)
             else:
                 with collective(comm):
                     p = case.particles()
                     material, source = case.material_and_source(p)
                 model = DistributedModel(comm, p, material, case.conditions, source=source, scheme=case.scheme,
-                                         kernel=case.kernel, positive=positive)
+                                         kernel=case.kernel, options=options)
         initial = case.initial_value()
         with collective(comm):
             case.check_conductivity_range(model, model.initial(initial))

@@ -63,12 +63,11 @@ def growing_mode_error(model, verdict: GrowthVerdict | None, t_end: float) -> Nu
     g, decay, factor = verdict.rate, verdict.answer_decay, verdict.log_factor
     against = (f"relative to the answer, which decays at {decay:.4g} 1/s, it would grow by exp({factor:.3g})"
                if decay > 0 else f"it would grow by exp({factor:.3g})")
-    if model.scheme == "fourth-order":
+    advice = getattr(getattr(model, "spec", None), "advice", None)
+    if advice is not None:  # the scheme's own (its registry entry)
         return NumericalError(
             f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
-            f"until t = {t_end:.6g}. The fourth-order scheme's RBF-FD rows are unstable on this particle "
-            "set; add hyperviscosity (HeatModel(..., fourth={'rbf': {'hyperviscosity': 0.05}})), larger "
-            "stencils (fourth={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")
+            f"until t = {t_end:.6g}. {advice}")
     return NumericalError(
         f"the discretised operator has a growing mode (eigenvalue real part +{g:.4g} 1/s): {against} "
         f"until t = {t_end:.6g}. The '{model.scheme}' scheme is unstable "

@@ -67,7 +67,7 @@ def linear_1d_model(n: int, scheme: str = "fo-ssph", grading: float = 0.0, volum
 
 def _case1_run(n, scheme, grading, volumes, times):
     model = linear_1d_model(n, scheme, grading, volumes)
-    if scheme == "fourth-order":
+    if model.spec.capabilities.mass:  # a mass operator: the fourth-order scheme's implicit run
         sim, dt_kind = fourth_simulation(model, 0.0), "sdirk4"
     else:
         sim, dt_kind = simulation(model, 0.0, paper.CASE1["dt"])
@@ -125,9 +125,9 @@ def run_case1(cfg: Config):
     fig1 = {}
     for label, grading in (("uniform", 0.0), ("nonuniform", cfg.grading_1d)):
         panel = {}
-        for scheme in ("sph", "fo-ssph", "positive"):
-            r, (x, T) = _case1_run(cfg.fig1_n, scheme, grading, "lattice", cfg.fig1_times)
-            panel[scheme] = {"x": x, "T": T, "l2": r["l2"], "dt": r["dt"], "dt_kind": r["dt_kind"]}
+        for name in ("sph", "fo-ssph", "positive"):
+            r, (x, T) = _case1_run(cfg.fig1_n, name, grading, "lattice", cfg.fig1_times)
+            panel[name] = {"x": x, "T": T, "l2": r["l2"], "dt": r["dt"], "dt_kind": r["dt_kind"]}
         fig1[label] = panel
     out["fig1"] = {label: {s: {"l2": v["l2"], "dt": v["dt"], "dt_kind": v["dt_kind"]} for s, v in panel.items()}
                    for label, panel in fig1.items()}
@@ -449,11 +449,11 @@ def run_schemes(cfg: Config):
     out: dict = {}
     t = cfg.scheme_time
     ex_c = float(exact.plate(0.5, 0.5, t))
-    for scheme in cfg.schemes:
+    for name in cfg.schemes:
         row: dict = {}
         for label, grading in (("uniform", 0.0), ("nonuniform", cfg.grading_1d)):
             try:
-                r, _ = _case1_run(cfg.fig1_n, scheme, grading, "lattice", (t,))
+                r, _ = _case1_run(cfg.fig1_n, name, grading, "lattice", (t,))
                 row[f"case1_l2_t{t:g}_{label}"] = r["l2"][key(t)]
                 row[f"case1_dt_{label}"] = r["dt"]
             except FossphError as err:
@@ -461,7 +461,7 @@ def run_schemes(cfg: Config):
         for label, grading in (("uniform", 0.0), ("nonuniform", cfg.grading_2d)):
             try:
                 t0 = time.perf_counter()
-                model = plate_model(cfg.plate_n, scheme, grading)
+                model = plate_model(cfg.plate_n, name, grading)
                 sim, dt_kind = simulation(model, 0.0, paper.CASE3["dt"])
                 setup = time.perf_counter() - t0
                 res = sim.run([t])
@@ -478,11 +478,11 @@ def run_schemes(cfg: Config):
         spectrum: dict[str, float | str] = {}
         for grading in cfg.spectrum_gradings:
             try:
-                spectrum[key(grading)] = max_real_eigenvalue(plate_model(cfg.spectrum_n, scheme, grading))
+                spectrum[key(grading)] = max_real_eigenvalue(plate_model(cfg.spectrum_n, name, grading))
             except FossphError as err:
                 spectrum[key(grading)] = f"{type(err).__name__}: {err}"
         row["max_real_eigenvalue"] = spectrum
-        out[scheme] = row
+        out[name] = row
     meta = {"n_case1": cfg.fig1_n, "n_plate": cfg.plate_n, "time": t, "grading_1d": cfg.grading_1d,
             "grading_2d": cfg.grading_2d, "spectrum_n": cfg.spectrum_n,
             "spacing_ratio_1d": (1 + cfg.grading_1d) / (1 - cfg.grading_1d),

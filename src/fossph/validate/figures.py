@@ -10,7 +10,9 @@ from ..io.atomic import atomic_save
 from ..io.plots import DPI, plot_contours_2d
 from . import paper
 
-SCHEME_STYLE = {"sph": ("SPH", "s"), "fo-ssph": ("FO-SSPH", "o"), "positive": ("positive stencils", "^")}
+#: Fig. 1's schemes: label, marker and whether the marker is filled
+SCHEME_STYLE = {"sph": ("SPH", "s", False), "fo-ssph": ("FO-SSPH", "o", True),
+                "positive": ("positive stencils", "^", True)}
 
 
 def _figure(width: float, height: float, ncols: int = 1, nrows: int = 1):
@@ -47,11 +49,11 @@ def fig1(outdir: Path, data: dict) -> list[Path]:
         xf = np.linspace(0.0, 1.0, 401)
         for k, t in enumerate(times):
             ax.plot(xf, exact.linear_1d(xf, t), color=colors[k], lw=1.0, label=f"exact, t = {t:g}")
-            for scheme, (name, marker) in SCHEME_STYLE.items():
-                if scheme not in panel:
+            for key_, (name, marker, filled) in SCHEME_STYLE.items():
+                if key_ not in panel:
                     continue
-                x, T = panel[scheme]["x"], panel[scheme]["T"][k]
-                ax.plot(x, T, ls="none", marker=marker, ms=4, mfc="none" if scheme == "sph" else colors[k],
+                x, T = panel[key_]["x"], panel[key_]["T"][k]
+                ax.plot(x, T, ls="none", marker=marker, ms=4, mfc=colors[k] if filled else "none",
                         color=colors[k], label=name if k == 0 else None)
         ax.set_xlabel("x")
         ax.set_ylabel("T")

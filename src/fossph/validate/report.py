@@ -6,10 +6,10 @@ columns labelled "paper"; everything else is formatted from the results of the r
 
 from __future__ import annotations
 
-from ..operators import CONDUCTION_SCHEMES
 from ..operators import corrected as scheme_module
 from ..operators import laplacian as laplacian_module
 from ..operators import positive as positive_module
+from ..operators.laplacian import CONDUCTION as CONDUCTION_SCHEMES
 from . import paper
 from .experiments import key
 
