@@ -161,6 +161,8 @@ type = "interval"
 n = 21
 [material]
 k = 1.0
+rho = 1.0
+cp = 1.0
 [initial]
 T = 0.0
 [boundary.xmin]

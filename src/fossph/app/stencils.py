@@ -8,8 +8,10 @@ __all__ = ["stencil_lines"]
 
 def stencil_lines(model, dt_bound: bool = False) -> list[str]:
     """The scheme's own lines on its operator (none for most schemes); ``dt_bound`` adds the explicit
-    step bound of a scheme that has one (positive stencils) to the first line."""
-    lines = list(model.conduction.describe())
+    step bound of a scheme that has one (positive stencils) to the first line. A distributed model
+    (whose ranks hold no serial operator) has none."""
+    op = getattr(model, "conduction", None)
+    lines = [] if op is None else list(op.describe())
     if not lines:
         return []
     if dt_bound and model.spec.capabilities.step_bound and model.k.is_constant:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -46,6 +46,7 @@ __all__ = ["ConductionOperator", "Capabilities", "Option", "SchemeSpec", "Scheme
 WALL_KINDS = ("dirichlet", "flux", "robin", "convection")
 
 
+@runtime_checkable
 class ConductionOperator(Protocol):
     """The conduction term of one scheme on one particle set (see the module docstring).
 
@@ -138,8 +139,9 @@ def _dim(d: int) -> int:
 class Capabilities:
     """What a scheme supports, read by the model, the case-file checks, MPI runs and ``fossph check``."""
 
-    #: the wall-condition kinds (:data:`WALL_KINDS`) it supports
-    walls: frozenset[str] = frozenset(WALL_KINDS)
+    #: the wall-condition kinds (:data:`WALL_KINDS`, or a kind registered later) it supports; None:
+    #: every kind (Dirichlet and every flux-type condition, through ``BoundarySet``)
+    walls: frozenset[str] | None = None
     #: a conductivity that depends on temperature
     nonlinear_k: bool = True
     #: per-axis (anisotropic) conductivities

@@ -103,6 +103,10 @@ def check_options(spec: SchemeSpec, options: Mapping[str, Any] | None) -> dict[s
 _KIND_TEXT = {"dirichlet": "Dirichlet", "flux": "flux", "robin": "Robin", "convection": "convective"}
 
 
+def _kind_order(kind: str) -> tuple[int, str]:
+    return (WALL_KINDS.index(kind) if kind in WALL_KINDS else len(WALL_KINDS), kind)
+
+
 def wall_kind(condition: Any) -> str:
     """The kind of a wall condition: its ``kind`` attribute, else its class name in lower case
     (``dirichlet``, ``flux``, ``robin``, ``convection``)."""
@@ -117,12 +121,13 @@ def check_capabilities(spec: SchemeSpec, boundaries: BoundarySet, conductivity: 
     held = boundaries.dirichlet_mask
     for wall, cond in boundaries.conditions.items():
         kind = wall_kind(cond)
-        if kind in cap.walls or kind == "dirichlet":
+        if cap.walls is None or kind in cap.walls or kind == "dirichlet":
             continue
         if not np.any(~held[boundaries.particles.walls[wall].index]):
             continue  # every particle of the wall is held by a Dirichlet wall
-        supported = " and ".join(_KIND_TEXT.get(w, w) for w in WALL_KINDS if w in cap.walls)
-        others = ", ".join(s.name for s in _REGISTRY.values() if kind in s.capabilities.walls)
+        supported = " and ".join(_KIND_TEXT.get(w, w) for w in sorted(cap.walls, key=_kind_order))
+        others = ", ".join(s.name for s in _REGISTRY.values()
+                           if s.capabilities.walls is None or kind in s.capabilities.walls)
         raise InputError(f"boundary.{wall}: scheme {name!r} supports {supported} walls only; wall {wall!r} is "
                          f"{_KIND_TEXT.get(kind, kind)} (schemes with {_KIND_TEXT.get(kind, kind)} walls: {others})")
     if not cap.nonlinear_k and not conductivity.is_constant:
