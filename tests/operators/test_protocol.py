@@ -143,7 +143,7 @@ def test_capabilities_are_enforced_in_one_line_naming_the_scheme_and_the_field(t
     assert get_scheme("msph").capabilities.walls == {"dirichlet"}
     model = fs.HeatModel(r, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0),
                                                  "ymin": fs.Dirichlet(0.0), "ymax": fs.Dirichlet(0.0)}, scheme="msph")
-    assert model.conduction.name == "msph"
+    assert isinstance(model.conduction, fs.operators.laplacian.MSPHConduction)
 
 
 def test_options_reach_the_operator_and_describe_reaches_fossph_check(three_point):
