@@ -1,6 +1,6 @@
 """The EFG discretisation: shape functions at the Gauss points, mass, stiffness, walls, sources.
 
-Weak form of ``c dT/dt = div(K(T) grad T) + G`` (``K = diag(k_a)``) on the box Omega, for
+Weak form of ``c dT/dt = div(K(T) grad T) + G`` (``K = diag(k_a)``) on the domain Omega, for
 all test functions v (the MLS shape functions phi_I)::
 
     int c T_t v + int grad v . K grad T                            (domain)
@@ -31,7 +31,7 @@ from ..material import Material
 from ..model import checked_source
 from ..particles import Particles
 from . import mls
-from .quadrature import PointGroups, box_of, cell_edges, domain_points, wall_points
+from .quadrature import PointGroups, integration_points
 
 #: default support radius R_I / d_I per basis
 DEFAULT_SUPPORT = {"linear": 2.5, "quadratic": 3.0}
@@ -102,13 +102,16 @@ class EFGProblem:
 
     Parameters
     ----------
-    particles : the nodes (a box domain: interval, rectangle or box lattice, graded or jittered).
+    particles : the nodes: a box domain (interval, rectangle or box lattice, graded or jittered; tensor
+        cells) or any 2D domain with its walls, e.g. a polygon with holes from :func:`fossph.shapes.generate`
+        (integration triangles, :mod:`fossph.efg.triangulation`).
     material : rho, cp (numbers or per-particle arrays) and k (constant, polynomial k(T), per axis).
     conditions : one :mod:`fossph.boundary` condition per wall.
     source : G [W/m^3]: None, a number, an (n,) array of particle values, or ``G(x, t, T)``.
     basis : ``"linear"`` (default) or ``"quadratic"``.
     support : support radius over the local particle spacing, ``R_I = support * d_I``.
-    order : Gauss points per axis per background cell; cells : cells per axis (default: the lattice).
+    order : Gauss points per axis per background cell (triangles: a rule exact to degree ``2 order``);
+        cells : cells per axis of a box (default: the lattice).
     nitsche : the stabilisation factor a_N of the Dirichlet walls.
     """
 
@@ -134,12 +137,11 @@ class EFGProblem:
         self.k = material.k.for_dim(self.dim)
         self.boundaries = BoundarySet(particles, conditions)  # checks the wall names and conditions
         self.conditions = self.boundaries.conditions
-        self.box = box_of(particles)
-        self.edges = cell_edges(particles, cells)
-        self.domain = _Field(self, domain_points(self.edges, self.order))
-        self.wall = _Field(self, wall_points(self.edges, self.order, list(particles.walls)))
-        wall_normal, wall_names = self.wall.groups.normal, self.wall.groups.wall
-        assert wall_normal is not None and wall_names is not None  # wall_points gives both
+        domain, wall = integration_points(particles, self.order, cells)
+        self.domain = _Field(self, domain)
+        self.wall = _Field(self, wall)
+        wall_normal, wall_names, width = wall.normal, wall.wall, wall.width
+        assert wall_normal is not None and wall_names is not None and width is not None  # wall groups carry them
         #: the outward normal (Gb, dim) and the wall name (Gb,) of each wall point group
         self.wall_normal, self.wall_names = wall_normal, wall_names
         self._dirichlet_b = np.array([isinstance(self.conditions[w], Dirichlet) for w in self.wall_names],
@@ -152,10 +154,7 @@ class EFGProblem:
         self._source_T = callable(self.source) and self._source_depends_on_T()
         lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
         self.k_ref = (self.k.constant if self.k.is_constant else self.k.maximum(*lo_hi)).max()
-        # the cell size across the wall: the adjacent domain cell's extent along the normal axis
-        axis = np.argmax(np.abs(self.wall_normal), axis=1) if self.wall_normal.size else np.zeros(0, int)
-        width = np.array([np.diff(self.edges[a])[0 if s < 0 else -1] for a, s in
-                          zip(axis, self.wall_normal[np.arange(axis.size), axis])]) if axis.size else np.zeros(0)
+        # the cell size across the wall: the adjacent box cell's extent along the normal, or the spacing
         self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
         beta_t = self.boundaries.time_dependent()[1]
         self.linear = self.k.is_constant and not beta_t and not self._source_T
@@ -354,6 +353,14 @@ class EFGProblem:
         if arr.shape != (self.n,):
             raise InputError(f"initial temperature must be a number, T0(x) or shape ({self.n},), got {arr.shape}")
         return _solve(self.shape_matrix(self.nodes), arr)
+
+    def l2_error(self, coefficients: np.ndarray, exact, t: float = 0.0) -> float:
+        """The L2 norm of ``T_h - exact(x, t)`` over the integration domain, by its Gauss points."""
+        D = self.domain
+        pts = D.groups.points.reshape(-1, self.dim)
+        err = D.values(np.asarray(coefficients, dtype=float)) - np.asarray(exact(pts, t), dtype=float).reshape(
+            D.weights.shape)
+        return float(np.sqrt(np.sum(D.weights * err**2)))
 
     @property
     def quadrature_points(self) -> int:
