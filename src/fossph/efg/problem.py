@@ -213,10 +213,11 @@ class EFGProblem:
         return kp.reshape(T.shape + (self.dim,)) / (2.0 * d)[..., None]
 
     # -- linear operators -------------------------------------------------------------
-    def stiffness(self, t: float) -> sp.csr_matrix:
-        """The stiffness K (constant k): domain, flux-wall beta terms and Nitsche terms."""
+    def stiffness(self, t: float, k=None) -> sp.csr_matrix:
+        """The stiffness K (constant k, per axis; default the material's): domain, flux-wall beta terms
+        and Nitsche terms."""
         D = self.domain
-        k = np.broadcast_to(self.k.constant, (self.dim,))
+        k = np.broadcast_to(np.asarray(self.k.constant if k is None else k, dtype=float), (self.dim,))
         K = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi), self.n)
         return K + self._wall_matrix(t, np.broadcast_to(k, self.wall.weights.shape + (self.dim,)))
 
@@ -266,8 +267,11 @@ class EFGProblem:
 
     # -- nonlinear residual ------------------------------------------------------------
     @_single_threaded
-    def residual(self, t: float, a: np.ndarray, jacobian: bool = True):
-        """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR)."""
+    def residual(self, t: float, a: np.ndarray, jacobian: bool = True, homogeneous: bool = False):
+        """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR);
+        ``homogeneous`` drops the known wall data (flux ``alpha``, Dirichlet ``g``) and the source."""
+        if homogeneous:
+            return self._homogeneous(t, a, jacobian)
         if self.linear:
             return self.K @ a - self.load(t), (self.K if jacobian else None)
         n, D, B = self.n, self.domain, self.wall
@@ -299,10 +303,32 @@ class EFGProblem:
                 J = J + Jb
         return r, J
 
-    def _wall_residual(self, t, a, jacobian):
+    def _homogeneous(self, t, a, jacobian):
+        """The residual without wall data and source: the domain and wall terms in ``a`` alone."""
+        if self.k.is_constant:
+            K = self.stiffness(t)
+            return K @ a, (K if jacobian else None)
+        D = self.domain
+        T, gT = D.values(a), D.gradients(a)
+        k = self._k_at(T)
+        r = D.vector(np.einsum("gq,gqdn,gqd->gn", D.weights, D.dphi, k * gT, optimize=True), self.n)
+        J = None
+        if jacobian:
+            kp = self._dk_at(T)
+            J = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi)
+                         + _gram(D.weights, np.einsum("gqdn,gqd->gqn", D.dphi, kp * gT), D.phi), self.n)
+        if self.wall.weights.size:
+            rb, Jb = self._wall_residual(t, a, jacobian, homogeneous=True)
+            r = r + rb
+            J = J + Jb if jacobian else None
+        return r, J
+
+    def _wall_residual(self, t, a, jacobian, homogeneous=False):
         B, n, W = self.wall, self.n, self.wall.weights
         alpha, beta = self.wall_coefficients(t)
         g = self._wall_dirichlet(t)
+        if homogeneous:
+            alpha, g = np.zeros_like(alpha), np.zeros_like(g)
         dm = self._dirichlet_b[:, None]
         T = B.values(a)
         gT = B.gradients(a)
@@ -336,6 +362,16 @@ class EFGProblem:
         F = _Field(self, groups, gradient=False)
         rows = np.broadcast_to(np.arange(pts.shape[0])[:, None], F.idx.shape)[F.valid]
         return sp.csr_matrix((F.phi[:, 0, :][F.valid], (rows, F.idx[F.valid])), shape=(pts.shape[0], self.n))
+
+    @_single_threaded
+    def gradient_matrices(self, points) -> list[sp.csr_matrix]:
+        """Per axis, the (m, n) matrix of the shape-function derivatives at ``points``: ``dT/dx_a = G_a @ a``."""
+        pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
+        groups = PointGroups(pts, pts, pts[:, None, :], np.ones((pts.shape[0], 1)))
+        F = _Field(self, groups)
+        rows = np.broadcast_to(np.arange(pts.shape[0])[:, None], F.idx.shape)[F.valid]
+        return [sp.csr_matrix((F.dphi[:, 0, d, :][F.valid], (rows, F.idx[F.valid])), shape=(pts.shape[0], self.n))
+                for d in range(self.dim)]
 
     def project(self, value) -> np.ndarray:
         """Nodal parameters of an initial field: a number (exact), ``T0(x)`` (L2 projection) or an (n,)

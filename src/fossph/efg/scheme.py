@@ -1,0 +1,175 @@
+"""The element-free Galerkin method as a scheme of the conduction protocol (:mod:`fossph.operators.protocol`).
+
+EFG (Belytschko, Lu & Gu, Int. J. Numer. Meth. Eng. 37, 1994; the method the paper of Jiang,
+Ouyang et al., Acta Physica Sinica 60, 090206, 2011, compares FO-SSPH with, docs/method.md) is
+a Galerkin method on MLS shape functions (:class:`fossph.efg.problem.EFGProblem`). Its unknowns
+are the MLS coefficients ``a`` (the scheme's *state*), not the particle temperatures, and its
+semi-discrete system with unit heat capacity is ``M_g da/dt = -R(t, a)`` with the consistent
+mass ``M_g = int phi_I phi_J`` and the conduction residual ``R`` (stiffness, flux walls and
+Nitsche's Dirichlet walls). In the protocol's form ``M C_p da/dt = apply(a) + M G`` the rows are
+divided by ``m_I = int phi_I`` (the row sums of ``M_g``, as ``sum_J phi_J = 1``):
+
+    mass = diag(1/m) M_g   (rows summing to one),      apply(a) = -diag(1/m) R(t, a),
+
+so ``M G`` with the particle values of G is the Galerkin load ``int phi_I G`` up to the MLS
+approximation of G (second order), and ``M^-1 L = -M_g^-1 K`` keeps the real negative spectrum
+of the symmetric positive-definite pair: no growing modes, no explicit step bound (EFG runs with
+the implicit integrators that take a mass operator). Dirichlet walls are weak (Nitsche), so no
+particle is held (``Capabilities.weak_dirichlet``).
+
+:meth:`EFGConduction.temperatures` is ``S a`` with ``S`` the shape functions at the particles,
+:meth:`EFGConduction.project` solves ``S a = T0``; probes are the shape functions at the points.
+The options are those of ``[scheme] name = "efg"`` in case files (``basis``, ``support``,
+``quadrature``, ``nitsche``; :func:`registry_entry`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import InputError
+from ..material import Material
+from .mls import BASES
+from .problem import DEFAULT_NITSCHE, EFGProblem
+
+NAME = "efg"
+
+
+class EFGConduction:
+    """The EFG conduction operator on the MLS coefficients (module docstring); it implements
+    :class:`fossph.operators.protocol.ConductionOperator` structurally.
+
+    ``particles`` are the nodes, ``boundaries`` their :class:`~fossph.boundary.BoundarySet`,
+    ``conductivity`` a :class:`~fossph.material.Conductivity`; ``options``: ``basis``, ``support``,
+    ``quadrature``, ``nitsche`` (missing ones take their defaults).
+    """
+
+    name = NAME
+    definite = False  # M = diag(1/m) M_g is not symmetric (M_g is; the spectrum of M^-1 L is real negative)
+
+    def __init__(self, particles, boundaries, conductivity, free=None, kernel=None,
+                 options: Mapping[str, Any] | None = None):
+        opts = {"basis": "linear", "support": None, "quadrature": None, "nitsche": DEFAULT_NITSCHE}
+        opts.update(options or {})
+        self.problem = P = EFGProblem(particles, Material(k=conductivity), boundaries.conditions,
+                                      basis=opts["basis"], support=opts["support"], order=opts["quadrature"],
+                                      nitsche=opts["nitsche"])
+        self.n, self.dim = P.n, P.dim
+        self.free = np.ones(self.n, dtype=bool)  # Nitsche: no particle is held
+        row = np.asarray(P.M.sum(axis=1)).ravel()
+        if not np.all(row > 0):
+            raise InputError("EFG: a shape function has a non-positive integral (the support is too small for "
+                             "the integration cells); increase scheme.support")
+        self._scale = 1.0 / row
+        self.mass = sp.csr_matrix(sp.diags(self._scale) @ P.M)
+        self.mass.sort_indices()
+        self._S: sp.csr_matrix | None = None
+        self._lu: Any = None
+        self.stats = {"nodes": self.n, "basis": P.basis, "support": P.support, "quadrature": P.order,
+                      "quadrature_points": P.quadrature_points, "cells": int(P.domain.weights.shape[0]),
+                      "mass_nonzeros": int(P.M.nnz), "nonzeros_per_row": float(P.M.nnz / max(self.n, 1))}
+
+    # -- the rate ----------------------------------------------------------------------------
+    def _rows(self, A):
+        return sp.csr_matrix(sp.diags(-self._scale) @ A)
+
+    def apply(self, T, k=None, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
+        """``-diag(1/m) R(t, a)`` for the coefficients ``a`` (``T``): the state, not temperatures."""
+        r, _ = self.problem.residual(t, np.asarray(T, dtype=float), jacobian=False, homogeneous=homogeneous)
+        return -self._scale * r
+
+    def matrix(self, k=None, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
+        """``-diag(1/m) K`` for the constant conductivity ``k`` (dim,) (the material's when None)."""
+        L = self._rows(self.problem.stiffness(t, k))
+        if rowscale is not None:
+            L = sp.csr_matrix(sp.diags(np.asarray(rowscale, dtype=float)) @ L)
+        L.sum_duplicates()
+        L.sort_indices()
+        return L
+
+    def constant(self, k=None, t: float = 0.0) -> np.ndarray:
+        return self.apply(np.zeros(self.n), k, t)
+
+    def jacobian(self, T, k=None, kp=None, t: float = 0.0) -> sp.csr_matrix:
+        """``d apply / da``: the analytic Jacobian of the residual (k(T) at the Gauss points)."""
+        _, J = self.problem.residual(t, np.asarray(T, dtype=float), jacobian=True)
+        return self._rows(J)
+
+    # -- state and fields --------------------------------------------------------------------------
+    @property
+    def shapes(self) -> sp.csr_matrix:
+        """The shape functions at the particles, ``T = S a`` (n, n)."""
+        if self._S is None:
+            self._S = self.problem.shape_matrix(self.problem.nodes)
+        return self._S
+
+    def temperatures(self, state: np.ndarray) -> np.ndarray:
+        return self.shapes @ np.asarray(state, dtype=float)
+
+    def project(self, T0: np.ndarray) -> np.ndarray:
+        """The coefficients whose field takes the values ``T0`` at the particles: ``S a = T0``."""
+        if self._lu is None:
+            self._lu = spla.splu(sp.csc_matrix(self.shapes))
+        return self._lu.solve(np.broadcast_to(np.asarray(T0, dtype=float), (self.n,)).copy())
+
+    def interpolate(self, T: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """The EFG field at ``points`` (m, dim) from the particle temperatures ``T`` (n,)."""
+        return self.problem.shape_matrix(points) @ self.project(T)
+
+    def evaluate(self, state: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """The EFG field ``sum_I phi_I(x) a_I`` at ``points`` from a state (the coefficients)."""
+        return self.problem.shape_matrix(points) @ np.asarray(state, dtype=float)
+
+    def flux(self, T, k=None, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
+        """``q = -K grad T_h`` (n, dim) at the particles from the particle temperatures ``T``."""
+        a = self.project(T)
+        P = self.problem
+        grad = np.column_stack([G @ a for G in P.gradient_matrices(P.nodes)])
+        kk = (np.broadcast_to(P.k.constant, (self.n, self.dim)) if P.k.is_constant
+              else P.k.values(self.temperatures(a)))
+        return -kk * grad
+
+    def diagonal_bound(self, k=None, t: float = 0.0) -> None:
+        """No Gershgorin step bound (EFG steps implicitly)."""
+        return None
+
+    def release(self) -> None:
+        """Nothing to free: the shape functions serve the rate, the probes and the flux alike."""
+
+    def describe(self) -> list[str]:
+        s = self.stats
+        return [f"EFG: {s['nodes']} nodes, {s['basis']} basis, support {s['support']:g} d, {s['cells']} integration "
+                f"cells ({s['quadrature_points']} Gauss points), Nitsche walls, consistent mass "
+                f"({s['nonzeros_per_row']:.1f} nonzeros per row)"]
+
+
+def efg_conduction(particles, boundaries, conductivity, free, kernel, options) -> EFGConduction:
+    """The registry factory of ``efg`` (:data:`fossph.operators.protocol.SchemeFactory`)."""
+    return EFGConduction(particles, boundaries, conductivity, free, kernel, options)
+
+
+def registry_entry():
+    """The :class:`~fossph.operators.protocol.SchemeSpec` of ``efg``: factory, ``[scheme]`` options, capabilities."""
+    from ..operators.protocol import Capabilities, Option, SchemeSpec
+
+    options = (
+        Option("basis", str, "linear", "MLS polynomial basis", choices=tuple(BASES)),
+        Option("support", float, None, "support radius over the local spacing, R_I = support d_I "
+                                       "(default 2.5 for the linear basis, 3.0 quadratic)", positive=True),
+        Option("quadrature", int, None, "Gauss points per axis per box cell; triangles: a rule exact to degree "
+                                        "2 quadrature (default 3 in 2D/3D, 6 in 1D; 4 and 8 quadratic)",
+               positive=True),
+        Option("nitsche", float, DEFAULT_NITSCHE, "Nitsche stabilisation factor a_N of the Dirichlet walls",
+               positive=True),
+    )
+    capabilities = Capabilities(nonlinear_k=True, anisotropic=True, mpi=False, min_neighbours=lambda d: d + 1,
+                                growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True,
+                                kernel_support=False)
+    return SchemeSpec(NAME, efg_conduction,
+                      "element-free Galerkin (Belytschko, Lu & Gu 1994): MLS shape functions, consistent mass, "
+                      "Nitsche walls; implicit integrators with a mass operator", capabilities, options)

@@ -1,0 +1,95 @@
+"""EFG as a conduction-protocol scheme (fossph.efg.scheme.EFGConduction) against EFGProblem: the same
+mass, stiffness and wall loads in the protocol's row-normalised form, the same steps, state <-> temperature
+hooks, probes, flux and the Jacobian of k(T)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from fossph import Material, geometry
+from fossph.boundary import BoundarySet, Convection, Dirichlet, Flux
+from fossph.efg import EFGProblem
+from fossph.efg.scheme import EFGConduction
+from fossph.material import Conductivity
+
+PI = np.pi
+
+
+def plate(n=9):
+    p = geometry.rectangle(n)
+    conds = {"xmin": Dirichlet(lambda x, t: 1.0 + x[:, 1]), "xmax": Flux(2.0), "ymin": Convection(3.0, 0.5),
+             "ymax": Dirichlet(0.0)}
+    return p, conds
+
+
+def operator(p, conds, k=1.5, **options):
+    return EFGConduction(p, BoundarySet(p, conds), Material(k=k).k, np.ones(p.n, bool), "cubic", options)
+
+
+def test_row_normalised_mass_stiffness_and_load_are_the_galerkin_ones():
+    p, conds = plate()
+    op = operator(p, conds)
+    P = EFGProblem(p, Material(k=1.5), conds)
+    m = np.asarray(P.M.sum(axis=1)).ravel()
+    assert np.allclose(op.mass.sum(axis=1), 1.0)                        # rows sum to one
+    assert abs(sp.diags(m) @ op.mass - P.M).max() < 1e-12
+    assert abs(sp.diags(m) @ op.matrix(np.array([1.5, 1.5])) + P.K).max() < 1e-9
+    assert np.allclose(m * op.constant(None, 0.0), P.load(0.0), atol=1e-12)
+    a = np.random.default_rng(0).random(p.n)
+    assert np.allclose(op.apply(a, None, 0.3), op.matrix(None, 0.3) @ a + op.constant(None, 0.3))
+    assert np.allclose(op.apply(a, None, 0.3, homogeneous=True), op.matrix(None, 0.3) @ a)
+    assert op.free.all() and op.describe()[0].startswith("EFG: 81 nodes")
+
+
+def test_protocol_steps_reproduce_the_efg_run():
+    # backward Euler in the protocol's form, M C_p (a1 - a0) / h = apply(a1), against EFGProblem.run
+    p, conds = plate()
+    cp = 4.0
+    op = operator(p, conds)
+    P = EFGProblem(p, Material(k=1.5, cp=cp), conds)
+    a = op.project(np.full(p.n, 0.5))
+    h, L = 0.01, op.matrix(None)
+    A = sp.csc_matrix(cp * op.mass / h - L)
+    for step in range(1, 11):
+        a = sp.linalg.spsolve(A, cp * op.mass @ a / h + op.constant(None, step * h))
+    res = P.run(0.5, [0.1], dt=h, method="backward-euler")
+    assert np.allclose(a, res.coefficients[-1], rtol=1e-9, atol=1e-9)
+    assert np.allclose(op.temperatures(a), res.at(0.1), atol=1e-9)
+
+
+def test_state_and_temperatures_probes_and_flux_of_a_linear_field():
+    p = geometry.rectangle(11, jitter=0.3, seed=2)
+    f = (lambda x: 2.0 + 3.0 * x[:, 0] - x[:, 1])
+    op = operator(p, {w: Dirichlet(0.0) for w in p.walls}, k=2.0)
+    T = f(p.x)
+    a = op.project(T)
+    assert np.allclose(op.temperatures(a), T, atol=1e-10)
+    pts = np.array([[0.31, 0.77], [0.5, 0.5], [0.93, 0.02]])
+    assert np.allclose(op.interpolate(T, pts), f(pts), atol=1e-9)   # MLS reproduces linear fields
+    assert np.allclose(op.evaluate(a, pts), f(pts), atol=1e-9)
+    assert np.allclose(op.flux(T), np.array([-6.0, 2.0]), atol=1e-8)
+
+
+def test_jacobian_of_a_temperature_dependent_conductivity():
+    p = geometry.rectangle(7)
+    conds = {"xmin": Dirichlet(1.0), "xmax": Flux(-0.5), "ymin": Flux(0.0), "ymax": Convection(2.0, 0.0)}
+    op = EFGConduction(p, BoundarySet(p, conds), Conductivity.polynomial(1.0, 0.5, 0.2), np.ones(p.n, bool),
+                       "cubic", {})
+    a = op.project(1.0 + 0.3 * np.sin(PI * p.x[:, 0]))
+    J = op.jacobian(a, None, None, 0.0).toarray()
+    e = 1e-6
+    fd = np.column_stack([(op.apply(a + e * np.eye(p.n)[j]) - op.apply(a - e * np.eye(p.n)[j])) / (2 * e)
+                          for j in range(p.n)])
+    assert np.max(np.abs(J - fd)) < 1e-6 * np.max(np.abs(J))
+
+
+def test_on_a_polygon_with_a_hole():
+    shapes = pytest.importorskip("fossph.shapes")
+    dom = shapes.Polygon([(-1, -1), (1, -1), (1, 1), (-1, 1)], holes=[shapes.circle((0, 0), 0.4)], names="outer",
+                         hole_names=["hole"])
+    p = shapes.generate(dom, 0.2)
+    op = operator(p, {"outer": Dirichlet(1.0), "hole": Flux(0.0)})
+    # the steady state of apply(a) = 0 is T = 1 (Nitsche walls reproduce constants exactly)
+    a = sp.linalg.spsolve(sp.csc_matrix(op.matrix(None)), -op.constant(None))
+    assert np.allclose(op.temperatures(a), 1.0, atol=1e-10)
+    assert op.stats["cells"] > p.n   # triangles
