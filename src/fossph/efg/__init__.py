@@ -40,12 +40,20 @@ g(x, t) -- discontinuous at corners, time-dependent -- through wall integrals at
 points only. Its one parameter must be large enough for coercivity; the default is checked by
 the tests (positive-definite K, second order).
 
-**Quadrature** (:mod:`fossph.efg.quadrature`): Gauss-Legendre, ``order`` points per axis on a
-background grid of cells (the lattice cells by default), wall segments likewise.
+**Quadrature** (:mod:`fossph.efg.quadrature`): on boxes, Gauss-Legendre, ``order`` points per axis
+on a background grid of cells (the lattice cells by default), wall segments likewise; on any other
+2D domain (polygons with holes, :mod:`fossph.shapes`), the Delaunay triangles of the particles
+clipped to the domain (:mod:`fossph.efg.triangulation`) with symmetric triangle rules and the
+wall segments between wall particles (second order measured on the disc and the square with a
+hole, ``benchmarks/bench_efg_shapes.py``).
 
 **Time** (:mod:`fossph.efg.stepping`): BDF2 (default), Crank-Nicolson, backward Euler with the
 mass matrix, one factorisation per distinct step for linear problems, Newton's method for
-k(T) or T-dependent sources. 1D, 2D and 3D boxes.
+k(T) or T-dependent sources. 1D, 2D and 3D boxes, 2D domains of any shape.
+
+**As a scheme** (:mod:`fossph.efg.scheme`): :class:`~fossph.efg.scheme.EFGConduction` is the
+same discretisation as a conduction operator of :mod:`fossph.operators.protocol` (state: the MLS
+coefficients; mass: the consistent mass; Dirichlet walls: Nitsche).
 
 Example::
 

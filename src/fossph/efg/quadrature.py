@@ -199,11 +199,12 @@ def triangle_rule(degree: int) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"EFG triangle rule degree must be a positive integer, got {degree!r}")
     degree = int(degree)
     if degree <= 6:
-        bary, weights = [], []
-        for point, w in _ORBITS[min(d for d in _ORBITS if d >= degree)]:
+        bary: list[tuple[float, ...]] = []
+        weights: list[float] = []
+        for point, weight in _ORBITS[min(d for d in _ORBITS if d >= degree)]:
             orbit = {tuple(point[i] for i in perm) for perm in itertools.permutations(range(3))}
             bary += sorted(orbit)
-            weights += [w] * len(orbit)  # w per point
+            weights += [weight] * len(orbit)  # the weight of each point of the orbit
         return np.array(bary), np.array(weights) / np.sum(weights)
     # collapsed product: x = u, y = (1 - u) v on the unit triangle, the Jacobian (1 - u) adds one degree
     m = (degree + 3) // 2
