@@ -65,9 +65,8 @@ def test_state_and_temperatures_probes_and_flux_of_a_linear_field():
     a = op.project(T)
     assert np.allclose(op.temperatures(a), T, atol=1e-10)
     pts = np.array([[0.31, 0.77], [0.5, 0.5], [0.93, 0.02]])
-    assert np.allclose(op.interpolate(T, pts), f(pts), atol=1e-9)   # MLS reproduces linear fields
-    assert np.allclose(op.evaluate(a, pts), f(pts), atol=1e-9)
-    assert np.allclose(op.flux(T), np.array([-6.0, 2.0]), atol=1e-8)
+    assert np.allclose(op.interpolate(a, pts), f(pts), atol=1e-9)   # MLS reproduces linear fields
+    assert np.allclose(op.flux(a), np.array([-6.0, 2.0]), atol=1e-8)
 
 
 def test_jacobian_of_a_temperature_dependent_conductivity():

@@ -18,7 +18,8 @@ the implicit integrators that take a mass operator). Dirichlet walls are weak (N
 particle is held (``Capabilities.weak_dirichlet``).
 
 :meth:`EFGConduction.temperatures` is ``S a`` with ``S`` the shape functions at the particles,
-:meth:`EFGConduction.project` solves ``S a = T0``; probes are the shape functions at the points.
+:meth:`EFGConduction.project` solves ``S a = T0``; :meth:`EFGConduction.interpolate` (probes) and
+:meth:`EFGConduction.flux` read the state, as :class:`fossph.HeatModel` passes it.
 The options are those of ``[scheme] name = "efg"`` in case files (``basis``, ``support``,
 ``quadrature``, ``nitsche``; :func:`registry_entry`).
 """
@@ -118,16 +119,14 @@ class EFGConduction:
         return self._lu.solve(np.broadcast_to(np.asarray(T0, dtype=float), (self.n,)).copy())
 
     def interpolate(self, T: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """The EFG field at ``points`` (m, dim) from the particle temperatures ``T`` (n,)."""
-        return self.problem.shape_matrix(points) @ self.project(T)
-
-    def evaluate(self, state: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """The EFG field ``sum_I phi_I(x) a_I`` at ``points`` from a state (the coefficients)."""
-        return self.problem.shape_matrix(points) @ np.asarray(state, dtype=float)
+        """The EFG field ``sum_I phi_I(x) a_I`` at ``points`` (m, dim) of the state ``T`` (the coefficients
+        a, as the model holds them)."""
+        return self.problem.shape_matrix(points) @ np.asarray(T, dtype=float)
 
     def flux(self, T, k=None, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
-        """``q = -K grad T_h`` (n, dim) at the particles from the particle temperatures ``T``."""
-        a = self.project(T)
+        """``q = -K grad T_h`` (n, dim) at the particles of the state ``T`` (k(T) from the particle
+        temperatures of the field; Nitsche walls: the field's own gradient there)."""
+        a = np.asarray(T, dtype=float)
         P = self.problem
         grad = np.column_stack([G @ a for G in P.gradient_matrices(P.nodes)])
         kk = (np.broadcast_to(P.k.constant, (self.n, self.dim)) if P.k.is_constant
