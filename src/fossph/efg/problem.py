@@ -266,14 +266,17 @@ class EFGProblem:
         return f
 
     # -- nonlinear residual ------------------------------------------------------------
-    @_single_threaded
     def residual(self, t: float, a: np.ndarray, jacobian: bool = True, homogeneous: bool = False):
         """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR);
         ``homogeneous`` drops the known wall data (flux ``alpha``, Dirichlet ``g``) and the source."""
+        if self.linear:
+            return self.K @ a - (0.0 if homogeneous else self.load(t)), (self.K if jacobian else None)
+        return self._residual(t, a, jacobian, homogeneous)
+
+    @_single_threaded
+    def _residual(self, t: float, a: np.ndarray, jacobian: bool, homogeneous: bool):
         if homogeneous:
             return self._homogeneous(t, a, jacobian)
-        if self.linear:
-            return self.K @ a - self.load(t), (self.K if jacobian else None)
         n, D, B = self.n, self.domain, self.wall
         T = D.values(a)
         gT = D.gradients(a)
@@ -306,7 +309,7 @@ class EFGProblem:
     def _homogeneous(self, t, a, jacobian):
         """The residual without wall data and source: the domain and wall terms in ``a`` alone."""
         if self.k.is_constant:
-            K = self.stiffness(t)
+            K = self.K if self.K is not None else self.stiffness(t)
             return K @ a, (K if jacobian else None)
         D = self.domain
         T, gT = D.values(a), D.gradients(a)

@@ -70,6 +70,8 @@ class EFGConduction:
         self.mass = sp.csr_matrix(sp.diags(self._scale) @ P.M)
         self.mass.sort_indices()
         self._S: sp.csr_matrix | None = None
+        self._beta_t = bool(P.boundaries.time_dependent()[1])
+        self._matrices: dict[tuple, sp.csr_matrix] = {}
         self._lu: Any = None
         self.stats = {"nodes": self.n, "basis": P.basis, "support": P.support, "quadrature": P.order,
                       "quadrature_points": P.quadrature_points, "cells": int(P.domain.weights.shape[0]),
@@ -85,10 +87,20 @@ class EFGConduction:
         return -self._scale * r
 
     def matrix(self, k=None, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
-        """``-diag(1/m) K`` for the constant conductivity ``k`` (dim,) (the material's when None)."""
-        L = self._rows(self.problem.stiffness(t, k))
+        """``-diag(1/m) K`` for the constant conductivity ``k`` (dim,) (the material's when None); kept
+        per ``k`` while the wall coefficients do not depend on time (models ask once per step)."""
+        key = None if self._beta_t else tuple(np.broadcast_to(np.asarray(
+            self.problem.k.constant if k is None else k, dtype=float), (self.dim,)).tolist())
+        if key is not None and key in self._matrices:
+            L = self._matrices[key]
+        else:
+            L = self._rows(self.problem.stiffness(t, k))
+            if key is not None:
+                self._matrices = {key: L}
         if rowscale is not None:
             L = sp.csr_matrix(sp.diags(np.asarray(rowscale, dtype=float)) @ L)
+        else:
+            L = L.copy()
         L.sum_duplicates()
         L.sort_indices()
         return L
@@ -98,6 +110,8 @@ class EFGConduction:
 
     def jacobian(self, T, k=None, kp=None, t: float = 0.0) -> sp.csr_matrix:
         """``d apply / da``: the analytic Jacobian of the residual (k(T) at the Gauss points)."""
+        if self.problem.linear:
+            return self.matrix(None, t)
         _, J = self.problem.residual(t, np.asarray(T, dtype=float), jacobian=True)
         return self._rows(J)
 
