@@ -28,7 +28,6 @@ import scipy.sparse as sp
 from ..boundary import BoundarySet, Dirichlet, _evaluate
 from ..errors import InputError
 from ..material import Material
-from ..model import checked_source
 from ..particles import Particles
 from . import mls
 from .quadrature import PointGroups, integration_points
@@ -149,7 +148,7 @@ class EFGProblem:
         rc = np.broadcast_to(material.heat_capacity(self.n), (self.n,))
         self.capacity = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
                          else self.domain.values(rc))
-        self.source = checked_source(source, self.n)
+        self.source = _checked_source(source, self.n)
         self._source_g = None if self.source is None or callable(self.source) else self.domain.values(self.source)
         self._source_T = callable(self.source) and self._source_depends_on_T()
         lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
@@ -427,6 +426,21 @@ class EFGProblem:
     def steady_state(self, t: float = 0.0, guess=None) -> np.ndarray:
         """The steady temperature at the particles."""
         return self.shape_matrix(self.nodes) @ self.steady_coefficients(t, guess)
+
+
+def _checked_source(source, n: int):
+    """None (none or all zero), a callable ``G(x, t, T)``, or a finite (n,) array from a number or an array.
+
+    (:func:`fossph.model.checked_source` for EFG, which the scheme registry imports before the model.)"""
+    if source is None or callable(source):
+        return source
+    arr = np.asarray(source, dtype=float)
+    arr = np.full(n, float(arr)) if arr.ndim == 0 else arr
+    if arr.shape != (n,):
+        raise InputError(f"source array must have shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("source contains NaN or inf")
+    return np.ascontiguousarray(arr) if np.any(arr) else None
 
 
 def _gram(w: np.ndarray, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
