@@ -92,3 +92,48 @@ def test_on_a_polygon_with_a_hole():
     a = sp.linalg.spsolve(sp.csc_matrix(op.matrix(None)), -op.constant(None))
     assert np.allclose(op.temperatures(a), 1.0, atol=1e-10)
     assert op.stats["cells"] > p.n   # triangles
+
+
+# -- through HeatModel / Simulation: scheme="efg" like every other scheme --------------------------------
+A, B = 1.3, 0.9
+RATE = A * A + B * B
+
+
+def exact(x, t):
+    return np.exp(-RATE * t) * np.sin(A * x[:, 0] + 0.4) * np.cos(B * x[:, 1])
+
+
+def hole_flux(x, t):
+    e = np.exp(-RATE * t)
+    g = np.column_stack([e * A * np.cos(A * x[:, 0] + 0.4) * np.cos(B * x[:, 1]),
+                         -e * B * np.sin(A * x[:, 0] + 0.4) * np.sin(B * x[:, 1])])
+    return -np.einsum("pd,pd->p", g, x) / np.hypot(x[:, 0], x[:, 1])   # k dT/dn, n = -x/r into the hole
+
+
+@pytest.mark.parametrize("integrator", ["bdf2", "crank-nicolson", "backward-euler", "sdirk4"])
+def test_heat_model_with_scheme_efg_on_a_disc_with_a_hole(integrator):
+    import fossph as fs
+
+    shapes = pytest.importorskip("fossph.shapes")
+    dom = shapes.Polygon(shapes.circle((0, 0), 1.0), holes=[shapes.circle((0, 0), 0.4)], names="outer",
+                         hole_names=["hole"])
+    spacings = (0.2, 2 / 14, 0.1) if integrator == "bdf2" else (0.2,)
+    errors = []
+    for d in spacings:
+        p = shapes.generate(dom, d)
+        model = fs.HeatModel(p, fs.Material(k=1.0), {"outer": fs.Dirichlet(exact), "hole": fs.Flux(hole_flux)},
+                             scheme="efg")
+        assert model.free.all() and model.mass is not None
+        res = fs.Simulation(model, lambda x: exact(x, 0.0), integrator=integrator, dt=0.1 * d).run([0.1, 0.2])
+        assert res.states is not None
+        assert np.allclose(res.at(0.2), model.temperatures(res.states[-1]))
+        errors.append(model.conduction.problem.l2_error(res.states[-1], exact, 0.2))
+        # probes through the shape functions
+        pt = np.array([[0.7, 0.1]])
+        assert abs(res.probe(pt, 0.2)[0] - exact(pt, 0.2)[0]) < (2e-3 if integrator != "backward-euler" else 5e-3)
+    # the same discretisation as EFGProblem.run (tests/shapes/test_efg_shapes.py): L2 1.04e-3 at d = 0.2
+    assert errors[0] < (1.2e-3 if integrator != "backward-euler" else 2.5e-3), errors
+    if len(errors) > 1:
+        from fossph.reference.norms import observed_order
+
+        assert observed_order(spacings, errors) >= 1.9, errors   # measured 1.95

@@ -68,7 +68,8 @@ class Observer:
 
 @dataclass
 class Result:
-    """Temperatures at the output times: ``times`` (m,), ``temperatures`` (m, n)."""
+    """Temperatures at the output times: ``times`` (m,), ``temperatures`` (m, n); ``states`` (m, n) the
+    scheme's unknowns where they are not the temperatures (EFG: the MLS coefficients), else None."""
 
     model: Model
     times: np.ndarray
@@ -76,26 +77,32 @@ class Result:
     dt: float
     steps: int
     info: dict = field(default_factory=dict)
+    states: np.ndarray | None = None
 
     @property
     def particles(self):
         return self.model.particles
 
-    def at(self, time: float) -> np.ndarray:
-        """The field at an output time (matched to 1e-12 relative)."""
+    def index(self, time: float) -> int:
+        """The index of an output time (matched to 1e-12 relative)."""
         k = np.flatnonzero(np.isclose(self.times, time, rtol=1e-12, atol=1e-15))
         if k.size == 0:
             raise InputError(f"no output at t = {time!r}; outputs are {self.times.tolist()}")
-        return self.temperatures[k[0]]
+        return int(k[0])
+
+    def at(self, time: float) -> np.ndarray:
+        """The temperatures at an output time (matched to 1e-12 relative)."""
+        return self.temperatures[self.index(time)]
 
     def probe(self, points, time: float | None = None) -> np.ndarray:
         """Temperatures at points (m, dim) (first-order interpolation, see :meth:`HeatModel.interpolate`).
 
         With ``time`` None the result has shape (ntimes, m), else (m,).
         """
+        fields = self.temperatures if self.states is None else self.states
         if time is not None:
-            return self.model.interpolate(self.at(time), points)
-        return np.array([self.model.interpolate(T, points) for T in self.temperatures])
+            return self.model.interpolate(fields[self.index(time)], points)
+        return np.array([self.model.interpolate(T, points) for T in fields])
 
 
 class Simulation:
@@ -436,4 +443,8 @@ class Simulation:
             info.update(self._implicit.solver_info())
         elif self._stepper is not None:
             info["backend"] = self._stepper.backend
-        return Result(self.model, times, np.array(out), self.dt, self.steps, info)
+        temperatures = getattr(self.model, "temperatures", None)
+        fields = [s if temperatures is None else temperatures(s) for s in out]
+        held = any(T is not s for T, s in zip(fields, out))  # the scheme's unknowns are not temperatures
+        return Result(self.model, times, np.array(fields), self.dt, self.steps, info,
+                      np.array(out) if held else None)

@@ -21,7 +21,7 @@ particle is held (``Capabilities.weak_dirichlet``).
 :meth:`EFGConduction.project` solves ``S a = T0``; :meth:`EFGConduction.interpolate` (probes) and
 :meth:`EFGConduction.flux` read the state, as :class:`fossph.HeatModel` passes it.
 The options are those of ``[scheme] name = "efg"`` in case files (``basis``, ``support``,
-``quadrature``, ``nitsche``; :func:`registry_entry`).
+``quadrature``, ``nitsche``; :data:`OPTIONS`, :data:`SPEC`).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError
 from ..material import Material
+from ..operators.protocol import Capabilities, Option, SchemeSpec
 from .mls import BASES
 from .problem import DEFAULT_NITSCHE, EFGProblem
 
@@ -166,23 +167,22 @@ def efg_conduction(particles, boundaries, conductivity, free, kernel, options) -
     return EFGConduction(particles, boundaries, conductivity, free, kernel, options)
 
 
-def registry_entry():
-    """The :class:`~fossph.operators.protocol.SchemeSpec` of ``efg``: factory, ``[scheme]`` options, capabilities."""
-    from ..operators.protocol import Capabilities, Option, SchemeSpec
+#: the ``[scheme]`` options of ``name = "efg"`` (the former ``[efg]`` keys)
+OPTIONS = (
+    Option("basis", str, "linear", "MLS polynomial basis", choices=tuple(BASES)),
+    Option("support", float, None, "support radius over the local spacing, R_I = support d_I "
+                                   "(default 2.5 for the linear basis, 3.0 quadratic)", positive=True),
+    Option("quadrature", int, None, "Gauss points per axis per box cell; triangles: a rule exact to degree "
+                                    "2 quadrature (default 3 in 2D/3D, 6 in 1D; 4 and 8 quadratic)", positive=True),
+    Option("nitsche", float, DEFAULT_NITSCHE, "Nitsche stabilisation factor a_N of the Dirichlet walls",
+           positive=True),
+)
 
-    options = (
-        Option("basis", str, "linear", "MLS polynomial basis", choices=tuple(BASES)),
-        Option("support", float, None, "support radius over the local spacing, R_I = support d_I "
-                                       "(default 2.5 for the linear basis, 3.0 quadratic)", positive=True),
-        Option("quadrature", int, None, "Gauss points per axis per box cell; triangles: a rule exact to degree "
-                                        "2 quadrature (default 3 in 2D/3D, 6 in 1D; 4 and 8 quadratic)",
-               positive=True),
-        Option("nitsche", float, DEFAULT_NITSCHE, "Nitsche stabilisation factor a_N of the Dirichlet walls",
-               positive=True),
-    )
-    capabilities = Capabilities(nonlinear_k=True, anisotropic=True, mpi=False, min_neighbours=lambda d: d + 1,
-                                growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True,
-                                kernel_support=False)
-    return SchemeSpec(NAME, efg_conduction,
-                      "element-free Galerkin (Belytschko, Lu & Gu 1994): MLS shape functions, consistent mass, "
-                      "Nitsche walls; implicit integrators with a mass operator", capabilities, options)
+#: the registry entry of ``efg`` (:func:`fossph.operators.registry.register_scheme` adds it)
+SPEC = SchemeSpec(
+    NAME, efg_conduction,
+    "element-free Galerkin (Belytschko, Lu & Gu 1994): MLS shape functions, consistent mass, Nitsche walls; "
+    "the implicit integrators with a mass operator",
+    Capabilities(nonlinear_k=True, anisotropic=True, mpi=False, min_neighbours=lambda d: d + 1,
+                 growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True, kernel_support=False),
+    OPTIONS)

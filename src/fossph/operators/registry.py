@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..boundary import BoundarySet
+from ..efg.scheme import SPEC as EFG_SPEC
 from ..errors import InputError
 from ..kernels import Kernel
 from ..material import Conductivity
@@ -193,3 +194,4 @@ register_scheme(SchemeSpec(
     advice=("The fourth-order scheme's RBF-FD rows are unstable on this particle set; add hyperviscosity "
             "(HeatModel(..., options={'rbf': {'hyperviscosity': 0.05}})), larger stencils "
             "(options={'rbf': {'stencil': ...}}), or use scheme 'positive' (docs/method.md)")))
+register_scheme(EFG_SPEC)

@@ -80,7 +80,8 @@ class ImplicitProblem:
     def __init__(self, model, solver: str = "auto"):
         self.model = model
         self.free = np.flatnonzero(model.free)
-        self.dirichlet = model.boundaries.dirichlet
+        # the held particles: none where the scheme imposes Dirichlet walls weakly (EFG, Nitsche)
+        self.dirichlet = model.boundaries.dirichlet if not np.all(model.free) else np.zeros(0, dtype=np.int64)
         self.solver_method = solver
         rate = model.linear_rate
         self.linear = rate is not None
@@ -209,7 +210,8 @@ class MassImplicitProblem(ImplicitProblem):
                              "(scheme 'fourth-order'); use 'auto', 'direct', 'amg' or 'ilu'")
         self.model = model
         self.free = np.flatnonzero(model.free)
-        self.dirichlet = model.boundaries.dirichlet
+        # the held particles: none where the scheme imposes Dirichlet walls weakly (EFG, Nitsche)
+        self.dirichlet = model.boundaries.dirichlet if not np.all(model.free) else np.zeros(0, dtype=np.int64)
         self.solver_method = solver
         self.fast = None
         self.chebyshev_iterations = 0
