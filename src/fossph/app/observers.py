@@ -37,12 +37,20 @@ __all__ = ["ProbeInterpolator", "ProbeSampler", "VTKWriter", "ProbeRecorder", "R
            "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter"]
 
 
+def temperatures(model, state: np.ndarray) -> np.ndarray:
+    """The particle temperatures of a run's state (:meth:`HeatModel.temperatures`; the state itself
+    for models without the hook, e.g. a distributed one)."""
+    hook = getattr(model, "temperatures", None)
+    return state if hook is None else hook(state)
+
+
 class ProbeInterpolator:
     """First-order values at fixed points: ``T(p) = T_i + (grad T)_i . (p - x_i)``, i the nearest particle.
 
     The same formula as :meth:`HeatModel.interpolate` (exact for linear fields), with the
     nearest particles and the rows of the gradient operator found once.
-    ``points`` is (m, dim); calling with T (n,) returns (m,).
+    ``points`` is (m, dim); calling with T (n,) returns (m,). A scheme whose state is not the
+    temperatures (EFG) gives its own linear map ``probe_matrix(points)`` (m, n) from the state.
     """
 
     def __init__(self, model: HeatModel, points: Any):
@@ -50,11 +58,17 @@ class ProbeInterpolator:
         self.points = np.asarray(points, dtype=float).reshape(-1, p.dim)
         self.nearest = p.nearest(self.points)
         self.offset = self.points - p.x[self.nearest]
+        own = getattr(model.conduction, "probe_matrix", None)
+        self._own = None if own is None else own(self.points)
+        self._m, self._dim = self.points.shape
+        if self._own is not None:
+            return
         comps = model.gradient.components
         self._rows = sp.vstack([c[self.nearest] for c in comps], format="csr")
-        self._m, self._dim = self.points.shape
 
     def __call__(self, T: np.ndarray) -> np.ndarray:
+        if self._own is not None:
+            return self._own @ T
         grad = (self._rows @ T).reshape(self._dim, self._m).T
         return T[self.nearest] + np.einsum("md,md->m", grad, self.offset)
 
@@ -107,7 +121,7 @@ class VTKWriter(Observer):
         q = self.model.flux(sim.t, sim.T)
         with self.ranks.collective():
             self.series.write_piece(sim.t, self.model.particles.x,
-                                    {"temperature": sim.T, "heat_flux": q, **self._static})
+                                    {"temperature": temperatures(self.model, sim.T), "heat_flux": q, **self._static})
         with self.ranks.collective():
             self.series.commit()
 
@@ -212,7 +226,7 @@ class ProfileWriter(Observer):
                 self.columns = []
 
     def on_output(self, sim: Simulation) -> None:
-        T = self.ranks.gather(self.model, np.asarray(sim.T, dtype=float))
+        T = self.ranks.gather(self.model, np.asarray(temperatures(self.model, sim.T), dtype=float))
         with self.ranks.collective():
             if T is None:
                 return
@@ -259,7 +273,7 @@ class LogObserver(Observer):
                  f"stable limit {sim.dt_limit:.6g}")
 
     def on_output(self, sim: Simulation) -> None:
-        lo, hi = self.ranks.field_range(sim.T)
+        lo, hi = self.ranks.field_range(temperatures(sim.model, sim.T))
         self.log(f"output t = {sim.t:.9g}: step {sim.steps}, T in [{lo:.6g}, {hi:.6g}], "
                  f"{time.perf_counter() - self._t0:.2f} s")
 

@@ -39,6 +39,7 @@ from .observers import (
     SetupPhases,
     StopRequested,
     VTKWriter,
+    temperatures,
 )
 from .ranks import SERIAL, Ranks
 from .run import (
@@ -150,7 +151,8 @@ class _Run:
         if self.case.exact is None:
             return
         model, ranks = self.model, self.ranks
-        x, free, T = ranks.gather(model, model.particles.x), ranks.gather(model, model.free), ranks.gather(model, self.sim.T)
+        x, free = ranks.gather(model, model.particles.x), ranks.gather(model, model.free)
+        T = ranks.gather(model, temperatures(model, self.sim.T))
         if x is not None and free is not None and T is not None:  # rank 0
             self.error = field_error(self.case, x, free, T, self.sim.t)
 

@@ -42,6 +42,22 @@ from .problem import DEFAULT_NITSCHE, EFGProblem
 NAME = "efg"
 
 
+class ShapeGradient:
+    """The gradient at the particles of the EFG field of a state, ``dT/dx_a = components[a] @ a``
+    (what :attr:`fossph.HeatModel.gradient` reads: ``counts`` are the nodes in each particle's
+    supports, for ``fossph check``)."""
+
+    kept_pairs = None
+
+    def __init__(self, problem: EFGProblem):
+        self.components = problem.gradient_matrices(problem.nodes)
+        self.counts = np.diff(problem.shape_matrix(problem.nodes).indptr)
+
+    def matrix(self) -> sp.csr_matrix:
+        """The stacked components (dim n, n)."""
+        return sp.csr_matrix(sp.vstack(self.components))
+
+
 class EFGConduction:
     """The EFG conduction operator on the MLS coefficients (module docstring); it implements
     :class:`fossph.operators.protocol.ConductionOperator` structurally.
@@ -73,6 +89,7 @@ class EFGConduction:
         self._S: sp.csr_matrix | None = None
         self._beta_t = bool(P.boundaries.time_dependent()[1])
         self._matrices: dict[tuple, sp.csr_matrix] = {}
+        self._gradient: ShapeGradient | None = None
         self._lu: Any = None
         self.stats = {"nodes": self.n, "basis": P.basis, "support": P.support, "quadrature": P.order,
                       "quadrature_points": P.quadrature_points, "cells": int(P.domain.weights.shape[0]),
@@ -138,12 +155,23 @@ class EFGConduction:
         a, as the model holds them)."""
         return self.problem.shape_matrix(points) @ np.asarray(T, dtype=float)
 
+    @property
+    def gradient(self) -> ShapeGradient:
+        """The shape-function gradient at the particles (:class:`ShapeGradient`), built on first use."""
+        if self._gradient is None:
+            self._gradient = ShapeGradient(self.problem)
+        return self._gradient
+
+    def probe_matrix(self, points: np.ndarray) -> sp.csr_matrix:
+        """The shape functions at ``points`` (m, n): probe values ``= probe_matrix @ state``."""
+        return self.problem.shape_matrix(points)
+
     def flux(self, T, k=None, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``q = -K grad T_h`` (n, dim) at the particles of the state ``T`` (k(T) from the particle
         temperatures of the field; Nitsche walls: the field's own gradient there)."""
         a = np.asarray(T, dtype=float)
         P = self.problem
-        grad = np.column_stack([G @ a for G in P.gradient_matrices(P.nodes)])
+        grad = np.column_stack([G @ a for G in self.gradient.components])
         kk = (np.broadcast_to(P.k.constant, (self.n, self.dim)) if P.k.is_constant
               else P.k.values(self.temperatures(a)))
         return -kk * grad
