@@ -329,7 +329,8 @@ exact = "linear-1d"
 [domain]
 type = "interval"
 n = 21
-[efg]
+[scheme]
+name = "efg"
 basis = "linear"
 support = 2.5
 [material]
@@ -347,36 +348,38 @@ value = 1.0
 [time]
 end = 0.1
 dt = 1e-3
+integrator = "bdf2"
 output = [0.05, 0.1]
 [probes]
 mid = [0.5]
 """
 
 
-def test_case_file_efg_section_runs_with_fossph_run(tmp_path):
+def test_case_file_efg_scheme_runs_with_fossph_run(tmp_path):
     import json
 
     from fossph.app.case import CaseFile
     from fossph.cli import main
 
     case = CaseFile.from_text(EFG_CASE)
-    assert case.efg is not None and case.efg.method == "bdf2" and case.efg.support == 2.5
+    assert case.scheme == "efg" and case.options["support"] == 2.5
     path = tmp_path / "bar.toml"
     path.write_text(EFG_CASE)
     assert main(["run", str(path), "-o", str(tmp_path / "out"), "-q"]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["status"] == "completed" and summary["method"] == "efg"
-    assert summary["probes"]["mid"]["max_abs_error"] < 2e-3
-    assert CaseFile.from_text(EFG_CASE.replace('[efg]\nbasis = "linear"\nsupport = 2.5\n', "")).efg is None
+    assert summary["status"] == "completed" and summary["scheme"] == "efg"
+    assert summary["probes"]["mid"]["max_abs_error"] < 2e-3      # measured 4.5e-5
+    assert summary["field_error"]["max_abs"] < 2e-3
+    assert {"probes.csv", "fields.pvd", "summary.json", "fossph.log"} <= set(summary["files"])
+    with pytest.raises(InputError, match=r"^efg: the \[efg\] table is gone; write \[scheme\] name = \"efg\""):
+        CaseFile.from_text(EFG_CASE.replace("[scheme]\nname = \"efg\"", "[efg]"))
 
 
 @pytest.mark.parametrize("edit,field", [
-    (('basis = "linear"', 'basis = "cubic"'), "efg.basis"),
-    (("support = 2.5", "support = -1"), "efg.support"),
-    (("support = 2.5", "quadrature = 0"), "efg.quadrature"),
-    (("support = 2.5", "radius = 3"), "efg.radius"),
-    (("dt = 1e-3", 'dt = "auto"'), "time.dt"),
-    (("dt = 1e-3", 'dt = 1e-3\nintegrator = "pc"'), "time.integrator"),
+    (('basis = "linear"', 'basis = "cubic"'), "scheme.basis"),
+    (("support = 2.5", "support = -1"), "scheme.support"),
+    (("support = 2.5", "quadrature = 0"), "scheme.quadrature"),
+    (("support = 2.5", "radius = 3"), "scheme.radius"),
 ])
 def test_case_file_efg_errors_name_the_field(edit, field):
     from fossph.app.case import CaseFile

@@ -137,3 +137,62 @@ def test_heat_model_with_scheme_efg_on_a_disc_with_a_hole(integrator):
         from fossph.reference.norms import observed_order
 
         assert observed_order(spacings, errors) >= 1.9, errors   # measured 1.95
+
+
+HOLE_CASE = """
+name = "hole-efg"
+[domain]
+type = "polygon"
+vertices = [[-1, -1], [1, -1], [1, 1], [-1, 1]]
+holes = [{{center = [0, 0], radius = 0.4}}]
+hole_names = ["hole"]
+spacing = {d}
+[scheme]
+name = "efg"
+[material]
+k = 1.0
+rho = 1.0
+cp = 1.0
+[initial]
+T = "sin(1.3*x+0.4)*cos(0.9*y)"
+[boundary.outer]
+type = "dirichlet"
+value = "exp(-2.5*t)*sin(1.3*x+0.4)*cos(0.9*y)"
+[boundary.hole]
+type = "flux"
+value = "-exp(-2.5*t)*(1.3*cos(1.3*x+0.4)*cos(0.9*y)*x - 0.9*sin(1.3*x+0.4)*sin(0.9*y)*y)/sqrt(x*x+y*y)"
+[time]
+end = 0.2
+dt = {dt}
+integrator = "bdf2"
+output = [0.1, 0.2]
+[probes]
+a = [0.7, 0.1]
+"""
+
+
+def test_fossph_run_with_scheme_efg_on_a_square_with_a_hole_writes_every_output_and_converges(tmp_path):
+    import json
+
+    meshio = pytest.importorskip("meshio")
+    pytest.importorskip("shapely")
+    from fossph.cli import main
+    from fossph.reference.norms import observed_order
+
+    spacings = (0.2, 2 / 14, 0.1)
+    rms = []
+    for k, d in enumerate(spacings):
+        case = tmp_path / f"hole{k}.toml"
+        case.write_text(HOLE_CASE.format(d=d, dt=0.1 * d))
+        out = tmp_path / f"out{k}"
+        assert main(["run", str(case), "-o", str(out), "-q"]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["status"] == "completed" and summary["scheme"] == "efg"
+        assert {"fields.pvd", "fields_000002.vtu", "probes.csv", "summary.json", "fossph.log"} <= set(summary["files"])
+        mesh = meshio.read(out / "fields_000002.vtu")
+        x, T = mesh.points[:, :2], mesh.point_data["temperature"]
+        rms.append(float(np.sqrt(np.mean((T - exact(x, 0.2)) ** 2))))
+        probe = summary["probes"]["a"]
+        assert abs(probe["values"][-1] - exact(np.array([[0.7, 0.1]]), 0.2)[0]) < 2e-3
+    # measured 5.79e-4, 2.90e-4, 1.44e-4: order 2.01 (rms over the particles of the written field)
+    assert observed_order(spacings, rms) >= 1.9, rms

@@ -6,7 +6,6 @@ The schema is documented key by key in ``docs/case-format.md``.  In short::
     [domain]      type, lower, upper, n | spacing
     [particles]   smoothing, kernel, grading, jitter, seed, volume
     [scheme]      name
-    [efg]         basis, support, quadrature, nitsche (the EFG method instead of a particle scheme)
     [material]    rho, cp, k
     [source]      G
     [initial]     T
@@ -282,10 +281,9 @@ class CaseFile:
         self.initial = expression(initial["T"], "initial.T", self.axes)
         self._boundary(table(data["boundary"], "boundary"))
         self._time(table(data["time"], "time"))
-        from ..efg.case import parse as _efg_options
-
-        #: options of an ``[efg]`` section (the element-free Galerkin method, :mod:`fossph.efg.case`) or None
-        self.efg = _efg_options(self, data.get("efg"))
+        if "efg" in data:
+            raise InputError('efg: the [efg] table is gone; write [scheme] name = "efg" with its keys '
+                             "(basis, support, quadrature, nitsche)")
         self._probes(table(data.get("probes", {}), "probes"))
         self._references(table(data.get("reference", {}), "reference"))
         self._output(table(data.get("output", {}), "output"))

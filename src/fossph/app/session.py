@@ -220,14 +220,6 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
     known step). ``ranks``: the processes of the run (serial; :class:`fossph.parallel.ranks.MPIRanks`
     on MPI ranks, where every rank calls this with the same arguments).
     """
-    if getattr(case, "efg", None) is not None:  # an [efg] section: the element-free Galerkin method
-        if ranks.size > 1:
-            raise InputError("efg: the element-free Galerkin method runs on one process (run it without mpiexec)")
-        if resume is not None:
-            raise InputError("EFG runs write no checkpoint and cannot be restarted; run the case again")
-        from ..efg.case import run_efg_case
-
-        return run_efg_case(case, outdir, quiet=quiet)
     root = ranks.root
     quiet = quiet or not root
     run = _Run(case, outdir, resume, ranks)
