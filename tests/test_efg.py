@@ -322,7 +322,7 @@ def test_validate_table2_and_table3_efg_rows():
     assert "fossph EFG - exact" in md and f"{r2['efg']['0.1']:.6g}" in md
 
 
-# -- case files: an [efg] section -------------------------------------------------------------
+# -- case files: [scheme] name = "efg" ---------------------------------------------------------
 EFG_CASE = """
 name = "bar-efg"
 exact = "linear-1d"
