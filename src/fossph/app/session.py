@@ -39,6 +39,7 @@ from .observers import (
     SetupPhases,
     StopRequested,
     VTKWriter,
+    temperatures,
 )
 from .ranks import SERIAL, Ranks
 from .run import (
@@ -151,7 +152,8 @@ class _Run:
         if self.case.exact is None:
             return
         model, ranks = self.model, self.ranks
-        x, free, T = ranks.gather(model, model.particles.x), ranks.gather(model, model.free), ranks.gather(model, self.sim.T)
+        x, free = ranks.gather(model, model.particles.x), ranks.gather(model, model.free)
+        T = ranks.gather(model, temperatures(model, self.sim.T))
         if x is not None and free is not None and T is not None:  # rank 0
             self.error = field_error(self.case, x, free, T, self.sim.t)
 
@@ -219,14 +221,6 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
     known step). ``ranks``: the processes of the run (serial; :class:`fossph.parallel.ranks.MPIRanks`
     on MPI ranks, where every rank calls this with the same arguments).
     """
-    if getattr(case, "efg", None) is not None:  # an [efg] section: the element-free Galerkin method
-        if ranks.size > 1:
-            raise InputError("efg: the element-free Galerkin method runs on one process (run it without mpiexec)")
-        if resume is not None:
-            raise InputError("EFG runs write no checkpoint and cannot be restarted; run the case again")
-        from ..efg.case import run_efg_case
-
-        return run_efg_case(case, outdir, quiet=quiet)
     root = ranks.root
     quiet = quiet or not root
     run = _Run(case, outdir, resume, ranks)

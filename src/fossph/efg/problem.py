@@ -1,6 +1,6 @@
 """The EFG discretisation: shape functions at the Gauss points, mass, stiffness, walls, sources.
 
-Weak form of ``c dT/dt = div(K(T) grad T) + G`` (``K = diag(k_a)``) on the box Omega, for
+Weak form of ``c dT/dt = div(K(T) grad T) + G`` (``K = diag(k_a)``) on the domain Omega, for
 all test functions v (the MLS shape functions phi_I)::
 
     int c T_t v + int grad v . K grad T                            (domain)
@@ -28,10 +28,9 @@ import scipy.sparse as sp
 from ..boundary import BoundarySet
 from ..errors import InputError
 from ..material import Material
-from ..model import checked_source
 from ..particles import Particles
 from . import mls
-from .quadrature import PointGroups, box_of, cell_edges, domain_points, wall_points
+from .quadrature import PointGroups, integration_points
 
 #: default support radius R_I / d_I per basis
 DEFAULT_SUPPORT = {"linear": 2.5, "quadratic": 3.0}
@@ -102,13 +101,16 @@ class EFGProblem:
 
     Parameters
     ----------
-    particles : the nodes (a box domain: interval, rectangle or box lattice, graded or jittered).
+    particles : the nodes: a box domain (interval, rectangle or box lattice, graded or jittered; tensor
+        cells) or any 2D domain with its walls, e.g. a polygon with holes from :func:`fossph.shapes.generate`
+        (integration triangles, :mod:`fossph.efg.triangulation`).
     material : rho, cp (numbers or per-particle arrays) and k (constant, polynomial k(T), per axis).
     conditions : one :mod:`fossph.boundary` condition per wall.
     source : G [W/m^3]: None, a number, an (n,) array of particle values, or ``G(x, t, T)``.
     basis : ``"linear"`` (default) or ``"quadratic"``.
     support : support radius over the local particle spacing, ``R_I = support * d_I``.
-    order : Gauss points per axis per background cell; cells : cells per axis (default: the lattice).
+    order : Gauss points per axis per background cell (triangles: a rule exact to degree ``2 order``);
+        cells : cells per axis of a box (default: the lattice).
     nitsche : the stabilisation factor a_N of the Dirichlet walls.
     """
 
@@ -134,12 +136,11 @@ class EFGProblem:
         self.k = material.k.for_dim(self.dim)
         self.boundaries = BoundarySet(particles, conditions)  # checks the wall names and conditions
         self.conditions = self.boundaries.conditions
-        self.box = box_of(particles)
-        self.edges = cell_edges(particles, cells)
-        self.domain = _Field(self, domain_points(self.edges, self.order))
-        self.wall = _Field(self, wall_points(self.edges, self.order, list(particles.walls)))
-        wall_normal, wall_names = self.wall.groups.normal, self.wall.groups.wall
-        assert wall_normal is not None and wall_names is not None  # wall_points gives both
+        domain, wall = integration_points(particles, self.order, cells)
+        self.domain = _Field(self, domain)
+        self.wall = _Field(self, wall)
+        wall_normal, wall_names, width = wall.normal, wall.wall, wall.width
+        assert wall_normal is not None and wall_names is not None and width is not None  # wall groups carry them
         #: the outward normal (Gb, dim) and the wall name (Gb,) of each wall point group
         self.wall_normal, self.wall_names = wall_normal, wall_names
         self._dirichlet_b = np.array([self.conditions[w].held for w in self.wall_names],
@@ -147,15 +148,12 @@ class EFGProblem:
         rc = np.broadcast_to(material.heat_capacity(self.n), (self.n,))
         self.capacity = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
                          else self.domain.values(rc))
-        self.source = checked_source(source, self.n)
+        self.source = _checked_source(source, self.n)
         self._source_g = None if self.source is None or callable(self.source) else self.domain.values(self.source)
         self._source_T = callable(self.source) and self._source_depends_on_T()
         lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
         self.k_ref = (self.k.constant if self.k.is_constant else self.k.maximum(*lo_hi)).max()
-        # the cell size across the wall: the adjacent domain cell's extent along the normal axis
-        axis = np.argmax(np.abs(self.wall_normal), axis=1) if self.wall_normal.size else np.zeros(0, int)
-        width = np.array([np.diff(self.edges[a])[0 if s < 0 else -1] for a, s in
-                          zip(axis, self.wall_normal[np.arange(axis.size), axis])]) if axis.size else np.zeros(0)
+        # the cell size across the wall: the adjacent box cell's extent along the normal, or the spacing
         self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
         beta_t = self.boundaries.time_dependent()[1]
         self.linear = self.k.is_constant and not beta_t and not self._source_T and not self.boundaries.nonlinear
@@ -216,10 +214,11 @@ class EFGProblem:
         return kp.reshape(T.shape + (self.dim,)) / (2.0 * d)[..., None]
 
     # -- linear operators -------------------------------------------------------------
-    def stiffness(self, t: float) -> sp.csr_matrix:
-        """The stiffness K (constant k): domain, flux-wall beta terms and Nitsche terms."""
+    def stiffness(self, t: float, k=None) -> sp.csr_matrix:
+        """The stiffness K (constant k, per axis; default the material's): domain, flux-wall beta terms
+        and Nitsche terms."""
         D = self.domain
-        k = np.broadcast_to(self.k.constant, (self.dim,))
+        k = np.broadcast_to(np.asarray(self.k.constant if k is None else k, dtype=float), (self.dim,))
         K = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi), self.n)
         return K + self._wall_matrix(t, np.broadcast_to(k, self.wall.weights.shape + (self.dim,)))
 
@@ -268,11 +267,17 @@ class EFGProblem:
         return f
 
     # -- nonlinear residual ------------------------------------------------------------
-    @_single_threaded
-    def residual(self, t: float, a: np.ndarray, jacobian: bool = True):
-        """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR)."""
+    def residual(self, t: float, a: np.ndarray, jacobian: bool = True, homogeneous: bool = False):
+        """``R(t, a)`` (n,) with ``M da/dt + R = 0`` and, with ``jacobian``, ``dR/da`` (CSR);
+        ``homogeneous`` drops the known wall data (flux ``alpha``, Dirichlet ``g``) and the source."""
         if self.linear:
-            return self.K @ a - self.load(t), (self.K if jacobian else None)
+            return self.K @ a - (0.0 if homogeneous else self.load(t)), (self.K if jacobian else None)
+        return self._residual(t, a, jacobian, homogeneous)
+
+    @_single_threaded
+    def _residual(self, t: float, a: np.ndarray, jacobian: bool, homogeneous: bool):
+        if homogeneous:
+            return self._homogeneous(t, a, jacobian)
         n, D, B = self.n, self.domain, self.wall
         T = D.values(a)
         gT = D.gradients(a)
@@ -302,11 +307,33 @@ class EFGProblem:
                 J = J + Jb
         return r, J
 
-    def _wall_residual(self, t, a, jacobian):
+    def _homogeneous(self, t, a, jacobian):
+        """The residual without wall data and source: the domain and wall terms in ``a`` alone."""
+        if self.k.is_constant:
+            K = self.K if self.K is not None else self.stiffness(t)
+            return K @ a, (K if jacobian else None)
+        D = self.domain
+        T, gT = D.values(a), D.gradients(a)
+        k = self._k_at(T)
+        r = D.vector(np.einsum("gq,gqdn,gqd->gn", D.weights, D.dphi, k * gT, optimize=True), self.n)
+        J = None
+        if jacobian:
+            kp = self._dk_at(T)
+            J = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi)
+                         + _gram(D.weights, np.einsum("gqdn,gqd->gqn", D.dphi, kp * gT), D.phi), self.n)
+        if self.wall.weights.size:
+            rb, Jb = self._wall_residual(t, a, jacobian, homogeneous=True)
+            r = r + rb
+            J = J + Jb if jacobian else None
+        return r, J
+
+    def _wall_residual(self, t, a, jacobian, homogeneous=False):
         B, n, W = self.wall, self.n, self.wall.weights
         T = B.values(a)
         alpha, beta = self.wall_coefficients(t, T)
         g = self._wall_dirichlet(t)
+        if homogeneous:
+            alpha, g = np.zeros_like(alpha), np.zeros_like(g)
         dm = self._dirichlet_b[:, None]
         gT = B.gradients(a)
         k = self._k_at(T)
@@ -340,6 +367,16 @@ class EFGProblem:
         rows = np.broadcast_to(np.arange(pts.shape[0])[:, None], F.idx.shape)[F.valid]
         return sp.csr_matrix((F.phi[:, 0, :][F.valid], (rows, F.idx[F.valid])), shape=(pts.shape[0], self.n))
 
+    @_single_threaded
+    def gradient_matrices(self, points) -> list[sp.csr_matrix]:
+        """Per axis, the (m, n) matrix of the shape-function derivatives at ``points``: ``dT/dx_a = G_a @ a``."""
+        pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
+        groups = PointGroups(pts, pts, pts[:, None, :], np.ones((pts.shape[0], 1)))
+        F = _Field(self, groups)
+        rows = np.broadcast_to(np.arange(pts.shape[0])[:, None], F.idx.shape)[F.valid]
+        return [sp.csr_matrix((F.dphi[:, 0, d, :][F.valid], (rows, F.idx[F.valid])), shape=(pts.shape[0], self.n))
+                for d in range(self.dim)]
+
     def project(self, value) -> np.ndarray:
         """Nodal parameters of an initial field: a number (exact), ``T0(x)`` (L2 projection) or an (n,)
         array of values at the particles (interpolated: ``S a = T0`` with S the shape functions there)."""
@@ -356,6 +393,14 @@ class EFGProblem:
         if arr.shape != (self.n,):
             raise InputError(f"initial temperature must be a number, T0(x) or shape ({self.n},), got {arr.shape}")
         return _solve(self.shape_matrix(self.nodes), arr)
+
+    def l2_error(self, coefficients: np.ndarray, exact, t: float = 0.0) -> float:
+        """The L2 norm of ``T_h - exact(x, t)`` over the integration domain, by its Gauss points."""
+        D = self.domain
+        pts = D.groups.points.reshape(-1, self.dim)
+        err = D.values(np.asarray(coefficients, dtype=float)) - np.asarray(exact(pts, t), dtype=float).reshape(
+            D.weights.shape)
+        return float(np.sqrt(np.sum(D.weights * err**2)))
 
     @property
     def quadrature_points(self) -> int:
@@ -383,6 +428,21 @@ class EFGProblem:
     def steady_state(self, t: float = 0.0, guess=None) -> np.ndarray:
         """The steady temperature at the particles."""
         return self.shape_matrix(self.nodes) @ self.steady_coefficients(t, guess)
+
+
+def _checked_source(source, n: int):
+    """None (none or all zero), a callable ``G(x, t, T)``, or a finite (n,) array from a number or an array.
+
+    (:func:`fossph.model.checked_source` for EFG, which the scheme registry imports before the model.)"""
+    if source is None or callable(source):
+        return source
+    arr = np.asarray(source, dtype=float)
+    arr = np.full(n, float(arr)) if arr.ndim == 0 else arr
+    if arr.shape != (n,):
+        raise InputError(f"source array must have shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("source contains NaN or inf")
+    return np.ascontiguousarray(arr) if np.any(arr) else None
 
 
 def _gram(w: np.ndarray, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
