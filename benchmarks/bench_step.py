@@ -59,7 +59,7 @@ def baseline(dim: int) -> float:
     """Peak RSS [bytes] of a process that imports fossph and runs a tiny case of the same kind
     (numpy, scipy and the compiled kernels loaded): the fixed cost not due to the particles."""
     code = ("import resource, fossph as fs; p = fs.block(6, dim=%d, smoothing=1.1); "
-            "m = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(1.0) for w in p.walls}); "
+            "m = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(1.0) for w in p.walls}, scheme='fo-ssph'); "
             "s = fs.Simulation(m, 0.0); s.run([3 * s.dt]); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)" % dim)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=os.environ, check=True)

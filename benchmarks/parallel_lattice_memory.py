@@ -49,7 +49,7 @@ elif mode == "replicated":
     model = DistributedModel(comm, p, material, walls)
 else:
     p = lattice(coords, smoothing=1.3, jitter=0.1, seed=1)
-    model = fs.HeatModel(p, material, walls)
+    model = fs.HeatModel(p, material, walls, scheme="fo-ssph")
 T = np.zeros(model.n)
 model.rate(0.0, T)
 cur, peak = tracemalloc.get_traced_memory()

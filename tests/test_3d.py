@@ -11,7 +11,7 @@ def test_cube_mode_converges_at_second_order():
     errors = []
     for n in sizes:
         p = fs.box(n, smoothing=1.1)
-        model = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+        model = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
         res = fs.Simulation(model, lambda x: fs.exact.cube_mode(x, 0.0), dt=1e-4).run([0.05])
         errors.append(fs.exact.relative_l2(res.at(0.05), fs.exact.cube_mode(p.x, 0.05)))
     order = observed_order([1 / (n - 1) for n in sizes], errors)
@@ -33,7 +33,7 @@ def test_anisotropic_box_with_mixed_walls():
         p = fs.box(n, smoothing=1.1)
         bcs = {w: fs.Dirichlet(0.0) for w in p.walls}
         bcs["ymin"] = fs.Flux(0.0)
-        model = fs.HeatModel(p, fs.Material(k=k.tolist()), bcs)
+        model = fs.HeatModel(p, fs.Material(k=k.tolist()), bcs, scheme="fo-ssph")
         res = fs.Simulation(model, lambda x: exact(x, 0.0), dt=5e-5).run([0.03])
         errors.append(fs.exact.relative_l2(res.at(0.03), exact(p.x, 0.03)))
     assert observed_order([1 / (n - 1) for n in sizes], errors) >= 1.8, errors

@@ -15,7 +15,8 @@ def test_convective_wall_converges_at_second_order():
     errors = {0.05: [], 0.2: []}
     for n in SIZES:
         p = fs.interval(n)
-        model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Convection(H, t_inf)})
+        model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Convection(H, t_inf)},
+                             scheme="fo-ssph")
         res = fs.Simulation(model, lambda x: fs.exact.convective_1d(x[:, 0], 0.0, H, t_inf, amps), dt=5e-5).run(
             list(errors))
         for t in errors:
@@ -32,7 +33,8 @@ def test_papers_robin_form_with_conductivity_scaling():
     errors = []
     for n in SIZES:
         p = fs.interval(n)
-        model = fs.HeatModel(p, fs.Material(k=k, rho=1.0, cp=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Robin(b)})
+        model = fs.HeatModel(p, fs.Material(k=k, rho=1.0, cp=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Robin(b)},
+                             scheme="fo-ssph")
         res = fs.Simulation(model, lambda x: np.sin(mu * x[:, 0]), dt=5e-5).run([0.1])
         errors.append(fs.exact.relative_l2(res.at(0.1), np.sin(mu * p.x[:, 0]) * np.exp(-mu**2 * 0.1)))
     assert observed_order(DX, errors) >= 1.8, errors
@@ -42,7 +44,7 @@ def test_prescribed_inflow_reaches_the_linear_steady_state():
     # k dT/dn = q_in at x = 1 (heat entering), T = 0 at x = 0: steady T = q_in x / k
     k, q_in = 2.0, 3.0
     p = fs.interval(21)
-    model = fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Flux(q_in)})
+    model = fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Flux(q_in)}, scheme="fo-ssph")
     res = fs.Simulation(model, 0.0).run([3.0])
     assert np.abs(res.at(3.0) - q_in * p.x[:, 0] / k).max() < 1e-6
 
@@ -59,7 +61,7 @@ def test_mixed_walls_2d_with_insulated_wall_converge():
     for n in sizes:
         p = fs.rectangle(n, smoothing=1.1)
         bcs = {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(0.0), "ymax": fs.Dirichlet(0.0), "ymin": fs.Flux(0.0)}
-        res = fs.Simulation(fs.HeatModel(p, fs.Material(1.0), bcs), lambda x: exact(x, 0), dt=1e-4).run([0.05])
+        res = fs.Simulation(fs.HeatModel(p, fs.Material(1.0), bcs, scheme="fo-ssph"), lambda x: exact(x, 0), dt=1e-4).run([0.05])
         errors.append(fs.exact.relative_l2(res.at(0.05), exact(p.x, 0.05)))
     assert observed_order([1 / (n - 1) for n in sizes], errors) >= 1.8, errors
 
@@ -68,7 +70,7 @@ def test_corner_rules_dirichlet_wins_and_dirichlet_walls_average():
     p = fs.rectangle(5)
     bcs = {"xmin": fs.Dirichlet(10.0), "ymin": fs.Flux(0.0), "xmax": fs.Dirichlet(lambda x, t: 20.0 + t),
            "ymax": fs.Dirichlet(30.0)}
-    model = fs.HeatModel(p, fs.Material(1.0), bcs)
+    model = fs.HeatModel(p, fs.Material(1.0), bcs, scheme="fo-ssph")
     T = model.initial(0.0)
     at = {tuple(np.round(xi, 6)): Ti for xi, Ti in zip(p.x, T)}
     assert at[(0.0, 0.0)] == 10.0  # Dirichlet xmin beats the flux wall ymin
@@ -79,7 +81,7 @@ def test_corner_rules_dirichlet_wins_and_dirichlet_walls_average():
     assert T[np.flatnonzero((p.x[:, 0] == 1) & (p.x[:, 1] == 1))[0]] == 26.0
     # corner of two flux walls gets both normal components imposed
     bcs2 = {"xmin": fs.Dirichlet(0.0), "xmax": fs.Flux(1.0), "ymin": fs.Flux(-2.0), "ymax": fs.Dirichlet(0.0)}
-    m2 = fs.HeatModel(p, fs.Material(k=3.0), bcs2)
+    m2 = fs.HeatModel(p, fs.Material(k=3.0), bcs2, scheme="fo-ssph")
     q = m2.flux(0.0, np.random.default_rng(0).standard_normal(p.n))
     corner = np.flatnonzero((p.x[:, 0] == 1) & (p.x[:, 1] == 0))[0]
     assert q[corner] == pytest.approx([-1.0, -2.0])  # q.n = -q_in on each wall: n = (1, 0) and (0, -1)
@@ -89,7 +91,7 @@ def test_time_dependent_dirichlet_and_source_against_manufactured_solution():
     # T = x^2 t + 1 on [0, 1]: T_t - T_xx = x^2 - 2 t  (linear in x^2: FO-SSPH two-pass Laplacian of x^2 is exact inside)
     p = fs.interval(31)
     bcs = {"xmin": fs.Dirichlet(lambda x, t: 1.0 + 0 * x[:, 0]), "xmax": fs.Dirichlet(lambda x, t: 1.0 + t + 0 * x[:, 0])}
-    model = fs.HeatModel(p, fs.Material(1.0), bcs, source=lambda x, t, T: x[:, 0] ** 2 - 2 * t)
+    model = fs.HeatModel(p, fs.Material(1.0), bcs, source=lambda x, t, T: x[:, 0] ** 2 - 2 * t, scheme="fo-ssph")
     res = fs.Simulation(model, 1.0, dt=1e-4).run([0.5])
     x = p.x[:, 0]
     assert np.abs(res.at(0.5) - (x**2 * 0.5 + 1)).max() < 2e-3

@@ -28,7 +28,7 @@ def test_theta_not_positive():
 def test_conductivity_becoming_negative_during_the_run():
     p = fs.interval(21)
     k = fs.Conductivity.polynomial(1.0, -2.0)  # k < 0 once T > 0.5
-    model = fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    model = fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
     with pytest.raises(fs.NumericalError, match=r"conductivity k\(T\) <= 0") as e:
         fs.Simulation(model, 0.0).run([0.1])
     one_line(e)
@@ -56,18 +56,18 @@ def test_automatic_dt_is_below_the_limit_and_stable():
 def test_too_few_neighbours():
     p = fs.rectangle(5, smoothing=0.4)
     with pytest.raises(fs.ParticleError, match="neighbours"):
-        fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+        fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
 
 
 def test_shape_mismatches():
     p = fs.interval(11)
-    model = fs.HeatModel(p, fs.Material(1.0), walls())
+    model = fs.HeatModel(p, fs.Material(1.0), walls(), scheme="fo-ssph")
     with pytest.raises(fs.InputError, match=r"initial temperature must have shape \(11,\)"):
         fs.Simulation(model, np.zeros(7))
     with pytest.raises(fs.InputError, match=r"source array must have shape \(11,\)"):
-        fs.HeatModel(p, fs.Material(1.0), walls(), source=np.ones(3))
+        fs.HeatModel(p, fs.Material(1.0), walls(), source=np.ones(3), scheme="fo-ssph")
     with pytest.raises(fs.InputError, match=r"rho and cp arrays must have shape \(11,\)"):
-        fs.HeatModel(p, fs.Material(1.0, rho=np.ones(4)), walls())
+        fs.HeatModel(p, fs.Material(1.0, rho=np.ones(4)), walls(), scheme="fo-ssph")
     with pytest.raises(fs.InputError, match=r"field must have shape \(11,\)"):
         model.gradient.apply(np.zeros(12))
     with pytest.raises(fs.InputError, match="volume must have shape"):
@@ -78,12 +78,12 @@ def test_wall_without_condition_and_unknown_wall():
     p = fs.rectangle(5)
     bcs = {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(0.0), "ymin": fs.Flux(0.0)}
     with pytest.raises(fs.InputError, match="wall 'ymax' has no boundary condition") as e:
-        fs.HeatModel(p, fs.Material(1.0), bcs)
+        fs.HeatModel(p, fs.Material(1.0), bcs, scheme="fo-ssph")
     one_line(e)
     bcs["ymax"] = fs.Dirichlet(1.0)
     bcs["top"] = fs.Dirichlet(1.0)
     with pytest.raises(fs.InputError, match="unknown wall 'top'"):
-        fs.HeatModel(p, fs.Material(1.0), bcs)
+        fs.HeatModel(p, fs.Material(1.0), bcs, scheme="fo-ssph")
 
 
 def test_bad_material_and_condition_values():
@@ -99,13 +99,13 @@ def test_bad_material_and_condition_values():
 
 def test_nan_from_a_source_is_detected_not_returned():
     p = fs.interval(11)
-    model = fs.HeatModel(p, fs.Material(1.0), walls(), source=lambda x, t, T: np.where(t > 0.01, np.nan, 0.0))
+    model = fs.HeatModel(p, fs.Material(1.0), walls(), source=lambda x, t, T: np.where(t > 0.01, np.nan, 0.0), scheme="fo-ssph")
     with pytest.raises(fs.NumericalError, match="non-finite"):
         fs.Simulation(model, 0.0, dt=1e-3).run([0.05])
 
 
 def test_bad_times():
-    model = fs.HeatModel(fs.interval(11), fs.Material(1.0), walls())
+    model = fs.HeatModel(fs.interval(11), fs.Material(1.0), walls(), scheme="fo-ssph")
     sim = fs.Simulation(model, 0.0)
     with pytest.raises(fs.InputError, match="strictly increasing"):
         sim.run([0.2, 0.1])
@@ -117,7 +117,7 @@ def test_bad_times():
 
 def graded_square(n=21, amplitude=0.5):
     p = fs.rectangle(n, smoothing=1.1, grading=fs.sine_grading(amplitude))
-    return fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    return fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
 
 
 def test_growing_modes_of_irregular_particles_are_refused_before_the_run():
@@ -156,7 +156,7 @@ def test_wide_kernel_on_a_uniform_lattice_is_refused_naming_the_smoothing():
     # the two-pass operator has a wall-localised growing mode once the support reaches ~2.8 d
     # (cubic h/d = 1.5: +6.18 1/s at 29 x 29; docs/method.md)
     p = fs.block(29, dim=2, smoothing=1.5)
-    sim = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}), 1.0)
+    sim = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph"), 1.0)
     # the screen's rate against the rightmost eigenvalue of a dense eigen-solve (6.18 1/s)
     rightmost = dense_eigenvalues(sim.model)[0].real
     assert rightmost > 5.0
@@ -164,5 +164,5 @@ def test_wide_kernel_on_a_uniform_lattice_is_refused_naming_the_smoothing():
     with pytest.raises(fs.NumericalError, match=r"h/d = 1\.5; .*smaller smoothing factor"):
         sim.run([1.0])
     q = fs.block(29, dim=2, smoothing=1.2)
-    ok = fs.Simulation(fs.HeatModel(q, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in q.walls}), 1.0)
+    ok = fs.Simulation(fs.HeatModel(q, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in q.walls}, scheme="fo-ssph"), 1.0)
     assert ok.growth_rate(1.0) < 0

@@ -18,7 +18,7 @@ def _sine(x):
 @pytest.fixture(scope="module")
 def jittered():
     p = fs.rectangle(81, jitter=0.2, seed=0)
-    return p, fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    return p, fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
 
 
 def test_a_mode_that_ruins_the_answer_is_refused(jittered):
@@ -43,7 +43,7 @@ def test_a_short_run_is_accepted_with_a_warning(jittered):
 
 def test_with_a_data_scale_the_mode_is_judged_on_its_own_growth(jittered):
     p, _ = jittered
-    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(1.0) for w in p.walls})
+    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(1.0) for w in p.walls}, scheme="fo-ssph")
     sim = fs.Simulation(model, 0.0, dt=5e-5)
     v = sim.growth_verdict(0.12)
     assert v["answer_decay"] == 0.0 and v["log_factor"] == pytest.approx(v["rate"] * 0.12)
@@ -52,7 +52,7 @@ def test_with_a_data_scale_the_mode_is_judged_on_its_own_growth(jittered):
 
 def test_no_warning_without_a_growing_mode():
     p = fs.rectangle(21, smoothing=1.1)
-    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
     result = fs.Simulation(model, _sine, dt=1e-4).run([0.01])
     assert "growth_warning" not in result.info
 
@@ -65,6 +65,8 @@ n = 81
 [particles]
 jitter = 0.2
 seed = 0
+[scheme]
+name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0
@@ -115,7 +117,7 @@ def test_the_answer_decays_at_the_rayleigh_quotient_of_the_tent():
     # homogeneous data on [0, 1] between Dirichlet walls: the tent v = min(x, 1 - x) has
     # int v'^2 / int v^2 = 1 / (1/12) = 12, an upper bound of the slowest rate pi^2
     p = fs.interval(81)
-    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(0.0)})
+    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(0.0)}, scheme="fo-ssph")
     v = growth_verdict(0.5, 2.0, model, model.initial(1.0))
     assert v.answer_decay == pytest.approx(12.0, rel=0.02) and v.answer_decay > np.pi**2
     assert v.log_factor == pytest.approx((0.5 + v.answer_decay) * 2.0)
@@ -125,7 +127,7 @@ def test_the_answer_decays_at_the_rayleigh_quotient_of_the_tent():
 
 def test_a_run_is_refused_exactly_when_the_mode_gains_more_than_the_limit():
     p = fs.interval(21)
-    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0)})
+    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0)}, scheme="fo-ssph")
     T = model.initial(0.0)  # wall data: the answer keeps its scale, the mode is judged on exp(g t)
     g = 2.0
     edge = math.log(GROWTH_LIMIT) / g  # exp(g t) = 100
@@ -142,7 +144,7 @@ def test_the_growth_check_finds_the_rightmost_eigenvalue_of_a_dense_solve():
     # 21 x 21 jittered particles (441 > 300: shift-invert Arnoldi, not a dense solve) have a growing mode
     p = fs.rectangle(21, jitter=0.3, seed=1)
     walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0), "ymin": fs.Flux(0.0), "ymax": fs.Flux(0.0)}
-    model = fs.HeatModel(p, fs.Material(1.0), walls)
+    model = fs.HeatModel(p, fs.Material(1.0), walls, scheme="fo-ssph")
     check = GrowthCheck(model)
     assert check.method is None
     idx = np.flatnonzero(model.free)

@@ -33,8 +33,8 @@ def test_reordered_particles_give_the_same_temperatures():
     walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Convection(3.0, 2.0), "ymin": fs.Flux(0.5), "ymax": fs.Robin(0.7)}
     perm = ordering.hilbert_order(p.x)
     q = ordering.reorder(p, perm)
-    a = fs.Simulation(fs.HeatModel(p, fs.Material(1.0), walls), 0.0, dt=1e-4).run([0.01]).at(0.01)
-    b = fs.Simulation(fs.HeatModel(q, fs.Material(1.0), walls), 0.0, dt=1e-4).run([0.01]).at(0.01)
+    a = fs.Simulation(fs.HeatModel(p, fs.Material(1.0), walls, scheme="fo-ssph"), 0.0, dt=1e-4).run([0.01]).at(0.01)
+    b = fs.Simulation(fs.HeatModel(q, fs.Material(1.0), walls, scheme="fo-ssph"), 0.0, dt=1e-4).run([0.01]).at(0.01)
     assert np.allclose(b, a[perm], rtol=1e-12, atol=1e-12)
 
 

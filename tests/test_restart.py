@@ -12,7 +12,7 @@ from fossph.runner import MAX_STEPS
 
 def rod(n=21):
     p = fs.interval(n)
-    return fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    return fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
 
 
 def sine(x):

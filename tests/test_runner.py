@@ -11,7 +11,7 @@ from fossph.runner import planned_steps
 
 def model_1d(n=21):
     p = fs.interval(n)
-    return fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    return fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
 
 
 def test_outputs_land_exactly_on_requested_times():
@@ -83,7 +83,7 @@ def test_observers_see_every_output_and_finish():
 
 def test_probe_interpolation_is_exact_for_linear_fields():
     p = fs.rectangle(7, smoothing=1.2)
-    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    model = fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
     T = 1 + 2 * p.x[:, 0] - 3 * p.x[:, 1]
     pts = np.array([[0.13, 0.77], [0.5, 0.5], [0.99, 0.01]])
     assert np.allclose(model.interpolate(T, pts), 1 + 2 * pts[:, 0] - 3 * pts[:, 1])
@@ -92,7 +92,7 @@ def test_probe_interpolation_is_exact_for_linear_fields():
 def test_linear_fast_path_equals_generic_rate():
     p = fs.rectangle(9, smoothing=1.2, jitter=0.2, seed=4)
     bcs = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Convection(3.0, 2.0), "ymin": fs.Flux(0.5), "ymax": fs.Robin(0.7)}
-    model = fs.HeatModel(p, fs.Material(k=[1.0, 2.0], rho=2.0, cp=0.5), bcs, source=np.linspace(0, 1, p.n))
+    model = fs.HeatModel(p, fs.Material(k=[1.0, 2.0], rho=2.0, cp=0.5), bcs, source=np.linspace(0, 1, p.n), scheme="fo-ssph")
     assert model.linear is not None
     T = np.random.default_rng(1).standard_normal(p.n)
     assert np.allclose(model.rate(0.3, T), model.generic_rate(0.3, T), rtol=1e-12, atol=1e-10)

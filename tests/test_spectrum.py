@@ -98,7 +98,7 @@ def test_simulation_refuses_with_the_screen_on_a_lattice(monkeypatch):
 @needs_numba
 def test_growing_mode_found_on_graded_particles_with_either_path():
     p = fs.block(21, dim=2, smoothing=1.2, grading=wavy)
-    m = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    m = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
     sim = fs.Simulation(m, 0.0)
     g = sim.growth_rate()
     assert g > 5.0
@@ -115,7 +115,7 @@ def test_dominant_eigenvalue_from_below_on_a_uniformly_dense_spectrum():
 # --------------------------------------------------------------------------- the stable explicit step
 def rod(n=41, k=1.0):
     p = fs.interval(n)
-    return fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    return fs.HeatModel(p, fs.Material(k=k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
 
 
 def euler_growth(model, dt):

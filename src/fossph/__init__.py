@@ -6,7 +6,7 @@ Typical use::
     p = fs.rectangle(81, smoothing=1.1)
     model = fs.HeatModel(p, fs.Material(k=10.0, rho=1.0, cp=10.0),
                          {"xmin": fs.Dirichlet(100), "xmax": fs.Dirichlet(100),
-                          "ymin": fs.Dirichlet(100), "ymax": fs.Dirichlet(500)})
+                          "ymin": fs.Dirichlet(100), "ymax": fs.Dirichlet(500)}, scheme="fo-ssph")
     result = fs.Simulation(model, initial=0.0, dt=1e-4).run([0.05, 0.1])
     result.probe([[0.5, 0.5]])
 """

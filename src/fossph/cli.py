@@ -27,6 +27,7 @@ from .app.run import prepare_output
 from .app.session import SKIP_RISK, run_case
 from .errors import InputError
 from .io.atomic import atomic_write, ensure_directory
+from .operators.auto import scheme_text
 
 #: run_case and prepare_output stay importable from here (scripts drive runs with them)
 __all__ = ["main", "run_case", "prepare_output", "draw_plots", "cmd_run", "cmd_check", "cmd_plot"]
@@ -111,7 +112,7 @@ def cmd_check(args) -> int:
                       + (f", jitter {case.jitter:g} (seed {case.seed})" if case.jitter else "")),
         ("neighbours", f"min {lo}, mean {mean:.1f}, max {hi} per particle"),
         ("spacing", f"smallest {r.smallest_spacing:.6g} (closest pair {r.closest_pair:.6g})"),
-        ("scheme", f"{case.scheme}, integrator {case.integrator}"),
+        ("scheme", f"{scheme_text(case.scheme, r.model)}, integrator {case.integrator}"),
         ("time step", step_text),
         ("steps", (f"{steps} to t = {case.end:g}" if steps is not None else f"adaptive, to t = {case.end:g}")
                   + f" ({len(case.times)} output times)" + ("; more if k(T) grows" if r.steps_may_grow else "")),

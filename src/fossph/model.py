@@ -22,7 +22,8 @@ from .kernels import Kernel
 from .material import Material
 from .operators import CONDUCTION_SCHEMES, POSITIVE, conduction_operator, gradient_operator, model_gradient_scheme
 from .operators.assembly import divergence_product
-from .operators.corners import corner_conduction
+from .operators.auto import AUTO, chosen_scheme
+from .operators.corners import CornerRows, corner_conduction
 from .operators.fourth import FOURTH, FourthOrderConduction
 from .operators.laplacian import Conduction
 from .operators.positive import PositiveConduction
@@ -174,7 +175,10 @@ class HeatModel:
     boundaries : one condition per wall name of ``particles.walls``.
     source : volumetric heat source G [W/m^3]: a number, an (n,) array, or a
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
-    scheme : ``"fo-ssph"`` (default, the paper's method) or ``"sph"`` (conventional); the
+    scheme : ``"auto"`` (default: the positive or fourth-order stencils, chosen from the particles,
+        walls and material by :func:`fossph.operators.auto.resolve_scheme`; :attr:`scheme` is the
+        scheme chosen, :attr:`scheme_requested` and :attr:`scheme_reason` say why), ``"fo-ssph"``
+        (the paper's method) or ``"sph"`` (conventional); the
         comparison schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the paper's) and the
         direct-Laplacian ``"msph"``, ``"brookshaw"`` (Dirichlet walls only) of :mod:`fossph.schemes`;
         ``"positive"``, the positive (M-matrix) stencils of :mod:`fossph.positive` (every wall type,
@@ -190,7 +194,7 @@ class HeatModel:
     """
 
     def __init__(self, particles: Particles, material: Material, boundaries: Mapping[str, Condition],
-                 source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
+                 source: Source = None, scheme: str = AUTO, kernel: str | Kernel = "cubic",
                  positive: dict | None = None, fourth: dict | None = None):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
@@ -209,6 +213,10 @@ class HeatModel:
         self.boundaries = BoundarySet(particles, boundaries)
         self.free = ~self.boundaries.dirichlet_mask
         self.source = self._check_source(source)
+        #: the scheme asked for (``"auto"`` or a name) and, for ``"auto"``, why :attr:`scheme` was chosen
+        self.scheme_requested = scheme
+        scheme, self.scheme_reason = chosen_scheme(scheme, particles, self.boundaries, self.k, source=self.source,
+                                                   options=bool(positive or fourth))
         self.scheme = scheme
         self._kernel = kernel
         self._gradient = None
@@ -254,6 +262,29 @@ class HeatModel:
         #: a linear problem's pre-composed operator ``L`` (n, n), else None (see :attr:`linear_rate`)
         self.linear = self._assemble_linear()
         #: a linear problem's rate ``F = L T + c(t)`` (:class:`LinearRate`), else None
+        self.linear_rate = None if self.linear is None else LinearRate(
+            self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
+
+    @property
+    def direct_rows(self) -> np.ndarray:
+        """Rows of a two-pass scheme that carry positive stencils (re-entrant flux corners, repaired
+        growing modes: :meth:`use_direct_rows`); empty otherwise."""
+        return np.zeros(0, dtype=np.int64) if self.corner is None else self.corner.rows
+
+    @property
+    def repairable(self) -> bool:
+        """Whether :meth:`use_direct_rows` applies: a two-pass scheme with a pre-composed linear rate."""
+        return self.conduction is None and self.linear is not None
+
+    def use_direct_rows(self, rows) -> None:
+        """Give the free particles ``rows`` positive stencils (:class:`fossph.operators.corners.CornerRows`,
+        added to :attr:`direct_rows`) and compose the linear rate again: the repair of a growing mode
+        (:mod:`fossph.stability.repair`). Two-pass schemes with a linear rate only (:attr:`repairable`)."""
+        if not self.repairable:
+            raise InputError(f"scheme {self.scheme!r}: direct rows replace rows of a linear two-pass operator only")
+        rows = np.union1d(self.direct_rows, np.asarray(rows, dtype=np.int64))
+        self.corner = CornerRows(self.particles, self.boundaries, self.k, self.free, rows[self.free[rows]])
+        self.linear = self._assemble_linear()
         self.linear_rate = None if self.linear is None else LinearRate(
             self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
 

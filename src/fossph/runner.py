@@ -26,6 +26,7 @@ from .restart import RunState, StepHistory, validated_state
 from .stability import GROWTH_LIMIT as _GROWTH_LIMIT
 from .stability import DataRange, GrowthCheck, GrowthVerdict, StableStep, check_field, growth_verdict
 from .stability import growing_mode_error as refusal
+from .stability.repair import MAX_FRACTION, MAX_ROUNDS, REPAIR_GAIN, Repair, gain, growing_rows
 from .stepping import ImplicitIntegrator, Integrator, get_integrator
 from .stepping import compiled as fast
 from .stepping.adaptive import AdaptiveSteps
@@ -133,6 +134,9 @@ class Simulation:
 
     #: look for growing modes before a run (False skips the check: see ``fossph run --skip-mode-check``)
     check_modes = True
+    #: give the rows of a growing mode that gains more than ``fossph.stability.repair.REPAIR_GAIN``
+    #: positive stencils (two-pass schemes; :mod:`fossph.stability.repair`), refusing the run where it stays
+    repair_modes = True
     #: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
     GROWTH_LIMIT = _GROWTH_LIMIT
 
@@ -161,6 +165,8 @@ class Simulation:
         self.growth_check = GrowthCheck(model, self._product_stepper)
         #: the warning of a growing mode accepted by the last :meth:`growth_verdict` (None: none)
         self.growth_warning: str | None = None
+        #: what the repair of a growing mode did (:class:`fossph.stability.repair.Repair`), or None
+        self.repair: Repair | None = None
         self._growth: float | None = None
         self.auto_dt = dt is None
         if dt is not None and not (np.isfinite(dt) and dt > 0):
@@ -304,7 +310,11 @@ class Simulation:
     def growing_mode_error(self, t_end: float) -> NumericalError | None:
         """The refusal of a run to ``t_end`` on a growing mode (the rule of :meth:`growth_verdict`), or
         None when the run may go on; ``fossph run`` raises it, ``fossph check`` reports it."""
-        return refusal(self.model, self._verdict(max(t_end - self.t, 0.0)), t_end)
+        err = refusal(self.model, self._verdict(max(t_end - self.t, 0.0)), t_end)
+        if err is not None and self.repair is not None:
+            err = NumericalError(f"{err}; {self.repair.text} (at most x{REPAIR_GAIN:g} allowed): name no scheme "
+                                 "(scheme 'auto') or use scheme 'positive'")
+        return err
 
     def growth_verdict(self, duration: float) -> dict | None:
         """How a growing mode compares with the answer over ``duration``; None without one.
@@ -322,8 +332,55 @@ class Simulation:
 
     def _verdict(self, duration: float) -> GrowthVerdict | None:
         verdict = growth_verdict(self.growth_rate(duration), duration, self.model, self.T, self.GROWTH_LIMIT)
+        if (verdict is not None and verdict.log_factor > math.log(REPAIR_GAIN) and self.repair_modes
+                and getattr(self.model, "repairable", False)):
+            verdict = self._repair(duration, verdict)
         self.growth_warning = None if verdict is None else verdict.warning
+        if self.repair is not None and self.repair.ok:
+            self.growth_warning = "; ".join(filter(None, [self.repair.text, self.growth_warning]))
         return verdict
+
+    def _repair(self, duration: float, verdict: GrowthVerdict) -> GrowthVerdict:
+        """Positive stencils on the rows of a growing mode gaining more than ``REPAIR_GAIN``, round by
+        round (:mod:`fossph.stability.repair`); the verdict after, refused where the mode stays."""
+        model, first = self.model, verdict
+        nfree = int(np.count_nonzero(model.free))
+        if self.repair is None or self.repair.ok:
+            for _ in range(MAX_ROUNDS):
+                rows = growing_rows(model, verdict.rate)
+                total = np.union1d(rows, model.direct_rows).size
+                if total == model.direct_rows.size or total > MAX_FRACTION * nfree:
+                    break
+                model.use_direct_rows(rows)
+                self._operator_changed()
+                verdict = growth_verdict(self.growth_rate(duration), duration, model, self.T, self.GROWTH_LIMIT)
+                if verdict is None or verdict.log_factor <= math.log(REPAIR_GAIN):
+                    break
+            before = first if self.repair is None else self.repair
+            self.repair = Repair(int(model.direct_rows.size), before.rate if isinstance(before, GrowthVerdict)
+                                 else before.rate_before, gain(first) if self.repair is None else before.gain_before,
+                                 None if verdict is None else verdict.rate, gain(verdict),
+                                 verdict is None or verdict.log_factor <= math.log(REPAIR_GAIN))
+        if verdict is not None and verdict.log_factor > math.log(REPAIR_GAIN):
+            verdict = GrowthVerdict(verdict.rate, verdict.answer_decay, verdict.log_factor, True, None)
+        return verdict
+
+    def _operator_changed(self) -> None:
+        """After the model's linear rate changed (a repair): its steppers, checks and stable step anew."""
+        self._stepper, self._stepper_decided = None, False
+        self.growth_check = GrowthCheck(self.model, self._product_stepper)
+        if self.implicit:
+            self.integrator.reset()
+            self.integrator._model = None  # its implicit problem is built again from the model
+            return
+        lo, hi = self.model.temperature_range(self.T, self.t)
+        stepper = self.stepper()
+        self.stable_step = StableStep.of(self.model, self.integrator, lo, hi, self.t,
+                                         matvec=None if stepper is None else stepper.matvec)
+        if self.auto_dt:
+            self.dt = self.safety * self.dt_limit
+        else:
+            self.stable_step.require(self.dt)
 
     # -- stepping ---------------------------------------------------------------------------
     def state(self) -> dict:

@@ -24,6 +24,8 @@ name = "rod"
 [domain]
 type = "interval"
 n = 21
+[scheme]
+name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0
@@ -47,6 +49,8 @@ type = "rectangle"
 n = [11, 9]
 lower = [0.0, -1.0]
 upper = [2.0, 1.0]
+[scheme]
+name = "fo-ssph"
 [material]
 k = 2.0
 rho = 1.0
@@ -109,7 +113,7 @@ def test_model_matches_a_hand_built_one():
     p = fs.rectangle((11, 9), lower=(0.0, -1.0), upper=(2.0, 1.0))
     walls = {"xmin": fs.Dirichlet(lambda x, t: x[:, 0] + x[:, 1] + t), "xmax": fs.Flux(0.0),
              "ymin": fs.Robin(1.5), "ymax": fs.Convection(lambda t: 2 + t, 20.0)}
-    ref = fs.HeatModel(p, fs.Material(k=2.0), walls)
+    ref = fs.HeatModel(p, fs.Material(k=2.0), walls, scheme="fo-ssph")
     np.testing.assert_array_equal(built.model.particles.x, p.x)
     T0 = built.model.initial(built.initial)
     np.testing.assert_allclose(T0, ref.initial(lambda x: x[:, 0] + x[:, 1]), rtol=0, atol=1e-15)

@@ -55,6 +55,8 @@ name = "rod"
 [domain]
 type = "interval"
 n = 21
+[scheme]
+name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0
@@ -173,6 +175,8 @@ name = "rod"
 [domain]
 type = "rectangle"
 n = [9, 7]
+[scheme]
+name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0

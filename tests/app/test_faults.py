@@ -26,6 +26,8 @@ name = "poly"
 type = "polygon"
 vertices = [[0, 0], [1, 0], [1, 1], [0, 1]]
 spacing = SPACING
+[scheme]
+name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0
@@ -120,7 +122,8 @@ def test_absurd_step_count_is_refused(tmp_path, run_cli):
 def test_absurd_step_count_in_the_api():
     import fossph as fs
 
-    model = fs.HeatModel(fs.interval(11), fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    model = fs.HeatModel(fs.interval(11), fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)},
+                         scheme="fo-ssph")
     sim = fs.Simulation(model, 0.0, dt=1e-3)
     sim.dt = 1e-200
     with pytest.raises(fs.InputError, match="needs 1e\\+199 steps"):

@@ -28,7 +28,7 @@ from fossph.io.tables import read_probes
 def small_model():
     p = fs.rectangle((9, 7), smoothing=1.2)
     walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Flux(0.5), "ymin": fs.Dirichlet(0.0), "ymax": fs.Robin(1.0)}
-    return fs.HeatModel(p, fs.Material(k=[1.0, 2.0]), walls)
+    return fs.HeatModel(p, fs.Material(k=[1.0, 2.0]), walls, scheme="fo-ssph")
 
 
 def test_probe_interpolator_is_first_order_and_matches_the_model():

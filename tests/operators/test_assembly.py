@@ -97,8 +97,8 @@ MODELS = {m[0]: m[1:] for m in models()}
 @pytest.mark.parametrize("name", MODELS)
 def test_model_matches_reference(monkeypatch, name):
     p, walls, mat = MODELS[name]
-    fast = fs.HeatModel(p, mat, walls)
-    ref = reference(monkeypatch, lambda: fs.HeatModel(p, mat, walls))
+    fast = fs.HeatModel(p, mat, walls, scheme="fo-ssph")
+    ref = reference(monkeypatch, lambda: fs.HeatModel(p, mat, walls, scheme="fo-ssph"))
     assert fast.gradient.compiled and not ref.gradient.compiled
     assert abs(fast.linear.nnz - ref.linear.nnz) <= 1e-3 * ref.linear.nnz
     assert rel(fast.linear, ref.linear) < 1e-12
@@ -116,9 +116,9 @@ def test_model_matches_reference(monkeypatch, name):
 
 def test_released_gradient_is_rebuilt_identically(monkeypatch):
     p, walls, mat = MODELS["plate"]
-    keep = fs.HeatModel(p, mat, walls)
+    keep = fs.HeatModel(p, mat, walls, scheme="fo-ssph")
     monkeypatch.setattr(fm, "RELEASE_GRADIENT_ABOVE", 0)
-    lean = fs.HeatModel(p, mat, walls)
+    lean = fs.HeatModel(p, mat, walls, scheme="fo-ssph")
     assert lean.gradient._stacked is None and keep.gradient._stacked is not None
     T = np.linspace(0, 1, p.n)
     assert np.array_equal(lean.flux(0.0, T), keep.flux(0.0, T))  # rebuilt on use, same bits
@@ -128,14 +128,14 @@ def test_released_gradient_is_rebuilt_identically(monkeypatch):
 def test_reference_path_keeps_its_gradient(monkeypatch):
     p, walls, mat = MODELS["plate"]
     monkeypatch.setattr(fm, "RELEASE_GRADIENT_ABOVE", 0)
-    ref = reference(monkeypatch, lambda: fs.HeatModel(p, mat, walls))
+    ref = reference(monkeypatch, lambda: fs.HeatModel(p, mat, walls, scheme="fo-ssph"))
     assert not ref.gradient.release() and ref.gradient._stacked is not None
 
 
 @pytest.mark.parametrize("name", MODELS)
 def test_dominant_eigenvalue_matches_arpack(monkeypatch, name):
     p, walls, mat = MODELS[name]
-    model = fs.HeatModel(p, mat, walls)
+    model = fs.HeatModel(p, mat, walls, scheme="fo-ssph")
     ref = model.jacobian_radius(model.k.values(np.zeros(1))[0])
     monkeypatch.setattr(fm, "ARPACK_MAX", 0)
     est = model.jacobian_radius(model.k.values(np.zeros(1))[0])

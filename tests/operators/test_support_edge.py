@@ -16,7 +16,7 @@ def _model(n, smoothing, monkeypatch=None, compiled=True):
     if monkeypatch is not None and not compiled:
         monkeypatch.setattr(assembly, "HAVE_NUMBA", False)  # the reference (pair array) path
     p = fs.rectangle(n, smoothing=smoothing)
-    return p, fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls})
+    return p, fs.HeatModel(p, fs.Material(1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fo-ssph")
 
 
 def _interior_patterns(p, A, n, margin=6):

@@ -196,7 +196,7 @@ def test_radius_layout_holds_the_two_support_reach():
     from fossph.parallel.halo import radius_layout
 
     p = fs.rectangle(25, smoothing=1.3, jitter=0.2, seed=1)
-    L = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Flux(0.0) for w in p.walls}).linear.tocsr()
+    L = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Flux(0.0) for w in p.walls}, scheme="fo-ssph").linear.tocsr()
     owner = rcb_partition(p.x, 3)
     for r in range(3):
         d = radius_layout(p, owner, r, 2 * 2.0 * float(p.h.max()) * (1 + 1e-9))

@@ -116,7 +116,7 @@ def model_of(p, condition, scheme):
     fitted = BoundarySet(p, walls(condition)).flux_particles
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(fossph.model, "gradient_operator", functools.partial(fs.gradient_operator, fitted=fitted))
-        return fs.HeatModel(p, fs.Material(k=1.0), walls(condition))
+        return fs.HeatModel(p, fs.Material(k=1.0), walls(condition), scheme="fo-ssph")
 
 
 def errors(domain, condition, lattice, scheme, reference):
@@ -246,19 +246,20 @@ def test_corner_rows_only_at_re_entrant_flux_corners():
     # flat walls and convex corners (the paper's plate, its insulated and convective walls), a
     # smooth hole, a hole held at T = 0, the box: no direct rows, the model is the scheme's own
     flat = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Convection(2.0, 0.0), "ymin": fs.Flux(0.0), "ymax": fs.Flux(0.0)}
-    assert fs.HeatModel(fs.rectangle(21), fs.Material(k=1.0), flat).corner is None
-    assert fs.HeatModel(fs.box(7), fs.Material(k=1.0), {w: fs.Flux(0.0) for w in fs.box(7).walls}).corner is None
+    assert fs.HeatModel(fs.rectangle(21), fs.Material(k=1.0), flat, scheme="fo-ssph").corner is None
+    assert fs.HeatModel(fs.box(7), fs.Material(k=1.0), {w: fs.Flux(0.0) for w in fs.box(7).walls},
+                        scheme="fo-ssph").corner is None
     for d, lattice in ((0.1, "square"), (0.05, "hexagonal")):
         p = shapes.generate(disc_hole_domain(), d, lattice=lattice, smoothing=1.1)
-        assert fs.HeatModel(p, fs.Material(k=1.0), walls("convective")).corner is None
+        assert fs.HeatModel(p, fs.Material(k=1.0), walls("convective"), scheme="fo-ssph").corner is None
     p = shapes.generate(square_hole_domain(), 1 / 20, smoothing=1.1)
-    assert fs.HeatModel(p, fs.Material(k=1.0), walls("dirichlet")).corner is None
+    assert fs.HeatModel(p, fs.Material(k=1.0), walls("dirichlet"), scheme="fo-ssph").corner is None
     # the square hole: the corner particle and its two wall neighbours at each of the 4 corners
     bs = BoundarySet(p, walls("insulated"))
     marked = reentrant_flux_corners(p, bs)
     dist = np.min(np.linalg.norm(p.x[marked][:, None] - CORNERS[None], axis=2), axis=1)
     assert marked.size == 12 and np.all(dist < 1.01 / 20), p.x[marked]
-    model = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"))
+    model = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"), scheme="fo-ssph")
     rows = model.corner.rows
     near = np.min(np.linalg.norm(p.x[:, None] - CORNERS[None], axis=2), axis=1)
     assert np.all(near[rows] <= (REACH + 1.01) / 20) and not np.isin(rows, bs.dirichlet).any()
@@ -269,14 +270,14 @@ def test_corner_rows_agree_in_the_rate_the_composed_matrix_and_the_jacobian():
     p = shapes.generate(square_hole_domain(), 1 / 20, lattice="hexagonal", smoothing=1.1)
     rng = np.random.default_rng(1)
     T = rng.standard_normal(p.n)
-    model = fs.HeatModel(p, fs.Material(k=1.0), walls("heated"))
+    model = fs.HeatModel(p, fs.Material(k=1.0), walls("heated"), scheme="fo-ssph")
     assert model.corner is not None
     assert np.abs(model.linear_rate(0.03, T) - model.generic_rate(0.03, T)).max() < 1e-10
     assert abs(model.jacobian(0.03, T) - model.linear).max() < 1e-10
-    ins = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"))   # k -> 2 k doubles the spectrum
+    ins = fs.HeatModel(p, fs.Material(k=1.0), walls("insulated"), scheme="fo-ssph")   # k -> 2 k doubles the spectrum
     lam1, lam2 = ins.jacobian_radius(np.ones(2)), ins.jacobian_radius(2 * np.ones(2))
     assert abs(lam2 - 2 * lam1) < 1e-6 * abs(lam1)
-    nonlinear = fs.HeatModel(p, fs.Material(k=lambda T: 1 + 0.5 * T), walls("convective"))
+    nonlinear = fs.HeatModel(p, fs.Material(k=lambda T: 1 + 0.5 * T), walls("convective"), scheme="fo-ssph")
     T = 0.5 + 0.2 * T
     J = nonlinear.jacobian(0.02, T).toarray()
     cols = nonlinear.corner.rows[::7]

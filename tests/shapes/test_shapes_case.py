@@ -12,6 +12,8 @@ from fossph.app.case import CaseFile  # noqa: E402
 from fossph.cli import main  # noqa: E402
 
 REST = """
+[scheme]
+name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0

@@ -21,7 +21,7 @@ def test_disc_j0_mode_decays_at_the_exact_rate_and_converges():
     errors = []
     for d in spacings:
         p = shapes.generate(disc, d)
-        model = fs.HeatModel(p, fs.Material(k=1.0), {"rim": fs.Dirichlet(0.0)})
+        model = fs.HeatModel(p, fs.Material(k=1.0), {"rim": fs.Dirichlet(0.0)}, scheme="fo-ssph")
         res = fs.Simulation(model, lambda x: j0(K0 * np.linalg.norm(x, axis=1))).run([0.1, 0.3])
         shape = j0(K0 * np.linalg.norm(p.x, axis=1))
         errors.append(np.abs(res.at(0.1) - shape * np.exp(-K0**2 * 0.1)).max() / np.exp(-K0**2 * 0.1))
@@ -54,7 +54,7 @@ def test_sphere_from_a_closed_surface_cools_as_the_radial_series(tmp_path):
     l2, worst, inner = [], [], []
     for d in spacings:
         p = shapes.generate(surf, d)
-        model = fs.HeatModel(p, fs.Material(k=1.0), {"surface": fs.Dirichlet(0.0)})
+        model = fs.HeatModel(p, fs.Material(k=1.0), {"surface": fs.Dirichlet(0.0)}, scheme="fo-ssph")
         res = fs.Simulation(model, 1.0, dt=1e-3).run([0.05, 0.1])
         r = np.linalg.norm(p.x, axis=1)
         ex = sphere_series(r, 0.1)

@@ -149,7 +149,7 @@ def test_square_with_a_hole_against_scikit_fem():
     errors = {}
     for d in (0.04, 0.02):
         p = shapes.generate(dom, d)
-        res = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), walls), 0.0, dt=2.5e-4).run(TIMES)
+        res = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), walls, scheme="fo-ssph"), 0.0, dt=2.5e-4).run(TIMES)
         at = p.x - 1e-7 * p.normals() + np.array([3.7e-9, 6.1e-9])   # wall and seam points: just inside one element
         errors[d] = [np.abs(res.at(t) - probe(basis, ref[t], at)).max() for t in TIMES]
     # measured max |T - T_fem|: d = 0.04: 0.0098 / 0.0117, d = 0.02: 0.0017 / 0.0022 (t = 0.05 / 0.1)
@@ -170,7 +170,7 @@ def test_l_shaped_domain_against_scikit_fem():
     p = shapes.generate(dom, 0.0125)
     # the direct rows at the re-entrant flux corner (fossph.operators.corners) lower the explicit
     # limit from 2.5e-4 to 5.2e-5 here (|lambda| 8016 -> 38316)
-    res = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), walls), 0.0, dt=5e-5).run(TIMES)
+    res = fs.Simulation(fs.HeatModel(p, fs.Material(k=1.0), walls, scheme="fo-ssph"), 0.0, dt=5e-5).run(TIMES)
     far = np.hypot(p.x[:, 0] - 0.5, p.x[:, 1] - 0.5) > 0.1       # away from the re-entrant corner
     err = [np.abs(res.at(t) - probe(basis, ref[t], p.x)) for t in TIMES]
     # measured: max 0.0108 / 0.0109 (0.0126 / 0.027 next to the corner, where T ~ r^(2/3), before

@@ -11,7 +11,7 @@ from fossph.stepping.adaptive import AdaptiveSteps, first_step
 
 def rod(n=21, k=1.0):
     p = fs.interval(n)
-    return fs.HeatModel(p, fs.Material(k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    return fs.HeatModel(p, fs.Material(k), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
 
 
 def sine(x):

@@ -24,12 +24,12 @@ def models():
     p = fs.rectangle(25, smoothing=1.2)
     yield "plate", plate(41)
     yield "mixed", fs.HeatModel(p, fs.Material(k=[1.0, 2.0], rho=2.0, cp=0.5), mixed_walls(p),
-                                source=np.linspace(0, 1, p.n))
+                                source=np.linspace(0, 1, p.n), scheme="fo-ssph")
     pj = fs.rectangle(25, smoothing=1.3, jitter=0.1, seed=2)  # stronger jitter has growing modes
-    yield "jitter", fs.HeatModel(pj, fs.Material(1.0), mixed_walls(pj))
+    yield "jitter", fs.HeatModel(pj, fs.Material(1.0), mixed_walls(pj), scheme="fo-ssph")
     pb = fs.box(9, smoothing=1.2)
     yield "box", fs.HeatModel(pb, fs.Material(1.0), {w: (fs.Dirichlet(0.0) if w != "zmax" else fs.Flux(1.0))
-                                                     for w in pb.walls})
+                                                     for w in pb.walls}, scheme="fo-ssph")
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -49,7 +49,7 @@ def test_stencil_split_finds_the_lattice_stencil_and_none_on_jittered_particles(
     st = fast.LinearStepper(plate(41), "compiled")
     assert st.split.stencil_rows >= 0.75 * st.rows.size and st.split.n_classes >= 1
     pj = fs.rectangle(25, smoothing=1.3, jitter=0.1, seed=2)  # stronger jitter has growing modes
-    stj = fast.LinearStepper(fs.HeatModel(pj, fs.Material(1.0), mixed_walls(pj)), "compiled")
+    stj = fast.LinearStepper(fs.HeatModel(pj, fs.Material(1.0), mixed_walls(pj), scheme="fo-ssph"), "compiled")
     assert stj.split.n_classes == 0 and stj.split.exc_rows.size == stj.rows.size
 
 
@@ -87,7 +87,7 @@ def test_fast_restart_is_bit_identical_and_step_hooks_do_not_change_results(back
 
 def test_fast_path_is_not_used_for_time_dependent_or_nonlinear_data():
     p = fs.interval(21)
-    m = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(lambda x, t: t), "xmax": fs.Dirichlet(1.0)})
+    m = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Dirichlet(lambda x, t: t), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
     assert "Dirichlet" in fast.fast_path_reason(m)
     res = fs.Simulation(m, 0.0, dt=1e-4).run([0.01])
     assert "backend" not in res.info
@@ -103,7 +103,7 @@ def test_unknown_backend_is_refused():
 def test_automatic_dt_is_at_the_true_stable_limit(integrator):
     # the true limit from all eigenvalues of the assembled operator (dense), n > 400 so that
     # the runner uses the iterative (ARPACK) estimate
-    model = fs.HeatModel(fs.rectangle(23, smoothing=1.1), fs.Material(1.0), mixed_walls(fs.rectangle(23)))
+    model = fs.HeatModel(fs.rectangle(23, smoothing=1.1), fs.Material(1.0), mixed_walls(fs.rectangle(23)), scheme="fo-ssph")
     ev = np.linalg.eigvals(model.linear.toarray())
     integ = fs.get_integrator(integrator)
     true = min(integ.stable_dt(complex(lam)) for lam in ev if abs(lam) > 1e-9 * np.abs(ev).max())

@@ -14,7 +14,8 @@ IMPLICIT = ["backward-euler", "crank-nicolson", "bdf2"]
 
 def rod(n=11, hot=lambda x, t: 1.0 + np.sin(5.0 * t)):
     """1D rod with a time-dependent Dirichlet value at x = 1 (constrained rows hold g(t_new))."""
-    return fs.HeatModel(fs.interval(n), fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(hot)})
+    return fs.HeatModel(fs.interval(n), fs.Material(1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(hot)},
+                        scheme="fo-ssph")
 
 
 def sine(x):
@@ -79,7 +80,8 @@ def test_newton_jacobian_matches_finite_differences():
     p = fs.rectangle(7, smoothing=1.3)
     walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Convection(2.0, 0.5), "ymin": fs.Flux(0.3), "ymax": fs.Robin(0.4)}
     k = fs.Conductivity.polynomial(theta=[1.0, 2.0], beta=[0.5, -0.2], gamma=0.1)
-    model = fs.HeatModel(p, fs.Material(k=k, rho=2.0, cp=1.5), walls, source=lambda x, t, T: 0.3 * T ** 2 + x[:, 0])
+    model = fs.HeatModel(p, fs.Material(k=k, rho=2.0, cp=1.5), walls, source=lambda x, t, T: 0.3 * T ** 2 + x[:, 0],
+                         scheme="fo-ssph")
     P = ImplicitProblem(model)
     T = 1.0 + 0.3 * np.random.default_rng(5).random(p.n)
     model.constrain(0.0, T)
@@ -179,6 +181,6 @@ def test_nonlinear_steady_state_is_the_kirchhoff_solution(beta, gamma):
 
 def test_singular_steady_problem_is_refused():
     p = fs.interval(11)
-    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Flux(0.0), "xmax": fs.Flux(0.0)})
+    model = fs.HeatModel(p, fs.Material(1.0), {"xmin": fs.Flux(0.0), "xmax": fs.Flux(0.0)}, scheme="fo-ssph")
     with pytest.raises(fs.InputError, match="singular"):
         steady_state(model, solver="direct")

@@ -48,7 +48,7 @@ def test_report_json_has_the_issue_shape(run):
         assert row["s_per_step_81"] > 0, s
     # the FO-SSPH row recomputed here through the public API: 31 particles, h = d, dt = 1e-4, t = 0.1
     p = fs.interval(31, smoothing=1.0)
-    model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)})
+    model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="fo-ssph")
     T = fs.Simulation(model, 0.0, dt=1e-4).run([0.1]).at(0.1)
     ex = fs.exact.linear_1d(p.x[:, 0], 0.1)
     assert r["schemes"]["fo-ssph"]["case1_l2_t0.1_uniform"] == pytest.approx(

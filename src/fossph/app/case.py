@@ -56,6 +56,7 @@ from ..errors import InputError, NumericalError, ParticleError, StabilityError
 from ..kernels import KERNELS
 from ..material import Conductivity, Material
 from ..model import HeatModel
+from ..operators.auto import AUTO
 from ..operators.fourth import STENCILS as FOURTH_STENCILS
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
@@ -276,7 +277,8 @@ class CaseFile:
         self._particles(table(data.get("particles", {}), "particles"))
         scheme = table(data.get("scheme", {}), "scheme")
         check_keys(scheme, "scheme", ("name", "radius", "decay", "stencil"))
-        self.scheme = string(scheme.get("name", "fo-ssph"), "scheme.name", core_choices()["scheme"])
+        # the default "auto" resolves in the model (fossph.operators.auto), which reports why
+        self.scheme = string(scheme.get("name", AUTO), "scheme.name", core_choices()["scheme"])
         #: options of the positive stencils (scheme "positive"): candidate radius, decay
         self.positive: dict[str, float] = {}
         for key in ("radius", "decay"):
@@ -764,7 +766,7 @@ class CaseFile:
                              positive=self.positive or None, fourth=self.fourth or None)
         except ParticleError as err:
             # direct schemes: the stencils need neighbours (the particle set); kernel schemes: the support
-            field = "particles" if self.scheme in ("positive", "fourth-order") else "particles.smoothing"
+            field = "particles" if self.scheme in ("positive", "fourth-order", AUTO) else "particles.smoothing"
             raise InputError(f"{field}: {err}") from None
 
     def initial_value(self):

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.checkpoint import load_checkpoint
+from ..operators.auto import scheme_text
 
 __all__ = ["Ranks", "LaggedMax", "SERIAL"]
 
@@ -112,7 +113,7 @@ class Ranks:
 
     def model_text(self, case: Any, model: Any, sim: Any) -> str:
         """The log line on the assembled problem."""
-        return (f"{model.n} particles ({case.domain_type} {case.domain_text()}), scheme {case.scheme}, "
+        return (f"{model.n} particles ({case.domain_type} {case.domain_text()}), scheme {scheme_text(case.scheme, model)}, "
                 f"integrator {case.integrator}, dt = {sim.dt:.6g} (stable limit {sim.dt_limit:.6g})")
 
     def summary_entries(self, model: Any) -> dict:

@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import operators
 from ..errors import InputError
+from ..operators.auto import AUTO
 from ..stepping import INTEGRATORS, solvers
 from ..stepping import compiled as fast
 from .expressions import Expression, suggest
@@ -64,7 +65,7 @@ _T = TypeVar("_T")
 def core_choices() -> dict[str, tuple[str, ...]]:
     """Names the core accepts (looked up, so new schemes and integrators appear here by themselves)."""
     return {
-        "scheme": tuple(operators.MODEL_SCHEMES),
+        "scheme": (AUTO, *operators.MODEL_SCHEMES),
         "integrator": tuple(INTEGRATORS),
         "backend": tuple(fast.BACKENDS),
         "solver": tuple(solvers.SOLVERS),

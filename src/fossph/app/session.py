@@ -26,6 +26,7 @@ from ..errors import FossphError, InputError
 from ..geometry import spread_subset
 from ..io.atomic import DirectoryLock, atomic_write
 from ..io.tables import read_json, same_time, write_json
+from ..operators.auto import scheme_text
 from .case import CaseFile
 from .figures import draw_plots
 from .observers import (
@@ -158,7 +159,9 @@ class _Run:
         case, sim, model = self.case, self.sim, self.model
         out = summary_head(case, status, message, **self.ranks.summary_entries(model))
         if model is not None:
-            out.update(particles=self.ranks.n_particles(model), dim=model.dim, scheme=case.scheme, kernel=case.kernel,
+            out.update(particles=self.ranks.n_particles(model), dim=model.dim, scheme=case.scheme,
+                       scheme_resolved=getattr(model, "scheme", case.scheme),
+                       scheme_reason=getattr(model, "scheme_reason", None), kernel=case.kernel,
                        integrator=case.integrator)
         if sim is not None:
             out.update(summary_steps(case, sim))
@@ -370,7 +373,8 @@ def _report(run: _Run, plots: list[str]) -> None:
     case, sim, model, ranks = run.case, run.sim, run.model, run.ranks
     limit = f"stable limit {sim.dt_limit:.3g}" if math.isfinite(sim.dt_limit) else f"implicit {case.integrator}"
     step = "last dt" if getattr(sim, "adaptive", False) else "dt"
-    print(f"fossph {__version__}: {case.name}: {ranks.n_particles(model)} particles ({model.dim}D, {case.scheme})"
+    scheme = scheme_text(case.scheme, model)
+    print(f"fossph {__version__}: {case.name}: {ranks.n_particles(model)} particles ({model.dim}D, {scheme})"
           f"{ranks.where()}, {step} = {sim.dt:.6g} ({limit}), {sim.steps} steps in {run.wall():.2f} s")
     times, values = output_rows(run.outdir, case)
     if case.probes and case.exact is None and not case.references:

@@ -43,6 +43,7 @@ from ..material import Material
 from ..model import ARPACK_MAX, LinearRate, checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import MIN_NEIGHBOURS, assembly, check_moments, model_gradient_scheme, pair_vectors
+from ..operators.auto import chosen_scheme
 from ..operators.corners import reentrant_flux_corners
 from ..particles import Particles, Wall
 from ..stepping import compiled as fast
@@ -192,6 +193,10 @@ class DistributedModel:
         return self
 
     def _check_scheme(self, scheme):
+        #: the scheme asked for and, for "auto" (fossph.operators.auto), why ``scheme`` was chosen
+        self.scheme_requested = scheme
+        scheme, self.scheme_reason = chosen_scheme(scheme, None, None, None, parallel=True,
+                                                   options=bool(self.positive_options))
         if scheme not in PARALLEL_SCHEMES:
             raise InputError(f"scheme: parallel runs support the schemes {', '.join(PARALLEL_SCHEMES)}; "
                              f"{scheme!r} runs serially")

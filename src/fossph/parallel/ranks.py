@@ -18,6 +18,7 @@ import numpy as np
 
 from ..app.ranks import LaggedMax, Ranks
 from ..errors import InputError
+from ..operators.auto import scheme_text
 from .comm import collective, mpi
 from .model import DistributedModel
 from .output import ParallelProbeSampler, checkpoint_path, checkpoint_ranks, partition_digest
@@ -123,7 +124,8 @@ class MPIRanks(Ranks):
         return (f"{model.n_global} particles ({case.domain_type} {case.domain_text()}) on {self.size} ranks "
                 f"(owned {min(bal['counts'])}-{max(bal['counts'])}, balance {bal['max_deviation']:.2%}, halo "
                 f"{min(halo) if halo else 0}-{max(halo) if halo else 0}; particles generated "
-                f"{'per rank' if model.lattice is not None else 'on every rank'}; rate: {rate}), scheme {case.scheme}, "
+                f"{'per rank' if model.lattice is not None else 'on every rank'}; rate: {rate}), "
+                f"scheme {scheme_text(case.scheme, model)}, "
                 f"integrator {case.integrator}, dt = {sim.dt:.6g} (stable limit {sim.dt_limit:.6g})")
 
     def summary_entries(self, model: Any) -> dict:

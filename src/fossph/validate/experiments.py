@@ -172,7 +172,7 @@ def run_square(cfg: Config):
         if top == "insulated":
             bcs["ymax"] = Flux(0.0)
             del fem_walls["ymax"]
-        model = HeatModel(p, Material(k=1.0), bcs)
+        model = HeatModel(p, Material(k=1.0), bcs, scheme="fo-ssph")
         sim, dt_kind = simulation(model, -1.0, paper.CASE2["dt"])
         t0 = time.perf_counter()
         res = sim.run(cfg.square_times)

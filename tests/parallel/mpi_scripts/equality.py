@@ -35,7 +35,7 @@ for dim, integrator, dt in ((2, "pc", 2e-4), (3, "rk4", 5e-4), (2, "euler", 5e-5
     # and no more than that: every local particle is owned or a neighbour of an owned one
     extra = comm.allgather(int(np.setdiff1d(model.domain.gid, np.unique(np.concatenate([pairs.j[mine], model.gid]))).size))
     if comm.rank == 0:
-        serial = fs.Simulation(fs.HeatModel(p, material, walls, source=source), initial, dt=dt,
+        serial = fs.Simulation(fs.HeatModel(p, material, walls, source=source, scheme="fo-ssph"), initial, dt=dt,
                                integrator=integrator, check_every=7).run(times)
         diff = np.abs(res.temperatures - serial.temperatures) / np.abs(serial.temperatures).max()
         allg = np.concatenate(owned)

@@ -17,7 +17,7 @@ for gather in (True, False):
     result = ParallelSimulation(model, initial=0.0, dt=1e-4).run([0.01, 0.02], gather=gather)
     values = result.probe(points)
     one = result.probe(points, time=0.02)
-    serial = fs.Simulation(fs.HeatModel(p, material, walls), initial=0.0, dt=1e-4).run([0.01, 0.02])
+    serial = fs.Simulation(fs.HeatModel(p, material, walls, scheme="fo-ssph"), initial=0.0, dt=1e-4).run([0.01, 0.02])
     expected = serial.probe(points)
     assert values.shape == expected.shape == (2, 3), values.shape
     assert np.max(np.abs(values - expected)) <= 1e-9 * np.max(np.abs(expected)), (values, expected)

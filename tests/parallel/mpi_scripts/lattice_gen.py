@@ -53,7 +53,7 @@ for name, (coords, walls, integrator, dt) in cases.items():
     if comm.rank == 0:
         p = lattice(coords, smoothing=1.3, jitter=0.15, seed=7)
         material, _ = props(p)
-        serial = fs.Simulation(fs.HeatModel(p, material, walls, source=source), initial, dt=dt,
+        serial = fs.Simulation(fs.HeatModel(p, material, walls, source=source, scheme="fo-ssph"), initial, dt=dt,
                                integrator=integrator, check_every=5).run(times)
         diff = np.abs(res.temperatures - serial.temperatures) / np.abs(serial.temperatures).max()
         pairs = find_pairs(p, model.kernel.support)

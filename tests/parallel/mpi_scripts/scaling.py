@@ -31,7 +31,7 @@ if comm.rank == 0:
     line = (f"P={comm.size} N={p.n}: set-up {t1 - t0:.2f} s, {per_step * 1e3:.2f} ms/step, owned {min(owned)}-{max(owned)}, "
             f"halo {min(halos)}-{max(halos)} particles, halo bytes sent/step/rank {min(halo_bytes):.0f}-{max(halo_bytes):.0f}")
     if comm.size == 1:
-        s = fs.Simulation(fs.HeatModel(p, material, walls, source=source), initial, dt=1e-5)
+        s = fs.Simulation(fs.HeatModel(p, material, walls, source=source, scheme="fo-ssph"), initial, dt=1e-5)
         s.advance_to(1e-5)
         t4 = time.perf_counter()
         s.advance_to((steps + 1) * 1e-5)

@@ -1,0 +1,92 @@
+"""The default scheme, ``scheme = "auto"``: the scheme that serves a user who names none.
+
+The paper's FO-SSPH (Jiang, Ouyang et al., Acta Physica Sinica 60, 090206, 2011) is a two-pass
+scheme: on particles generated for curved domains it is several times less accurate than the
+positive stencils on the same particles, has growing modes on hexagonal lattices clipped to a
+curved wall, and is refused once interior particles are jittered by +-0.2 d (measured:
+``benchmarks/bench_default_scheme.py``; docs/method.md). ``"auto"`` therefore resolves, from the
+particles, the walls and the material, to
+
+* ``"fourth-order"`` (:mod:`fossph.operators.fourth`) for a linear problem (constant conductivity
+  with per-axis ratios, a source independent of T, wall coefficients constant in time) in a serial
+  run of at most :data:`FOURTH_MAX` particles: its degree-4 stencils were 11x more accurate than
+  the positive stencils on the annulus at spacing 0.025 (square and hexagonal lattices, with and
+  without jitter), and its growing-mode screen applies (a linear rate);
+* ``"positive"`` (:mod:`fossph.operators.positive`) otherwise: M-matrix stencils, no growing mode on
+  any particle set (none to screen for, so k(T) and time-dependent wall coefficients are safe),
+  every wall type, anisotropy of any temperature dependence, and MPI runs
+  (``fossph.parallel``'s schemes are ``fo-ssph``, ``sph`` and ``positive``).
+
+A scheme named by the user is used as named. :func:`resolve_scheme` is what
+:class:`fossph.HeatModel` and the distributed model call; :func:`scheme_text` is the line
+``fossph check`` and ``fossph run`` print.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..boundary import BoundarySet
+from ..errors import InputError
+from ..material import Conductivity
+from ..particles import Particles
+from .positive import conductivity_shape
+from .registry import FOURTH, POSITIVE
+
+#: the name of the default scheme
+AUTO = "auto"
+#: "auto" takes the fourth-order stencils up to this many particles (their set-up: degree-4 stencils
+#: over 29 / 100 neighbours in 2D / 3D, ~7 s at 5 000 particles against the positive stencils' ~1 s)
+FOURTH_MAX = 20_000
+
+
+#: what "auto" stands for in an MPI run (:class:`fossph.parallel.DistributedModel`)
+PARALLEL = (POSITIVE, "MPI run: positive stencils (no growing modes, every wall type)")
+
+
+def resolve_scheme(particles: Particles, boundaries: BoundarySet, conductivity: Conductivity, *,
+                   source: float | np.ndarray | Callable | None = None, parallel: bool = False) -> tuple[str, str]:
+    """``(scheme, reason)``: the scheme ``"auto"`` stands for on this problem (see the module
+    docstring); ``reason`` is a short phrase for reports (``fossph check``, ``summary.json``)."""
+    if parallel:
+        return PARALLEL
+    if conductivity_shape(conductivity, particles.dim) is None:
+        return POSITIVE, "per-axis k(T) of different temperature dependence: positive stencils"
+    if not conductivity.is_constant:
+        return POSITIVE, "k(T): positive stencils (M-matrix, no growing mode to screen for)"
+    if callable(source):
+        return POSITIVE, "source G(x, t, T): positive stencils (M-matrix, no growing mode to screen for)"
+    if boundaries.time_dependent()[1]:
+        return POSITIVE, "wall coefficients vary in time: positive stencils (M-matrix, no growing mode)"
+    if particles.n > FOURTH_MAX:
+        return POSITIVE, f"more than {FOURTH_MAX} particles: positive stencils (set-up cost)"
+    return FOURTH, "linear problem: fourth-order stencils (screened for growing modes)"
+
+
+def chosen_scheme(requested: str, particles: Particles | None, boundaries: BoundarySet | None,
+                  conductivity: Conductivity | None, *, source=None, parallel: bool = False,
+                  options: bool = False) -> tuple[str, str | None]:
+    """``(scheme, reason)`` for the scheme a model was asked for: a named scheme as named (reason
+    None), ``"auto"`` by :func:`resolve_scheme` (the particles, walls and conductivity are read only
+    then; a ``parallel`` run needs none). ``options`` True (scheme options were given) refuses
+    ``"auto"``: options belong to a named scheme."""
+    if requested != AUTO:
+        return requested, None
+    if options:
+        raise InputError("scheme 'auto': scheme options need the scheme named ('positive' or 'fourth-order')")
+    if parallel:
+        return PARALLEL
+    assert particles is not None and boundaries is not None and conductivity is not None
+    return resolve_scheme(particles, boundaries, conductivity, source=source)
+
+
+def scheme_text(requested: str, model) -> str:
+    """``"auto -> positive (reason)"`` for a default resolved by ``model`` (its ``scheme`` and
+    ``scheme_reason``), else the scheme's name."""
+    scheme = getattr(model, "scheme", requested)
+    if requested != AUTO:
+        return scheme
+    reason = getattr(model, "scheme_reason", None)
+    return f"{AUTO} -> {scheme}" + (f" ({reason})" if reason else "")
