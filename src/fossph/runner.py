@@ -337,7 +337,7 @@ class Simulation:
             verdict = self._repair(duration, verdict)
         self.growth_warning = None if verdict is None else verdict.warning
         if self.repair is not None and self.repair.ok:
-            self.growth_warning = "; ".join(filter(None, [self.repair.text, self.growth_warning]))
+            self.growth_warning = "; ".join(filter(None, [self.growth_warning, self.repair.text]))
         return verdict
 
     def _repair(self, duration: float, verdict: GrowthVerdict) -> GrowthVerdict:

@@ -81,7 +81,8 @@ def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckRe
             stable = False
     if not skip_mode_check:
         with phases("growing-mode check"):
-            sim.growth_rate(case.end)
+            if (g := sim.growth_rate(case.end)) is not None and g > 0:
+                sim.growth_verdict(case.end)  # repairs a mode of a two-pass scheme (fossph.stability.repair)
     mark_compiled()
     setup = sum(phases.times.values())
     adaptive = bool(getattr(sim, "adaptive", False))
