@@ -42,16 +42,16 @@ def run(spacing: float, lattice: str, jitter: float, scheme: str | None) -> dict
         verdict = sim.growth_verdict(T_END)
         res = sim.run([T_END])
     except FossphError as err:
-        return {"n": p.n, "error": None, "note": f"refused: {str(err)[:90]}..."}
+        text = str(err)
+        cut = text.find("; positive stencils on")
+        return {"n": p.n, "error": None, "note": "refused: " + (text[:90] + "..." if cut < 0 else text[cut + 2:])}
     err = float(np.abs(res.at(T_END) - annulus(p.x, T_END)).max())
     note = ""
     if verdict is not None:
-        note = f"mode +{verdict['rate']:.3g} 1/s, gain x{np.exp(verdict['log_factor']):.3g} (accepted)"
-    repair = getattr(model, "repair", None)
-    if repair is not None:
-        note += f" {repair.text}"
-    resolved = getattr(model, "resolved", None)
-    name = model.scheme if resolved is None else f"auto -> {model.scheme}"
+        note = f"mode +{verdict['rate']:.3g} 1/s, gain x{np.exp(verdict['log_factor']):.3g} (accepted);"
+    if sim.repair is not None:
+        note += f" {sim.repair.text}"
+    name = model.scheme if model.scheme_requested != "auto" else f"auto -> {model.scheme}"
     return {"n": p.n, "error": err, "scheme": name, "note": note.strip(), "s": time.perf_counter() - t0}
 
 

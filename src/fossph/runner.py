@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -151,6 +151,7 @@ class Simulation:
         self.safety = safety
         self.check_every = int(check_every)
         self.t = float(t0)
+        self._t_start = self.t  # the run's start (a restored state moves t, not this)
         self.T = model.initial(initial)
         self.steps = 0
         self.rejected = 0
@@ -331,47 +332,54 @@ class Simulation:
         return None if verdict is None else asdict(verdict)
 
     def _verdict(self, duration: float) -> GrowthVerdict | None:
-        verdict = growth_verdict(self.growth_rate(duration), duration, self.model, self.T, self.GROWTH_LIMIT)
-        if (verdict is not None and verdict.log_factor > math.log(REPAIR_GAIN) and self.repair_modes
-                and getattr(self.model, "repairable", False)):
-            verdict = self._repair(duration, verdict)
+        model = self.model
+        if self.repair_modes and getattr(model, "repairable", False):
+            # judged over the run from its start, so that a restarted run repairs the same rows
+            span = duration + max(self.t - self._t_start, 0.0)
+            first = growth_verdict(self.growth_rate(span), span, model, self.T, self.GROWTH_LIMIT)
+            if first is not None and first.log_factor > math.log(REPAIR_GAIN):
+                self._repair(span, first)
+        verdict = growth_verdict(self.growth_rate(duration), duration, model, self.T, self.GROWTH_LIMIT)
+        if verdict is not None and self.repair is not None and not self.repair.ok:
+            verdict = GrowthVerdict(verdict.rate, verdict.answer_decay, verdict.log_factor, True, None)
         self.growth_warning = None if verdict is None else verdict.warning
         if self.repair is not None and self.repair.ok:
             self.growth_warning = "; ".join(filter(None, [self.growth_warning, self.repair.text]))
         return verdict
 
-    def _repair(self, duration: float, verdict: GrowthVerdict) -> GrowthVerdict:
-        """Positive stencils on the rows of a growing mode gaining more than ``REPAIR_GAIN``, round by
-        round (:mod:`fossph.stability.repair`); the verdict after, refused where the mode stays."""
-        model, first = self.model, verdict
+    def _repair(self, span: float, first: GrowthVerdict) -> None:
+        """Positive stencils on the rows of a growing mode gaining more than ``REPAIR_GAIN`` over
+        ``span``, round by round (:mod:`fossph.stability.repair`); :attr:`repair` says what it did."""
+        if self.repair is not None and not self.repair.ok:
+            return  # tried: the run is refused
+        model: Any = self.model  # a repairable HeatModel (direct_rows, use_direct_rows)
+        rate = first.rate
+        verdict: GrowthVerdict | None = first
         nfree = int(np.count_nonzero(model.free))
-        if self.repair is None or self.repair.ok:
-            for _ in range(MAX_ROUNDS):
-                rows = growing_rows(model, verdict.rate)
-                total = np.union1d(rows, model.direct_rows).size
-                if total == model.direct_rows.size or total > MAX_FRACTION * nfree:
-                    break
-                model.use_direct_rows(rows)
-                self._operator_changed()
-                verdict = growth_verdict(self.growth_rate(duration), duration, model, self.T, self.GROWTH_LIMIT)
-                if verdict is None or verdict.log_factor <= math.log(REPAIR_GAIN):
-                    break
-            before = first if self.repair is None else self.repair
-            self.repair = Repair(int(model.direct_rows.size), before.rate if isinstance(before, GrowthVerdict)
-                                 else before.rate_before, gain(first) if self.repair is None else before.gain_before,
-                                 None if verdict is None else verdict.rate, gain(verdict),
-                                 verdict is None or verdict.log_factor <= math.log(REPAIR_GAIN))
-        if verdict is not None and verdict.log_factor > math.log(REPAIR_GAIN):
-            verdict = GrowthVerdict(verdict.rate, verdict.answer_decay, verdict.log_factor, True, None)
-        return verdict
+        for _ in range(MAX_ROUNDS):
+            rows = growing_rows(model, rate)
+            total = np.union1d(rows, model.direct_rows).size
+            if total == model.direct_rows.size or total > MAX_FRACTION * nfree:
+                break
+            model.use_direct_rows(rows)
+            self._operator_changed()
+            verdict = growth_verdict(self.growth_rate(span), span, model, self.T, self.GROWTH_LIMIT)
+            if verdict is None or verdict.log_factor <= math.log(REPAIR_GAIN):
+                break
+            rate = verdict.rate
+        ok = verdict is None or verdict.log_factor <= math.log(REPAIR_GAIN)
+        prev = self.repair
+        self.repair = Repair(int(model.direct_rows.size), first.rate if prev is None else prev.rate_before,
+                             gain(first) if prev is None else prev.gain_before,
+                             None if verdict is None else verdict.rate, gain(verdict), ok)
 
     def _operator_changed(self) -> None:
         """After the model's linear rate changed (a repair): its steppers, checks and stable step anew."""
         self._stepper, self._stepper_decided = None, False
         self.growth_check = GrowthCheck(self.model, self._product_stepper)
         if self.implicit:
-            self.integrator.reset()
-            self.integrator._model = None  # its implicit problem is built again from the model
+            self._implicit.reset()
+            self._implicit._model = None  # its implicit problem is built again from the model
             return
         lo, hi = self.model.temperature_range(self.T, self.t)
         stepper = self.stepper()

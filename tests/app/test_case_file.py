@@ -21,11 +21,10 @@ from fossph.validate import paper
 
 BASE_1D = """
 name = "rod"
+scheme.name = "fo-ssph"
 [domain]
 type = "interval"
 n = 21
-[scheme]
-name = "fo-ssph"
 [material]
 k = 1.0
 rho = 1.0
@@ -265,7 +264,7 @@ def test_invalid_toml_and_missing_file(tmp_path):
     (("end = 0.1", 'end = "soon"'), "time.end: expected a number, got string 'soon'"),
     (("[time]", "[time]\ndt = 'fast'"), "time.dt: expected a positive number or \"auto\", got string 'fast'"),
     (("output = [0.05]", "output = 0.05"), "time.output: expected an array of times, got number 0.05"),
-    (('name = "rod"', 'scheme = "sph"'), "scheme: expected a table, got string 'sph'"),
+    (('name = "rod"\nscheme.name = "fo-ssph"', 'scheme = "sph"'), "scheme: expected a table, got string 'sph'"),
     # missing required keys
     (("k = 1.0\n", ""), "material.k: missing (this key is required)"),
     (("end = 0.1\n", ""), "time.end: missing (this key is required)"),
