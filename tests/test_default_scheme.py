@@ -135,11 +135,20 @@ def test_fo_ssph_named_on_the_hexagonal_annulus_has_its_growing_mode_repaired():
     assert hexagonal <= 2.0 * square, (hexagonal, square)
 
 
-def test_a_mode_the_rows_cannot_carry_is_refused_with_the_pointer():
-    # jittered by +-0.2 d the growing modes are everywhere: the repair stops at half the rows
+def test_a_mode_that_ruins_the_answer_is_refused_with_the_pointer():
+    # jittered by +-0.2 d: a mode of +102 1/s (x1e11) is refused by the rule, as before, pointing to the default
     with pytest.raises(NumericalError, match=r"name no scheme \(scheme 'auto'\) or use scheme 'positive'") as e:
         _annulus(0.045, "hexagonal", 0.4, scheme="fo-ssph")
     assert "\n" not in str(e.value)
+
+
+def test_an_accepted_mode_the_rows_cannot_carry_is_refused(monkeypatch):
+    import fossph.runner
+
+    monkeypatch.setattr(fossph.runner, "MAX_FRACTION", 0.01)  # no room for the ~450 rows the mode needs
+    with pytest.raises(NumericalError, match=r"positive stencils on 0 rows .* \(at most x2 allowed\)") as e:
+        _annulus(0.04, "hexagonal", scheme="fo-ssph")
+    assert "scheme 'auto'" in str(e.value) and "\n" not in str(e.value)
 
 
 def test_a_case_without_a_growing_mode_is_unchanged_bit_for_bit():

@@ -24,7 +24,6 @@ def jittered():
 def test_a_mode_that_ruins_the_answer_is_refused(jittered):
     p, model = jittered
     sim = fs.Simulation(model, _sine, dt=5e-5)
-    sim.repair_modes = False  # the rule alone (the repair of the mode: tests/test_default_scheme.py)
     g = sim.growth_rate(0.12)
     assert g > 0 and g * 0.12 < math.log(100)  # judged against itself it passed (x85): the old rule accepted it
     with pytest.raises(fs.NumericalError, match="relative to the answer, which decays at 23.4"):
@@ -34,7 +33,7 @@ def test_a_mode_that_ruins_the_answer_is_refused(jittered):
 def test_a_short_run_is_accepted_with_a_warning(jittered):
     p, model = jittered
     sim = fs.Simulation(model, _sine, dt=5e-5)
-    sim.repair_modes = False  # the rule alone
+    sim.repair_modes = False  # the rule alone (the repair of an accepted mode: tests/test_default_scheme.py)
     result = sim.run([0.02])
     assert "accepted a growing mode" in result.info["growth_warning"]
     exact = _sine(p.x) * np.exp(-2 * np.pi**2 * 0.02)
@@ -111,11 +110,8 @@ def test_the_warning_reaches_the_log_the_summary_and_the_terminal(tmp_path, caps
     assert "accepted a growing mode" in summary["run_info"]["growth_warning"]
     assert "warning: accepted a growing mode" in (tmp_path / "out" / "fossph.log").read_text()
     path.write_text(CASE.replace("END", "0.12"))
-    # the mode gains more than x2 by t = 0.12: positive stencils on the rows carrying it (issue 21, item 8),
-    # which the check reports (the rule alone refused the run: test_a_mode_that_ruins_the_answer_is_refused)
-    assert cli.main(["check", str(path)]) == 0
-    out = capsys.readouterr().out
-    assert "repair      positive stencils on" in out and "no growing mode left" in out
+    assert cli.main(["check", str(path)]) == 1
+    assert "relative to the answer" in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------- fossph.stability's objects

@@ -149,8 +149,9 @@ def cmd_check(args) -> int:
                  f"{against} by t = {case.end:g} (runs where a mode gains more than x{r.growth_limit:g} on the "
                  f"answer are refused{'' if verdict['refused'] else '; this one is accepted, with a warning'})")
     rows.insert(3, ("modes", modes))
-    if getattr(r.sim, "repair", None) is not None:
-        rows.insert(4, ("repair", r.sim.repair.text))
+    repair = getattr(r.sim, "repair", None)
+    if repair is not None:
+        rows.insert(4, ("repair", repair.text))
     if r.moments is not None:
         worst = r.moments
         rows.insert(4, ("moments", f"worst moment-matrix condition number {worst['worst_condition']:.3g} "

@@ -134,8 +134,9 @@ class Simulation:
 
     #: look for growing modes before a run (False skips the check: see ``fossph run --skip-mode-check``)
     check_modes = True
-    #: give the rows of a growing mode that gains more than ``fossph.stability.repair.REPAIR_GAIN``
-    #: positive stencils (two-pass schemes; :mod:`fossph.stability.repair`), refusing the run where it stays
+    #: give the rows of a growing mode that the rule accepts but that gains more than
+    #: ``fossph.stability.repair.REPAIR_GAIN`` positive stencils (two-pass schemes;
+    #: :mod:`fossph.stability.repair`), refusing the run where it stays
     repair_modes = True
     #: a growing mode may gain at most this factor on the answer over a run (else the run is refused)
     GROWTH_LIMIT = _GROWTH_LIMIT
@@ -313,8 +314,7 @@ class Simulation:
         None when the run may go on; ``fossph run`` raises it, ``fossph check`` reports it."""
         err = refusal(self.model, self._verdict(max(t_end - self.t, 0.0)), t_end)
         if err is not None and self.repair is not None:
-            err = NumericalError(f"{err}; {self.repair.text} (at most x{REPAIR_GAIN:g} allowed): name no scheme "
-                                 "(scheme 'auto') or use scheme 'positive'")
+            err = NumericalError(f"{err}; {self.repair.text} (at most x{REPAIR_GAIN:g} allowed)")
         return err
 
     def growth_verdict(self, duration: float) -> dict | None:
@@ -337,8 +337,8 @@ class Simulation:
             # judged over the run from its start, so that a restarted run repairs the same rows
             span = duration + max(self.t - self._t_start, 0.0)
             first = growth_verdict(self.growth_rate(span), span, model, self.T, self.GROWTH_LIMIT)
-            if first is not None and first.log_factor > math.log(REPAIR_GAIN):
-                self._repair(span, first)
+            if first is not None and not first.refused and first.log_factor > math.log(REPAIR_GAIN):
+                self._repair(span, first)  # an accepted mode that would still gain more than x2
         verdict = growth_verdict(self.growth_rate(duration), duration, model, self.T, self.GROWTH_LIMIT)
         if verdict is not None and self.repair is not None and not self.repair.ok:
             verdict = GrowthVerdict(verdict.rate, verdict.answer_decay, verdict.log_factor, True, None)

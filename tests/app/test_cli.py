@@ -278,7 +278,7 @@ def test_sigterm_writes_a_checkpoint_and_restart_matches(tmp_path):
 
 def test_run_3d_example_small(tmp_path, run_cli):
     code, out, err = run_cli("run", "cube-3d", "--set", "domain.n=11", "--set", "time.output=[0.02]",
-                             "--set", "time.dt=1e-3", "-o", tmp_path / "cube")
+                             "--set", "time.dt=1e-3", "--set", 'scheme.name="fo-ssph"', "-o", tmp_path / "cube")
     assert code == 0, err
     assert "probe centre at (0.5, 0.5, 0.5)" in out and "exact" in out
     d = tmp_path / "cube"

@@ -4,11 +4,11 @@ A two-pass scheme chosen by name (FO-SSPH of Jiang, Ouyang et al., Acta Physica 
 2011; SPH, CSPM, FPM) can have a growing mode on particles generated for curved domains (a hexagonal
 lattice clipped to a circle) or jittered ones. The growing-mode rule (:mod:`fossph.stability.verdict`)
 accepts such a mode while it gains at most :data:`~fossph.stability.verdict.GROWTH_LIMIT` on the answer,
-which can still ruin it. Where the mode would gain more than :data:`REPAIR_GAIN` over the run,
+which can still ruin it. Where an accepted mode would gain more than :data:`REPAIR_GAIN` over the run,
 :class:`fossph.Simulation` gives the rows that carry it the positive (M-matrix) stencils of
 :class:`fossph.operators.positive.PositiveConduction`, as the re-entrant-corner rule does
-(:mod:`fossph.operators.corners`), and checks again; a run whose mode survives is refused with a
-pointer to ``scheme = "auto"`` / ``"positive"``.
+(:mod:`fossph.operators.corners`), and checks again; a run whose mode survives is refused (as one whose
+mode gains more than the limit is, before any repair) with a pointer to ``scheme = "auto"`` / ``"positive"``.
 
 The rows (:func:`growing_rows`): the rightmost eigenvectors of the linear rate on the free particles
 (dense up to 300, shift-invert about the mode's rate above), the particles holding :data:`ENERGY` of the fastest growing

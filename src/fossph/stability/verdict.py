@@ -74,7 +74,8 @@ def growing_mode_error(model, verdict: GrowthVerdict | None, t_end: float) -> Nu
         f"until t = {t_end:.6g}. The '{model.scheme}' scheme is unstable "
         f"on this particle set: strong grading or jitter, or a wide kernel support (h/d = "
         f"{smoothing_text(model.particles)}; on lattices cubic h/d >= 1.4 has growing modes next to Dirichlet "
-        f"walls); use scheme 'positive' (positive stencils: no growing modes on any particle set), a more "
+        f"walls); name no scheme (scheme 'auto') or use scheme 'positive' (positive stencils: no growing modes "
+        f"on any particle set), a more "
         f"uniform or relaxed particle set, a smaller smoothing factor, or scheme 'msph'"
     )
 
