@@ -64,10 +64,10 @@ def main(argv=None) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for jitter in (0.0, 0.4):
         for lattice in ("square", "hexagonal"):
-            for scheme in ("fo-ssph", "positive", "fourth-order", None):
-                r = run(args.spacing, lattice, jitter, scheme)
+            for named in ("fo-ssph", "positive", "fourth-order", None):
+                r = run(args.spacing, lattice, jitter, named)
                 e = "-" if r["error"] is None else f"{r['error']:.3g}"
-                print(f"| {lattice} | {jitter} | {scheme or '(none)'} | {r['n']} | {r.get('scheme', '-')} | {e} | "
+                print(f"| {lattice} | {jitter} | {named or '(none)'} | {r['n']} | {r.get('scheme', '-')} | {e} | "
                       f"{r['note']} | {r.get('s', 0):.1f} |", flush=True)
 
 

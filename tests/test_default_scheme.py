@@ -113,13 +113,12 @@ def test_no_generated_particle_set_is_served_worse_than_by_the_positive_stencils
                 out[w] = fs.Dirichlet(T)
         return out
 
-    errors = {}
-    for scheme in (AUTO, "positive"):
-        model = fs.HeatModel(p, fs.Material(1.0), walls(), scheme=scheme)
+    errors, chosen = {}, {}
+    for asked in (AUTO, "positive"):
+        model = fs.HeatModel(p, fs.Material(1.0), walls(), scheme=asked)
         res = fs.Simulation(model, lambda x: T(x, 0.0)).run([0.1])
-        errors[scheme] = float(np.abs(res.at(0.1) - T(p.x, 0.1)).max())
-        if scheme == AUTO:
-            chosen = model.scheme
+        errors[asked] = float(np.abs(res.at(0.1) - T(p.x, 0.1)).max())
+        chosen[asked] = model.scheme
     assert errors[AUTO] <= 1.1 * errors["positive"], (name, chosen, errors)
 
 

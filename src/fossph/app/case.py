@@ -766,7 +766,7 @@ class CaseFile:
                              positive=self.positive or None, fourth=self.fourth or None)
         except ParticleError as err:
             # direct schemes: the stencils need neighbours (the particle set); kernel schemes: the support
-            field = "particles" if self.scheme in ("positive", "fourth-order", AUTO) else "particles.smoothing"
+            field = "particles" if self.scheme in ("positive", "fourth-order") else "particles.smoothing"
             raise InputError(f"{field}: {err}") from None
 
     def initial_value(self):
