@@ -195,11 +195,7 @@ CORE = ("kernels", "particles", "geometry", "neighbors", "ordering", "material",
 #: (the layer, what it must not import, directly or through other modules)
 LAYERS = [(CORE, ("app", "cli", "validate", "parallel", "io.plots")), (("shapes",), ("app",))]
 #: edges of the graph that break a layer and are known; each names the item of its issue that removes it
-KNOWN = {
-    # issue 21 item 3 removes fossph.efg.case (EFG runs on the common path of run_case)
-    ("fossph.efg.case", "fossph.app.observers"),
-    ("fossph.efg.case", "fossph"),
-}
+KNOWN: set[tuple[str, str]] = set()
 
 
 def _in(module: str, layer) -> bool:

@@ -27,6 +27,7 @@ from .app.run import output_path, prepare_output
 from .app.session import SKIP_RISK, run_case
 from .errors import InputError
 from .io.atomic import atomic_write, ensure_directory
+from .operators.auto import scheme_text
 
 #: run_case and prepare_output stay importable from here (scripts drive runs with them)
 __all__ = ["main", "run_case", "prepare_output", "draw_plots", "cmd_run", "cmd_check", "cmd_plot"]
@@ -111,7 +112,7 @@ def cmd_check(args) -> int:
                       + (f", jitter {case.jitter:g} (seed {case.seed})" if case.jitter else "")),
         ("neighbours", f"min {lo}, mean {mean:.1f}, max {hi} per particle"),
         ("spacing", f"smallest {r.smallest_spacing:.6g} (closest pair {r.closest_pair:.6g})"),
-        ("scheme", f"{case.scheme}, integrator {case.integrator}"),
+        ("scheme", f"{scheme_text(case.scheme, r.model)}, integrator {case.integrator}"),
         ("time step", step_text),
         ("steps", (f"{steps} to t = {case.end:g}" if steps is not None else f"adaptive, to t = {case.end:g}")
                   + f" ({len(case.times)} output times)" + ("; more if k(T) grows" if r.steps_may_grow else "")),
@@ -148,6 +149,9 @@ def cmd_check(args) -> int:
                  f"{against} by t = {case.end:g} (runs where a mode gains more than x{r.growth_limit:g} on the "
                  f"answer are refused{'' if verdict['refused'] else '; this one is accepted, with a warning'})")
     rows.insert(3, ("modes", modes))
+    repair = getattr(r.sim, "repair", None)
+    if repair is not None:
+        rows.insert(4, ("repair", repair.text))
     if r.moments is not None:
         worst = r.moments
         rows.insert(4, ("moments", f"worst moment-matrix condition number {worst['worst_condition']:.3g} "

@@ -213,6 +213,10 @@ class HeatModel:
         self.free = np.ones(self.n, dtype=bool) if weak else ~self.boundaries.dirichlet_mask
         self._dirichlet = np.zeros(0, dtype=np.int64) if weak else self.boundaries.dirichlet
         self.source = self._check_source(source)
+        #: the scheme asked for (``"auto"`` or a name) and, for ``"auto"``, why :attr:`scheme` was chosen
+        self.scheme_requested = scheme
+        scheme, self.scheme_reason = chosen_scheme(scheme, particles, self.boundaries, self.k, source=self.source,
+                                                   options=bool(positive or fourth))
         self.scheme = scheme
         self._kernel = kernel
         check_capabilities(spec, self.boundaries, self.k)
@@ -237,6 +241,29 @@ class HeatModel:
         #: a linear problem's pre-composed operator ``L`` (n, n), else None (see :attr:`linear_rate`)
         self.linear = self._assemble_linear()
         #: a linear problem's rate ``F = L T + c(t)`` (:class:`LinearRate`), else None
+        self.linear_rate = None if self.linear is None else LinearRate(
+            self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
+
+    @property
+    def direct_rows(self) -> np.ndarray:
+        """Rows of a two-pass scheme that carry positive stencils (re-entrant flux corners, repaired
+        growing modes: :meth:`use_direct_rows`); empty otherwise."""
+        return np.zeros(0, dtype=np.int64) if self.corner is None else self.corner.rows
+
+    @property
+    def repairable(self) -> bool:
+        """Whether :meth:`use_direct_rows` applies: a two-pass scheme with a pre-composed linear rate."""
+        return self.conduction is None and self.linear is not None
+
+    def use_direct_rows(self, rows) -> None:
+        """Give the free particles ``rows`` positive stencils (:class:`fossph.operators.corners.CornerRows`,
+        added to :attr:`direct_rows`) and compose the linear rate again: the repair of a growing mode
+        (:mod:`fossph.stability.repair`). Two-pass schemes with a linear rate only (:attr:`repairable`)."""
+        if not self.repairable:
+            raise InputError(f"scheme {self.scheme!r}: direct rows replace rows of a linear two-pass operator only")
+        rows = np.union1d(self.direct_rows, np.asarray(rows, dtype=np.int64))
+        self.corner = CornerRows(self.particles, self.boundaries, self.k, self.free, rows[self.free[rows]])
+        self.linear = self._assemble_linear()
         self.linear_rate = None if self.linear is None else LinearRate(
             self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
 

@@ -21,6 +21,7 @@ from fossph.validate import paper
 
 BASE_1D = """
 name = "rod"
+scheme.name = "fo-ssph"
 [domain]
 type = "interval"
 n = 21
@@ -47,6 +48,8 @@ type = "rectangle"
 n = [11, 9]
 lower = [0.0, -1.0]
 upper = [2.0, 1.0]
+[scheme]
+name = "fo-ssph"
 [material]
 k = 2.0
 rho = 1.0
@@ -109,7 +112,7 @@ def test_model_matches_a_hand_built_one():
     p = fs.rectangle((11, 9), lower=(0.0, -1.0), upper=(2.0, 1.0))
     walls = {"xmin": fs.Dirichlet(lambda x, t: x[:, 0] + x[:, 1] + t), "xmax": fs.Flux(0.0),
              "ymin": fs.Robin(1.5), "ymax": fs.Convection(lambda t: 2 + t, 20.0)}
-    ref = fs.HeatModel(p, fs.Material(k=2.0), walls)
+    ref = fs.HeatModel(p, fs.Material(k=2.0), walls, scheme="fo-ssph")
     np.testing.assert_array_equal(built.model.particles.x, p.x)
     T0 = built.model.initial(built.initial)
     np.testing.assert_allclose(T0, ref.initial(lambda x: x[:, 0] + x[:, 1]), rtol=0, atol=1e-15)
@@ -261,7 +264,7 @@ def test_invalid_toml_and_missing_file(tmp_path):
     (("end = 0.1", 'end = "soon"'), "time.end: expected a number, got string 'soon'"),
     (("[time]", "[time]\ndt = 'fast'"), "time.dt: expected a positive number or \"auto\", got string 'fast'"),
     (("output = [0.05]", "output = 0.05"), "time.output: expected an array of times, got number 0.05"),
-    (('name = "rod"', 'scheme = "sph"'), "scheme: expected a table, got string 'sph'"),
+    (('name = "rod"\nscheme.name = "fo-ssph"', 'scheme = "sph"'), "scheme: expected a table, got string 'sph'"),
     # missing required keys
     (("k = 1.0\n", ""), "material.k: missing (this key is required)"),
     (("end = 0.1\n", ""), "time.end: missing (this key is required)"),

@@ -55,6 +55,7 @@ from ..errors import InputError, NumericalError, ParticleError, StabilityError
 from ..kernels import KERNELS
 from ..material import Conductivity, Material
 from ..model import HeatModel
+from ..operators.auto import AUTO
 from ..operators.registry import get_scheme, option_owner, scheme_names
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
@@ -347,10 +348,18 @@ class CaseFile:
         """``[scheme]``: the name and the scheme's options, checked against its registry entry's schema."""
         keys = dict.fromkeys(o.name for name in scheme_names() for o in get_scheme(name).options if o.in_case_file)
         check_keys(scheme, "scheme", ("name", *keys))
-        self.scheme = string(scheme.get("name", "fo-ssph"), "scheme.name", core_choices()["scheme"])
-        spec = get_scheme(self.scheme)
+        # the default "auto" resolves in the model (fossph.operators.auto), which reports why
+        name = string(scheme.get("name", AUTO), "scheme.name", core_choices()["scheme"])
+        self.scheme = name
         #: the scheme's options (``HeatModel(..., options=)``)
         self.options: dict[str, Any] = {}
+        given = [key for key in scheme if key != "name"]
+        if given and name not in scheme_names():  # "auto": options belong to a scheme named
+            raise fail(f"scheme.{given[0]}", f"is an option of scheme {option_owner(given[0])!r}; name that scheme "
+                                             f"(scheme.name) to set it")
+        if not given:
+            return
+        spec = get_scheme(name)
         for key, value in scheme.items():
             if key == "name":
                 continue

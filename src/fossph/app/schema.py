@@ -23,6 +23,7 @@ import numpy as np
 from .. import operators
 from ..boundary import condition_types
 from ..errors import InputError
+from ..operators.auto import AUTO
 from ..stepping import INTEGRATORS, solvers
 from ..stepping import compiled as fast
 from .expressions import Expression, suggest
@@ -59,7 +60,7 @@ _T = TypeVar("_T")
 def core_choices() -> dict[str, tuple[str, ...]]:
     """Names the core accepts (looked up, so new schemes and integrators appear here by themselves)."""
     return {
-        "scheme": operators.scheme_names(),
+        "scheme": (AUTO, *operators.scheme_names()),
         "integrator": tuple(INTEGRATORS),
         "backend": tuple(fast.BACKENDS),
         "solver": tuple(solvers.SOLVERS),

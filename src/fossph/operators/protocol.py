@@ -157,6 +157,9 @@ class Capabilities:
     mass: bool = False
     #: ``ConductionOperator.diagonal_bound`` gives the explicit step bound
     step_bound: bool = False
+    #: rows of the operator can be given positive stencils (``use_direct_rows(rows)``: the two-pass
+    #: schemes' re-entrant corners and repaired growing modes, :mod:`fossph.stability.repair`)
+    direct_rows: bool = False
     #: Dirichlet walls imposed weakly (e.g. Nitsche): no particle is held at its wall value
     weak_dirichlet: bool = False
     #: the operator is built from the kernel's support (``particles.smoothing``); False: from the

@@ -171,7 +171,8 @@ _TWO_PASS_TEXT = {
 for _g, _text in _TWO_PASS_TEXT.items():
     register_scheme(SchemeSpec(
         _g, _two_pass(_g), _text,
-        Capabilities(mpi=_g in ("fo-ssph", "sph"), min_neighbours=MIN_NEIGHBOURS[_g], gradient=_g)))
+        Capabilities(mpi=_g in ("fo-ssph", "sph"), min_neighbours=MIN_NEIGHBOURS[_g], gradient=_g,
+                     direct_rows=True)))
 register_scheme(SchemeSpec(
     "msph", _direct(MSPHConduction), "the MSPH Laplacian (Zhang & Batra 2004), Dirichlet walls only",
     Capabilities(walls=frozenset({"dirichlet"}), min_neighbours=MIN_NEIGHBOURS["msph"])))

@@ -27,7 +27,7 @@ from ..kernels import Kernel
 from ..material import Conductivity
 from ..particles import Particles
 from .assembly import divergence_product
-from .corners import corner_conduction
+from .corners import CornerRows, corner_conduction
 from .gradient import gradient_operator
 from .output import GradientOutput
 from .protocol import ConductionOperator
@@ -51,6 +51,7 @@ class TwoPassConduction(GradientOutput, ConductionOperator):
         self.name = gradient
         self.n, self.dim = particles.n, particles.dim
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+        self._particles, self._boundaries, self._conductivity = particles, boundaries, conductivity
         self._output(particles, boundaries, kernel, gradient)
         self._gradient = gradient_operator(particles, gradient, kernel)
         #: direct rows at re-entrant flux corners (:class:`fossph.operators.corners.CornerRows`), or None
@@ -58,6 +59,13 @@ class TwoPassConduction(GradientOutput, ConductionOperator):
         self._E: sp.csr_matrix | None = None
         self.stats: dict = {"gradient": gradient,
                             "corner_rows": 0 if self.corner is None else int(self.corner.rows.size)}
+
+    def use_direct_rows(self, rows: np.ndarray) -> None:
+        """Positive stencils on the free particles ``rows`` (they replace the corner rows: pass those
+        too to keep them), e.g. the rows that carry a growing mode (:mod:`fossph.stability.repair`)."""
+        self.corner = CornerRows(self._particles, self._boundaries, self._conductivity, self.free,
+                                 np.asarray(rows, dtype=np.int64))
+        self.stats["corner_rows"] = int(self.corner.rows.size)
 
     def apply(self, T: np.ndarray, k: Any, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``-D q`` with ``q`` from :meth:`flux`; the corner rows replaced."""

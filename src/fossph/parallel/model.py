@@ -43,6 +43,7 @@ from ..material import Material
 from ..model import ARPACK_MAX, LinearRate, checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import MIN_NEIGHBOURS, assembly, check_moments, pair_vectors
+from ..operators.auto import chosen_scheme
 from ..operators.corners import reentrant_flux_corners
 from ..operators.registry import check_options, get_scheme, scheme_names
 from ..particles import Particles, Wall
@@ -199,6 +200,10 @@ class DistributedModel:
         return self
 
     def _check_scheme(self, scheme):
+        #: the scheme asked for and, for "auto" (fossph.operators.auto), why ``scheme`` was chosen
+        self.scheme_requested = scheme
+        scheme, self.scheme_reason = chosen_scheme(scheme, None, None, None, parallel=True,
+                                                   options=bool(self.options))
         spec = get_scheme(scheme)
         if not spec.capabilities.mpi:
             raise InputError(f"scheme: parallel runs support the schemes {', '.join(parallel_schemes())}; "

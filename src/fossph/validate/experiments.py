@@ -161,7 +161,7 @@ def run_square(cfg: Config):
         p = cases.particles(case, cfg.square_n)
         bcs = cases.conditions(case)
         fem_walls = dict(case.dirichlet)  # the FEM reference's other walls are insulated
-        model = HeatModel(p, cases.material(case), bcs)
+        model = HeatModel(p, cases.material(case), bcs, scheme="fo-ssph")
         sim, dt_kind = simulation(model, case.initial, case.dt)
         t0 = time.perf_counter()
         res = sim.run(cfg.square_times)
