@@ -11,7 +11,7 @@ import pytest
 import fossph as fs
 from fossph.app.case import CaseFile
 from fossph.errors import InputError, NumericalError
-from fossph.operators.auto import AUTO, FOURTH_MAX, chosen_scheme, resolve_scheme, scheme_text
+from fossph.operators.auto import AUTO, FOURTH, FOURTH_MAX, POSITIVE, chosen_scheme, resolve_scheme, scheme_text
 from fossph.reference.annulus import annulus, annulus_flux
 
 pytest.importorskip("shapely")
@@ -39,13 +39,13 @@ def test_no_scheme_named_is_auto_and_reports_what_it_chose():
     p = fs.rectangle(11)
     walls = {w: fs.Dirichlet(0.0) for w in p.walls}
     model = fs.HeatModel(p, fs.Material(1.0), walls)
-    assert model.scheme_requested == AUTO and model.scheme == "fourth-order"
+    assert (model.scheme_requested, model.scheme) == (AUTO, FOURTH)
     assert scheme_text(AUTO, model) == f"auto -> fourth-order ({model.scheme_reason})"
     nonlinear = fs.HeatModel(p, fs.Material(fs.Conductivity.polynomial(1.0, 0.5)), walls)
-    assert nonlinear.scheme == "positive" and "k(T)" in nonlinear.scheme_reason
+    assert (nonlinear.scheme, "k(T)" in nonlinear.scheme_reason) == (POSITIVE, True)
     named = fs.HeatModel(p, fs.Material(1.0), walls, scheme="fo-ssph")
-    assert named.scheme == "fo-ssph" and named.scheme_reason is None and scheme_text("fo-ssph", named) == "fo-ssph"
-    assert chosen_scheme(AUTO, None, None, None, parallel=True)[0] == "positive"  # MPI: PARALLEL_SCHEMES
+    assert (named.scheme, named.scheme_reason) == ("fo-ssph", None) and scheme_text("fo-ssph", named) == "fo-ssph"
+    assert chosen_scheme(AUTO, None, None, None, parallel=True)[0] == POSITIVE  # MPI: PARALLEL_SCHEMES
     with pytest.raises(InputError, match="scheme 'auto': scheme options need the scheme named"):
         fs.HeatModel(p, fs.Material(1.0), walls, positive={"radius": 2.5})
 
@@ -54,12 +54,12 @@ def test_auto_takes_the_positive_stencils_where_fourth_order_does_not_serve():
     p = fs.rectangle(5)
     bs = fs.boundary.BoundarySet(p, {w: fs.Dirichlet(0.0) for w in p.walls})
     aniso = fs.Material(k=[fs.Conductivity.polynomial(1.0, 0.5).funcs[0], lambda T: 2.0 + 0 * T]).k.for_dim(2)
-    assert resolve_scheme(p, bs, aniso)[0] == "positive"
+    assert resolve_scheme(p, bs, aniso)[0] == POSITIVE
     k = fs.Material(1.0).k.for_dim(2)
-    assert resolve_scheme(p, bs, k, source=lambda x, t, T: T)[0] == "positive"
+    assert resolve_scheme(p, bs, k, source=lambda x, t, T: T)[0] == POSITIVE
     big = fs.rectangle(int(np.sqrt(FOURTH_MAX)) + 2)
     assert resolve_scheme(big, fs.boundary.BoundarySet(big, {w: fs.Dirichlet(0.0) for w in big.walls}),
-                          k)[0] == "positive"
+                          k)[0] == POSITIVE
 
 
 # -- the outcome: the annulus of the issue -----------------------------------------------------------
@@ -186,7 +186,7 @@ end = 0.02
 def test_a_case_file_without_scheme_runs_auto_and_says_so(tmp_path, capsys):
     from fossph.cli import main
 
-    assert CaseFile.from_text(CASE, "rod.toml", "rod").scheme == AUTO
+    assert AUTO == CaseFile.from_text(CASE, "rod.toml", "rod").scheme
     path = tmp_path / "rod.toml"
     path.write_text(CASE)
     assert main(["check", str(path)]) == 0
@@ -194,5 +194,5 @@ def test_a_case_file_without_scheme_runs_auto_and_says_so(tmp_path, capsys):
     assert main(["run", str(path), "-o", str(tmp_path / "out")]) == 0
     assert "auto -> fourth-order" in capsys.readouterr().out
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["scheme"] == AUTO and summary["scheme_resolved"] == "fourth-order"
+    assert (summary["scheme"], summary["scheme_resolved"]) == (AUTO, FOURTH)
     assert summary["scheme_reason"].startswith("linear problem")

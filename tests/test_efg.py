@@ -362,12 +362,12 @@ def test_case_file_efg_scheme_runs_with_fossph_run(tmp_path):
     from fossph.cli import main
 
     case = CaseFile.from_text(EFG_CASE)
-    assert case.scheme == "efg" and case.options["support"] == 2.5
+    assert (case.scheme, case.options["support"]) == ("efg", 2.5)
     path = tmp_path / "bar.toml"
     path.write_text(EFG_CASE)
     assert main(["run", str(path), "-o", str(tmp_path / "out"), "-q"]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["status"] == "completed" and summary["scheme"] == "efg"
+    assert (summary["status"], summary["scheme"]) == ("completed", "efg")
     assert summary["probes"]["mid"]["max_abs_error"] < 2e-3      # measured 4.5e-5
     assert summary["field_error"]["max_abs"] < 2e-3
     assert {"probes.csv", "fields.pvd", "summary.json", "fossph.log"} <= set(summary["files"])

@@ -187,7 +187,7 @@ def test_fossph_run_with_scheme_efg_on_a_square_with_a_hole_writes_every_output_
         out = tmp_path / f"out{k}"
         assert main(["run", str(case), "-o", str(out), "-q"]) == 0
         summary = json.loads((out / "summary.json").read_text())
-        assert summary["status"] == "completed" and summary["scheme"] == "efg"
+        assert (summary["status"], summary["scheme"]) == ("completed", "efg")
         assert {"fields.pvd", "fields_000002.vtu", "probes.csv", "summary.json", "fossph.log"} <= set(summary["files"])
         mesh = meshio.read(out / "fields_000002.vtu")
         x, T = mesh.points[:, :2], mesh.point_data["temperature"]

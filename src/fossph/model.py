@@ -20,6 +20,7 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
+from .operators.auto import AUTO, chosen_scheme
 from .operators.protocol import ConductionOperator
 from .operators.registry import check_capabilities, check_options, get_scheme
 from .particles import Particles
@@ -170,8 +171,11 @@ class HeatModel:
     boundaries : one condition per wall name of ``particles.walls``.
     source : volumetric heat source G [W/m^3]: a number, an (n,) array, or a
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
-    scheme : a registered scheme name (:func:`fossph.operators.registry.scheme_names`):
-        ``"fo-ssph"`` (default, the paper's method) or ``"sph"`` (conventional); the comparison
+    scheme : ``"auto"`` (default: the positive or fourth-order stencils, chosen from the particles,
+        walls and material by :func:`fossph.operators.auto.resolve_scheme`; :attr:`scheme` is the
+        scheme chosen, :attr:`scheme_requested` and :attr:`scheme_reason` say why), or a registered
+        scheme name (:func:`fossph.operators.registry.scheme_names`): ``"fo-ssph"`` (the paper's
+        method) or ``"sph"`` (conventional); the comparison
         schemes ``"cspm"``, ``"fpm"`` (gradients, two-pass like the paper's) and the direct-Laplacian
         ``"msph"``, ``"brookshaw"`` (Dirichlet walls only); ``"positive"``, the positive (M-matrix)
         stencils (every wall type, no growing modes on any particle set); ``"fourth-order"``, with a
@@ -188,15 +192,12 @@ class HeatModel:
     """
 
     def __init__(self, particles: Particles, material: Material, boundaries: Mapping[str, Condition],
-                 source: Source = None, scheme: str = "fo-ssph", kernel: str | Kernel = "cubic",
+                 source: Source = None, scheme: str = AUTO, kernel: str | Kernel = "cubic",
                  options: Mapping[str, Any] | None = None):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
         if not isinstance(material, Material):
             raise InputError("material must be a fossph Material")
-        #: the scheme's registry entry (:class:`fossph.operators.protocol.SchemeSpec`)
-        self.spec = spec = get_scheme(scheme)
-        self.options = check_options(spec, options)
         self.particles = particles
         self.material = material
         self.n, self.dim = particles.n, particles.dim
@@ -208,15 +209,19 @@ class HeatModel:
         if self.capacity.strides == (0,):
             self.inv_capacity = np.broadcast_to(self.inv_capacity[0], (self.n,))
         self.boundaries = BoundarySet(particles, boundaries)
-        # weakly imposed Dirichlet walls (e.g. Nitsche) hold no particle
-        weak = spec.capabilities.weak_dirichlet
-        self.free = np.ones(self.n, dtype=bool) if weak else ~self.boundaries.dirichlet_mask
-        self._dirichlet = np.zeros(0, dtype=np.int64) if weak else self.boundaries.dirichlet
         self.source = self._check_source(source)
         #: the scheme asked for (``"auto"`` or a name) and, for ``"auto"``, why :attr:`scheme` was chosen
         self.scheme_requested = scheme
         scheme, self.scheme_reason = chosen_scheme(scheme, particles, self.boundaries, self.k, source=self.source,
-                                                   options=bool(positive or fourth))
+                                                   options=bool(options))
+        #: the scheme's registry entry (:class:`fossph.operators.protocol.SchemeSpec`)
+        self.spec = spec = get_scheme(scheme)
+        self.options = check_options(spec, options)
+        # weakly imposed Dirichlet walls (e.g. Nitsche) hold no particle
+        weak = spec.capabilities.weak_dirichlet
+        self.free = np.ones(self.n, dtype=bool) if weak else ~self.boundaries.dirichlet_mask
+        self._dirichlet = np.zeros(0, dtype=np.int64) if weak else self.boundaries.dirichlet
+        #: the scheme used (the one ``"auto"`` chose, or the one named)
         self.scheme = scheme
         self._kernel = kernel
         check_capabilities(spec, self.boundaries, self.k)
@@ -252,17 +257,18 @@ class HeatModel:
 
     @property
     def repairable(self) -> bool:
-        """Whether :meth:`use_direct_rows` applies: a two-pass scheme with a pre-composed linear rate."""
-        return self.conduction is None and self.linear is not None
+        """Whether :meth:`use_direct_rows` applies: a scheme whose rows can take positive stencils
+        (``Capabilities.direct_rows``: the two-pass schemes) with a pre-composed linear rate."""
+        return self.spec.capabilities.direct_rows and self.linear is not None
 
     def use_direct_rows(self, rows) -> None:
-        """Give the free particles ``rows`` positive stencils (:class:`fossph.operators.corners.CornerRows`,
-        added to :attr:`direct_rows`) and compose the linear rate again: the repair of a growing mode
-        (:mod:`fossph.stability.repair`). Two-pass schemes with a linear rate only (:attr:`repairable`)."""
+        """Give the free particles ``rows`` positive stencils (added to :attr:`direct_rows`) and compose
+        the linear rate again: the repair of a growing mode (:mod:`fossph.stability.repair`). Schemes
+        with ``Capabilities.direct_rows`` and a linear rate only (:attr:`repairable`)."""
         if not self.repairable:
             raise InputError(f"scheme {self.scheme!r}: direct rows replace rows of a linear two-pass operator only")
         rows = np.union1d(self.direct_rows, np.asarray(rows, dtype=np.int64))
-        self.corner = CornerRows(self.particles, self.boundaries, self.k, self.free, rows[self.free[rows]])
+        getattr(self.conduction, "use_direct_rows")(rows[self.free[rows]])
         self.linear = self._assemble_linear()
         self.linear_rate = None if self.linear is None else LinearRate(
             self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)

@@ -22,14 +22,14 @@ walls = {"xmin": fs.Dirichlet(1.0), "ymin": fs.Flux(0.0),
 material = fs.Material(k=1.0)
 initial = lambda x: 1.0 + 0.5 * np.sin(3 * x[:, 0]) * x[:, 1]  # noqa: E731
 times = [0.005, 0.01]
-for scheme in ("fo-ssph", "positive"):
-    model = DistributedModel(comm, p, material, walls, scheme=scheme)
+for name in ("fo-ssph", "positive"):
+    model = DistributedModel(comm, p, material, walls, scheme=name)
     res = ParallelSimulation(model, initial).run(times, gather=True)
     if comm.rank == 0:
-        serial_model = fs.HeatModel(p, material, walls, scheme=scheme)
+        serial_model = fs.HeatModel(p, material, walls, scheme=name)
         serial = fs.Simulation(serial_model, initial).run(times)
         diff = np.abs(res.temperatures - serial.temperatures) / np.abs(serial.temperatures).max()
-        report["cases"][scheme] = {"max_rel_diff": float(diff.max()), "steps": [res.steps, serial.steps],
+        report["cases"][name] = {"max_rel_diff": float(diff.max()), "steps": [res.steps, serial.steps],
                                    "why": model.operator_why, "moved": float(np.abs(serial.temperatures[-1]
                                                                                      - serial.temperatures[0]).max())}
 if comm.rank == 0:
