@@ -44,7 +44,7 @@ def test_no_scheme_named_is_auto_and_reports_what_it_chose():
     nonlinear = fs.HeatModel(p, fs.Material(fs.Conductivity.polynomial(1.0, 0.5)), walls)
     assert (nonlinear.scheme, "k(T)" in nonlinear.scheme_reason) == (POSITIVE, True)
     named = fs.HeatModel(p, fs.Material(1.0), walls, scheme="fo-ssph")
-    assert (named.scheme, named.scheme_reason) == ("fo-ssph", None) and scheme_text("fo-ssph", named) == "fo-ssph"
+    assert (named.scheme, named.scheme_reason, scheme_text("fo-ssph", named)) == ("fo-ssph", None, "fo-ssph")
     assert chosen_scheme(AUTO, None, None, None, parallel=True)[0] == POSITIVE  # MPI: PARALLEL_SCHEMES
     with pytest.raises(InputError, match="scheme 'auto': scheme options need the scheme named"):
         fs.HeatModel(p, fs.Material(1.0), walls, positive={"radius": 2.5})
