@@ -108,10 +108,12 @@ def test_a_changed_definition_is_seen():
     """The check above can fail: one parameter changed in the definition only is caught."""
     from_file = CaseFile.from_text(CaseFile.load("plate").text.replace("n = 81", "n = 11"), "plate.toml").build()
     hotter = dataclasses.replace(PLATE, dirichlet={**PLATE.dirichlet, "ymax": 400.0})
-    model = fs.HeatModel(fs.cases.particles(hotter, 11), fs.cases.material(hotter), fs.cases.conditions(hotter))
+    model = fs.HeatModel(fs.cases.particles(hotter, 11), fs.cases.material(hotter), fs.cases.conditions(hotter),
+                         scheme="fo-ssph")
     with pytest.raises(AssertionError):
         assert_same_case(from_file, fs.cases.Case("plate", model, PLATE.initial, PLATE.dt, PLATE.times))
     denser = dataclasses.replace(PLATE, cp=20.0)
-    model = fs.HeatModel(fs.cases.particles(denser, 11), fs.cases.material(denser), fs.cases.conditions(denser))
+    model = fs.HeatModel(fs.cases.particles(denser, 11), fs.cases.material(denser), fs.cases.conditions(denser),
+                         scheme="fo-ssph")
     with pytest.raises(AssertionError):
         assert_same_case(from_file, fs.cases.Case("plate", model, PLATE.initial, PLATE.dt, PLATE.times))

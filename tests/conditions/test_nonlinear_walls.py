@@ -144,9 +144,11 @@ def test_explicit_stable_step_uses_the_largest_wall_slope():
     # wall with that coefficient (the slope at the walls' own range [1, 3] would give a larger one)
     model = model_1d("fo-ssph", n=21)
     steep = H0 + H1 * (2 * 5.0 - TINF)
-    same = fs.HeatModel(model.particles, fs.Material(k=K), {"xmin": fs.Dirichlet(T0), "xmax": fs.Convection(steep, 0.0)})
+    same = fs.HeatModel(model.particles, fs.Material(k=K), {"xmin": fs.Dirichlet(T0), "xmax": fs.Convection(steep, 0.0)},
+                        scheme="fo-ssph")
     mild = fs.HeatModel(model.particles, fs.Material(k=K),
-                        {"xmin": fs.Dirichlet(T0), "xmax": fs.Convection(H0 + H1 * (2 * 3.0 - TINF), 0.0)})
+                        {"xmin": fs.Dirichlet(T0), "xmax": fs.Convection(H0 + H1 * (2 * 3.0 - TINF), 0.0)},
+                        scheme="fo-ssph")
     limit = fs.Simulation(model, 5.0).dt_limit
     assert limit == pytest.approx(fs.Simulation(same, 5.0).dt_limit, rel=1e-9)
     assert limit < fs.Simulation(mild, 5.0).dt_limit * (1 - 1e-3)

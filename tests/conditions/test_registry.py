@@ -107,13 +107,13 @@ def test_boundary_set_accepts_registered_conditions_only(table):
     with pytest.raises(InputError, match=r"wall 'xmax': 3.0 is not a boundary condition$"):
         BoundarySet(p, {"xmin": fs.Dirichlet(0.0), "xmax": 3.0})  # type: ignore[dict-item]
     register_condition(Ambient)
-    b = BoundarySet(p, {"xmin": fs.Dirichlet(0.0), "xmax": Ambient(2.0, 0.5)})
+    b = BoundarySet(p, {"xmin": fs.Dirichlet(0.0), "xmax": Ambient(2.0, 0.5)}, scheme="fo-ssph")
     a, beta = b.entry_coefficients(0.0)
     assert np.allclose(a, -1.0) and np.allclose(beta, 2.0) and not b.nonlinear
     # the same problem as the built-in convective wall, bit for bit
     T0 = np.linspace(0.0, 1.0, p.n)
-    m1 = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": Ambient(2.0, 0.5)})
-    m2 = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Convection(2.0, 0.5)})
+    m1 = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": Ambient(2.0, 0.5)}, scheme="fo-ssph")
+    m2 = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(0.0), "xmax": fs.Convection(2.0, 0.5)}, scheme="fo-ssph")
     assert np.array_equal(m1.rate(0.0, T0), m2.rate(0.0, T0))
 
 
@@ -205,7 +205,7 @@ def test_data_range_reads_the_conditions(table):
     p = fs.interval(6)
 
     def data_range(wall):
-        model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(1.0), "xmax": wall})
+        model = fs.HeatModel(p, fs.Material(k=1.0), {"xmin": fs.Dirichlet(1.0), "xmax": wall}, scheme="fo-ssph")
         dr = DataRange.of(model, model.initial(2.0), 0.0)
         return None if dr is None else (dr.lo, dr.hi)
 
