@@ -196,3 +196,17 @@ def test_fossph_run_with_scheme_efg_on_a_square_with_a_hole_writes_every_output_
         assert abs(probe["values"][-1] - exact(np.array([[0.7, 0.1]]), 0.2)[0]) < 2e-3
     # measured 5.79e-4, 2.90e-4, 1.44e-4: order 2.01 (rms over the particles of the written field)
     assert observed_order(spacings, rms) >= 1.9, rms
+
+
+def test_a_case_file_naming_efg_and_no_integrator_gets_bdf2():
+    from fossph.app.case import CaseFile
+    from fossph.operators.registry import default_integrator
+
+    text = "\n".join([
+        'name = "efg-rod"', '[domain]', 'type = "interval"', 'n = 11', '[scheme]', 'name = "efg"',
+        '[material]', 'k = 1.0', 'rho = 1.0', 'cp = 1.0', '[initial]', 'T = 0.0', '[boundary.xmin]', 'type = "dirichlet"', 'value = 0.0',
+        '[boundary.xmax]', 'type = "dirichlet"', 'value = 1.0', '[time]', 'end = 0.1', 'dt = 1e-3', ''])
+    assert (CaseFile.from_text(text).integrator, default_integrator("efg"), default_integrator("auto")) == (
+        "bdf2", "bdf2", "pc")
+    named = text.replace("dt = 1e-3", 'dt = 1e-3\nintegrator = "crank-nicolson"')
+    assert CaseFile.from_text(named).integrator == "crank-nicolson"

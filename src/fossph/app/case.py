@@ -56,7 +56,7 @@ from ..kernels import KERNELS
 from ..material import Conductivity, Material
 from ..model import HeatModel
 from ..operators.auto import AUTO
-from ..operators.registry import get_scheme, option_owner, scheme_names
+from ..operators.registry import default_integrator, get_scheme, option_owner, scheme_names
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
 from ..stepping import EXPLICIT
@@ -647,7 +647,8 @@ class CaseFile:
         else:
             raise fail("time.dt", f"expected a positive number or \"auto\", got {describe(dt)}")
         choices = core_choices()
-        self.integrator = string(t.get("integrator", "pc"), "time.integrator", choices["integrator"])
+        self.integrator = string(t.get("integrator", default_integrator(self.scheme)), "time.integrator",
+                                 choices["integrator"])
         self.implicit = self.integrator not in EXPLICIT
         self.safety = number(t.get("safety", 0.9), "time.safety", positive=True)
         if self.safety > 1.0:

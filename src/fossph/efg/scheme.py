@@ -213,4 +213,4 @@ SPEC = SchemeSpec(
     "the implicit integrators with a mass operator",
     Capabilities(nonlinear_k=True, anisotropic=True, mpi=False, min_neighbours=lambda d: d + 1,
                  growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True, kernel_support=False),
-    OPTIONS)
+    OPTIONS, integrator="bdf2")

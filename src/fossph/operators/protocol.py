@@ -195,7 +195,8 @@ class SchemeSpec:
     """A scheme's registry entry: its name, factory, options schema, capabilities and description.
 
     ``advice`` is what a refusal on a growing mode tells the user to change (None: the generic
-    advice for particle schemes, :func:`fossph.stability.verdict.growing_mode_error`).
+    advice for particle schemes, :func:`fossph.stability.verdict.growing_mode_error`);
+    ``integrator`` the time integrator a case file gets when it names none (``time.integrator``).
     """
 
     name: str
@@ -204,6 +205,7 @@ class SchemeSpec:
     capabilities: Capabilities = field(default_factory=Capabilities)
     options: tuple[Option, ...] = ()
     advice: str | None = None
+    integrator: str = "pc"
 
     def option(self, key: str) -> Option | None:
         """The option named ``key``, or None."""

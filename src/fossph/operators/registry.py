@@ -38,7 +38,7 @@ from .positive import DECAY, RADIUS, PositiveConduction, conductivity_shape
 from .protocol import WALL_KINDS, Capabilities, ConductionOperator, Option, SchemeSpec
 from .twopass import TwoPassConduction
 
-__all__ = ["register_scheme", "unregister_scheme", "get_scheme", "scheme_names", "check_options",
+__all__ = ["register_scheme", "unregister_scheme", "get_scheme", "scheme_names", "default_integrator", "check_options",
            "check_capabilities", "wall_kind", "model_gradient_scheme"]
 
 _REGISTRY: dict[str, SchemeSpec] = {}
@@ -67,6 +67,13 @@ def get_scheme(name: str) -> SchemeSpec:
     if spec is None:
         raise InputError(f"scheme: unknown scheme {name!r}; choose one of {', '.join(_REGISTRY)}")
     return spec
+
+
+def default_integrator(name: str) -> str:
+    """The time integrator of a case file that names none: the scheme's own (EFG: ``bdf2``), the
+    paper's predictor-corrector ``pc`` for ``"auto"`` and the particle schemes."""
+    spec = _REGISTRY.get(name)
+    return "pc" if spec is None else spec.integrator
 
 
 def scheme_names() -> tuple[str, ...]:
