@@ -204,7 +204,8 @@ def test_a_case_file_naming_efg_and_no_integrator_gets_bdf2():
 
     text = "\n".join([
         'name = "efg-rod"', '[domain]', 'type = "interval"', 'n = 11', '[scheme]', 'name = "efg"',
-        '[material]', 'k = 1.0', 'rho = 1.0', 'cp = 1.0', '[initial]', 'T = 0.0', '[boundary.xmin]', 'type = "dirichlet"', 'value = 0.0',
+        '[material]', 'k = 1.0', 'rho = 1.0', 'cp = 1.0', '[initial]', 'T = 0.0',
+        '[boundary.xmin]', 'type = "dirichlet"', 'value = 0.0',
         '[boundary.xmax]', 'type = "dirichlet"', 'value = 1.0', '[time]', 'end = 0.1', 'dt = 1e-3', ''])
     assert (CaseFile.from_text(text).integrator, default_integrator("efg"), default_integrator("auto")) == (
         "bdf2", "bdf2", "pc")

@@ -12,7 +12,6 @@ import pytest
 
 import fossph as fs
 from fossph.app import case as case_module
-from fossph.app import exact_solutions, examples, overrides, schema
 from fossph.app.case import CaseFile
 from fossph.app.examples import example_path, list_examples
 from fossph.app.overrides import apply_overrides, dump_toml
@@ -320,38 +319,12 @@ def test_checkpoint_every_forms():
     assert case(BASE_1D, "output.checkpoint_every=0").output.checkpoint_seconds is None
 
 
-#: what fossph.app.case defined before it was split (issue 12), with the name each has now
-OLD_NAMES = {
-    schema: {"AXES": "AXES", "DOMAIN_TYPES": "DOMAIN_TYPES", "SHAPE_TYPES": "SHAPE_TYPES",
-             "SECTIONS": "SECTIONS", "UNIT_KEYS": "UNIT_KEYS",
-             "GRADINGS": "GRADINGS", "VOLUMES": "VOLUMES", "MAX_SMOOTHING": "MAX_SMOOTHING",
-             "MAX_NESTING": "MAX_NESTING", "_NAME_RE": "NAME_RE", "_PROBE_RE": "KEY_RE", "_CONTROL_RE": "CONTROL_RE",
-             "_MAX_OUTPUTS": "MAX_OUTPUTS", "_choices": "core_choices", "_describe": "describe", "_join": "dotted",
-             "_fail": "fail", "_is_number": "is_number", "_table": "table", "_check_keys": "check_keys",
-             "_number": "number", "_integer": "integer", "_string": "string", "_boolean": "boolean",
-             "_per_axis": "per_axis", "_expression": "expression", "_check_nesting": "check_nesting",
-             "_plain_text": "plain_text"},
-    overrides: {"UNSET": "UNSET", "parse_override": "parse_override", "apply_overrides": "apply_overrides",
-                "dump_toml": "dump_toml", "_override_text": "override_text", "_reconcile": "reconcile",
-                "_toml_key": "toml_key", "_toml_value": "toml_value"},
-    exact_solutions: {"ExactSolution": "ExactSolution", "EXACT_SOLUTIONS": "EXACT_SOLUTIONS",
-                      "_ExactDoesNotFit": "ExactDoesNotFit", "_unit_domain": "require_unit_domain",
-                      "_diffusivity": "diffusivity", "_dirichlet_constant": "dirichlet_constant"},
-    examples: {"list_examples": "list_examples", "example_path": "example_path", "_examples_dir": "examples_dir"},
-}
-
-
-def test_old_names_of_the_case_module_still_import():
-    """Each name app.case held is still there, the same object."""
-    for module, names in OLD_NAMES.items():
-        for old, new in names.items():
-            assert getattr(case_module, old) is getattr(module, new), (old, module.__name__, new)
-    for name in ("CaseFile", "OutputOptions", "Reference", "_checkpoint_every", "_CHECKPOINT_RE"):
-        assert hasattr(case_module, name)
-    builders = {name: spec[0] for name, spec in exact_solutions.EXACT_SOLUTIONS.items()}
-    assert case_module._exact_plate is builders["plate"] and case_module._exact_sine_mode is builders["sine-mode"]
-    assert {case_module._exact_linear_1d, case_module._exact_kirchhoff, case_module._exact_convective} == {
-        builders["linear-1d"], builders["kirchhoff-1d"], builders["convective-1d"]}
+def test_the_case_module_exports_its_public_names():
+    """app.case's public names; what moved to app.schema / overrides / exact_solutions / examples
+    (issue 12) is imported from there, with no alias left here."""
     assert set(case_module.__all__) == {"CaseFile", "OutputOptions", "Reference", "ExactSolution", "EXACT_SOLUTIONS",
                                         "list_examples", "example_path", "dump_toml", "apply_overrides",
                                         "parse_override"}
+    assert all(hasattr(case_module, name) for name in case_module.__all__)
+    assert not any(hasattr(case_module, old) for old in ("_exact_plate", "_examples_dir", "_choices", "_fail"))
+

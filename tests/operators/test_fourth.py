@@ -281,7 +281,8 @@ def test_every_integrator_and_a_bit_identical_restart(integrator):
 
 
 def test_options_and_refusals(tmp_path):
-    from fossph.app.case import CaseFile, _examples_dir
+    from fossph.app.case import CaseFile
+    from fossph.app.examples import examples_dir as _examples_dir
 
     case = CaseFile.load(_examples_dir() / "plate.toml",
                          ["scheme.name=fourth-order", 'scheme.stencil="rbf-fd"', "domain.n=11"])

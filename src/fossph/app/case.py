@@ -65,18 +65,14 @@ from .exact_solutions import (
     EXACT_SOLUTIONS,
     ExactDoesNotFit,
     ExactSolution,
-    diffusivity,
-    dirichlet_constant,
     exact_solution,
-    require_unit_domain,
 )
-from .examples import example_path, examples_dir, list_examples
+from .examples import example_path, list_examples
 from .expressions import Expression, suggest
-from .overrides import UNSET, apply_overrides, dump_toml, override_text, parse_override, reconcile, toml_key, toml_value
+from .overrides import UNSET, apply_overrides, dump_toml, override_text, parse_override, reconcile
 from .plugins import load_plugins
 from .schema import (
     AXES,
-    CONTROL_RE,
     DOMAIN_TYPES,
     GRADINGS,
     KEY_RE,
@@ -94,7 +90,6 @@ from .schema import (
     check_nesting,
     core_choices,
     describe,
-    dotted,
     expression,
     fail,
     integer,
@@ -108,21 +103,6 @@ from .schema import (
 
 __all__ = ["CaseFile", "OutputOptions", "Reference", "ExactSolution", "EXACT_SOLUTIONS", "list_examples",
            "example_path", "dump_toml", "apply_overrides", "parse_override"]
-
-# What this module defined before the split (issue 12) stays importable from here: the public names
-# through the imports above (the command imports UNSET, example_path and list_examples from here), the
-# private ones through these aliases, which nothing in fossph uses.
-_describe, _join, _fail, _is_number, _table = describe, dotted, fail, is_number, table
-_check_keys, _check_nesting, _plain_text, _choices = check_keys, check_nesting, plain_text, core_choices
-_number, _integer, _string, _boolean, _per_axis, _expression = number, integer, string, boolean, per_axis, expression
-_NAME_RE, _PROBE_RE, _CONTROL_RE, _MAX_OUTPUTS = NAME_RE, KEY_RE, CONTROL_RE, MAX_OUTPUTS
-_examples_dir = examples_dir
-_override_text, _reconcile, _toml_key, _toml_value = override_text, reconcile, toml_key, toml_value
-_ExactDoesNotFit, _unit_domain = ExactDoesNotFit, require_unit_domain
-_diffusivity, _dirichlet_constant = diffusivity, dirichlet_constant
-_exact_linear_1d, _exact_plate = EXACT_SOLUTIONS["linear-1d"][0], EXACT_SOLUTIONS["plate"][0]
-_exact_kirchhoff, _exact_sine_mode = EXACT_SOLUTIONS["kirchhoff-1d"][0], EXACT_SOLUTIONS["sine-mode"][0]
-_exact_convective = EXACT_SOLUTIONS["convective-1d"][0]
 
 
 # --------------------------------------------------------------------------- the case
