@@ -69,3 +69,14 @@ def launch(n: int, args: list[str], cwd: Path | None = None, timeout: float = 12
     full_env.update(env or {})
     return subprocess.run([mpiexec(), "-n", str(n), *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout, env=full_env)
+
+
+def rod_case(n: int = 21, end: float = 0.02, *, xmax: str = 'type = "dirichlet"\nvalue = 1.0', head: str = "",
+             tail: str = "") -> str:
+    """A small case file: a unit rod of ``n`` particles, k = rho = cp = 1, T0 = 0, T = 0 at ``xmin``,
+    the ``[boundary.xmax]`` table's body ``xmax`` (T = 1 by default), run to ``end``; ``head`` goes
+    after the name (top-level keys such as ``plugins``), ``tail`` after ``[time]`` (its keys, then
+    more tables)."""
+    return (f'name = "rod"\n{head}\n[domain]\ntype = "interval"\nn = {n}\n[material]\nk = 1.0\nrho = 1.0\ncp = 1.0\n'
+            f'[initial]\nT = 0.0\n[boundary.xmin]\ntype = "dirichlet"\nvalue = 0.0\n[boundary.xmax]\n{xmax}\n'
+            f'[time]\nend = {end}\n{tail}')

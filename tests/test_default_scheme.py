@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import rod_case
 
 import fossph as fs
 from fossph.app.case import CaseFile
@@ -47,7 +48,7 @@ def test_no_scheme_named_is_auto_and_reports_what_it_chose():
     assert (named.scheme, named.scheme_reason, scheme_text("fo-ssph", named)) == ("fo-ssph", None, "fo-ssph")
     assert chosen_scheme(AUTO, None, None, None, parallel=True)[0] == POSITIVE  # MPI: PARALLEL_SCHEMES
     with pytest.raises(InputError, match="scheme 'auto': scheme options need the scheme named"):
-        fs.HeatModel(p, fs.Material(1.0), walls, positive={"radius": 2.5})
+        fs.HeatModel(p, fs.Material(1.0), walls, options={"radius": 2.5})
 
 
 def test_auto_takes_the_positive_stencils_where_fourth_order_does_not_serve():
@@ -161,26 +162,7 @@ def test_a_case_without_a_growing_mode_is_unchanged_bit_for_bit():
 
 
 # -- case files and the CLI -------------------------------------------------------------------------------
-CASE = """
-name = "rod"
-[domain]
-type = "interval"
-n = 21
-[material]
-k = 1.0
-rho = 1.0
-cp = 1.0
-[initial]
-T = 0.0
-[boundary.xmin]
-type = "dirichlet"
-value = 0.0
-[boundary.xmax]
-type = "dirichlet"
-value = 1.0
-[time]
-end = 0.02
-"""
+CASE = rod_case()
 
 
 def test_a_case_file_without_scheme_runs_auto_and_says_so(tmp_path, capsys):

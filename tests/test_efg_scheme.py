@@ -5,6 +5,7 @@ hooks, probes, flux and the Jacobian of k(T)."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from helpers import rod_case
 
 from fossph import Material, geometry
 from fossph.boundary import BoundarySet, Convection, Dirichlet, Flux
@@ -202,11 +203,7 @@ def test_a_case_file_naming_efg_and_no_integrator_gets_bdf2():
     from fossph.app.case import CaseFile
     from fossph.operators.registry import default_integrator
 
-    text = "\n".join([
-        'name = "efg-rod"', '[domain]', 'type = "interval"', 'n = 11', '[scheme]', 'name = "efg"',
-        '[material]', 'k = 1.0', 'rho = 1.0', 'cp = 1.0', '[initial]', 'T = 0.0',
-        '[boundary.xmin]', 'type = "dirichlet"', 'value = 0.0',
-        '[boundary.xmax]', 'type = "dirichlet"', 'value = 1.0', '[time]', 'end = 0.1', 'dt = 1e-3', ''])
+    text = rod_case(11, 0.1, tail='dt = 1e-3\n[scheme]\nname = "efg"\n')
     assert (CaseFile.from_text(text).integrator, default_integrator("efg"), default_integrator("auto")) == (
         "bdf2", "bdf2", "pc")
     named = text.replace("dt = 1e-3", 'dt = 1e-3\nintegrator = "crank-nicolson"')

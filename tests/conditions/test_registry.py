@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from helpers import rod_case
 
 import fossph as fs
 from fossph.app.case import CaseFile
@@ -15,26 +16,7 @@ from fossph.boundary import AffineCondition, BoundarySet, Condition, condition_t
 from fossph.conditions import base
 from fossph.errors import InputError
 
-CASE = """
-name = "rod"
-{plugins}
-[domain]
-type = "interval"
-n = 11
-[material]
-k = 1.0
-rho = 1.0
-cp = 1.0
-[initial]
-T = 0.0
-[boundary.xmin]
-type = "dirichlet"
-value = 0.0
-[boundary.xmax]
-{wall}
-[time]
-end = 0.1
-"""
+CASE = rod_case(11, 0.1, head="{plugins}", xmax="{wall}")
 
 
 @pytest.fixture
@@ -107,7 +89,7 @@ def test_boundary_set_accepts_registered_conditions_only(table):
     with pytest.raises(InputError, match=r"wall 'xmax': 3.0 is not a boundary condition$"):
         BoundarySet(p, {"xmin": fs.Dirichlet(0.0), "xmax": 3.0})  # type: ignore[dict-item]
     register_condition(Ambient)
-    b = BoundarySet(p, {"xmin": fs.Dirichlet(0.0), "xmax": Ambient(2.0, 0.5)}, scheme="fo-ssph")
+    b = BoundarySet(p, {"xmin": fs.Dirichlet(0.0), "xmax": Ambient(2.0, 0.5)})
     a, beta = b.entry_coefficients(0.0)
     assert np.allclose(a, -1.0) and np.allclose(beta, 2.0) and not b.nonlinear
     # the same problem as the built-in convective wall, bit for bit

@@ -9,6 +9,7 @@ one line naming the scheme and the field.
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from helpers import rod_case
 
 import fossph as fs
 from fossph.app.case import CaseFile
@@ -155,27 +156,7 @@ def test_options_reach_the_operator_and_describe_reaches_fossph_check(three_poin
 
 
 def test_a_registered_scheme_and_its_options_from_a_case_file(three_point):
-    base = """name = "rod"
-[domain]
-type = "interval"
-n = 21
-[material]
-k = 1.0
-rho = 1.0
-cp = 1.0
-[initial]
-T = 0.0
-[boundary.xmin]
-type = "dirichlet"
-value = 0.0
-[boundary.xmax]
-type = "dirichlet"
-value = 1.0
-[time]
-end = 0.01
-[scheme]
-name = "three-point"
-"""
+    base = rod_case(21, 0.01, tail='[scheme]\nname = "three-point"\n')
     case = CaseFile.from_text(base + "weight = 2.0\n")
     model = case.model()
     assert isinstance(model.conduction, ThreePoint) and case.options == {"weight": 2.0}
