@@ -319,11 +319,12 @@ class HeatModel:
         return checked_source(source, self.n)
 
     def source_values(self, t: float, T: np.ndarray) -> np.ndarray | float:
-        """G at time t (n,) or 0."""
+        """G at time t (n,) or 0, for the state ``T`` (a source ``G(x, t, T)`` sees the particle
+        temperatures of the state: :meth:`temperatures`)."""
         if self.source is None:
             return 0.0
         if callable(self.source):
-            g = np.asarray(self.source(self.particles.x, t, T), dtype=float)
+            g = np.asarray(self.source(self.particles.x, t, self.temperatures(T)), dtype=float)
             return np.broadcast_to(g, (self.n,))
         return self.source
 
