@@ -102,7 +102,7 @@ def test_the_warning_reaches_the_log_the_summary_and_the_terminal(tmp_path, caps
     from fossph import cli
 
     path = tmp_path / "case.toml"
-    path.write_text(CASE.replace("END", "0.02"))
+    path.write_text(CASE.replace("END", "0.01"))  # the mode gains x1.8 (below x2: no repair), x3.3 by 0.02
     assert cli.main(["run", str(path), "-o", str(tmp_path / "out")]) == 0
     err = capsys.readouterr().err
     assert "fossph: warning: accepted a growing mode" in err

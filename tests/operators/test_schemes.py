@@ -182,6 +182,6 @@ def test_scheme_registry_lists_every_scheme():
     from fossph.operators import SCHEMES, scheme_names
 
     assert set(SCHEMES) == {"fo-ssph", "sph", "cspm", "fpm", "msph"}
-    assert set(scheme_names()) == set(SCHEMES) | {"brookshaw", "positive", "fourth-order"}
+    assert set(scheme_names()) == set(SCHEMES) | {"brookshaw", "positive", "fourth-order", "efg"}
     with pytest.raises(InputError, match="unknown scheme 'kgc'"):
         fs.HeatModel(fs.interval(5), fs.Material(), {"xmin": fs.Dirichlet(0), "xmax": fs.Dirichlet(0)}, scheme="kgc")
