@@ -31,6 +31,21 @@ def blocks(text: str) -> list[tuple[str, str]]:
     return re.findall(r"```(\w+)\n(.*?)```", text, flags=re.S)
 
 
+def parts(code: list[tuple[str, str]]) -> tuple[dict[str, str], list[str], list[str]]:
+    """The files (a block whose first line is a comment naming one), the Python scripts and the
+    ``$`` commands of a section's blocks."""
+    files, scripts, commands = {}, [], []
+    for lang, text in code:
+        match = FILE_RE.fullmatch(text.splitlines()[0].strip())
+        if match:
+            files[match.group(1)] = text
+        elif lang == "python":
+            scripts.append(text)
+        else:
+            commands += [line[2:] for line in text.splitlines() if line.startswith("$ ")]
+    return files, scripts, commands
+
+
 def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), env.get("PYTHONPATH", "")) if p)
@@ -40,16 +55,7 @@ def run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
 def test_adding_a_wall_condition_runs_as_written(tmp_path):
     code = blocks(section("Adding a wall condition"))
     assert [lang for lang, _ in code] == ["python", "python", "toml", "console"]
-    files, scripts, commands = {}, [], []
-    for lang, text in code:
-        first = text.splitlines()[0]
-        match = FILE_RE.fullmatch(first.strip())
-        if match:
-            files[match.group(1)] = text
-        elif lang == "python":
-            scripts.append(text)
-        else:
-            commands += [line[2:] for line in text.splitlines() if line.startswith("$ ")]
+    files, scripts, commands = parts(code)
     assert set(files) == {"htc_wall.py", "rod-htc.toml"}
     assert "fossph" not in files["htc_wall.py"].split("from fossph.boundary import")[0]  # a user's module
     assert "VariableConvection" not in files["htc_wall.py"]  # not the built-in condition

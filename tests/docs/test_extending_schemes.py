@@ -10,7 +10,7 @@ import shlex
 import sys
 
 import numpy as np
-from test_extending_conditions import FILE_RE, blocks, run, section
+from test_extending_conditions import blocks, parts, run, section
 
 TITLE = "Adding a scheme"
 
@@ -18,15 +18,7 @@ TITLE = "Adding a scheme"
 def test_adding_a_scheme_runs_as_written(tmp_path):
     code = blocks(section(TITLE))
     assert [lang for lang, _ in code] == ["python", "python", "toml", "console"]
-    files, scripts, commands = {}, [], []
-    for lang, text in code:
-        match = FILE_RE.fullmatch(text.splitlines()[0].strip())
-        if match:
-            files[match.group(1)] = text
-        elif lang == "python":
-            scripts.append(text)
-        else:
-            commands += [line[2:] for line in text.splitlines() if line.startswith("$ ")]
+    files, scripts, commands = parts(code)
     assert set(files) == {"five_point.py", "square-five-point.toml"}
     for name, text in files.items():
         (tmp_path / name).write_text(text, encoding="utf-8")

@@ -16,7 +16,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import AffineCondition, CaseReader, Condition, Value, check_number, evaluate, of_time, register_condition
+from .base import (
+    AffineCondition,
+    CaseReader,
+    Condition,
+    TowardsAmbient,
+    Value,
+    check_number,
+    evaluate,
+    of_time,
+    register_condition,
+)
 
 __all__ = ["Dirichlet", "Flux", "Robin", "Convection"]
 
@@ -101,7 +111,7 @@ class Robin(AffineCondition):
 
 
 @dataclass(frozen=True)
-class Convection(AffineCondition):
+class Convection(TowardsAmbient, AffineCondition):
     """Convective wall ``-k dT/dn = h (T - t_inf)``; ``h`` [W/(m^2 K)] >= 0, both numbers or functions of t."""
 
     h: Value
@@ -121,12 +131,6 @@ class Convection(AffineCondition):
 
     def time_dependent(self):
         return callable(self.h) or callable(self.t_inf), callable(self.h)
-
-    def imposed(self, x, t):
-        return np.atleast_1d(of_time(self.t_inf, t))
-
-    def ambient(self, t):
-        return np.atleast_1d(of_time(self.t_inf, t))
 
     @classmethod
     def from_case(cls, read: CaseReader) -> "Convection":

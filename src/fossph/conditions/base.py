@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Condition", "AffineCondition", "CaseReader", "register_condition", "condition_types",
+__all__ = ["Condition", "AffineCondition", "TowardsAmbient", "CaseReader", "register_condition", "condition_types",
            "evaluate", "of_time", "check_number"]
 
 Value = float | Callable
@@ -159,6 +159,19 @@ class Condition:
     def from_case(cls, read: CaseReader) -> "Condition":
         """The condition of a ``[boundary.<wall>]`` table whose ``type`` is :attr:`type_name`."""
         raise NotImplementedError(f"{cls.__name__} cannot be read from a case file")
+
+
+class TowardsAmbient:
+    """Mixin of a convective wall, which draws the field towards its ambient temperature ``t_inf``
+    (a number or a function of t): the temperature it imposes and its ambient are ``t_inf``."""
+
+    t_inf: Value
+
+    def imposed(self, x, t):
+        return np.atleast_1d(of_time(self.t_inf, t))
+
+    def ambient(self, t):
+        return np.atleast_1d(of_time(self.t_inf, t))
 
 
 class AffineCondition(Condition):

@@ -15,13 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import CaseReader, Condition, Value, check_number, of_time, register_condition
+from .base import CaseReader, Condition, TowardsAmbient, Value, check_number, of_time, register_condition
 
 __all__ = ["VariableConvection"]
 
 
 @dataclass(frozen=True)
-class VariableConvection(Condition):
+class VariableConvection(TowardsAmbient, Condition):
     """Convective wall with a temperature-dependent coefficient, ``q.n = (h0 + h1 T) (T - t_inf)``.
 
     ``h0`` [W/(m^2 K)], ``h1`` [W/(m^2 K^2)] and ``t_inf`` are numbers or functions of t. The
@@ -55,12 +55,6 @@ class VariableConvection(Condition):
     def time_dependent(self):
         varies = callable(self.h0) or callable(self.h1) or callable(self.t_inf)
         return varies, varies
-
-    def imposed(self, x, t):
-        return np.atleast_1d(of_time(self.t_inf, t))
-
-    def ambient(self, t):
-        return np.atleast_1d(of_time(self.t_inf, t))
 
     @classmethod
     def from_case(cls, read: CaseReader) -> "VariableConvection":
