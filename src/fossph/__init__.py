@@ -19,9 +19,10 @@ from .geometry import block, box, interval, lattice, number_density_volume, rect
 from .io.results import RunResults, load
 from .kernels import CubicSpline, QuinticSpline, WendlandC2, get_kernel
 from .material import Conductivity, Material
+from .materials import Materials
 from .model import HeatModel
 from .operators import GradientOperator, gradient_operator
-from .particles import Particles, Wall
+from .particles import Interface, Particles, Wall
 from .reference import exact
 from .runner import Observer, Result, Simulation
 from .stepping import get_integrator, implicit, steady_state
@@ -32,7 +33,7 @@ __all__ = [
     "VariableConvection", "register_condition",
     "NumericalError", "ParticleError", "StabilityError", "block", "box", "interval", "lattice",
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",
-    "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "HeatModel",
-    "GradientOperator", "gradient_operator", "Particles", "Wall", "Observer", "Result", "Simulation",
+    "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "Materials", "HeatModel",
+    "GradientOperator", "gradient_operator", "Particles", "Wall", "Interface", "Observer", "Result", "Simulation",
     "load", "RunResults",
 ]

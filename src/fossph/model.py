@@ -20,6 +20,7 @@ from .boundary import BoundarySet, Condition
 from .errors import InputError
 from .kernels import Kernel
 from .material import Material
+from .materials import MaterialMap, Materials
 from .operators.auto import AUTO, chosen_scheme
 from .operators.protocol import ConductionOperator
 from .operators.registry import check_capabilities, check_options, get_scheme
@@ -167,7 +168,9 @@ class HeatModel:
     Parameters
     ----------
     particles : the particles (positions, volumes, smoothing lengths, walls).
-    material : density, heat capacity and conductivity.
+    material : density, heat capacity and conductivity: a :class:`fossph.Material`, or several
+        materials on regions of the particles (:class:`fossph.Materials`, resolved on ``particles``;
+        :attr:`materials` is then the :class:`fossph.materials.MaterialMap`).
     boundaries : one condition per wall name of ``particles.walls``.
     source : volumetric heat source G [W/m^3]: a number, an (n,) array, or a
         vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
@@ -196,18 +199,28 @@ class HeatModel:
                  options: Mapping[str, Any] | None = None):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
-        if not isinstance(material, Material):
-            raise InputError("material must be a fossph Material")
+        if isinstance(material, Materials):
+            material = material.resolve(particles)
+        if isinstance(material, MaterialMap) and material.particles is not particles:
+            raise InputError("material: the MaterialMap was resolved on another particle set")
+        if not isinstance(material, (Material, MaterialMap)):
+            raise InputError("material must be a fossph Material or Materials")
         self.particles = particles
-        self.material = material
         self.n, self.dim = particles.n, particles.dim
-        self.k = material.k.for_dim(self.dim)
-        self.capacity = material.heat_capacity(self.n)
-        if np.all(self.capacity == self.capacity[0]):  # uniform: read-only views of one number (memory)
-            self.capacity = np.broadcast_to(self.capacity[0], (self.n,))
-        self.inv_capacity = 1.0 / self.capacity
-        if self.capacity.strides == (0,):
-            self.inv_capacity = np.broadcast_to(self.inv_capacity[0], (self.n,))
+        #: the materials resolved on the particles (:class:`fossph.materials.MaterialMap`), or None (one)
+        self.materials: MaterialMap | None = None
+        if isinstance(material, MaterialMap) and material.count == 1 and not material.interfaces:
+            material = material.parts[0]  # one material: the homogeneous problem
+        if isinstance(material, MaterialMap):
+            self.materials = material
+            self.material = material.parts[0]
+            self.k = material.conductivity
+            self.capacity = material.capacity()
+        else:
+            self.material = material
+            self.k = material.k.for_dim(self.dim)
+            self.capacity = material.heat_capacity(self.n)
+        self._capacity_hook()
         self.boundaries = BoundarySet(particles, boundaries)
         self.source = self._check_source(source)
         #: the scheme asked for (``"auto"`` or a name) and, for ``"auto"``, why :attr:`scheme` was chosen
@@ -228,6 +241,9 @@ class HeatModel:
         #: the scheme's conduction operator (:class:`fossph.operators.protocol.ConductionOperator`)
         self.conduction: ConductionOperator = spec.factory(particles, self.boundaries, self.k, self.free, kernel,
                                                            self.options)
+        if self.materials is not None:  # interface rows may combine both sides' capacities
+            self.capacity = np.asarray(self.conduction.capacity(np.asarray(self.capacity, dtype=float)), dtype=float)
+            self._capacity_hook()
         #: the mass operator ``M C`` (n, n) of a scheme with one (``scheme="fourth-order"``), else None
         self.mass = None
         self.definite_pencil = False
@@ -248,6 +264,14 @@ class HeatModel:
         #: a linear problem's rate ``F = L T + c(t)`` (:class:`LinearRate`), else None
         self.linear_rate = None if self.linear is None else LinearRate(
             self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
+
+    def _capacity_hook(self) -> None:
+        """:attr:`inv_capacity` from :attr:`capacity`; a uniform capacity as read-only views of one number (memory)."""
+        if np.all(self.capacity == self.capacity[0]):
+            self.capacity = np.broadcast_to(self.capacity[0], (self.n,))
+        self.inv_capacity = 1.0 / self.capacity
+        if self.capacity.strides == (0,):
+            self.inv_capacity = np.broadcast_to(self.inv_capacity[0], (self.n,))
 
     @property
     def direct_rows(self) -> np.ndarray:
@@ -519,7 +543,7 @@ class HeatModel:
             return out
 
         matvec = generic
-        if self.linear is not None and np.allclose(kk[0], self.k.constant):
+        if self.linear is not None and np.allclose(kk, self.k.constant):
             matvec = fast_matvec if fast_matvec is not None else self.linear.__matmul__
         op = spla.LinearOperator((self.n, self.n), matvec=matvec, dtype=float)
         if self.n <= 400:
@@ -551,7 +575,8 @@ class HeatModel:
         enclosure and ``dt <= c / max(-L_ii)`` (``c`` in :data:`fossph.operators.positive.DISC_LIMIT`) is
         stable for the explicit integrators, with no eigenvalue solve (a scheme whose capabilities
         declare ``step_bound``)."""
-        a = self.conduction.diagonal_bound(np.broadcast_to(np.asarray(k, dtype=float), (self.dim,)), t)
+        k = np.asarray(k, dtype=float)
+        a = self.conduction.diagonal_bound(k if k.ndim == 2 else np.broadcast_to(k, (self.dim,)), t)
         if a is None:
             raise InputError(f"scheme {self.scheme!r} has no diagonal step bound (positive stencils have one)")
         a = a * self.inv_capacity

@@ -109,7 +109,7 @@ def space_filling_order(x: np.ndarray, curve: str = "hilbert") -> np.ndarray:
 def reorder(particles: Particles, perm: np.ndarray) -> Particles:
     """Particles renumbered so that new particle ``k`` is old particle ``perm[k]``.
 
-    Walls keep their members (renumbered). A field ``T`` of the old set becomes ``T[perm]``;
+    Walls, regions and interfaces keep their members (renumbered). A field ``T`` of the old set becomes ``T[perm]``;
     back with ``T_old = T_new[inverse]``, ``inverse = np.argsort(perm)``.
     """
     perm = np.asarray(perm, dtype=np.int64)
@@ -123,7 +123,10 @@ def reorder(particles: Particles, perm: np.ndarray) -> Particles:
         new = inverse[w.index]
         order = np.argsort(new, kind="stable")
         walls[name] = Wall(new[order], w.normal[order])
-    return Particles(particles.x[perm], particles.volume[perm], particles.spacing[perm], particles.h[perm], walls)
+    regions = {name: inverse[idx] for name, idx in particles.regions.items()}
+    interfaces = {name: face.permuted(inverse) for name, face in particles.interfaces.items()}
+    return Particles(particles.x[perm], particles.volume[perm], particles.spacing[perm], particles.h[perm], walls,
+                     regions, interfaces)
 
 
 def locality(i: np.ndarray, j: np.ndarray) -> float:

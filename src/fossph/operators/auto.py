@@ -53,6 +53,8 @@ def resolve_scheme(particles: Particles, boundaries: BoundarySet, conductivity: 
     docstring); ``reason`` is a short phrase for reports (``fossph check``, ``summary.json``)."""
     if parallel:
         return PARALLEL
+    if getattr(conductivity, "parts", None) is not None:
+        return POSITIVE, "several materials: positive stencils (sharp interfaces, M-matrix)"
     if conductivity_shape(conductivity, particles.dim) is None:
         return POSITIVE, "per-axis k(T) of different temperature dependence: positive stencils"
     if not conductivity.is_constant:

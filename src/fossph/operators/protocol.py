@@ -124,6 +124,13 @@ class ConductionOperator(Protocol):
         """Lines on the assembled operator for the log and ``fossph check`` (none by default)."""
         return []
 
+    def capacity(self, C: np.ndarray) -> np.ndarray:
+        """The heat capacity per particle (n,) that the rows of :meth:`apply` pair with, from the
+        materials' ``rho c_p`` per particle ``C`` (the model divides the conduction term by it): ``C``
+        itself by default; a scheme whose interface rows combine both sides' equations gives their
+        combined capacity there."""
+        return C
+
 
 #: ``factory(particles, boundaries, conductivity, free, kernel, options)``: the operator of one
 #: scheme; ``options`` are the scheme's options, checked against its :class:`SchemeSpec` schema
@@ -168,6 +175,12 @@ class Capabilities:
     #: the gradient scheme of the flux output and the first-order interpolation
     #: (:func:`fossph.operators.gradient.gradient_operator`)
     gradient: str = "fo-ssph"
+    #: several materials (:class:`fossph.Materials`): ``"none"`` refuses them; ``"smeared"``: the
+    #: harmonic-mean pair conductivity across every material boundary; ``"sharp"``: the particles of
+    #: an interface carry its flux balance (material boundaries without interface particles smeared)
+    materials: Literal["none", "smeared", "sharp"] = "none"
+    #: a contact conductance on twinned interfaces (imperfect contact, T discontinuous)
+    contact: bool = False
 
 
 @dataclass(frozen=True)

@@ -140,12 +140,24 @@ def check_capabilities(spec: SchemeSpec, boundaries: BoundarySet, conductivity: 
                            if s.capabilities.walls is None or kind in s.capabilities.walls)
         raise InputError(f"boundary.{wall}: scheme {name!r} supports {supported} walls only; wall {wall!r} is "
                          f"{_KIND_TEXT.get(kind, kind)} (schemes with {_KIND_TEXT.get(kind, kind)} walls: {others})")
+    parts = getattr(conductivity, "parts", None)
+    if parts is not None:
+        if cap.materials == "none":
+            others = ", ".join(s.name for s in _REGISTRY.values() if s.capabilities.materials != "none")
+            raise InputError(f"materials: scheme {name!r} supports one material only (schemes with several: "
+                             f"{others or 'none'})")
+        contact = [f for f in getattr(conductivity, "interfaces", ()) if f.h_c is not None]
+        if contact and not cap.contact:
+            others = ", ".join(s.name for s in _REGISTRY.values() if s.capabilities.contact)
+            raise InputError(f"interfaces.{contact[0].name}: scheme {name!r} has no contact conductance "
+                             f"(schemes with one: {others or 'none'})")
     if not cap.nonlinear_k and not conductivity.is_constant:
         raise InputError(f"material.k: scheme {name!r} needs a conductivity that does not depend on T")
     if not cap.anisotropic:
-        shape = conductivity_shape(conductivity, boundaries.particles.dim)
-        if shape is None or not np.allclose(np.diag(shape), 1.0):
-            raise InputError(f"material.k: scheme {name!r} needs an isotropic conductivity")
+        for part in parts if parts is not None else [conductivity]:
+            shape = conductivity_shape(part, boundaries.particles.dim)
+            if shape is None or not np.allclose(np.diag(shape), 1.0):
+                raise InputError(f"material.k: scheme {name!r} needs an isotropic conductivity")
 
 
 # -- the built-in schemes -----------------------------------------------------------------------

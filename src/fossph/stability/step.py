@@ -13,10 +13,12 @@ from ..errors import NumericalError, StabilityError
 
 
 def conductivity_bound(model, lo: float, hi: float) -> np.ndarray:
-    """The largest conductivity per axis (dim,) of ``model`` over temperatures in ``[lo, hi]``."""
+    """The largest conductivity per axis (dim,) of ``model`` over temperatures in ``[lo, hi]`` ((n, dim),
+    per particle, for several materials)."""
     k = model.k
     if k.is_constant:
-        return np.broadcast_to(k.constant, (model.dim,)).astype(float)
+        c = np.asarray(k.constant, dtype=float)
+        return c.copy() if c.ndim == 2 else np.broadcast_to(c, (model.dim,)).astype(float)
     return k.maximum(lo, hi)
 
 
