@@ -183,6 +183,10 @@ class EFGConduction:
     def release(self) -> None:
         """Nothing to free: the shape functions serve the rate, the probes and the flux alike."""
 
+    def capacity(self, C: np.ndarray) -> np.ndarray:
+        """The heat capacity per particle (its rows are the particles' own)."""
+        return C
+
     def describe(self) -> list[str]:
         s = self.stats
         return [f"EFG: {s['nodes']} nodes, {s['basis']} basis, support {s['support']:g} d, {s['cells']} integration "
