@@ -394,24 +394,28 @@ def regions_from_boxes(particles: Particles, boxes: Mapping[str, tuple], rest: s
     for b, (lo, hi) in enumerate(bounds):
         mine = np.flatnonzero(owner == b)
         for i in mine:
+            # on a face of the box whose particle one spacing out belongs to another region (none: a
+            # wall of the domain); a box edge / corner inside the domain takes the faces' mean normal
             normal = np.zeros(dim)
+            other = -1
             for a in range(dim):
-                if abs(x[i, a] - lo[a]) <= tol[i]:
-                    normal[a] -= 1.0
-                elif abs(x[i, a] - hi[a]) <= tol[i]:
-                    normal[a] += 1.0
-            if not normal.any():
+                for sign, bound in ((-1.0, lo[a]), (1.0, hi[a])):
+                    if abs(x[i, a] - bound) > tol[i]:
+                        continue
+                    probe = x[i].copy()
+                    probe[a] += sign * d[i]
+                    dist, j = tree.query(probe)
+                    if dist <= 0.5 * d[i] and owner[j] != b:
+                        normal[a] += sign
+                        other = int(owner[j]) if other < 0 else other
+            if other < 0:
                 continue
             normal /= np.linalg.norm(normal)
-            # the particle one spacing out: its region is the far side (none: a wall of the domain)
-            dist, j = tree.query(x[i] + d[i] * normal)
-            if dist > 0.5 * d[i] or owner[j] == b:
-                continue
-            key = (b, int(owner[j]))
+            key = (b, other)
             idx, nrm = faces.setdefault(key, ([], []))
             idx.append(int(i))
             nrm.append(normal)
-            members[int(owner[j])].add(int(i))
+            members[other].add(int(i))
     regions = {label: np.array(sorted(members[r]), dtype=np.int64) for r, label in enumerate(labels) if members[r]}
     interfaces = dict(particles.interfaces)
     for (b, o), (idx, nrm) in faces.items():
