@@ -65,6 +65,7 @@ from ..neighbors import find_pairs
 from ..particles import Particles
 from . import _positive_kernels as _pk
 from . import assembly
+from ._positive_materials import MaterialRows
 from .output import GradientOutput, scale_rows
 from .protocol import ConductionOperator
 
@@ -162,29 +163,41 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
         self.radius, self.decay = float(radius), float(decay)
         self.conductivity = conductivity
-        khat = conductivity_shape(conductivity, self.dim)
-        self._box: tuple[np.ndarray, np.ndarray] | None = None
-        if khat is None:  # the anisotropy ratio moves with T: stencils at the corners of its range
-            self._box = self._ratio_box(self._ratios(self._sample_temperatures()))
-        self.tables = [np.ascontiguousarray(khat)] if khat is not None else self._corner_tables()
-        self.khat = self.tables[0]
         want = self.free.copy()
         if rows is not None:
             sel = np.zeros(self.n, dtype=bool)
             sel[np.asarray(rows, dtype=np.int64)] = True
             want &= sel
         self.rows = np.flatnonzero(want).astype(np.int64)
+        #: several materials (a :class:`fossph.materials.MaterialConductivity`): the parts of every row
+        #: (:mod:`fossph.operators._positive_materials`), else None
+        self.sides: MaterialRows | None = None
+        if getattr(conductivity, "parts", None) is not None:
+            self._build_materials()
+            return
+        khat = conductivity_shape(conductivity, self.dim)
+        self._box: tuple[np.ndarray, np.ndarray] | None = None
+        if khat is None:  # the anisotropy ratio moves with T: stencils at the corners of its range
+            self._box = self._ratio_box(self._ratios(self._sample_temperatures()))
+        self.tables = [np.ascontiguousarray(khat)] if khat is not None else self._corner_tables()
+        self.khat = self.tables[0]
         self._build()
 
     # -- stencils ---------------------------------------------------------------------------
     def _solve_table(self, khat, geo, indptr, indices):
         """Weights of every row for one conductivity shape ``khat`` over the CSR candidates:
         ``(data, wn, status, classes)``; rows with equal neighbourhoods are solved once."""
-        x, s, nptr, nrm = geo
         data = np.zeros(indices.size)
-        wn = np.zeros(nrm.shape[0])
+        wn = np.zeros(geo[3].shape[0])
         status = np.full(self.n, _pk.SKIPPED, dtype=np.int64)
-        rows = self.rows
+        classes = self._solve_rows(khat, geo, indptr, indices, self.rows, data, wn, status)
+        return data, wn, status, classes
+
+    def _solve_rows(self, khat, geo, indptr, indices, rows, data, wn, status) -> int:
+        """Weights of the rows ``rows`` for one conductivity shape ``khat`` over the CSR candidates into
+        ``data``, ``wn`` and ``status`` (rows with equal neighbourhoods solved once); returns the
+        number of distinct stencils."""
+        x, s, nptr, nrm = geo
         classes = 0
         if rows.size:
             keys = _pk.row_keys(x, s, indptr, indices, rows, nptr, nrm, CLASS_QUANTUM)
@@ -199,7 +212,24 @@ class PositiveConduction(GradientOutput, ConductionOperator):
                 if lone.size:
                     classes += lone.size
                     _pk.solve_rows(x, s, indptr, indices, lone, nptr, nrm, khat, self.decay, data, wn, status)
-        return data, wn, status, classes
+        return classes
+
+    def _build_materials(self) -> None:
+        """The operator on several materials: sharp interfaces, contact conductances, smeared material
+        boundaries (:mod:`fossph.operators._positive_materials`)."""
+        self.tables = [np.eye(self.dim)]
+        self._box = None
+        sides = MaterialRows(self)
+        self.sides = sides
+        self.khat = sides.khats[0]
+        self._wall_w, self._wall_rows = sides.wall_w, sides.wall_rows
+        if sides.hopeless.size:
+            raise positive_error(self.particles, int(sides.hopeless[0]), sides.hopeless.size)
+        self.stats = sides.stats
+        _, beta = self._wall_coefficients(0.0)
+        self.m_matrix = (self.stats["fallback"].size == 0 and self.stats["negative_weights"] == 0
+                         and not np.any((self._wall_w > 0.0) & (beta < 0.0))
+                         and not self.boundaries.time_dependent()[1] and not self.boundaries.nonlinear)
 
     def _build(self) -> None:
         p = self.particles
@@ -351,9 +381,29 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         lines = [f"positive: {st['nnz_per_row']:.1f} nonzeros per row (max {st['nnz_max']}), {st['classes']} "
                  f"distinct stencils over {st['rows']} rows, radius {st['radius']:g} d, {st['widened']} rows "
                  f"widened, {st['fallback'].size} least-squares fallback rows"]
+        if self.sides is not None:
+            lines.append(f"positive: {st['materials']} materials, {st['interface_rows']} interface particles with "
+                         f"the flux balance of both sides (second order), {st['twinned_rows']} twinned particles "
+                         f"with a contact conductance, {st['smeared_pairs']} pairs across material boundaries "
+                         "without interface particles (harmonic-mean conductivity, smeared: first order)")
         if st["fallback"].size:
             lines.append("warning: " + self.fallback_text())
         return lines
+
+    def capacity(self, C: np.ndarray) -> np.ndarray:
+        """The heat capacity of every row: ``C``; at a shared interface particle the two sides'
+        ``rho c_p`` combined with the weights of its row (:meth:`MaterialRows.side_mean`)."""
+        sides = self.sides
+        materials = getattr(self.conductivity, "materials", None)
+        if sides is None or materials is None or sides.shared.size == 0:
+            return C
+        out = np.array(C, dtype=float)
+        mean = sides.side_mean([materials.side_capacity(m) for m in range(len(sides.khats))])
+        built = np.zeros(self.n, dtype=bool)
+        built[self.rows] = True
+        sh = sides.shared[built[sides.shared]]
+        out[sh] = mean[sh]
+        return out
 
     # -- a temperature-dependent anisotropy ratio --------------------------------------------
     def _sample_temperatures(self) -> np.ndarray:
@@ -458,7 +508,20 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         """The (n, n) operator for a constant conductivity ``k`` ((dim,) per axis; the Robin /
         convection coefficients at time t on the diagonal, the known fluxes left out), rows scaled
         by ``rowscale``."""
-        kref = float(np.atleast_1d(np.asarray(k, dtype=float))[0])
+        if self.sides is not None:
+            return scale_rows(self.sides.matrix(self, self._kref(k, self.n), t), rowscale)
+        kvec = np.broadcast_to(self._kref(k, self.n), (self.n,))
+        if not self._is_uniform(kvec):  # per-particle conductivity: the pair means
+            i, j = self._rowp, self.W.indices
+            off = self.W.data * (0.5 * (kvec[i] + kvec[j]))
+            diag = -np.bincount(i, weights=off, minlength=self.n)
+            if self._wall_w.size:
+                _, beta = self._wall_coefficients(t)
+                diag -= np.bincount(self._wall_rows, weights=self._wall_w * beta, minlength=self.n)
+            L = sp.csr_matrix(sp.csr_matrix((off, j, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag))
+            L.sort_indices()
+            return scale_rows(L, rowscale)
+        kref = float(kvec[0])
         diag = -kref * self._rowsum
         if self._wall_w.size:
             _, beta = self._wall_coefficients(t)
@@ -471,6 +534,8 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         """``div(K grad T)`` (n,) with per-particle conductivity ``k`` ((n, dim), or constant); zero
         on rows not built. ``homogeneous`` drops the known fluxes (the linearised operator)."""
         kref = self._kref(k, self.n)
+        if self.sides is not None:
+            return self.sides.apply(self, T, np.broadcast_to(kref, (self.n,)), t, homogeneous)
         # the weights first: a temperature outside the ratios seen so far rebuilds the stencils (W)
         data, wall = self._weights(np.asarray(k, dtype=float) if np.ndim(k) == 2 else k)
         W = self.W
@@ -492,6 +557,9 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         """``d apply(T) / dT`` (n, n) for conductivity values ``k`` and derivatives ``kp`` (n, dim)
         (weights held at their current blend where the anisotropy ratio moves with T)."""
         kref, dref = self._kref(k, self.n), self._kref(kp, self.n)
+        if self.sides is not None:
+            return self.sides.jacobian(self, T, np.broadcast_to(kref, (self.n,)),
+                                       np.broadcast_to(dref, (self.n,)), t)
         data, wall = self._weights(np.asarray(k, dtype=float))  # may rebuild W (see apply)
         W = self.W
         i, j = self._rowp, W.indices
@@ -509,6 +577,8 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         every eigenvalue of the operator lies in a disc of this radius centred at ``L_ii``
         (Gershgorin); exact for one table, the largest corner for a moving anisotropy ratio."""
         kref = np.broadcast_to(self._kref(k, self.n), (self.n,))
+        if self.sides is not None:
+            return self.sides.diagonal_bound(self, kref, t)
         rowsum = np.max(self._rowsums, axis=0) if len(self.tables) > 1 else self._rowsum
         if self._is_uniform(kref):
             out = float(kref[0]) * rowsum

@@ -201,7 +201,8 @@ register_scheme(SchemeSpec(
     Capabilities(walls=frozenset({"dirichlet"}), anisotropic=False, min_neighbours=MIN_NEIGHBOURS["sph"])))
 register_scheme(SchemeSpec(
     "positive", _direct(PositiveConduction), "positive (M-matrix) stencils: no growing modes on any particle set",
-    Capabilities(mpi=True, growing_modes="absent", step_bound=True, kernel_support=False),
+    Capabilities(mpi=True, growing_modes="absent", step_bound=True, kernel_support=False, materials="sharp",
+                 contact=True),
     options=(Option("radius", float, RADIUS, "candidate radius in local spacings", positive=True,
                     check=_radius_check),
              Option("decay", float, DECAY, "preference of near candidates, weights penalised by (r/d)^decay",
