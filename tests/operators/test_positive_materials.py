@@ -79,6 +79,7 @@ def _two_materials(contact=None, cp_b=1.0):
 
 @pytest.mark.parametrize("contact", [None, 50.0])
 def test_piecewise_linear_across_a_jittered_interface_is_exact(contact):
+    # the interface particles on the insulated walls y = 0, 1 combine the wall and interface columns
     p = _plate(21, contact=contact)
     side_a = np.zeros(p.n, dtype=bool)
     side_a[p.regions["A"]] = True
@@ -92,6 +93,26 @@ def test_piecewise_linear_across_a_jittered_interface_is_exact(contact):
     T = _steady(model)
     assert np.abs(T - exact).max() < 1e-10
     assert model.conduction.stats["fallback"].size == 0
+
+
+def test_piecewise_quadratic_with_anisotropic_materials_is_exact():
+    """Each side its own constant Khat: T quadratic on either side, continuous, with k_x dT/dx
+    continuous at the interface; the one-sided stencils are exact for quadratics, so is the row."""
+    p = _plate(17)
+    ka, kb = np.array([1.0, 4.0]), np.array([300.0, 30.0])
+    mats = fs.Materials({"A": fs.Material(k=tuple(ka), rho=1.0, cp=1.0), "rest": fs.Material(k=tuple(kb), rho=1.0, cp=1.0)})
+    x, y = p.x[:, 0] - XC, p.x[:, 1]
+    alpha, gam_a, gam_b, c = 2.0, 1.5, -0.7, 0.3
+    beta = ka[0] * alpha / kb[0]
+    side_a = np.zeros(p.n, dtype=bool)
+    side_a[p.regions["A"]] = True
+    common = c * y + y**2
+    exact = np.where(side_a, alpha * x + gam_a * x**2, beta * x + gam_b * x**2) + common
+    model = fs.HeatModel(p, mats, {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="positive")
+    source = model.conduction.side_mean([-(2 * ka[0] * gam_a + 2 * ka[1]), -(2 * kb[0] * gam_b + 2 * kb[1])])
+    T = _steady(model, source, exact)
+    assert np.abs(T - exact).max() < 1e-9
+    assert model.conduction.m_matrix
 
 
 def _g(x, hc):
@@ -112,7 +133,7 @@ def _manufactured_error(n, contact):
     exact = np.where(side_a, ga, gb) * sy
     model = fs.HeatModel(p, _two_materials(contact), {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="positive")
     # the source of each side; at a shared interface particle combined as its row combines the sides
-    source = model.conduction.sides.side_mean([-KA * (ga2 - np.pi**2 * ga) * sy, -KB * (gb2 - np.pi**2 * gb) * sy])
+    source = model.conduction.side_mean([-KA * (ga2 - np.pi**2 * ga) * sy, -KB * (gb2 - np.pi**2 * gb) * sy])
     T = _steady(model, source, exact)
     return np.abs(T - exact).max()
 
@@ -156,7 +177,7 @@ def test_insulated_wire_centre_temperature():
         mats = fs.Materials({"wire": fs.Material(k=kw, rho=1.0, cp=1.0), "insulation": fs.Material(k=ki, rho=1.0, cp=1.0)})
         model = fs.HeatModel(_rings(d), mats, {"outer": fs.Convection(h, 0.0)}, scheme="positive")
         assert model.conduction.m_matrix and model.conduction.stats["fallback"].size == 0
-        T = _steady(model, model.conduction.sides.side_mean([q, 0.0]))
+        T = _steady(model, model.conduction.side_mean([q, 0.0]))
         errors.append(abs(T[0] / exact - 1.0))
     # measured: 1.64e-3 at a/10 (the same, 1.2e-3 to 1.5e-3, with one conductivity on both sides: the
     # ring particle set and its curved convective wall, not the interface), 4.1e-4 at a/20
@@ -168,9 +189,8 @@ def test_m_matrix_and_the_explicit_step_bound_with_interfaces_contacts_and_conve
     p = _plate(17, contact=True, lines=(XC, 0.75), boxes={"A": ((0.0, 0.0), (XC, 1.0)), "B": ((0.75, 0.0), (1.0, 1.0))})
     mats = fs.Materials({"A": fs.Material(k=KA, rho=1.0, cp=1.0), "rest": fs.Material(k=KB, rho=2.0, cp=3.0),
                          "B": fs.Material(k=30.0, rho=1.0, cp=0.5)}, contact={"A|rest": 20.0})
-    # (the y walls Dirichlet: regions_from_boxes leaves the corners of a box face on a wall off the interface)
-    walls = {"xmin": fs.Flux(0.0), "xmax": fs.Convection(10.0, 0.0), "ymin": fs.Dirichlet(100.0),
-             "ymax": fs.Dirichlet(20.0)}
+    walls = {"xmin": fs.Dirichlet(100.0), "xmax": fs.Convection(10.0, 0.0), "ymin": fs.Flux(0.0),
+             "ymax": fs.Convection(5.0, 20.0)}
     model = fs.HeatModel(p, mats, walls, scheme="positive")
     c = model.conduction
     assert c.m_matrix and c.stats["interface_rows"] > 0 and c.stats["twinned_rows"] > 0

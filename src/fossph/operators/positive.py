@@ -32,6 +32,14 @@ equal neighbourhoods). Where no candidate set admits a positive stencil the radi
 step by step; rows still without one fall back to the weighted least-squares weights (signs
 free) and are reported (:attr:`PositiveConduction.stats`), never silently.
 
+Several materials (a :class:`fossph.materials.MaterialConductivity`): each material's particles
+take their candidates on their own side and solve with their own ``Khat``; a shared interface
+particle gets one one-sided stencil per side, the interface a flux column of each, and the flux
+balance eliminates the interface flux; a twinned one (contact conductance ``h_c``) is a wall
+particle of its side with the flux ``h_c (T - T_twin)``; where materials meet between particles the
+pair conductivity is the harmonic mean (Cleary & Monaghan, J. Comput. Phys. 148, 1999), smeared and
+first order (:mod:`fossph.operators._positive_materials`; docs/method.md, materials and interfaces).
+
 Why: off-diagonal entries ``>= 0`` and row sums ``<= 0`` make ``-L`` an M-matrix (weakly
 diagonally dominant with non-positive off-diagonal part). By Gershgorin every eigenvalue lies
 in a disc centred at ``L_ii <= 0`` with radius ``|L_ii|``: no eigenvalue has a positive real
@@ -134,7 +142,8 @@ class PositiveConduction(GradientOutput, ConductionOperator):
     Parameters
     ----------
     particles, boundaries : the particles and their compiled wall conditions.
-    conductivity : the material's :class:`fossph.material.Conductivity` (for ``dim`` axes).
+    conductivity : the material's :class:`fossph.material.Conductivity` (for ``dim`` axes), or several
+        materials' :class:`fossph.materials.MaterialConductivity` (with their interfaces).
     free : (n,) bool, the particles whose rate is computed (non-Dirichlet).
     kernel : the kernel of the FO-SSPH gradient of the flux output and the interpolation only.
     radius : candidate radius in local spacings; ``decay``: preference of near candidates.
@@ -142,7 +151,8 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         particles a process owns in a parallel run.
 
     ``matrix(k)``, ``apply(T, k, t)`` and ``jacobian(T, k, kp, t)`` give the operator, its
-    value and its derivative; ``diagonal_bound(k, t)`` the Gershgorin centres ``-L_ii``;
+    value and its derivative (``k`` a number, per axis (dim,) or per particle (n, dim));
+    ``diagonal_bound(k, t)`` the Gershgorin centres ``-L_ii``;
     ``stats`` the stencil statistics.
     """
 
@@ -150,6 +160,9 @@ class PositiveConduction(GradientOutput, ConductionOperator):
     #: the operator has non-negative off-diagonal weights and non-positive row sums on every row
     #: that found a positive stencil (see ``stats["fallback"]`` for those that did not)
     m_matrix = True
+    #: the stencil statistics (rows, distinct stencils, nonzeros, widened and fallback rows; with
+    #: several materials also interface, twinned and smeared counts)
+    stats: dict[str, Any]
 
     def __init__(self, particles: Particles, boundaries: BoundarySet, conductivity: Conductivity,
                  free: np.ndarray | None = None, kernel: str | Kernel = "cubic", radius: float = RADIUS,
@@ -312,7 +325,7 @@ class PositiveConduction(GradientOutput, ConductionOperator):
             raise positive_error(p, int(hopeless[0]), hopeless.size)
         fallback = np.flatnonzero(status == _pk.FALLBACK)
         nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(0)
-        self.stats: dict[str, Any] = {
+        self.stats = {
             "rows": int(rows.size),
             "classes": int(classes),
             "tables": len(self.tables),
@@ -389,6 +402,14 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         if st["fallback"].size:
             lines.append("warning: " + self.fallback_text())
         return lines
+
+    def side_mean(self, values) -> np.ndarray:
+        """(n,) from one value (number or (n,) array) per material: each particle its own material's; a
+        shared interface particle the two sides' combined as its row combines them, e.g. a source that
+        jumps across the interface (``HeatModel(..., source=op.side_mean([q_wire, 0.0]))``)."""
+        if self.sides is None:
+            raise InputError("side_mean: the positive operator has one material")
+        return self.sides.side_mean(values)
 
     def capacity(self, C: np.ndarray) -> np.ndarray:
         """The heat capacity of every row: ``C``; at a shared interface particle the two sides'
@@ -514,11 +535,11 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         if not self._is_uniform(kvec):  # per-particle conductivity: the pair means
             i, j = self._rowp, self.W.indices
             off = self.W.data * (0.5 * (kvec[i] + kvec[j]))
-            diag = -np.bincount(i, weights=off, minlength=self.n)
+            centre = -np.bincount(i, weights=off, minlength=self.n).astype(float)
             if self._wall_w.size:
                 _, beta = self._wall_coefficients(t)
-                diag -= np.bincount(self._wall_rows, weights=self._wall_w * beta, minlength=self.n)
-            L = sp.csr_matrix(sp.csr_matrix((off, j, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag))
+                centre -= np.bincount(self._wall_rows, weights=self._wall_w * beta, minlength=self.n)
+            L = sp.csr_matrix(sp.csr_matrix((off, j, self.W.indptr), shape=(self.n, self.n)) + sp.diags(centre))
             L.sort_indices()
             return scale_rows(L, rowscale)
         kref = float(kvec[0])
