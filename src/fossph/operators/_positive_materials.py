@@ -52,6 +52,9 @@ class MaterialRows:
         n, dim = p.n, p.dim
         x = np.ascontiguousarray(p.x, dtype=float)
         s = np.ascontiguousarray(p.spacing, dtype=float)
+        if mc.material_id.size != n:
+            raise InputError(f"materials: scheme 'positive' got materials for {mc.material_id.size} particles on a set "
+                             f"of {n} (resolve the materials on the particle set the operator is built on)")
         self.n, self.mc = n, mc
         self.mid = mid = np.asarray(mc.material_id, dtype=np.int64)
         nmat = len(mc.parts)
