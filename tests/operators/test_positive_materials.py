@@ -115,6 +115,24 @@ def test_piecewise_quadratic_with_anisotropic_materials_is_exact():
     assert model.conduction.m_matrix
 
 
+@pytest.mark.parametrize("contact", [None, 5.0])
+def test_3d_layers_with_anisotropic_materials_are_exact(contact):
+    p = regions_from_boxes(fs.box(7), {"A": ((0.0, 0.0, 0.0), (XC, 1.0, 1.0))})
+    if contact is not None:
+        p = split_interface(p, "A|rest")
+    mats = fs.Materials({"A": fs.Material(k=(1.0, 2.0, 3.0)), "rest": fs.Material(k=(100.0, 50.0, 10.0))},
+                        contact=None if contact is None else {"A|rest": contact})
+    side_a = np.zeros(p.n, dtype=bool)
+    side_a[p.regions["A"]] = True
+    x, q = p.x[:, 0], 2.0
+    jump = 0.0 if contact is None else q / contact
+    exact = np.where(side_a, 1.0 - q * x, 1.0 - q * XC - jump - q * (x - XC) / 100.0)
+    walls = {w: fs.Dirichlet(0.0) if w.startswith("x") else fs.Flux(0.0) for w in p.walls}
+    model = fs.HeatModel(p, mats, walls, scheme="positive")
+    T = _steady(model, 0.0, exact)
+    assert np.abs(T - exact).max() < 1e-10 and model.conduction.m_matrix
+
+
 def _g(x, hc):
     """T = g(x) sin(pi y): g continuous (or jumping by the contact's) with k g' continuous at XC."""
     ga = np.exp(x)
