@@ -254,7 +254,8 @@ class MaterialRows:
         apart = np.any(np.abs(x[j] - x[i]) > COINCIDENT * s[i][:, None], axis=1)
         return (same | smeared) & apart, smeared
 
-    def _widen(self, op, failed, geo, x, s, wn, status, wider):
+    def _widen(self, op: Any, failed: np.ndarray, geo: tuple, x: np.ndarray, s: np.ndarray, wn: np.ndarray,
+               status: np.ndarray, wider: tuple[float, ...]) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Stencils of the parts ``failed`` over wider candidate sets (least squares at the widest
         radius where one still has none: reported)."""
         xa, sa, pnptr, pnrm = geo
