@@ -236,6 +236,38 @@ def test_m_matrix_and_the_explicit_step_bound_with_interfaces_contacts_and_conve
     assert gaps[-1] < gaps[0]
 
 
+def _bodies_in_contact(m, ratio, t, c1=1.0, c2=2.0):
+    """Two bodies at 0 and 1 brought into contact at x = 0 (spacings 2/m left, 2/(1.5 m) right): the
+    contact temperature ``e_2 / (e_1 + e_2)`` (effusivities ``e = sqrt(k rho c_p)``), erf profiles;
+    returns the errors at the contact particle and over all particles at time t."""
+    from scipy.special import erf
+
+    k1, k2 = 1.0, ratio
+    coords = np.concatenate([np.linspace(-2.0, 0.0, m + 1), np.linspace(0.0, 2.0, int(1.5 * m) + 1)[1:]])
+    p = regions_from_boxes(fs.lattice([coords]), {"left": (-2.0, 0.0)})
+    mats = fs.Materials({"left": fs.Material(k=k1, rho=1.0, cp=c1), "rest": fs.Material(k=k2, rho=1.0, cp=c2)})
+    model = fs.HeatModel(p, mats, {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(1.0)}, scheme="positive")
+    op = model.conduction
+    initial = op.side_mean([0.0, c2]) / op.side_mean([c1, c2])  # the heat of both half cells at the contact
+    T = fs.Simulation(model, initial=initial, integrator="euler").run([t]).temperatures[-1]
+    e1, e2 = np.sqrt(k1 * c1), np.sqrt(k2 * c2)
+    tc = e2 / (e1 + e2)
+    x = p.x[:, 0]
+    exact = np.where(x < 0, tc * (1 + erf(x / (2 * np.sqrt(k1 / c1 * t)))),
+                     tc + (1 - tc) * erf(x / (2 * np.sqrt(k2 / c2 * t))))
+    return abs(T[np.argmin(np.abs(x))] - tc), np.abs(T - exact).max()
+
+
+def test_bodies_brought_into_contact_transient_is_second_order():
+    # the combined capacity of the contact particle matters: with the plain mean of both sides' rho c_p
+    # the same runs converge at first order only (measured 5.5e-4, 2.7e-4, 1.3e-4 at the contact)
+    errs = np.array([_bodies_in_contact(m, 10.0, 0.02) for m in (50, 100, 200)])  # measured 7.7e-4 .. 4.9e-5
+    assert np.all(np.log2(errs[:-1, 1] / errs[1:, 1]) >= 1.8), errs
+    assert errs[-1, 0] < 1e-6
+    hard = np.array([_bodies_in_contact(m, 1000.0, 4e-4) for m in (100, 200)])  # measured 1.2e-2, 3.5e-3
+    assert np.log2(hard[0, 1] / hard[1, 1]) >= 1.7 and hard[1, 0] < 1e-4, hard
+
+
 def test_material_boundary_without_interface_particles_is_smeared_with_the_harmonic_mean():
     p = fs.rectangle(21, jitter=0.4, seed=5)
     mats = fs.Materials({"A": fs.Material(k=1.0, rho=1.0, cp=1.0), "B": fs.Material(k=100.0, rho=1.0, cp=1.0)},
