@@ -165,3 +165,18 @@ def test_schemes_without_materials_refuse_them_in_one_line():
         with pytest.raises(fs.InputError, match=f"scheme '{name}' supports one material only") as err:
             fs.HeatModel(p, mats, bcs, scheme=name)
         assert "\n" not in str(err.value)
+
+
+def test_a_source_that_jumps_at_the_interface_is_taken_from_both_sides():
+    """-k u'' = q in material a (x < 1/2) only, u = 0 at both ends: piecewise quadratic, so positive
+    stencils are exact when the interface particle combines both sides' source as its row does."""
+    ka, kb, q = 1.0, 10.0, 1.0
+    B = 0.25 * q / (ka + kb)
+    A = B + 0.25 * q / ka
+    p = regions_from_boxes(fs.interval(21), {"a": ([0.0], [0.5])})
+    mats = fs.Materials({"a": fs.Material(k=ka), "b": fs.Material(k=kb)}, regions={"a": "a", "b": "rest"})
+    model = fs.HeatModel(p, mats, {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="positive",
+                         source=lambda x, t, T: np.where(x[:, 0] < 0.5, q, 0.0))
+    x = p.x[:, 0]
+    exact = np.where(x <= 0.5, -q * x**2 / (2 * ka) + A * x, B * (1 - x))
+    np.testing.assert_allclose(fs.steady_state(model), exact, rtol=0, atol=1e-12)

@@ -96,6 +96,13 @@ class Conductivity:
         return self.values(T).max(axis=0)
 
 
+def constant_values(k, dim: int) -> np.ndarray:
+    """The constant conductivity of ``k`` (a :class:`Conductivity`, or several materials' per
+    particle): (dim,) per axis, or (n, dim) per particle."""
+    c = np.asarray(k.constant, dtype=float)
+    return c if c.ndim == 2 else np.broadcast_to(c, (dim,))
+
+
 def as_conductivity(k) -> Conductivity:
     """Accept a number, a per-axis sequence of numbers, a callable, or a :class:`Conductivity`."""
     if isinstance(k, Conductivity):

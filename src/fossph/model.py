@@ -237,6 +237,7 @@ class HeatModel:
         #: the scheme used (the one ``"auto"`` chose, or the one named)
         self.scheme = scheme
         self._kernel = kernel
+        self._sides: tuple | None = None
         check_capabilities(spec, self.boundaries, self.k)
         #: the scheme's conduction operator (:class:`fossph.operators.protocol.ConductionOperator`)
         self.conduction: ConductionOperator = spec.factory(particles, self.boundaries, self.k, self.free, kernel,
@@ -344,13 +345,50 @@ class HeatModel:
 
     def source_values(self, t: float, T: np.ndarray) -> np.ndarray | float:
         """G at time t (n,) or 0, for the state ``T`` (a source ``G(x, t, T)`` sees the particle
-        temperatures of the state: :meth:`temperatures`)."""
+        temperatures of the state: :meth:`temperatures`). A shared interface particle takes the two
+        sides' values, ``G`` just inside each (a source may jump there), combined as its row combines
+        the sides (:meth:`_interface_sides`)."""
         if self.source is None:
             return 0.0
         if callable(self.source):
-            g = np.asarray(self.source(self.particles.x, t, self.temperatures(T)), dtype=float)
-            return np.broadcast_to(g, (self.n,))
+            Tp = self.temperatures(T)
+            sides = self._interface_sides()
+            if sides is None:
+                g = np.asarray(self.source(self.particles.x, t, Tp), dtype=float)
+                return np.broadcast_to(g, (self.n,))
+            idx, xa, xb, theta = sides
+            m = idx.size
+            x = np.concatenate([self.particles.x, xa, xb])
+            g = np.broadcast_to(np.asarray(self.source(x, t, np.concatenate([Tp, Tp[idx], Tp[idx]])), dtype=float),
+                                (self.n + 2 * m,))
+            out = g[:self.n].copy()
+            out[idx] = theta * g[self.n:self.n + m] + (1.0 - theta) * g[self.n + m:]
+            return out
         return self.source
+
+    def _interface_sides(self):
+        """``(idx, x_a, x_b, theta)`` of the shared interface particles between two materials: points
+        a millionth of a spacing inside side a and side b, and the weight of side a in the particle's
+        row (the scheme's :meth:`side_mean` where it has one, else one half). None without any."""
+        if self.materials is None:
+            return None
+        if self._sides is None:
+            faces = [f for f in self.materials.interfaces if f.face.twin is None and f.a != f.b]
+            if not faces:
+                self._sides = ()
+                return None
+            idx = np.concatenate([f.face.index for f in faces])
+            nrm = np.concatenate([f.face.normal for f in faces])
+            shift = 1e-6 * self.particles.spacing[idx][:, None] * nrm
+            theta = np.full(idx.size, 0.5)
+            side_mean = getattr(self.conduction, "side_mean", None)
+            if callable(side_mean):
+                V = [np.zeros(self.n) for _ in range(self.materials.count)]
+                for f in faces:
+                    V[f.a][f.face.index] = 1.0
+                theta = np.asarray(side_mean(V), dtype=float)[idx]
+            self._sides = (idx, self.particles.x[idx] - shift, self.particles.x[idx] + shift, theta)
+        return self._sides or None
 
     def constrain(self, t: float, T: np.ndarray) -> None:
         """Set Dirichlet particles of ``T`` (in place) to their values at time t (none where the

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from ..material import constant_values
 from .eigen import LOCAL, Reductions, dominant_eigenvalue, rightmost_eigenvalues, ritz_values, screen_growth
 from .step import DataRange, StableStep, check_field, conductivity_bound
 from .verdict import GROWTH_LIMIT, GrowthVerdict, answer_decay, growing_mode_error, growth_verdict, smoothing_text
@@ -137,7 +138,7 @@ class GrowthCheck:
         if getattr(model, "definite_pencil", False):
             return 0.0, "symmetric", 0.0
         if L is None and getattr(model, "stiffness", None) is not None and nfree <= MAX_PARTICLES:
-            radius = abs(model.jacobian_radius(np.broadcast_to(model.k.constant, (model.dim,)), 0.0))
+            radius = abs(model.jacobian_radius(constant_values(model.k, model.dim), 0.0))
             g = growth_rate(model.stiffness, model.free, radius, mass=model.mass)
             return g, "eigenvalues", 1e-5 * radius if detect is None else detect
         if L is not None and nfree <= MAX_PARTICLES:

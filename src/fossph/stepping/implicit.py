@@ -52,6 +52,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
+from ..material import constant_values
 from . import compiled as fast
 from .base import Integrator
 from .solvers import (
@@ -94,7 +95,7 @@ class ImplicitProblem:
             self.shifted = ShiftedSolver(self.L_ff, solver)
             if solver in ("auto", "chebyshev") and fast.HAVE_NUMBA:
                 self.fast = fast.LinearStepper(model, "compiled", explicit=False)
-                k = np.broadcast_to(model.k.constant, (model.dim,))
+                k = constant_values(model.k, model.dim)
                 self.radius = abs(model.jacobian_radius(k, 0.0, matvec=self.fast.matvec))
             elif solver == "chebyshev":
                 raise InputError("solver 'chebyshev' needs numba: pip install 'fossph[fast]'")
