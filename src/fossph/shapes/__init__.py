@@ -15,8 +15,16 @@ Typical use::
     p = shapes.generate(plate, spacing=0.02, smoothing=1.1)
     print(shapes.quality_report(p))
     shapes.write_particles("plate.vtu", p)
+
+Several regions sharing boundaries (an insulated wire), with an interface ``"core|insulation"``::
+
+    wire = shapes.Assembly({"core": shapes.Polygon(shapes.circle((0, 0), 2)),
+                            "insulation": shapes.Polygon(shapes.circle((0, 0), 3),
+                                                         holes=[shapes.circle((0, 0), 2)], names="outer")})
+    p = shapes.generate(wire, spacing=0.2)   # p.regions, p.interfaces
 """
 
+from .assembly import Assembly
 from .count import domain_measure, expected_size
 from .export import write_domain, write_particles
 from .generate import LATTICES, generate, relax_points
@@ -25,7 +33,7 @@ from .quality import QualityReport, quality_report
 from .solid import Box, Extrusion, Surface, closest_point_on_triangle, read_surface, rectangle_polygon
 
 __all__ = [
-    "Box", "Extrusion", "LATTICES", "Polygon", "QualityReport", "Surface", "circle", "closest_point_on_triangle",
+    "Assembly", "Box", "Extrusion", "LATTICES", "Polygon", "QualityReport", "Surface", "circle", "closest_point_on_triangle",
     "domain_measure", "expected_size", "generate", "quality_report", "read_polygon", "read_surface",
     "rectangle_polygon", "relax_points", "write_domain", "write_particles",
 ]

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .assembly import Assembly
 from .polygon import Polygon
 from .solid import Extrusion
 
@@ -50,12 +51,16 @@ _EXACT_RADIUS = {2: 60.0, 3: 10.0}
 
 
 def domain_measure(domain) -> float:
-    """Area (2D) or volume (3D) of a domain."""
-    return float(domain.area if isinstance(domain, Polygon) else domain.volume)
+    """Area (2D) or volume (3D) of a domain (of an assembly: the sum over its regions)."""
+    return float(domain.area if isinstance(domain, (Polygon, Assembly)) else domain.volume)
 
 
 def boundary_measure(domain) -> float:
-    """Length (2D) or area (3D) of a domain's boundary."""
+    """Length (2D) or area (3D) of a domain's boundary (of an assembly: its walls, the outline of the
+    union; with the clearance rule an interface's particles replace the interior ones they displace,
+    so interfaces add none)."""
+    if isinstance(domain, Assembly):
+        return float(domain.geometry.length)
     if isinstance(domain, Polygon):
         return float(domain.geometry.length)
     if isinstance(domain, Extrusion):

@@ -5,10 +5,18 @@
   particle lies on the ``k``-th wall), one 0/1 array ``wall_<name>`` per wall,
   ``boundary``, ``spacing``, ``volume``, ``h`` and any extra fields. The wall order
   (bit / index ``k`` and its name) goes to the companion text file
-  ``<file>.walls.txt``, one ``k name`` per line.
+  ``<file>.walls.txt``, one ``k name`` per line. A set of several regions
+  (:class:`fossph.shapes.Assembly`) also gets ``region`` (the index of the particle's
+  first region, -1 for none), ``region_tags`` (bit ``k`` set in region ``k``: a shared
+  interface particle has two), ``interface`` (the index of its interface, -1 for none)
+  and ``interface_normal``; their names go to ``<file>.regions.txt``, lines
+  ``region k name`` and ``interface k name``.
 * :func:`write_domain` -- a polygon's rings as line cells, an extrusion's side
   walls as quads plus triangulated caps, a surface's triangles; cell data
   ``wall`` holds the index of the wall name (same order as the companion file).
+  An assembly's rings are line cells too, each interface edge once (from side ``a``):
+  ``wall`` indexes its walls then its interfaces (in the companion file after the
+  walls) and ``region`` the region the edge bounds.
 
 Use the Glyph filter on ``normal`` in ParaView to see the normals.
 """
@@ -23,6 +31,7 @@ import numpy as np
 from ..errors import FossphError, InputError
 from ..io.atomic import atomic_save, atomic_write
 from ..particles import Particles
+from .assembly import Assembly
 from .polygon import Polygon
 from .solid import Extrusion, Surface
 
@@ -72,6 +81,8 @@ def write_particles(path, particles: Particles, fields: dict[str, Any] | None = 
         on = np.zeros(n, dtype=np.uint8)
         on[wall.index] = 1
         data[f"wall_{name}"] = on
+    if particles.regions or particles.interfaces:
+        data.update(_region_fields(particles))
     for name, arr in (fields or {}).items():
         a = np.asarray(arr)
         if a.shape[0] != n or a.ndim not in (1, 2):
@@ -80,7 +91,29 @@ def write_particles(path, particles: Particles, fields: dict[str, Any] | None = 
     mesh = meshio.Mesh(_pad3(particles.x), [("vertex", np.arange(n, dtype=np.int64).reshape(-1, 1))], point_data=data)
     atomic_save(p, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
     _write_names(p, list(particles.walls))
+    if particles.regions or particles.interfaces:
+        with atomic_write(p.with_name(p.name + ".regions.txt"), "w") as fh:
+            fh.write("".join(f"region {k} {name}\n" for k, name in enumerate(particles.regions)))
+            fh.write("".join(f"interface {k} {name}\n" for k, name in enumerate(particles.interfaces)))
     return p
+
+
+def _region_fields(particles: Particles) -> dict[str, np.ndarray]:
+    """Point data of the regions and interfaces (module docstring)."""
+    n = particles.n
+    region = np.full(n, -1, dtype=np.int64)
+    tags = np.zeros(n, dtype=np.int64)
+    for k, idx in reversed(list(enumerate(particles.regions.values()))):
+        region[idx] = k
+        tags[idx] |= 1 << k
+    face_id = np.full(n, -1, dtype=np.int64)
+    normal = np.zeros((n, particles.dim))
+    for k, face in enumerate(particles.interfaces.values()):
+        face_id[face.particles()] = k
+        normal[face.index] = face.normal
+        if face.twin is not None:
+            normal[face.twin] = face.normal
+    return {"region": region, "region_tags": tags, "interface": face_id, "interface_normal": _pad3(normal)}
 
 
 def write_domain(path, domain) -> Path:
@@ -101,6 +134,8 @@ def write_domain(path, domain) -> Path:
             off += k
         mesh = meshio.Mesh(_pad3(np.vstack(pts)), [("line", np.vstack(lines))],
                            cell_data={"wall": [np.asarray(tag, dtype=np.int64)]})
+    elif isinstance(domain, Assembly):
+        mesh, names = _assembly_mesh(meshio, domain)
     elif isinstance(domain, Extrusion):
         mesh, names = _extrusion_mesh(meshio, domain)
     elif isinstance(domain, Surface):
@@ -112,6 +147,28 @@ def write_domain(path, domain) -> Path:
     atomic_save(p, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
     _write_names(p, names)
     return p
+
+
+def _assembly_mesh(meshio, dom: Assembly):
+    names = dom.wall_names + dom.interface_names
+    pts: list[np.ndarray] = []
+    lines: list[np.ndarray] = []
+    tag: list[int] = []
+    region: list[int] = []
+    off = 0
+    for r, (rname, rings) in enumerate(dom.region_rings.items()):
+        for ring in rings:
+            k = ring.vertices.shape[0]
+            keep = [e for e in range(k) if ring.names[e] not in dom.sides or dom.sides[ring.names[e]][0] == rname]
+            pts.append(ring.vertices)
+            lines.append(np.column_stack([off + np.asarray(keep, dtype=np.int64),
+                                          off + (np.asarray(keep, dtype=np.int64) + 1) % k]).reshape(-1, 2))
+            tag.extend(names.index(ring.names[e]) for e in keep)
+            region.extend([r] * len(keep))
+            off += k
+    mesh = meshio.Mesh(_pad3(np.vstack(pts)), [("line", np.vstack(lines))],
+                       cell_data={"wall": [np.asarray(tag, dtype=np.int64)], "region": [np.asarray(region, dtype=np.int64)]})
+    return mesh, names
 
 
 def _extrusion_mesh(meshio, dom: Extrusion):

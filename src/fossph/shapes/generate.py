@@ -42,7 +42,8 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..particles import Particles, Wall
+from ..particles import Interface, Particles, Wall
+from .assembly import Assembly
 from .count import CELL, domain_measure, expected_size
 from .polygon import Polygon
 from .solid import Extrusion, Surface
@@ -80,8 +81,9 @@ def _size_function(spacing, dim: int) -> tuple[SizeFunction, float | None]:
 
 
 def _check_options(domain, lattice, smoothing, clearance, jitter):
-    if not isinstance(domain, (Polygon, Extrusion, Surface)):
-        raise InputError(f"domain must be a fossph.shapes Polygon, Extrusion, Box or Surface, got {type(domain).__name__}")
+    if not isinstance(domain, (Polygon, Extrusion, Surface, Assembly)):
+        raise InputError(f"domain must be a fossph.shapes Polygon, Extrusion, Box, Surface or Assembly, "
+                         f"got {type(domain).__name__}")
     dim = domain.dim
     lattice = LATTICES[dim][0] if lattice is None else lattice
     if lattice not in LATTICES[dim]:
@@ -102,7 +104,9 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
 
     Parameters
     ----------
-    domain : :class:`Polygon`, :class:`Extrusion`, :class:`Box` or :class:`Surface`.
+    domain : :class:`Polygon`, :class:`Extrusion`, :class:`Box`, :class:`Surface` or
+        :class:`~fossph.shapes.assembly.Assembly` (several regions: the particles carry
+        ``regions`` and ``interfaces``, see :func:`_assembly`).
     spacing : particle spacing ``d`` [m], or a function ``d(x)`` of positions ``(m, dim)``.
     lattice : ``"square"`` (2D) / ``"cubic"`` (3D) (the default), or ``"hexagonal"``.
     smoothing : ``h_i = smoothing * d_i``.
@@ -131,6 +135,8 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
         if d0 > 0.5 * float(np.min(hi - lo)):
             raise InputError(f"spacing {d0:g} is too coarse for a domain of extent {np.min(hi - lo):g}")
 
+    if isinstance(domain, Assembly):
+        return _assembly(domain, size, d0, lattice, smoothing, clearance, jitter, rng, relax, max_particles)
     if isinstance(domain, Extrusion):
         x, vol, entries = _extrusion(domain, size, d0, lattice, clearance, rng, relax)
         near = None
@@ -163,6 +169,58 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
     if jitter > 0:
         x = _jitter(domain, x, d, interior, jitter, clearance, rng, near)
     return Particles(x=x, volume=vol, spacing=d, h=smoothing * d, walls=_walls(entries, dim))
+
+
+def _assembly(dom: Assembly, size: SizeFunction, d0, lattice, smoothing, clearance, jitter, rng, relax,
+              max_particles) -> Particles:
+    """Particles of an assembly: its wall and interface particles (:meth:`Assembly.boundary_points`),
+    then each region's interior as a polygon's, clear of the region's own boundary (interfaces
+    included): one lattice over the whole assembly clipped to each region, or each region's graded
+    set relaxed against every boundary particle. Jitter moves interior particles only, each within
+    its region; wall and interface particles stay on their curves."""
+    dim = dom.dim
+    xb, measure, wall_entries, face_entries, member = dom.boundary_points(size)
+    db = size(xb)
+    near = _Near(xb, float(measure.max()))
+    vb = measure * db
+    share = vb / np.maximum(member.sum(axis=1), 1)
+    lat = _lattice(*dom.bounds, d0, lattice) if d0 is not None else None
+    taken = np.zeros(0 if lat is None else lat.shape[0], dtype=bool)
+    xs, vols, owner = [xb], [vb], [np.full(xb.shape[0], -1)]
+    for r, name in enumerate(dom.names):
+        poly = dom.regions[name]
+        if lat is not None:
+            keep = ~taken
+            keep[keep] = _admissible(poly, lat[keep], np.full(int(keep.sum()), d0), clearance, near)
+            taken |= keep
+            xi = lat[keep]
+            vi = np.full(xi.shape[0], CELL[(dim, lattice)] * d0**dim)
+        else:
+            xi = _graded_interior(poly, xb, size, clearance, rng, relax, max_particles, near)
+            vi = size(xi) ** dim
+            if vi.size:
+                vi *= max(poly.area - float(share[member[:, r]].sum()), 0.5 * vi.sum()) / vi.sum()
+        if jitter > 0 and xi.shape[0]:
+            xi = _jitter(poly, xi, size(xi), np.ones(xi.shape[0], dtype=bool), jitter, clearance, rng, near)
+        xs.append(xi)
+        vols.append(vi)
+        owner.append(np.full(xi.shape[0], r))
+    x = np.vstack(xs)
+    if x.shape[0] > max_particles:
+        raise InputError(f"{x.shape[0]} particles exceed max_particles = {max_particles}")
+    region_of = np.concatenate(owner)
+    regions = {name: np.concatenate([np.flatnonzero(member[:, r]), np.flatnonzero(region_of == r)])
+               for r, name in enumerate(dom.names)}
+    interfaces = {}
+    for iname, sides in dom.sides.items():
+        idx = np.array([p for p, nm, _ in face_entries if nm == iname], dtype=np.int64)
+        if idx.size == 0:
+            continue
+        nrm = np.array([n for _, nm, n in face_entries if nm == iname], dtype=float).reshape(-1, dim)
+        interfaces[iname] = Interface(sides, idx, nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
+    d = size(x)
+    return Particles(x=x, volume=np.concatenate(vols), spacing=d, h=smoothing * d, walls=_walls(wall_entries, dim),
+                     regions=regions, interfaces=interfaces)
 
 
 def _walls(entries, dim: int) -> dict[str, Wall]:

@@ -266,7 +266,7 @@ class Polygon:
         entries: list[tuple[int, str, np.ndarray]] = []
         offset = 0
         for ring in self.rings:
-            x, ln, ent = _ring_points(ring, size, math.radians(self.corner_angle))
+            x, ln, ent, _ = _ring_points(ring, size, math.radians(self.corner_angle))
             xs.append(x)
             lengths.append(ln)
             entries.extend((p + offset, name, nrm) for p, name, nrm in ent)
@@ -274,7 +274,15 @@ class Polygon:
         return np.vstack(xs), np.concatenate(lengths), entries
 
 
-def _ring_points(ring: Ring, size: SizeFunction, corner: float):
+def _ring_points(ring: Ring, size: SizeFunction, corner: float, skip: frozenset[str] = frozenset(),
+                 inner: frozenset[str] = frozenset()):
+    """Particles of one ring: ``(x, length, entries, n_vertices)``, the break vertices last.
+
+    Runs whose name is in ``skip`` get no particles and add no length to their end vertices
+    (an interface an assembly places from its other side, :mod:`fossph.shapes.assembly`); runs
+    named in ``inner`` (interfaces) add none to a vertex that ends a wall run too (the wall
+    particle's strip covers the interface's end there).
+    """
     v, n_e, names = ring.vertices, ring.normal, ring.names
     k = v.shape[0]
     e = np.roll(v, -1, axis=0) - v
@@ -304,7 +312,7 @@ def _ring_points(ring: Ring, size: SizeFunction, corner: float):
         runs = []
         for a, b in zip(breaks, breaks[1:] + [breaks[0] + k]):
             runs.append((a, b, True))
-    vertex_length: dict[int, float] = {}
+    vertex_parts: dict[int, list[tuple[bool, float]]] = {}
     for start, stop, open_run in runs:
         edges = [i % k for i in range(start, stop)]
         # vertex normals along this run: bisector at its smooth inner vertices, edge normal at a sharp end
@@ -315,25 +323,32 @@ def _ring_points(ring: Ring, size: SizeFunction, corner: float):
                 vn_start[0] = n_e[edges[0]]
             if sharp[stop % k]:
                 vn_end[-1] = n_e[edges[-1]]
-        s_pts, s_edge, s_u, seg = _spread(v, e, edges, size, closed=not open_run)
         name = names[edges[0]]
+        if name in skip:
+            continue
+        s_pts, s_edge, s_u, seg = _spread(v, e, edges, size, closed=not open_run)
         for x, ei, u in zip(s_pts, s_edge, s_u):
             nrm = (1 - u) * vn_start[ei] + u * vn_end[ei]
             nrm = nrm / np.linalg.norm(nrm)
             add(x, seg, [(name, nrm)])
         if open_run:
-            vertex_length[start % k] = vertex_length.get(start % k, 0.0) + seg / 2
-            vertex_length[stop % k] = vertex_length.get(stop % k, 0.0) + seg / 2
+            for end in (start % k, stop % k):
+                vertex_parts.setdefault(end, []).append((name not in inner, seg / 2))
+    vertex_length = {i: sum(h for wall, h in parts if wall or not any(w for w, _ in parts))
+                     for i, parts in vertex_parts.items()}
     # the domain lies left of the ring direction when the outward normal is the right-hand normal
     left = float(np.dot(n_e[0], [t[0, 1], -t[0, 0]])) > 0
     reentrant = sharp & ((turn < 0) if left else (turn > 0))
+    n_runs = len(pts)
     for i in breaks:
+        if name_in[i] in skip and names[i] in skip:
+            continue
         if sharp[i] and not (reentrant[i] and name_in[i] == names[i]):
             ent = [(name_in[i], n_e[(i - 1) % k]), (names[i], n_e[i])]
         else:
             ent = [(names[i], bis[i])]
-        add(v[i], vertex_length[i], ent)
-    return np.array(pts).reshape(-1, 2), np.array(lens), entries
+        add(v[i], vertex_length.get(i, 0.0), ent)
+    return np.array(pts).reshape(-1, 2), np.array(lens), entries, len(pts) - n_runs
 
 
 def _spread(v, e, edges, size: SizeFunction, closed: bool):

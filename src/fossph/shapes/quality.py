@@ -32,13 +32,15 @@ class QualityReport:
     neighbours_min, neighbours_mean, neighbours_max : neighbour counts within ``support * h_ij``.
     worst_condition : largest 2-norm condition number of the FO-SSPH moment matrix
         ``A_i = sum_j V_j (x_j - x_i)(x_j - x_i)^T W_ij`` (inf when singular), at particle
-        ``worst_at`` (position ``worst_position``, ``worst_neighbours`` neighbours, on walls
-        ``worst_walls``).
+        ``worst_at`` (position ``worst_position``, ``worst_neighbours`` neighbours, on walls and
+        interfaces ``worst_walls``).
     ill_conditioned : indices whose condition number exceeds ``1 / MIN_MOMENT_RATIO``, the
         limit at which :func:`fossph.gradient_operator` refuses the particles.
     few_neighbours : indices with fewer than ``min_neighbours`` neighbours.
     min_neighbours : the threshold used.
     walls : particle count per wall.
+    regions, interfaces : particle count per region and per interface (a domain of several
+        regions, :class:`fossph.shapes.Assembly`; empty otherwise).
     kernel, support : kernel name and support radius (units of h) used.
     """
 
@@ -63,6 +65,8 @@ class QualityReport:
     walls: dict[str, int] = field(default_factory=dict)
     kernel: str = "cubic"
     support: float = 2.0
+    regions: dict[str, int] = field(default_factory=dict)
+    interfaces: dict[str, int] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -82,7 +86,8 @@ class QualityReport:
             "ill_conditioned": {"count": int(self.ill_conditioned.size), "first": self.ill_conditioned[:100].tolist()},
             "few_neighbours": {"count": int(self.few_neighbours.size), "threshold": self.min_neighbours,
                                "first": self.few_neighbours[:100].tolist()},
-            "walls": dict(self.walls), "kernel": self.kernel, "support": self.support, "ok": self.ok,
+            "walls": dict(self.walls), "regions": dict(self.regions), "interfaces": dict(self.interfaces),
+            "kernel": self.kernel, "support": self.support, "ok": self.ok,
         }
 
     def __str__(self) -> str:
@@ -101,6 +106,9 @@ class QualityReport:
             f"fewer than {self.min_neighbours} neighbours: {self.few_neighbours.size}"
             + (f" (first: {', '.join(map(str, self.few_neighbours[:10].tolist()))})" if self.few_neighbours.size else ""),
         ]
+        if self.regions:
+            lines.insert(1, "regions: " + ", ".join(f"{k} {v}" for k, v in self.regions.items()) + "; interfaces: "
+                         + (", ".join(f"{k} {v}" for k, v in self.interfaces.items()) or "none"))
         return "\n".join(lines)
 
 
@@ -141,6 +149,7 @@ def quality_report(particles: Particles, kernel: str | Kernel = "cubic", support
         cond = np.where(ev[:, 0] > 0, ev[:, -1] / np.where(ev[:, 0] > 0, ev[:, 0], 1.0), np.inf)
     worst = int(np.argmax(cond))
     on_walls = tuple(name for name, wall in particles.walls.items() if np.any(wall.index == worst))
+    on_walls += tuple(name for name, face in particles.interfaces.items() if np.any(face.particles() == worst))
     i_min, i_max = int(np.argmin(nn)), int(np.argmax(nn))
     return QualityReport(
         n=n, dim=dim, min_spacing=float(nn[i_min]), min_spacing_at=i_min, max_spacing=float(nn[i_max]),
@@ -151,4 +160,6 @@ def quality_report(particles: Particles, kernel: str | Kernel = "cubic", support
         ill_conditioned=np.flatnonzero(cond > 1.0 / MIN_MOMENT_RATIO), few_neighbours=np.flatnonzero(counts < thr),
         min_neighbours=thr, walls={name: int(np.unique(w.index).size) for name, w in particles.walls.items()},
         kernel=getattr(k, "name", type(k).__name__), support=sup,
+        regions={name: int(idx.size) for name, idx in particles.regions.items()},
+        interfaces={name: int(face.particles().size) for name, face in particles.interfaces.items()},
     )
