@@ -3,10 +3,10 @@ from a plain mapping.
 
 Schema of ``spec`` (keys not listed are an error)::
 
-    type        "polygon" | "extrusion" | "box" | "surface"
+    type        "polygon" | "extrusion" | "box" | "surface" | "assembly"
 
     # polygon and extrusion: the 2D outline, either inline or from a file
-    vertices    [[x, y], ...]                 exterior ring (or ``file``)
+    vertices    [[x, y], ...]                 exterior ring (or ``file``); a ring may be a circle:
     holes       [ring, ...]; a ring is [[x, y], ...] or {center = [x, y], radius = r, segments = 512}
     file        "plate.wkt" | "plate.geojson" (relative to ``base``)
     names       "name" | {name = [edge indices]}  exterior edge names (default "outer")
@@ -22,6 +22,13 @@ Schema of ``spec`` (keys not listed are an error)::
     file        "part.stl" | "part.obj"
     regions     {name = {normal = [nx, ny, nz], angle = 10, lower = [..], upper = [..]}}
     crease_angle  degrees (default 30)
+
+    # assembly: several regions sharing boundaries (fossph.shapes.Assembly)
+    regions     {name = {type = "polygon", vertices = ..., holes = ..., names = ...}, ...}
+                (a polygon spec per region, in order; ``type`` may be left out)
+    interfaces  {name = [a, b]}  optional names and side order of shared boundaries
+                (unnamed ones are "<a>|<b>"; the normal points from a into b)
+    tolerance   shared-boundary distance [m] (default 1e-6 x the largest extent)
 
     # particles (all types)
     spacing     d (number) or an expression of x, y (, z) for graded spacing
@@ -48,7 +55,10 @@ GEOMETRY_KEYS = {
     "extrusion": {"vertices", "holes", "file", "names", "hole_names", "corner_angle", "z", "bottom", "top"},
     "box": {"lower", "upper"},
     "surface": {"file", "regions", "crease_angle"},
+    "assembly": {"regions", "interfaces", "tolerance"},
 }
+#: the region types of an assembly
+REGION_TYPES = ("polygon",)
 PARTICLE_KEYS = {"spacing", "lattice", "smoothing", "clearance", "jitter", "seed", "relax"}
 
 
@@ -75,6 +85,38 @@ def _ring(value, field: str):
     return value
 
 
+def _assembly(spec: Mapping, base, field: str):
+    from ..shapes.assembly import Assembly
+
+    regions = spec.get("regions")
+    if not isinstance(regions, Mapping) or not regions:
+        raise InputError(f"{field}.regions: give the regions as tables [{field}.regions.NAME] "
+                         "(a polygon spec each)")
+    built = {}
+    for name, sub in regions.items():
+        where = f"{field}.regions.{name}"
+        if not isinstance(sub, Mapping):
+            raise InputError(f"{where}: expected a table, got {type(sub).__name__}")
+        kind = sub.get("type", "polygon")
+        if kind not in REGION_TYPES:
+            raise InputError(f"{where}.type: expected one of {', '.join(REGION_TYPES)}, got {kind!r}")
+        extra = sorted(set(sub) & PARTICLE_KEYS)
+        if extra:
+            raise InputError(f"{where}: {extra[0]!r} belongs to [{field}], not to a region")
+        built[name] = domain_from_spec({**sub, "type": kind}, base, where)
+    faces = spec.get("interfaces", {})
+    if not isinstance(faces, Mapping):
+        raise InputError(f"{field}.interfaces: expected a table {{name = [a, b]}}, got {faces!r}")
+    tolerance = spec.get("tolerance")
+    if tolerance is not None and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float))):
+        raise InputError(f"{field}.tolerance: expected a number, got {tolerance!r}")
+    try:
+        return Assembly(built, faces, tolerance)
+    except InputError as err:
+        msg = str(err)
+        raise InputError(msg if msg.startswith(field) else f"{field}.{msg}") from None
+
+
 def domain_from_spec(spec: Mapping, base=None, field: str = "domain"):
     """The domain object described by ``spec`` (see the module docstring)."""
     from ..shapes.polygon import Polygon, read_polygon
@@ -90,6 +132,8 @@ def domain_from_spec(spec: Mapping, base=None, field: str = "domain"):
     for key in spec:
         if key not in allowed:
             raise InputError(f"{field}: unknown key {key!r} for a {kind} domain{_suggest(key, allowed)}")
+    if kind == "assembly":
+        return _assembly(spec, base, field)
     try:
         if kind in ("polygon", "extrusion"):
             angle = spec.get("corner_angle", 25.0)
@@ -102,7 +146,8 @@ def domain_from_spec(spec: Mapping, base=None, field: str = "domain"):
                                     spec.get("hole_names"), angle)
             else:
                 holes = [_ring(h, f"{field}.holes[{i}]") for i, h in enumerate(spec.get("holes", []) or [])]
-                poly = Polygon(spec["vertices"], holes, spec.get("names"), spec.get("hole_names"), angle)
+                poly = Polygon(_ring(spec["vertices"], f"{field}.vertices"), holes, spec.get("names"),
+                               spec.get("hole_names"), angle)
             if kind == "polygon":
                 return poly
             z = spec.get("z")

@@ -62,23 +62,28 @@ def _refine(v: np.ndarray, names: Sequence[str], points: np.ndarray, tol: float)
     k = v.shape[0]
     e = np.roll(v, -1, axis=0) - v
     length = np.linalg.norm(e, axis=1)
+    found: dict[int, list[float]] = {}
+    if points.shape[0]:
+        near = cKDTree(points).query_ball_point(v + 0.5 * e, r=0.5 * length + tol)
+        edge = np.repeat(np.arange(k), [len(c) for c in near])
+        if edge.size:
+            cand = np.concatenate([np.asarray(c, dtype=np.int64) for c in near])
+            rel = points[cand] - v[edge]
+            t = np.einsum("md,md->m", rel, e[edge]) / length[edge] ** 2
+            dist = np.linalg.norm(rel - t[:, None] * e[edge], axis=1)
+            ok = (t * length[edge] > tol) & ((1.0 - t) * length[edge] > tol) & (dist <= tol)
+            for i, u in zip(edge[ok], t[ok]):
+                found.setdefault(int(i), []).append(float(u))
     out_v: list[np.ndarray] = []
     out_n: list[str] = []
-    if points.shape[0]:
-        rel = points[None, :, :] - v[:, None, :]                      # (k, m, 2)
-        t = np.einsum("kmd,kd->km", rel, e) / (length**2)[:, None]
-        foot = v[:, None, :] + t[..., None] * e[:, None, :]
-        dist = np.linalg.norm(points[None, :, :] - foot, axis=2)
-        inner = (t * length[:, None] > tol) & ((1.0 - t) * length[:, None] > tol) & (dist <= tol)
     for i in range(k):
         out_v.append(v[i])
         out_n.append(names[i])
-        if points.shape[0] and inner[i].any():
-            for u in np.unique(t[i, inner[i]]):
-                if out_v and np.linalg.norm(v[i] + u * e[i] - out_v[-1]) <= tol:
-                    continue
-                out_v.append(v[i] + u * e[i])
-                out_n.append(names[i])
+        for u in sorted(set(found.get(i, ()))):
+            if np.linalg.norm(v[i] + u * e[i] - out_v[-1]) <= tol:
+                continue
+            out_v.append(v[i] + u * e[i])
+            out_n.append(names[i])
     return np.array(out_v), out_n
 
 
@@ -227,6 +232,17 @@ class Assembly:
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self._bounds[0].copy(), self._bounds[1].copy()
+
+    @property
+    def interface_length(self) -> float:
+        """Total length of the interfaces (each shared piece once)."""
+        total = 0.0
+        for rname, rings in zip(self.names, self._rings):
+            for ring in rings:
+                e = np.linalg.norm(np.roll(ring.vertices, -1, axis=0) - ring.vertices, axis=1)
+                total += sum(float(ln) for ln, nm in zip(e, ring.names)
+                             if nm in self.sides and self.sides[nm][0] == rname)
+        return total
 
     @property
     def area(self) -> float:

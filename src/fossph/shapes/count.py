@@ -11,7 +11,10 @@ memory). :func:`expected_size` gives it from the domain's area or volume and the
   domain draws many more than it keeps);
 * a size function ``d(x)``, sampled over the domain, gives ``measure * mean(1 / (c d^dim))`` with
   the hexagonal cell (graded interiors are drawn at that density, then relaxed) and the boundary's
-  half layer at the mean spacing, and the candidates of a fine lattice at half the smallest spacing.
+  half layer at the mean spacing, and the candidates of a fine lattice at half the smallest spacing;
+* an assembly's interfaces of length ``L`` add ``(1 - 1 / c) L / d^(dim-1)``: their row of particles
+  at spacing ``d`` replaces the interior points within ``d / 2`` either side (none on the square
+  lattice, where ``c = 1``).
 
 :func:`lattice_neighbours` counts the points of a lattice within a radius (the neighbours an
 operator row holds): the hexagonal lattices hold more than the square ones at one spacing
@@ -108,6 +111,7 @@ def expected_size(domain, spacing: float | np.ndarray, lattice: str) -> SizeEsti
     kind = type(domain).__name__.lower()
     what = f"{kind} of {'area' if dim == 2 else 'volume'} {measure:.4g}"
     d = np.atleast_1d(np.asarray(spacing, dtype=float))
+    shared = domain.interface_length if isinstance(domain, Assembly) else 0.0
     if d.size == 1:
         d0 = float(d[0])
         if isinstance(domain, Extrusion):  # boxes too: the 2D cap's set, stacked at z spacing d
@@ -116,12 +120,14 @@ def expected_size(domain, spacing: float | np.ndarray, lattice: str) -> SizeEsti
             candidates = float(np.prod(hi[:2] - lo[:2])) / (cell2 * d0**2)
         else:
             cell = CELL[(dim, lattice)]
-            particles = measure / (cell * d0**dim) + 0.5 * boundary / d0 ** (dim - 1)
+            particles = (measure / (cell * d0**dim) + 0.5 * boundary / d0 ** (dim - 1)
+                         + (1.0 - 1.0 / cell) * shared / d0 ** (dim - 1))
             candidates = float(np.prod(hi - lo)) / (cell * d0**dim)
         return SizeEstimate(particles, candidates, dim, lattice, f"{what} at spacing {d0:.4g} ({lattice} lattice)")
     cell = CELL[(dim, "hexagonal")]
     fine = 0.5 * float(d.min())
     candidates = float(np.prod((hi - lo) / fine + 1))
-    particles = measure * float(np.mean(1.0 / (cell * d**dim))) + 0.5 * boundary / float(np.mean(d)) ** (dim - 1)
+    particles = (measure * float(np.mean(1.0 / (cell * d**dim)))
+                 + (0.5 * boundary + (1.0 - 1.0 / cell) * shared) / float(np.mean(d)) ** (dim - 1))
     return SizeEstimate(particles, candidates, dim, "hexagonal",
                         f"{what} at spacings {float(d.min()):.4g} to {float(d.max()):.4g} (graded)")
