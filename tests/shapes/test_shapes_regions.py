@@ -206,8 +206,9 @@ def test_assembly_case_file_builds_the_same_particles_as_the_api(tmp_path):
     meshio = pytest.importorskip("meshio")
     path = shapes.write_particles(tmp_path / "wire.vtu", p)
     data = meshio.read(path).point_data
-    assert set(np.unique(data["region"])) == {0, 1} and np.count_nonzero(data["region_tags"] == 3) == p.interfaces["wire"].index.size
-    assert np.count_nonzero(data["interface"] == 0) == p.interfaces["wire"].index.size
+    m = p.interfaces["wire"].index.size
+    assert set(np.unique(data["region"])) == {0, 1} and np.count_nonzero(data["region_tags"] == 3) == m
+    assert np.count_nonzero(data["interface"] == 0) == m
     assert (tmp_path / "wire.vtu.regions.txt").read_text() == "region 0 core\nregion 1 insulation\ninterface 0 wire\n"
     mesh = meshio.read(shapes.write_domain(tmp_path / "dom.vtu", wire()))
     assert mesh.cells[0].data.shape[0] == 2 * 512  # the wall and the interface, once each

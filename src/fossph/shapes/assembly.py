@@ -171,7 +171,7 @@ class Assembly:
                     if near.any():
                         key = (min(r, s), max(r, s))
                         shared[key] = shared.get(key, 0.0) + float(length[near].sum())
-                rings.append((v, names, side.tolist(), ring.hole))
+                rings.append((v, names, [int(s) for s in side], ring.hole))
             pieces.append(rings)
 
         # interface names and sides
@@ -182,9 +182,10 @@ class Assembly:
                 raise InputError(f"interfaces: name {iname!r} must be a non-empty single-line string")
             if isinstance(sides, str) or not isinstance(sides, Sequence) or len(sides) != 2:
                 raise InputError(f"interfaces.{iname}: expected the two regions [a, b], got {sides!r}")
-            for s in sides:
-                if s not in self.regions:
-                    raise InputError(f"interfaces.{iname}: {s!r} is not a region (regions: {', '.join(self.names)})")
+            for side_name in sides:
+                if side_name not in self.regions:
+                    raise InputError(f"interfaces.{iname}: {side_name!r} is not a region "
+                                     f"(regions: {', '.join(self.names)})")
             ia, ib = self.names.index(sides[0]), self.names.index(sides[1])
             if ia == ib:
                 raise InputError(f"interfaces.{iname}: the two sides must be different regions, got {sides[0]!r} twice")
@@ -213,8 +214,8 @@ class Assembly:
         self._rings: list[list[Ring]] = []
         for r, rings in enumerate(pieces):
             labelled = []
-            for v, names, side, hole in rings:
-                labels = [n if s < 0 else pair_name[(min(r, s), max(r, s))] for n, s in zip(names, side)]
+            for v, names, sides_of, hole in rings:
+                labels = [n if s < 0 else pair_name[(min(r, s), max(r, s))] for n, s in zip(names, sides_of)]
                 labelled.append(Polygon._ring(v, labels, hole))
             self._rings.append(labelled)
 
