@@ -153,7 +153,8 @@ def test_graded_spacing_keeps_interface_particles_on_the_circle():
                              interfaces={"glue": ["a", "c"]}), "interfaces.glue: 'c' is not a region"),
     (lambda: shapes.Assembly({"a": shapes.rectangle_polygon((0, 0), (1, 1)), "b": shapes.rectangle_polygon((1, 0), (2, 1))},
                              interfaces={"xmin": ["a", "b"]}), "interfaces.xmin: also the name of a wall"),
-    (lambda: shapes.Assembly({"a": shapes.Box()}), "regions.a: expected a fossph.shapes Polygon"),
+    (lambda: shapes.Assembly({"a": shapes.rectangle_polygon(), "b": shapes.Box()}), "regions.b: expected a fossph.shapes Polygon"),
+    (lambda: shapes.Assembly({"a": shapes.circle()}), "regions.a: expected a fossph.shapes Polygon"),
     (lambda: shapes.Assembly({"a|b": shapes.rectangle_polygon()}), "without '|'"),
     (lambda: shapes.Assembly({}), "at least one region"),
 ])
@@ -217,7 +218,7 @@ def test_assembly_case_file_builds_the_same_particles_as_the_api(tmp_path):
 
 @pytest.mark.parametrize("edit, match", [
     (("[domain.regions.core]", "[domain.regions.core]\nspacing = 0.1"), "domain.regions.core: 'spacing' belongs to"),
-    (("[domain.regions.core]", "[domain.regions.core]\ntype = \"box\""), "domain.regions.core.type: expected one of"),
+    (("[domain.regions.core]", "[domain.regions.core]\ntype = \"surface\""), "domain.regions.core.type: expected one of"),
     (("[domain.regions.core]", "[domain.regions.core]\nholz = []"), "domain.regions.core: unknown key 'holz'"),
     (('wire = ["core", "insulation"]', 'wire = ["core", "jacket"]'), "domain.interfaces.wire: 'jacket' is not a region"),
     (("[domain.interfaces]", "[domain.regions.extra]\nvertices = {center = [0, 0], radius = 1}\n[domain.interfaces]"),
@@ -227,3 +228,63 @@ def test_bad_assembly_case_files(edit, match):
     with pytest.raises(InputError, match=match) as err:
         CaseFile.from_text(WIRE_CASE.replace(*edit, 1))
     assert "\n" not in str(err.value)
+
+
+def test_stacked_boxes_share_a_level_and_side_by_side_boxes_a_face():
+    d = 0.1
+    stack = shapes.Assembly({"top": shapes.Box((0, 0, 0.5), (1, 1, 1)), "bottom": shapes.Box((0, 0, 0), (1, 1, 0.5))})
+    assert stack.sides == {"top|bottom": ("top", "bottom")} and "zmin" in stack.wall_names
+    p = shapes.generate(stack, d)
+    block = fs.box((11, 11, 11))
+    assert rows(p.x) == rows(block.x) and np.isclose(p.volume.sum(), block.volume.sum())
+    for name, wall in block.walls.items():
+        assert rows(p.x[p.walls[name].index]) == rows(block.x[wall.index])
+    q = shapes.generate(stack, d, jitter=0.4)
+    face = q.interfaces["top|bottom"]
+    assert face.index.size == 121 and np.all(q.x[face.index, 2] == 0.5) and np.allclose(face.normal, [0, 0, -1])
+    assert np.all(q.x[np.setdiff1d(q.regions["top"], face.index), 2] > 0.5)
+    assert np.all(q.x[np.setdiff1d(q.regions["bottom"], face.index), 2] < 0.5)
+    side = shapes.Assembly({"l": shapes.Box((0, 0, 0), (1, 1, 1)), "r": shapes.Box((1, 0, 0), (2, 1, 1))})
+    s = shapes.generate(side, d, jitter=0.4)
+    face = s.interfaces["l|r"]
+    assert face.index.size == 121 and np.all(s.x[face.index, 0] == 1.0) and np.allclose(face.normal, [1, 0, 0])
+    assert s.x[np.setdiff1d(s.regions["l"], face.index), 0].max() < 1.0
+    assert s.n == fs.box((21, 11, 11), (0, 0, 0), (2, 1, 1)).n
+    for dom in (stack, side):
+        est = shapes.expected_size(dom, d, "cubic").particles
+        n = shapes.generate(dom, d).n
+        assert abs(n - est) < 0.05 * est
+    m = Materials({"a": fs.Material(k=1.0), "b": fs.Material(k=1000.0)}, regions={"a": "l", "b": "r"}).resolve(s)
+    assert [(f.name, f.a, f.b) for f in m.interfaces] == [("l|r", 0, 1)]
+
+
+@pytest.mark.parametrize("regions, match", [
+    ({"outer": shapes.Box((0, 0, 0), (3, 3, 3)), "inner": shapes.Box((1, 1, 1), (2, 2, 2))}, "side by side over one z"),
+    ({"a": shapes.Box((0, 0, 0), (1, 1, 1)), "b": shapes.Box((0, 0, 0.5), (1, 1, 2))}, "regions 'a' and 'b' overlap"),
+    ({"a": shapes.Box((0, 0, 0), (1, 1, 1)), "b": shapes.Box((0, 0, 1.5), (1, 1, 2))}, "leave a gap in z"),
+    ({"a": shapes.Box(), "b": shapes.rectangle_polygon()}, "regions.b: expected a fossph.shapes Extrusion"),
+])
+def test_bad_3d_assemblies(regions, match):
+    with pytest.raises(InputError, match=match):
+        shapes.Assembly(regions)
+
+
+def test_stacked_boxes_case_file():
+    text = WIRE_CASE.split("[scheme]")[1]
+    domain = """[domain]
+type = "assembly"
+spacing = 0.25
+[domain.regions.slab]
+type = "box"
+lower = [0, 0, 0]
+upper = [1, 1, 0.5]
+[domain.regions.coat]
+type = "box"
+lower = [0, 0, 0.5]
+upper = [1, 1, 1]
+"""
+    walls = "".join(f'\n[boundary.{w}]\ntype = "flux"\n' for w in ("xmin", "xmax", "ymin", "ymax", "zmin", "zmax"))
+    case = CaseFile.from_text(domain + "[scheme]" + text.split("[boundary.outer]")[0] + walls)
+    assert case.dim == 3 and set(case.walls) == {"xmin", "xmax", "ymin", "ymax", "zmin", "zmax"}
+    p = case.particles()
+    assert list(p.interfaces) == ["slab|coat"] and p.n == 125

@@ -25,7 +25,8 @@ Schema of ``spec`` (keys not listed are an error)::
 
     # assembly: several regions sharing boundaries (fossph.shapes.Assembly)
     regions     {name = {type = "polygon", vertices = ..., holes = ..., names = ...}, ...}
-                (a polygon spec per region, in order; ``type`` may be left out)
+                (a polygon spec per region, in order; ``type`` may be left out; in 3D
+                "extrusion" or "box" specs, side by side over one z range or stacked along z)
     interfaces  {name = [a, b]}  optional names and side order of shared boundaries
                 (unnamed ones are "<a>|<b>"; the normal points from a into b)
     tolerance   shared-boundary distance [m] (default 1e-6 x the largest extent)
@@ -58,7 +59,7 @@ GEOMETRY_KEYS = {
     "assembly": {"regions", "interfaces", "tolerance"},
 }
 #: the region types of an assembly
-REGION_TYPES = ("polygon",)
+REGION_TYPES = ("polygon", "extrusion", "box")
 PARTICLE_KEYS = {"spacing", "lattice", "smoothing", "clearance", "jitter", "seed", "relax"}
 
 
@@ -91,7 +92,7 @@ def _assembly(spec: Mapping, base, field: str):
     regions = spec.get("regions")
     if not isinstance(regions, Mapping) or not regions:
         raise InputError(f"{field}.regions: give the regions as tables [{field}.regions.NAME] "
-                         "(a polygon spec each)")
+                         "(a polygon, extrusion or box spec each)")
     built = {}
     for name, sub in regions.items():
         where = f"{field}.regions.{name}"

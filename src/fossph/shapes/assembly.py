@@ -1,4 +1,5 @@
-"""Domains of several named regions sharing boundaries: :class:`Assembly` (2D polygons).
+"""Domains of several named regions sharing boundaries: :class:`Assembly` (2D polygons; 3D
+extrusions and boxes side by side or stacked along z).
 
 An insulated wire is a core disc inside an annulus of insulation; a window frame is a dozen
 polygons of aluminium, glass and polyamide. An :class:`Assembly` takes the regions as named
@@ -30,19 +31,35 @@ spacing, break vertices kept as particles). A run of interface ``a|b`` is placed
 
 Interface particles belong to both regions (perfect contact: one temperature;
 :func:`fossph.materials.split_interface` makes the contact imperfect). Their volume is the
-length they stand for times the spacing, as for wall particles.
+length they stand for times the spacing, as for wall particles (a junction on a wall: the wall's
+length only, so that two rectangles sharing a side give :func:`fossph.rectangle`'s volumes).
+
+3D
+--
+An assembly of :class:`~fossph.shapes.solid.Extrusion` (or :class:`~fossph.shapes.solid.Box`)
+regions is one of two arrangements (others are a one-line error):
+
+* **side by side** over one z range: the 2D assembly of their cross-sections, extruded (its
+  interfaces become vertical ones, normals ``(n_x, n_y, 0)``; the caps of each region keep its
+  ``bottom`` / ``top`` names);
+* **stacked** along z with one cross-section: each layer gets z levels at about the spacing, and
+  the level where two layers touch is their interface, normal ``+z`` or ``-z`` from side ``a``
+  into side ``b`` (the side walls are those of the first region's cross-section, the caps the
+  bottom of the lowest layer and the top of the highest).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from .polygon import Polygon, Ring, SizeFunction, _ring_points, _shapely
+from .solid import Extrusion
 
 __all__ = ["Assembly"]
 
@@ -99,11 +116,11 @@ def _interior_angle(v: np.ndarray, normal: np.ndarray, i: int) -> float:
 
 
 class Assembly:
-    """A 2D domain made of named polygons that share boundaries (see the module docstring).
+    """A domain made of named regions that share boundaries (see the module docstring).
 
     Parameters
     ----------
-    regions : ``{name: Polygon}``, in order (the first-listed region is side ``a`` of an unnamed
+    regions : ``{name: Polygon}`` (2D) or ``{name: Extrusion or Box}`` (3D), in order (the first-listed region is side ``a`` of an unnamed
         interface, and wins a particle where three regions meet).
     interfaces : optional ``{name: (a, b)}``: the name of the interface between regions ``a`` and
         ``b`` and its side order (the normal points from ``a`` into ``b``); pairs not listed that
@@ -114,18 +131,27 @@ class Assembly:
 
     dim = 2
 
-    def __init__(self, regions: Mapping[str, Polygon], interfaces: Mapping[str, Sequence[str]] | None = None,
+    def __init__(self, regions: Mapping[str, Any], interfaces: Mapping[str, Sequence[str]] | None = None,
                  tolerance: float | None = None):
         shapely = _shapely()
         if not isinstance(regions, Mapping) or not regions:
             raise InputError("regions: give at least one region, as {name: fossph.shapes.Polygon}")
+        first = next(iter(regions.values()))
+        kind = Extrusion if isinstance(first, Extrusion) else Polygon
         for name, poly in regions.items():
             _check_region_name(name)
-            if not isinstance(poly, Polygon):
-                raise InputError(f"regions.{name}: expected a fossph.shapes Polygon, got {type(poly).__name__}")
-        self.regions: dict[str, Polygon] = dict(regions)
+            if not isinstance(poly, kind):
+                want = "Extrusion or Box (as the first region)" if kind is Extrusion else "Polygon"
+                raise InputError(f"regions.{name}: expected a fossph.shapes {want}, got {type(poly).__name__}")
+        self.layers: list[tuple[str, float, float]] | None = None
+        self.section: Assembly | Polygon | None = None
+        if kind is Extrusion:
+            self._init3(dict(regions), interfaces, tolerance)
+            return
+        #: the regions: ``{name: Polygon}`` (2D) or ``{name: Extrusion}`` (3D)
+        self.regions: dict[str, Any] = dict(regions)
         self.names = list(self.regions)
-        polys = list(self.regions.values())
+        polys = [p for p in self.regions.values() if isinstance(p, Polygon)]
         lo = np.min([p.bounds[0] for p in polys], axis=0)
         hi = np.max([p.bounds[1] for p in polys], axis=0)
         if tolerance is None:
@@ -219,6 +245,72 @@ class Assembly:
                 labelled.append(Polygon._ring(v, labels, hole))
             self._rings.append(labelled)
 
+    def _init3(self, regions: dict[str, Extrusion], interfaces, tolerance) -> None:
+        """3D: extrusions side by side over one z range, or one cross-section stacked along z."""
+        shapely = _shapely()
+        self.dim = 3
+        self.regions = regions
+        self.names = list(regions)
+        exts = list(regions.values())
+        lo = np.min([e.bounds[0] for e in exts], axis=0)
+        hi = np.max([e.bounds[1] for e in exts], axis=0)
+        self._bounds = (lo, hi)
+        scale = TOLERANCE * float(np.max(hi - lo))
+        tol = scale if tolerance is None else float(tolerance)
+        if not (math.isfinite(tol) and tol > 0):
+            raise InputError(f"tolerance must be positive and finite, got {tolerance!r}")
+        self.tolerance = tol
+        same_z = all(abs(e.z0 - exts[0].z0) <= tol and abs(e.z1 - exts[0].z1) <= tol for e in exts)
+        g0 = exts[0].polygon.geometry
+        same_section = all(float(shapely.symmetric_difference(e.polygon.geometry, g0).area) <= tol * g0.length
+                           for e in exts)
+        caps = [n for e in exts for n in (e.bottom, e.top)]
+        if same_z and len(exts) > 1 or len(exts) == 1:
+            self.section = Assembly({n: e.polygon for n, e in regions.items()}, interfaces, tol)
+            self.sides = dict(self.section.sides)
+            self.wall_names = list(dict.fromkeys(self.section.wall_names + caps))
+            self.z = (exts[0].z0, exts[0].z1)
+        elif same_section:
+            order = sorted(range(len(exts)), key=lambda i: exts[i].z0)
+            for i, j in zip(order, order[1:]):
+                a, b = self.names[i], self.names[j]
+                if exts[j].z0 < exts[i].z1 - tol:
+                    raise InputError(f"regions {a!r} and {b!r} overlap (z {exts[j].z0:g} < {exts[i].z1:g}); "
+                                     "regions may share boundaries but not overlap")
+                if exts[j].z0 > exts[i].z1 + tol:
+                    raise InputError(f"regions {a!r} and {b!r} leave a gap in z ({exts[i].z1:g} to {exts[j].z0:g}); "
+                                     "stacked regions must touch")
+            self.layers = [(self.names[i], exts[i].z0, exts[i].z1) for i in order]
+            self.section = exts[0].polygon
+            touching = {frozenset((self.layers[k][0], self.layers[k + 1][0])) for k in range(len(order) - 1)}
+            self.sides = {}
+            named: set[frozenset] = set()
+            for iname, pair in (interfaces or {}).items():
+                if isinstance(pair, str) or not isinstance(pair, Sequence) or len(pair) != 2:
+                    raise InputError(f"interfaces.{iname}: expected the two regions [a, b], got {pair!r}")
+                for side_name in pair:
+                    if side_name not in regions:
+                        raise InputError(f"interfaces.{iname}: {side_name!r} is not a region "
+                                         f"(regions: {', '.join(self.names)})")
+                if frozenset(pair) not in touching:
+                    raise InputError(f"interfaces.{iname}: regions {pair[0]!r} and {pair[1]!r} share no boundary "
+                                     f"(within tolerance {tol:.3g})")
+                named.add(frozenset(pair))
+                self.sides[str(iname)] = (pair[0], pair[1])
+            for k in range(len(order) - 1):
+                pair = (self.layers[k][0], self.layers[k + 1][0])
+                if frozenset(pair) not in named:
+                    a, b = sorted(pair, key=self.names.index)
+                    self.sides[f"{a}|{b}"] = (a, b)
+            walls = [n for e in exts for n in e.polygon.wall_names]
+            self.wall_names = list(dict.fromkeys(walls + [exts[order[0]].bottom, exts[order[-1]].top]))
+        else:
+            raise InputError("regions: a 3D assembly needs its extrusions side by side over one z range or "
+                             "stacked along z with one cross-section (other arrangements are not supported)")
+        clash = sorted(set(self.wall_names) & set(self.sides))
+        if clash:
+            raise InputError(f"interfaces.{clash[0]}: also the name of a wall")
+
     # -- geometry queries ---------------------------------------------------------------
     @property
     def interface_names(self) -> list[str]:
@@ -236,7 +328,12 @@ class Assembly:
 
     @property
     def interface_length(self) -> float:
-        """Total length of the interfaces (each shared piece once)."""
+        """Total length (2D) or area (3D) of the interfaces (each shared piece once)."""
+        if self.dim == 3:
+            if isinstance(self.section, Assembly):
+                return self.section.interface_length * (self.z[1] - self.z[0])
+            assert self.layers is not None and isinstance(self.section, Polygon)
+            return self.section.area * (len(self.layers) - 1)
         total = 0.0
         for rname, rings in zip(self.names, self._rings):
             for ring in rings:
@@ -247,18 +344,40 @@ class Assembly:
 
     @property
     def area(self) -> float:
-        return float(sum(p.area for p in self.regions.values()))
+        """Area (2D) or volume (3D): the sum over the regions."""
+        return float(sum(p.area if isinstance(p, Polygon) else p.volume for p in self.regions.values()))
+
+    volume = area
+
+    @property
+    def outline_measure(self) -> float:
+        """Length (2D) or area (3D) of the walls."""
+        if self.dim == 2:
+            return float(self.geometry.length)
+        sec = self.section
+        assert sec is not None
+        lo, hi = self._bounds
+        perimeter = float(sec.geometry.length)
+        return 2.0 * sec.area + perimeter * float(hi[2] - lo[2])
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """(m,) bool: strictly inside the whole domain (interfaces are inside)."""
-        shapely = _shapely()
         p = np.asarray(points, dtype=float)
+        if self.dim == 3:
+            assert self.section is not None
+            lo, hi = self._bounds
+            return self.section.contains(p[:, :2]) & (p[:, 2] > lo[2]) & (p[:, 2] < hi[2])
+        shapely = _shapely()
         return shapely.contains_xy(self.geometry, p[:, 0], p[:, 1])
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """(m,) distance to the domain's outer boundary (its walls)."""
-        shapely = _shapely()
         p = np.asarray(points, dtype=float)
+        if self.dim == 3:
+            assert self.section is not None
+            lo, hi = self._bounds
+            return np.minimum(self.section.distance(p[:, :2]), np.minimum(np.abs(p[:, 2] - lo[2]), np.abs(hi[2] - p[:, 2])))
+        shapely = _shapely()
         return shapely.distance(self._outline, shapely.points(p[:, :2]))
 
     # -- boundary and interface particles ------------------------------------------------

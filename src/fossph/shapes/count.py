@@ -63,7 +63,7 @@ def boundary_measure(domain) -> float:
     union; with the clearance rule an interface's particles replace the interior ones they displace,
     so interfaces add none)."""
     if isinstance(domain, Assembly):
-        return float(domain.geometry.length)
+        return domain.outline_measure
     if isinstance(domain, Polygon):
         return float(domain.geometry.length)
     if isinstance(domain, Extrusion):
@@ -112,11 +112,14 @@ def expected_size(domain, spacing: float | np.ndarray, lattice: str) -> SizeEsti
     what = f"{kind} of {'area' if dim == 2 else 'volume'} {measure:.4g}"
     d = np.atleast_1d(np.asarray(spacing, dtype=float))
     shared = domain.interface_length if isinstance(domain, Assembly) else 0.0
+    if isinstance(domain, Assembly) and domain.layers is not None:
+        shared = 0.0  # stacked along z: the levels are z-spaced at d either way
     if d.size == 1:
         d0 = float(d[0])
-        if isinstance(domain, Extrusion):  # boxes too: the 2D cap's set, stacked at z spacing d
+        if isinstance(domain, Extrusion) or (isinstance(domain, Assembly) and dim == 3):
+            # boxes too: the 2D cap's set, stacked at z spacing d
             cell2 = CELL[(2, "square" if lattice == "cubic" else "hexagonal")]
-            particles = measure / (cell2 * d0**3) + 0.5 * boundary / d0**2
+            particles = measure / (cell2 * d0**3) + (0.5 * boundary + (1.0 - 1.0 / cell2) * shared) / d0**2
             candidates = float(np.prod(hi[:2] - lo[:2])) / (cell2 * d0**2)
         else:
             cell = CELL[(dim, lattice)]

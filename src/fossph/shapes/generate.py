@@ -178,6 +178,8 @@ def _assembly(dom: Assembly, size: SizeFunction, d0, lattice, smoothing, clearan
     included): one lattice over the whole assembly clipped to each region, or each region's graded
     set relaxed against every boundary particle. Jitter moves interior particles only, each within
     its region; wall and interface particles stay on their curves."""
+    if dom.dim == 3:
+        return _assembly3(dom, size, d0, lattice, smoothing, clearance, jitter, rng, relax)
     dim = dom.dim
     xb, measure, wall_entries, face_entries, member = dom.boundary_points(size)
     db = size(xb)
@@ -221,6 +223,100 @@ def _assembly(dom: Assembly, size: SizeFunction, d0, lattice, smoothing, clearan
     d = size(x)
     return Particles(x=x, volume=np.concatenate(vols), spacing=d, h=smoothing * d, walls=_walls(wall_entries, dim),
                      regions=regions, interfaces=interfaces)
+
+
+def _assembly3(dom: Assembly, size: SizeFunction, d0, lattice, smoothing, clearance, jitter, rng, relax) -> Particles:
+    """A 3D assembly: the 2D set of its cross-section (an assembly of the caps, or one polygon)
+    stacked at z levels, as an extrusion's. Side by side, the levels are the extrusion's and the
+    cap interfaces become vertical ones; stacked, each layer has its own levels at about the spacing
+    and the level where two layers meet is their interface (normal +-z from side a into side b);
+    the side walls are those of the first region's cross-section."""
+    zmid = 0.5 * float(dom.bounds[0][2] + dom.bounds[1][2])
+
+    def size2(x2):
+        return size(np.column_stack([x2, np.full(x2.shape[0], zmid)]))
+
+    lat2 = "square" if lattice == "cubic" else "hexagonal"
+    cap = generate(dom.section, d0 if d0 is not None else size2, lattice=lat2, clearance=clearance,
+                   seed=int(rng.integers(2**31)), relax=relax)
+    dz_target = d0 if d0 is not None else float(np.median(cap.spacing))
+    n2 = cap.n
+    exts = dom.regions
+    # z levels, their region(s) and the z extent each stands for
+    levels: list[float] = []
+    owners: list[list[str]] = []
+    widths: list[float] = []
+    spans = dom.layers if dom.layers is not None else [(dom.names[0], dom.z[0], dom.z[1])]
+    for k, (name, z0, z1) in enumerate(spans):
+        nz = max(2, int(round((z1 - z0) / dz_target)))
+        z = np.linspace(z0, z1, nz + 1)
+        dz = (z1 - z0) / nz
+        if k:
+            owners[-1].append(name)
+            widths[-1] = 0.5 * (widths[-1] + dz)
+            z = z[1:]
+        levels.extend(z.tolist())
+        owners.extend([[name] for _ in z])
+        widths.extend([dz] * z.size)
+    nl = len(levels)
+    x = np.column_stack([np.tile(cap.x, (nl, 1)), np.repeat(levels, n2)])
+    vol = np.concatenate([cap.volume * w for w in widths])
+    entries: list[tuple[np.ndarray, str, npt.ArrayLike]] = []
+    regions: dict[str, list[np.ndarray]] = {name: [] for name in dom.names}
+    faces: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+    bottom_of = {n: e.bottom for n, e in exts.items()}
+    top_of = {n: e.top for n, e in exts.items()}
+    for k in range(nl):
+        base = k * n2
+        if dom.layers is None:  # side by side: the cap's regions and interfaces at every level
+            for name, idx in cap.regions.items():
+                regions[name].append(base + idx)
+            for iname, face in cap.interfaces.items():
+                lists = faces.setdefault(iname, ([], []))
+                lists[0].append(base + face.index)
+                lists[1].append(np.column_stack([face.normal, np.zeros(face.index.size)]))
+            for name, wall in cap.walls.items():
+                entries.append((base + wall.index, name, np.column_stack([wall.normal, np.zeros(wall.index.size)])))
+            if k in (0, nl - 1):
+                seen: set[tuple[int, str]] = set()
+                for name, idx in cap.regions.items():
+                    cap_name = bottom_of[name] if k == 0 else top_of[name]
+                    fresh = np.array([i for i in idx if (int(i), cap_name) not in seen], dtype=np.int64)
+                    seen.update((int(i), cap_name) for i in fresh)
+                    entries.append((base + fresh, cap_name, (0.0, 0.0, -1.0 if k == 0 else 1.0)))
+            continue
+        every = base + np.arange(n2)
+        for name in owners[k]:
+            regions[name].append(every)
+        for name, wall in cap.walls.items():
+            entries.append((base + wall.index, name, np.column_stack([wall.normal, np.zeros(wall.index.size)])))
+        if len(owners[k]) == 2:
+            lower, upper = owners[k]
+            for iname, (a, b) in dom.sides.items():
+                if {a, b} == {lower, upper}:
+                    lists = faces.setdefault(iname, ([], []))
+                    lists[0].append(every)
+                    lists[1].append(np.tile([0.0, 0.0, 1.0 if a == lower else -1.0], (n2, 1)))
+        if k == 0:
+            entries.append((every, bottom_of[owners[k][0]], (0.0, 0.0, -1.0)))
+        if k == nl - 1:
+            entries.append((every, top_of[owners[k][-1]], (0.0, 0.0, 1.0)))
+    interfaces = {iname: Interface(dom.sides[iname], np.concatenate(ix), np.vstack(nx)) for iname, (ix, nx) in faces.items()}
+    region_idx = {name: np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64) for name, parts in regions.items()}
+    d = size(x)
+    if jitter > 0:
+        fixed = np.zeros(x.shape[0], dtype=bool)
+        for idx, _, _ in entries:
+            fixed[np.atleast_1d(np.asarray(idx, dtype=np.int64))] = True
+        for face in interfaces.values():
+            fixed[face.index] = True
+        for name, idx in region_idx.items():
+            free = np.zeros(x.shape[0], dtype=bool)
+            free[idx] = True
+            free &= ~fixed
+            x = _jitter(exts[name], x, d, free, jitter, clearance, rng)
+    return Particles(x=x, volume=vol, spacing=d, h=smoothing * d, walls=_walls(entries, 3),
+                     regions=region_idx, interfaces=interfaces)
 
 
 def _walls(entries, dim: int) -> dict[str, Wall]:
