@@ -66,6 +66,8 @@ def test_wire_regions_interface_and_wall(lattice):
 
 def test_wire_materials_resolve_with_and_without_contact():
     p = shapes.generate(wire(), 0.25, jitter=0.4)
+    on = p.interfaces["core|insulation"].index
+    assert np.abs(np.linalg.norm(p.x[on], axis=1) - 2.0).max() < 1e-4   # jitter leaves the interface on its curve
     mats = {"copper": fs.Material(k=101.0), "pvc": fs.Material(k=11.0, rho=2.0)}
     m = Materials(mats, regions={"copper": "core", "pvc": "insulation"}).resolve(p)
     assert len(m.interfaces) == 1
@@ -133,6 +135,16 @@ def test_three_regions_meeting_at_a_point_resolve():
     assert [f.name for f in m.interfaces] == ["a|b", "a|c", "b|c"]
 
 
+def test_a_larger_tolerance_joins_circles_of_other_segment_counts():
+    dom = shapes.Assembly({"core": shapes.Polygon(shapes.circle((0, 0), 2, 256)),
+                           "ins": shapes.Polygon(shapes.circle((0, 0), 3), holes=[shapes.circle((0, 0), 2)])},
+                          tolerance=1e-3)
+    p = shapes.generate(dom, 0.2, jitter=0.4)
+    face = p.interfaces["core|ins"]
+    assert abs(face.index.size - 2 * np.pi * 2 / 0.2) <= 1
+    assert np.abs(np.linalg.norm(p.x[face.index], axis=1) - 2.0).max() < 2e-4
+
+
 def test_graded_spacing_keeps_interface_particles_on_the_circle():
     p = shapes.generate(wire(), lambda x: 0.15 + 0.05 * np.linalg.norm(x, axis=1), jitter=0.3, relax=20)
     face = p.interfaces["core|insulation"]
@@ -153,10 +165,14 @@ def test_graded_spacing_keeps_interface_particles_on_the_circle():
                              interfaces={"glue": ["a", "c"]}), "interfaces.glue: 'c' is not a region"),
     (lambda: shapes.Assembly({"a": shapes.rectangle_polygon((0, 0), (1, 1)), "b": shapes.rectangle_polygon((1, 0), (2, 1))},
                              interfaces={"xmin": ["a", "b"]}), "interfaces.xmin: also the name of a wall"),
-    (lambda: shapes.Assembly({"a": shapes.rectangle_polygon(), "b": shapes.Box()}), "regions.b: expected a fossph.shapes Polygon"),
+    (lambda: shapes.Assembly({"a": shapes.rectangle_polygon(), "b": shapes.Box()}),
+     "regions.b: expected a fossph.shapes Polygon"),
     (lambda: shapes.Assembly({"a": shapes.circle()}), "regions.a: expected a fossph.shapes Polygon"),
     (lambda: shapes.Assembly({"a|b": shapes.rectangle_polygon()}), "without '|'"),
     (lambda: shapes.Assembly({}), "at least one region"),
+    (lambda: shapes.Assembly({"core": shapes.Polygon(shapes.circle((0, 0), 2, 256)),
+                              "ins": shapes.Polygon(shapes.circle((0, 0), 3), holes=[shapes.circle((0, 0), 2)])}),
+     "regions 'core' and 'ins' run within .* but share no boundary within tolerance"),
 ])
 def test_bad_assemblies_are_one_line_errors(build, match):
     with pytest.raises(InputError, match=match) as err:

@@ -65,6 +65,8 @@ __all__ = ["Assembly"]
 
 #: default shared-boundary tolerance, relative to the largest extent of the assembly
 TOLERANCE = 1e-6
+#: boundaries closer than this many tolerances but not shared are an error (a geometry mismatch)
+NEAR = 100.0
 
 
 def _check_region_name(name) -> str:
@@ -120,8 +122,9 @@ class Assembly:
 
     Parameters
     ----------
-    regions : ``{name: Polygon}`` (2D) or ``{name: Extrusion or Box}`` (3D), in order (the first-listed region is side ``a`` of an unnamed
-        interface, and wins a particle where three regions meet).
+    regions : ``{name: Polygon}`` (2D) or ``{name: Extrusion or Box}`` (3D), in order (the
+        first-listed region is side ``a`` of an unnamed interface, and wins a particle where
+        three regions meet).
     interfaces : optional ``{name: (a, b)}``: the name of the interface between regions ``a`` and
         ``b`` and its side order (the normal points from ``a`` into ``b``); pairs not listed that
         share boundary are named ``"<a>|<b>"``.
@@ -199,6 +202,19 @@ class Assembly:
                         shared[key] = shared.get(key, 0.0) + float(length[near].sum())
                 rings.append((v, names, [int(s) for s in side], ring.hole))
             pieces.append(rings)
+
+        # boundaries that run side by side just beyond the tolerance: the user's geometry differs
+        # (circles of other segment counts), not a domain with a gap
+        for i, a in enumerate(self.names):
+            for j in range(i + 1, len(self.names)):
+                ga, gb = polys[i].geometry, polys[j].geometry
+                if (i, j) in shared or float(shapely.distance(ga, gb)) > NEAR * tol:
+                    continue
+                close = float(shapely.intersection(shapely.boundary(ga), shapely.buffer(shapely.boundary(gb), NEAR * tol)).length)
+                if close > 0.01 * min(ga.length, gb.length):
+                    raise InputError(f"regions {a!r} and {self.names[j]!r} run within {NEAR * tol:.3g} of each other "
+                                     f"along a length {close:.3g} but share no boundary within tolerance {tol:.3g}; "
+                                     "give them matching vertices or a larger tolerance")
 
         # interface names and sides
         self.sides: dict[str, tuple[str, str]] = {}
