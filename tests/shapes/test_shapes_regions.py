@@ -122,6 +122,19 @@ def test_chip_on_board_t_junction_and_named_interface():
     assert not np.any((np.abs(p.x[top, 1] - 1.0) < 1e-12) & (p.x[top, 0] > 0.55) & (p.x[top, 0] < 1.45))
 
 
+def test_reentrant_junction_of_one_wall_takes_the_bisector_as_a_polygon_does():
+    dom = shapes.Assembly({"board": shapes.Polygon([(0, 0), (2, 0), (2, 1), (0, 1)]),
+                           "chip": shapes.Polygon([(0.5, 1), (1.5, 1), (1.5, 1.5), (0.5, 1.5)])})
+    p = shapes.generate(dom, 0.1)
+    wall = p.walls["outer"]
+    for corner, normal in (((0.5, 1.0), [-1.0, 1.0]), ((1.5, 1.0), [1.0, 1.0])):   # re-entrant: one bisector
+        i = int(p.nearest([corner])[0])
+        assert np.allclose(wall.normal[wall.index == i], [np.array(normal) / np.sqrt(2.0)])
+        assert i in p.interfaces["board|chip"].index
+    i = int(p.nearest([(0.5, 1.5)])[0])                                              # convex: both normals
+    assert {tuple(n) for n in np.round(wall.normal[wall.index == i], 12)} == {(0.0, 1.0), (-1.0, 0.0)}
+
+
 def test_three_regions_meeting_at_a_point_resolve():
     dom = shapes.Assembly({"a": shapes.rectangle_polygon((0, 0), (1, 1)), "b": shapes.rectangle_polygon((1, 0), (2, 1)),
                            "c": shapes.rectangle_polygon((0, 1), (2, 2))})
@@ -272,6 +285,8 @@ def test_stacked_boxes_share_a_level_and_side_by_side_boxes_a_face():
         assert abs(n - est) < 0.05 * est
     m = Materials({"a": fs.Material(k=1.0), "b": fs.Material(k=1000.0)}, regions={"a": "l", "b": "r"}).resolve(s)
     assert [(f.name, f.a, f.b) for f in m.interfaces] == [("l|r", 0, 1)]
+    q = shapes.quality_report(s)
+    assert q.interfaces == {"l|r": 121} and q.ok
 
 
 @pytest.mark.parametrize("regions, match", [

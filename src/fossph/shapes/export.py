@@ -150,6 +150,8 @@ def write_domain(path, domain) -> Path:
 
 
 def _assembly_mesh(meshio, dom: Assembly):
+    if dom.dim == 3:
+        raise InputError("write_domain: a 3D assembly is not written (write_particles shows its regions and interfaces)")
     names = dom.wall_names + dom.interface_names
     pts: list[np.ndarray] = []
     lines: list[np.ndarray] = []
