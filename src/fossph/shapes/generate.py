@@ -42,7 +42,8 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..particles import Particles, Wall
+from ..particles import Interface, Particles, Wall
+from .assembly import Assembly
 from .count import CELL, domain_measure, expected_size
 from .polygon import Polygon
 from .solid import Extrusion, Surface
@@ -80,8 +81,9 @@ def _size_function(spacing, dim: int) -> tuple[SizeFunction, float | None]:
 
 
 def _check_options(domain, lattice, smoothing, clearance, jitter):
-    if not isinstance(domain, (Polygon, Extrusion, Surface)):
-        raise InputError(f"domain must be a fossph.shapes Polygon, Extrusion, Box or Surface, got {type(domain).__name__}")
+    if not isinstance(domain, (Polygon, Extrusion, Surface, Assembly)):
+        raise InputError(f"domain must be a fossph.shapes Polygon, Extrusion, Box, Surface or Assembly, "
+                         f"got {type(domain).__name__}")
     dim = domain.dim
     lattice = LATTICES[dim][0] if lattice is None else lattice
     if lattice not in LATTICES[dim]:
@@ -102,7 +104,9 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
 
     Parameters
     ----------
-    domain : :class:`Polygon`, :class:`Extrusion`, :class:`Box` or :class:`Surface`.
+    domain : :class:`Polygon`, :class:`Extrusion`, :class:`Box`, :class:`Surface` or
+        :class:`~fossph.shapes.assembly.Assembly` (several regions: the particles carry
+        ``regions`` and ``interfaces``, see :func:`_assembly`).
     spacing : particle spacing ``d`` [m], or a function ``d(x)`` of positions ``(m, dim)``.
     lattice : ``"square"`` (2D) / ``"cubic"`` (3D) (the default), or ``"hexagonal"``.
     smoothing : ``h_i = smoothing * d_i``.
@@ -131,6 +135,8 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
         if d0 > 0.5 * float(np.min(hi - lo)):
             raise InputError(f"spacing {d0:g} is too coarse for a domain of extent {np.min(hi - lo):g}")
 
+    if isinstance(domain, Assembly):
+        return _assembly(domain, size, d0, lattice, smoothing, clearance, jitter, rng, relax, max_particles)
     if isinstance(domain, Extrusion):
         x, vol, entries = _extrusion(domain, size, d0, lattice, clearance, rng, relax)
         near = None
@@ -163,6 +169,154 @@ def generate(domain, spacing, *, lattice: str | None = None, smoothing: float = 
     if jitter > 0:
         x = _jitter(domain, x, d, interior, jitter, clearance, rng, near)
     return Particles(x=x, volume=vol, spacing=d, h=smoothing * d, walls=_walls(entries, dim))
+
+
+def _assembly(dom: Assembly, size: SizeFunction, d0, lattice, smoothing, clearance, jitter, rng, relax,
+              max_particles) -> Particles:
+    """Particles of an assembly: its wall and interface particles (:meth:`Assembly.boundary_points`),
+    then each region's interior as a polygon's, clear of the region's own boundary (interfaces
+    included): one lattice over the whole assembly clipped to each region, or each region's graded
+    set relaxed against every boundary particle. Jitter moves interior particles only, each within
+    its region; wall and interface particles stay on their curves."""
+    if dom.dim == 3:
+        return _assembly3(dom, size, d0, lattice, smoothing, clearance, jitter, rng, relax)
+    dim = dom.dim
+    xb, measure, wall_entries, face_entries, member = dom.boundary_points(size)
+    db = size(xb)
+    near = _Near(xb, float(measure.max()))
+    vb = measure * db
+    share = vb / np.maximum(member.sum(axis=1), 1)
+    lat = _lattice(*dom.bounds, d0, lattice) if d0 is not None else None
+    taken = np.zeros(0 if lat is None else lat.shape[0], dtype=bool)
+    xs, vols, owner = [xb], [vb], [np.full(xb.shape[0], -1)]
+    for r, name in enumerate(dom.names):
+        poly = dom.regions[name]
+        if lat is not None:
+            keep = ~taken
+            keep[keep] = _admissible(poly, lat[keep], np.full(int(keep.sum()), d0), clearance, near)
+            taken |= keep
+            xi = lat[keep]
+            vi = np.full(xi.shape[0], CELL[(dim, lattice)] * d0**dim)
+        else:
+            xi = _graded_interior(poly, xb, size, clearance, rng, relax, max_particles, near)
+            vi = size(xi) ** dim
+            if vi.size:
+                vi *= max(poly.area - float(share[member[:, r]].sum()), 0.5 * vi.sum()) / vi.sum()
+        if jitter > 0 and xi.shape[0]:
+            xi = _jitter(poly, xi, size(xi), np.ones(xi.shape[0], dtype=bool), jitter, clearance, rng, near)
+        xs.append(xi)
+        vols.append(vi)
+        owner.append(np.full(xi.shape[0], r))
+    x = np.vstack(xs)
+    if x.shape[0] > max_particles:
+        raise InputError(f"{x.shape[0]} particles exceed max_particles = {max_particles}")
+    region_of = np.concatenate(owner)
+    regions = {name: np.concatenate([np.flatnonzero(member[:, r]), np.flatnonzero(region_of == r)])
+               for r, name in enumerate(dom.names)}
+    interfaces = {}
+    for iname, sides in dom.sides.items():
+        idx = np.array([p for p, nm, _ in face_entries if nm == iname], dtype=np.int64)
+        if idx.size == 0:
+            continue
+        nrm = np.array([n for _, nm, n in face_entries if nm == iname], dtype=float).reshape(-1, dim)
+        interfaces[iname] = Interface(sides, idx, nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
+    d = size(x)
+    return Particles(x=x, volume=np.concatenate(vols), spacing=d, h=smoothing * d, walls=_walls(wall_entries, dim),
+                     regions=regions, interfaces=interfaces)
+
+
+def _assembly3(dom: Assembly, size: SizeFunction, d0, lattice, smoothing, clearance, jitter, rng, relax) -> Particles:
+    """A 3D assembly: the 2D set of its cross-section (an assembly of the caps, or one polygon)
+    stacked at z levels, as an extrusion's. Side by side, the levels are the extrusion's and the
+    cap interfaces become vertical ones; stacked, each layer has its own levels at about the spacing
+    and the level where two layers meet is their interface (normal +-z from side a into side b);
+    the side walls are those of the first region's cross-section."""
+    zmid = 0.5 * float(dom.bounds[0][2] + dom.bounds[1][2])
+
+    def size2(x2):
+        return size(np.column_stack([x2, np.full(x2.shape[0], zmid)]))
+
+    lat2 = "square" if lattice == "cubic" else "hexagonal"
+    cap = generate(dom.section, d0 if d0 is not None else size2, lattice=lat2, clearance=clearance,
+                   seed=int(rng.integers(2**31)), relax=relax)
+    dz_target = d0 if d0 is not None else float(np.median(cap.spacing))
+    n2 = cap.n
+    exts = dom.regions
+    # z levels, their region(s) and the z extent each stands for
+    levels: list[float] = []
+    owners: list[list[str]] = []
+    widths: list[float] = []
+    spans = dom.layers if dom.layers is not None else [(dom.names[0], dom.z[0], dom.z[1])]
+    for k, (name, z0, z1) in enumerate(spans):
+        nz = max(2, int(round((z1 - z0) / dz_target)))
+        z = np.linspace(z0, z1, nz + 1)
+        dz = (z1 - z0) / nz
+        if k:
+            owners[-1].append(name)
+            widths[-1] = 0.5 * (widths[-1] + dz)
+            z = z[1:]
+        levels.extend(z.tolist())
+        owners.extend([[name] for _ in z])
+        widths.extend([dz] * z.size)
+    nl = len(levels)
+    x = np.column_stack([np.tile(cap.x, (nl, 1)), np.repeat(levels, n2)])
+    vol = np.concatenate([cap.volume * w for w in widths])
+    entries: list[tuple[np.ndarray, str, npt.ArrayLike]] = []
+    regions: dict[str, list[np.ndarray]] = {name: [] for name in dom.names}
+    faces: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+    bottom_of = {n: e.bottom for n, e in exts.items()}
+    top_of = {n: e.top for n, e in exts.items()}
+    for k in range(nl):
+        base = k * n2
+        if dom.layers is None:  # side by side: the cap's regions and interfaces at every level
+            for name, idx in cap.regions.items():
+                regions[name].append(base + idx)
+            for iname, face in cap.interfaces.items():
+                lists = faces.setdefault(iname, ([], []))
+                lists[0].append(base + face.index)
+                lists[1].append(np.column_stack([face.normal, np.zeros(face.index.size)]))
+            for name, wall in cap.walls.items():
+                entries.append((base + wall.index, name, np.column_stack([wall.normal, np.zeros(wall.index.size)])))
+            if k in (0, nl - 1):
+                seen: set[tuple[int, str]] = set()
+                for name, idx in cap.regions.items():
+                    cap_name = bottom_of[name] if k == 0 else top_of[name]
+                    fresh = np.array([i for i in idx if (int(i), cap_name) not in seen], dtype=np.int64)
+                    seen.update((int(i), cap_name) for i in fresh)
+                    entries.append((base + fresh, cap_name, (0.0, 0.0, -1.0 if k == 0 else 1.0)))
+            continue
+        every = base + np.arange(n2)
+        for name in owners[k]:
+            regions[name].append(every)
+        for name, wall in cap.walls.items():
+            entries.append((base + wall.index, name, np.column_stack([wall.normal, np.zeros(wall.index.size)])))
+        if len(owners[k]) == 2:
+            lower, upper = owners[k]
+            for iname, (a, b) in dom.sides.items():
+                if {a, b} == {lower, upper}:
+                    lists = faces.setdefault(iname, ([], []))
+                    lists[0].append(every)
+                    lists[1].append(np.tile([0.0, 0.0, 1.0 if a == lower else -1.0], (n2, 1)))
+        if k == 0:
+            entries.append((every, bottom_of[owners[k][0]], (0.0, 0.0, -1.0)))
+        if k == nl - 1:
+            entries.append((every, top_of[owners[k][-1]], (0.0, 0.0, 1.0)))
+    interfaces = {iname: Interface(dom.sides[iname], np.concatenate(ix), np.vstack(nx)) for iname, (ix, nx) in faces.items()}
+    region_idx = {name: np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64) for name, parts in regions.items()}
+    d = size(x)
+    if jitter > 0:
+        fixed = np.zeros(x.shape[0], dtype=bool)
+        for idx, _, _ in entries:
+            fixed[np.atleast_1d(np.asarray(idx, dtype=np.int64))] = True
+        for face in interfaces.values():
+            fixed[face.index] = True
+        for name, idx in region_idx.items():
+            free = np.zeros(x.shape[0], dtype=bool)
+            free[idx] = True
+            free &= ~fixed
+            x = _jitter(exts[name], x, d, free, jitter, clearance, rng)
+    return Particles(x=x, volume=vol, spacing=d, h=smoothing * d, walls=_walls(entries, 3),
+                     regions=region_idx, interfaces=interfaces)
 
 
 def _walls(entries, dim: int) -> dict[str, Wall]:
