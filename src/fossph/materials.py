@@ -79,7 +79,7 @@ class MaterialConductivity:
         if all(p.is_constant for p in parts):
             const = np.empty((self.n, self.dim))
             for p, idx in zip(parts, self.members):
-                const[idx] = np.broadcast_to(p.constant, (self.dim,))
+                const[idx] = np.broadcast_to(np.asarray(p.constant, dtype=float), (self.dim,))
             const.setflags(write=False)
             self.constant = const
 
@@ -112,7 +112,7 @@ class MaterialConductivity:
         out = np.empty((self.n, self.dim))
         for p, idx in zip(self.parts, self.members):
             out[idx] = p.maximum(t_low, t_high, samples) if not p.is_constant else np.broadcast_to(
-                p.constant, (self.dim,))
+                np.asarray(p.constant, dtype=float), (self.dim,))
         return out
 
 

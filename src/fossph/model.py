@@ -194,7 +194,7 @@ class HeatModel:
     (:attr:`conduction`) and its registry entry (:attr:`spec`): one code path for every scheme.
     """
 
-    def __init__(self, particles: Particles, material: Material, boundaries: Mapping[str, Condition],
+    def __init__(self, particles: Particles, material: Material | Materials | MaterialMap, boundaries: Mapping[str, Condition],
                  source: Source = None, scheme: str = AUTO, kernel: str | Kernel = "cubic",
                  options: Mapping[str, Any] | None = None):
         if not isinstance(particles, Particles):
@@ -211,9 +211,11 @@ class HeatModel:
         self.materials: MaterialMap | None = None
         if isinstance(material, MaterialMap) and material.count == 1 and not material.interfaces:
             material = material.parts[0]  # one material: the homogeneous problem
+        #: the conductivity: a :class:`fossph.material.Conductivity`, or per particle for several materials
+        self.k: Any
         if isinstance(material, MaterialMap):
             self.materials = material
-            self.material = material.parts[0]
+            self.material: Material = material.parts[0]
             self.k = material.conductivity
             self.capacity = material.capacity()
         else:
@@ -581,7 +583,7 @@ class HeatModel:
             return out
 
         matvec = generic
-        if self.linear is not None and np.allclose(kk, self.k.constant):
+        if self.linear is not None and np.allclose(kk, np.asarray(self.k.constant, dtype=float)):
             matvec = fast_matvec if fast_matvec is not None else self.linear.__matmul__
         op = spla.LinearOperator((self.n, self.n), matvec=matvec, dtype=float)
         if self.n <= 400:
