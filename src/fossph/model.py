@@ -36,6 +36,10 @@ ARPACK_MAX = 100_000
 #: a linear autonomous model above this many particles releases its gradient matrix after
 #: composing the rate (memory); the flux output rebuilds it on first use (compiled assembly only)
 RELEASE_GRADIENT_ABOVE = 100_000
+#: a source at a shared interface particle is evaluated this many local spacings inside either side:
+#: far enough to clear the chords of a curved interface's polygon (sagitta ~2e-4 d for a 512-gon
+#: circle at 5 spacings' radius), near enough that a smooth source moves by a hundredth of a spacing
+SIDE_SHIFT = 1e-2
 
 
 @dataclass(frozen=True)
@@ -370,7 +374,7 @@ class HeatModel:
 
     def _interface_sides(self):
         """``(idx, x_a, x_b, theta)`` of the shared interface particles between two materials: points
-        a millionth of a spacing inside side a and side b, and the weight of side a in the particle's
+        ``SIDE_SHIFT`` spacings inside side a and side b, and the weight of side a in the particle's
         row (the scheme's :meth:`side_mean` where it has one, else one half). None without any."""
         if self.materials is None:
             return None
@@ -381,7 +385,7 @@ class HeatModel:
                 return None
             idx = np.concatenate([f.face.index for f in faces])
             nrm = np.concatenate([f.face.normal for f in faces])
-            shift = 1e-6 * self.particles.spacing[idx][:, None] * nrm
+            shift = SIDE_SHIFT * self.particles.spacing[idx][:, None] * nrm
             theta = np.full(idx.size, 0.5)
             side_mean = getattr(self.conduction, "side_mean", None)
             if callable(side_mean):
