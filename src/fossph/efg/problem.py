@@ -15,6 +15,10 @@ convection coefficients constant in time and a source independent of T,
 ``K`` assembled once. ``R`` and ``dR/da`` are otherwise evaluated at the Gauss points
 (``k'(T)``, ``dG/dT`` by central differences) for Newton's method.
 
+Several materials (a :class:`fossph.materials.MaterialMap`): each integration cell holds one
+material (:mod:`fossph.efg.cells`; interfaces along the cells' edges) and its Gauss points take that
+material's ``k(T)`` and ``rho c_p``; wall segments those of the cell they bound.
+
 Matrices are assembled cell by cell: all Gauss points of a cell share the padded list of nodes
 whose supports meet it, so each cell contributes one dense ``nb x nb`` block, computed for
 all cells at once (numpy) and summed into a CSR matrix.
@@ -28,8 +32,10 @@ import scipy.sparse as sp
 from ..boundary import BoundarySet
 from ..errors import InputError
 from ..material import Material
+from ..materials import MaterialMap
 from ..particles import Particles
 from . import mls
+from .cells import cell_materials, shared_interface_mask, wall_materials
 from .quadrature import PointGroups, integration_points
 
 #: default support radius R_I / d_I per basis
@@ -104,7 +110,8 @@ class EFGProblem:
     particles : the nodes: a box domain (interval, rectangle or box lattice, graded or jittered; tensor
         cells) or any 2D domain with its walls, e.g. a polygon with holes from :func:`fossph.shapes.generate`
         (integration triangles, :mod:`fossph.efg.triangulation`).
-    material : rho, cp (numbers or per-particle arrays) and k (constant, polynomial k(T), per axis).
+    material : rho, cp (numbers or per-particle arrays) and k (constant, polynomial k(T), per axis); or
+        several materials resolved on ``particles`` (:class:`fossph.materials.MaterialMap`: per cell).
     conditions : one :mod:`fossph.boundary` condition per wall.
     source : G [W/m^3]: None, a number, an (n,) array of particle values, or ``G(x, t, T)``.
     basis : ``"linear"`` (default) or ``"quadratic"``.
@@ -115,7 +122,7 @@ class EFGProblem:
     """
 
     @_single_threaded
-    def __init__(self, particles: Particles, material: Material, conditions: dict, source=None,
+    def __init__(self, particles: Particles, material: Material | MaterialMap, conditions: dict, source=None,
                  basis: str = "linear", support: float | None = None, order: int | None = None, cells=None,
                  nitsche: float = DEFAULT_NITSCHE):
         if basis not in mls.BASES:
@@ -133,10 +140,20 @@ class EFGProblem:
         self.nodes = particles.x
         self.radius = self.support * particles.spacing
         self.scale = float(np.mean(particles.spacing))
-        self.k = material.k.for_dim(self.dim)
         self.boundaries = BoundarySet(particles, conditions)  # checks the wall names and conditions
         self.conditions = self.boundaries.conditions
         domain, wall = integration_points(particles, self.order, cells)
+        #: several materials: the :class:`fossph.materials.MaterialMap`, else None
+        self.materials = material if isinstance(material, MaterialMap) else None
+        if isinstance(material, MaterialMap):
+            self.k = material.conductivity
+            #: per cell (and wall segment): the material and the particle whose k stands for the cell's
+            self.cell_material, self.cell_particle = cell_materials(
+                particles.x, material.material_id, shared_interface_mask(material), domain)
+            self.wall_material, self.wall_particle = wall_materials(domain, self.cell_material,
+                                                                    self.cell_particle, wall)
+        else:
+            self.k = material.k.for_dim(self.dim)
         self.domain = _Field(self, domain)
         self.wall = _Field(self, wall)
         wall_normal, wall_names, width = wall.normal, wall.wall, wall.width
@@ -145,9 +162,7 @@ class EFGProblem:
         self.wall_normal, self.wall_names = wall_normal, wall_names
         self._dirichlet_b = np.array([self.conditions[w].held for w in self.wall_names],
                                      dtype=bool)
-        rc = np.broadcast_to(material.heat_capacity(self.n), (self.n,))
-        self.capacity = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
-                         else self.domain.values(rc))
+        self.capacity = self._capacity(material)
         self.source = _checked_source(source, self.n)
         self._source_g = None if self.source is None or callable(self.source) else self.domain.values(self.source)
         self._source_T = callable(self.source) and self._source_depends_on_T()
@@ -162,6 +177,18 @@ class EFGProblem:
         self.K = self.stiffness(0.0) if self.linear else None
 
     # -- helpers ------------------------------------------------------------------------
+    def _capacity(self, material: Material | MaterialMap) -> np.ndarray:
+        """rho c_p at the domain Gauss points (G, q): the field of the particle values, per cell material."""
+        parts = material.parts if isinstance(material, MaterialMap) else [material]
+        out = np.empty(self.domain.weights.shape)
+        for m, part in enumerate(parts):
+            rc = np.broadcast_to(part.heat_capacity(self.n), (self.n,))
+            values = (np.full(self.domain.weights.shape, rc[0]) if np.all(rc == rc[0])
+                      else self.domain.values(rc))
+            sel = slice(None) if self.materials is None else self.cell_material == m
+            out[sel] = values[sel]
+        return out
+
     def _source_depends_on_T(self) -> bool:
         pts = self.domain.groups.points.reshape(-1, self.dim)
         T = np.zeros(pts.shape[0])
@@ -205,22 +232,49 @@ class EFGProblem:
         """``n . K grad phi`` at the wall points (Gb, q, nb) for conductivities k (Gb, q, dim)."""
         return np.einsum("gd,gqd,gqdn->gqn", self.wall_normal, k, self.wall.dphi, optimize=True)
 
-    def _k_at(self, T: np.ndarray) -> np.ndarray:
-        return self.k.values(T.ravel()).reshape(T.shape + (self.dim,))
+    def _k_values(self, T: np.ndarray, wall: bool) -> np.ndarray:
+        """k (G, q, dim) at Gauss-point temperatures T (G, q) of the domain (or the walls); several
+        materials: each group its cell's material."""
+        if self.materials is None:
+            return self.k.values(T.ravel()).reshape(T.shape + (self.dim,))
+        which = self.wall_material if wall else self.cell_material
+        out = np.empty(T.shape + (self.dim,))
+        for m, part in enumerate(self.k.parts):
+            sel = which == m
+            if sel.any():
+                out[sel] = part.values(T[sel].ravel()).reshape(T[sel].shape + (self.dim,))
+        return out
 
-    def _dk_at(self, T: np.ndarray) -> np.ndarray:
+    def _k_at(self, T: np.ndarray, wall: bool = False) -> np.ndarray:
+        return self._k_values(T, wall)
+
+    def _dk_at(self, T: np.ndarray, wall: bool = False) -> np.ndarray:
         d = 1e-6 * (1.0 + np.abs(T))
-        kp = self.k.values((T + d).ravel()) - self.k.values((T - d).ravel())
-        return kp.reshape(T.shape + (self.dim,)) / (2.0 * d)[..., None]
+        kp = self._k_values(T + d, wall) - self._k_values(T - d, wall)
+        return kp / (2.0 * d)[..., None]
+
+    def _k_constant(self, shape: tuple, k=None, wall: bool = False) -> np.ndarray:
+        """A constant conductivity at the Gauss points, (*shape, dim): ``k`` (dim,) (default the
+        material's) everywhere; several materials: per particle (n, dim) (default the materials'), each
+        group the value of its cell's particle."""
+        if self.materials is None or (k is not None and np.ndim(k) < 2):
+            kk = np.asarray(self.k.constant if k is None else k, dtype=float)
+            return np.broadcast_to(np.broadcast_to(kk, (self.dim,)), shape + (self.dim,))
+        kk = np.broadcast_to(np.asarray(self.k.constant if k is None else k, dtype=float), (self.n, self.dim))
+        per_group = kk[self.wall_particle if wall else self.cell_particle]  # (G, dim)
+        return np.broadcast_to(per_group[:, None, :], shape + (self.dim,))
 
     # -- linear operators -------------------------------------------------------------
     def stiffness(self, t: float, k=None) -> sp.csr_matrix:
         """The stiffness K (constant k, per axis; default the material's): domain, flux-wall beta terms
         and Nitsche terms."""
         D = self.domain
-        k = np.broadcast_to(np.asarray(self.k.constant if k is None else k, dtype=float), (self.dim,))
-        K = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi), self.n)
-        return K + self._wall_matrix(t, np.broadcast_to(k, self.wall.weights.shape + (self.dim,)))
+        if self.materials is None:
+            k = np.broadcast_to(np.asarray(self.k.constant if k is None else k, dtype=float), (self.dim,))
+            K = D.matrix(_gram_grad(D.weights[..., None] * k, D.dphi), self.n)
+            return K + self._wall_matrix(t, np.broadcast_to(k, self.wall.weights.shape + (self.dim,)))
+        K = D.matrix(_gram_grad(D.weights[..., None] * self._k_constant(D.weights.shape, k), D.dphi), self.n)
+        return K + self._wall_matrix(t, self._k_constant(self.wall.weights.shape, k, wall=True))
 
     def _wall_matrix(self, t, k_b):
         B = self.wall
@@ -255,10 +309,10 @@ class EFGProblem:
             g = self._wall_dirichlet(t)
             dmask = self._dirichlet_b[:, None]
             if self.k.is_constant:
-                k_b = np.broadcast_to(self.k.constant, B.weights.shape + (self.dim,))
+                k_b = self._k_constant(B.weights.shape, wall=True)
             else:
                 Tb = B.values(a) if a is not None else g
-                k_b = self._k_at(Tb)
+                k_b = self._k_at(Tb, wall=True)
             Fn = self._normal_flux_operator(k_b) * dmask[..., None]
             pen = np.where(dmask, self.penalty[:, None], 0.0)
             part = np.einsum("gq,gqn->gn", B.weights * (pen * g - alpha), B.phi) - np.einsum(
@@ -336,7 +390,7 @@ class EFGProblem:
             alpha, g = np.zeros_like(alpha), np.zeros_like(g)
         dm = self._dirichlet_b[:, None]
         gT = B.gradients(a)
-        k = self._k_at(T)
+        k = self._k_at(T, wall=True)
         nrm = self.wall_normal
         flux = np.einsum("gd,gqd->gq", nrm, k * gT)  # n.K grad T
         Fv = self._normal_flux_operator(k)  # n.K grad phi
@@ -347,7 +401,7 @@ class EFGProblem:
         r = B.vector(part, n)
         if not jacobian:
             return r, None
-        kp = self._dk_at(T)
+        kp = self._dk_at(T, wall=True)
         dflux = Fv + np.einsum("gd,gqd->gq", nrm, kp * gT)[..., None] * B.phi  # d(n.K grad T)/da_k
         dFv = np.einsum("gd,gqd,gqdn->gqn", nrm, kp, B.dphi, optimize=True)  # d(n.K grad phi_n)/dT
         dmf = dm.astype(float)
@@ -410,7 +464,8 @@ class EFGProblem:
     @classmethod
     def from_model(cls, model, **kw) -> "EFGProblem":
         """The EFG problem of a :class:`fossph.model.HeatModel`: its particles, material, walls and source."""
-        return cls(model.particles, model.material, model.boundaries.conditions, source=model.source, **kw)
+        material = model.material if model.materials is None else model.materials
+        return cls(model.particles, material, model.boundaries.conditions, source=model.source, **kw)
 
     def run(self, initial, times, dt, method: str = "bdf2", dt_min: float | None = None, growth: float = 1.15,
             newton_tol: float = 1e-10):

@@ -22,6 +22,11 @@ particle is held (``Capabilities.weak_dirichlet``).
 :meth:`EFGConduction.flux` read the state, as :class:`fossph.HeatModel` passes it.
 The options are those of ``[scheme] name = "efg"`` in case files (``basis``, ``support``,
 ``quadrature``, ``nitsche``; :data:`OPTIONS`, :data:`SPEC`).
+
+Several materials (a :class:`fossph.materials.MaterialConductivity`): each integration cell takes its
+material's ``k(T)`` (:mod:`fossph.efg.cells`), the heat capacity stays the model's per particle;
+interfaces in perfect contact only (``Capabilities.materials = "smeared"``: the MLS field is smooth
+across the interface, whose kink it cannot follow; the order measured is in docs/method.md).
 """
 
 from __future__ import annotations
@@ -35,7 +40,9 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError
 from ..material import Material
+from ..materials import MaterialConductivity, MaterialMap
 from ..operators.protocol import Capabilities, Option, SchemeSpec
+from ..operators.smeared import pair_conductivity
 from .mls import BASES
 from .problem import DEFAULT_NITSCHE, EFGProblem
 
@@ -74,7 +81,7 @@ class EFGConduction:
                  options: Mapping[str, Any] | None = None):
         opts = {"basis": "linear", "support": None, "quadrature": None, "nitsche": DEFAULT_NITSCHE}
         opts.update(options or {})
-        self.problem = P = EFGProblem(particles, Material(k=conductivity), boundaries.conditions,
+        self.problem = P = EFGProblem(particles, _unit_capacity(particles, conductivity), boundaries.conditions,
                                       basis=opts["basis"], support=opts["support"], order=opts["quadrature"],
                                       nitsche=opts["nitsche"])
         self.n, self.dim = P.n, P.dim
@@ -91,6 +98,8 @@ class EFGConduction:
         self._matrices: dict[tuple, sp.csr_matrix] = {}
         self._gradient: ShapeGradient | None = None
         self._lu: Any = None
+        #: several materials: the harmonic mean at shared interface particles of the flux output
+        self._pair = pair_conductivity(particles, conductivity)
         self.stats = {"nodes": self.n, "basis": P.basis, "support": P.support, "quadrature": P.order,
                       "quadrature_points": P.quadrature_points, "cells": int(P.domain.weights.shape[0]),
                       "mass_nonzeros": int(P.M.nnz), "nonzeros_per_row": float(P.M.nnz / max(self.n, 1))}
@@ -107,8 +116,9 @@ class EFGConduction:
     def matrix(self, k=None, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
         """``-diag(1/m) K`` for the constant conductivity ``k`` (dim,) (the material's when None); kept
         per ``k`` while the wall coefficients do not depend on time (models ask once per step)."""
-        key = None if self._beta_t else tuple(np.broadcast_to(np.asarray(
-            self.problem.k.constant if k is None else k, dtype=float), (self.dim,)).tolist())
+        kk = np.asarray(self.problem.k.constant if k is None else k, dtype=float)
+        kk = np.ascontiguousarray(kk if kk.ndim == 2 else np.broadcast_to(kk, (self.dim,)))
+        key = None if self._beta_t else (kk.shape, kk.tobytes())
         if key is not None and key in self._matrices:
             L = self._matrices[key]
         else:
@@ -174,6 +184,8 @@ class EFGConduction:
         grad = np.column_stack([G @ a for G in self.gradient.components])
         kk = (np.broadcast_to(P.k.constant, (self.n, self.dim)) if P.k.is_constant
               else P.k.values(self.temperatures(a)))
+        if self._pair is not None:
+            kk = self._pair.effective(kk)
         return -kk * grad
 
     def diagonal_bound(self, k=None, t: float = 0.0) -> None:
@@ -192,6 +204,16 @@ class EFGConduction:
         return [f"EFG: {s['nodes']} nodes, {s['basis']} basis, support {s['support']:g} d, {s['cells']} integration "
                 f"cells ({s['quadrature_points']} Gauss points), Nitsche walls, consistent mass "
                 f"({s['nonzeros_per_row']:.1f} nonzeros per row)"]
+
+
+def _unit_capacity(particles, conductivity) -> Material | MaterialMap:
+    """The material(s) of the operator with unit heat capacity (the model applies its own per particle)."""
+    if not isinstance(conductivity, MaterialConductivity):
+        return Material(k=conductivity)
+    resolved = conductivity.materials
+    assert resolved is not None  # set by the MaterialMap the conductivity came from
+    return MaterialMap(particles, resolved.names, [Material(k=part) for part in conductivity.parts],
+                       resolved.material_id, resolved.interfaces)
 
 
 def efg_conduction(particles, boundaries, conductivity, free, kernel, options) -> EFGConduction:
@@ -216,5 +238,6 @@ SPEC = SchemeSpec(
     "element-free Galerkin (Belytschko, Lu & Gu 1994): MLS shape functions, consistent mass, Nitsche walls; "
     "the implicit integrators with a mass operator",
     Capabilities(nonlinear_k=True, anisotropic=True, mpi=False, min_neighbours=lambda d: d + 1,
-                 growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True, kernel_support=False),
+                 growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True, kernel_support=False,
+                 materials="smeared"),
     OPTIONS, integrator="bdf2")

@@ -121,7 +121,8 @@ def corner_conduction(particles: Particles, boundaries: BoundarySet, conductivit
     """The direct rows of a two-pass model at its re-entrant flux corners, or None where it has none
     (or where the per-axis conductivities have different temperature dependence: the positive
     stencils then take flux walls normal to an axis only, and corner normals are not)."""
-    if conductivity_shape(conductivity, particles.dim) is None:
+    parts = getattr(conductivity, "parts", None)  # several materials: each material's own
+    if any(conductivity_shape(c, particles.dim) is None for c in (parts if parts is not None else [conductivity])):
         return None
     rows = corner_rows(particles, boundaries, free, reach)
     return CornerRows(particles, boundaries, conductivity, free, rows, **options) if rows.size else None

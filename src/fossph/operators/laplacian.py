@@ -6,6 +6,13 @@
 
 The positive (M-matrix) stencils of :mod:`fossph.operators.positive` are the third direct
 scheme, with every wall type. References are listed in :mod:`fossph.operators.corrected`.
+
+**Several materials** (a :class:`fossph.materials.MaterialConductivity`): both take the
+harmonic-mean pair conductivity of Cleary & Monaghan (J. Comput. Phys. 148, 1999,
+:mod:`fossph.operators.smeared`), ``C_i = sum_a sum_j k^H_ij,a A^a_ij (T_j - T_i)`` with ``A^a``
+MSPH's second-derivative weights of axis ``a`` (Brookshaw: its pair weights, isotropic), which is
+Brookshaw's own formula with per-particle k and, for MSPH, consistent with ``div(K grad T)``
+(``k^H_ij = k_i + grad k . (x_j - x_i) / 2 + O(d^2)`` and the weights reproduce quadratics).
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from .corrected import _msph_weights
 from .gradient import gradient_operator
 from .output import GradientOutput, scale_rows
 from .protocol import ConductionOperator
+from .smeared import pair_conductivity
 
 #: Brookshaw's regularisation ``eta = ETA * h_ij`` in ``r^2 + eta^2`` (Monaghan's usual 0.1)
 ETA = 0.1
@@ -67,13 +75,45 @@ class Conduction(GradientOutput, ConductionOperator):
         self.n, self.dim = particles.n, particles.dim
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
         self.stats: dict = {"rows": int(np.count_nonzero(self.free)), "pairs": int(pairs.i.size)}
+        #: several materials: the harmonic-mean pair conductivity (:mod:`fossph.operators.smeared`), else None
+        self.pair = pair_conductivity(particles, conductivity)
 
     def _matrix(self, k) -> sp.csr_matrix:
         raise NotImplementedError
 
     def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
-        """The (n, n) operator for a constant conductivity ``k``, rows scaled by ``rowscale``."""
-        return scale_rows(self._matrix(k), rowscale)
+        """The (n, n) operator for a constant conductivity ``k`` ((dim,); several materials: (n, dim)
+        per particle), rows scaled by ``rowscale``."""
+        return scale_rows(self._smeared(k) if self.pair is not None else self._matrix(k), rowscale)
+
+    # -- several materials: the pair-weighted form (module docstring) ----------------------------
+    def _pair_rows(self) -> sp.csr_matrix:
+        """The difference operators ``A^a`` stacked (dim_A n, n) whose pair-weighted sum over axes is C."""
+        raise NotImplementedError
+
+    def _pair_k(self, k) -> np.ndarray:
+        """The materials' conductivity (n, dim) as the pair weights take it."""
+        return np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
+
+    def _axis_sum(self, Y: sp.csr_matrix) -> sp.csr_matrix:
+        n = self.n
+        return sp.csr_matrix(sum((Y[a * n:(a + 1) * n] for a in range(1, Y.shape[0] // n)), Y[:n]))
+
+    def _smeared(self, k) -> sp.csr_matrix:
+        assert self.pair is not None
+        return self._axis_sum(self.pair.weighted(self._pair_rows(), self.pair.effective(self._pair_k(k))))
+
+    def _smeared_jacobian(self, T: np.ndarray, k, kp) -> sp.csr_matrix:
+        assert self.pair is not None
+        kp = np.broadcast_to(np.asarray(kp, dtype=float), (self.n, self.dim))
+        return self._axis_sum(self.pair.weighted_jacobian(self._pair_rows(), T, self._pair_k(k), kp))
+
+    def flux(self, T: np.ndarray, k, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
+        """Heat flux ``q = -k grad T`` (n, dim); several materials: shared interface particles with the
+        harmonic mean of their two sides' k (exact there for a piecewise linear field)."""
+        if self.pair is not None:
+            k = self.pair.effective(k)
+        return super().flux(T, k, t, homogeneous)
 
     def apply(self, T: np.ndarray, k: np.ndarray, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``C(T)``; ``t`` and ``homogeneous`` matter only to schemes with flux walls."""
@@ -103,6 +143,11 @@ class MSPHConduction(Conduction):
         keep = self.free[pairs.i]
         self._grad = [_pair_matrix(self.n, pairs, np.where(keep, vol * grad[:, a], 0.0)) for a in range(self.dim)]
         self._hess = [_pair_matrix(self.n, pairs, np.where(keep, vol * hess[:, a, a], 0.0)) for a in range(self.dim)]
+        self._hess_stacked = sp.vstack(self._hess, format="csr") if self.pair is not None else None
+
+    def _pair_rows(self) -> sp.csr_matrix:
+        assert self._hess_stacked is not None
+        return self._hess_stacked
 
     def _matrix(self, k) -> sp.csr_matrix:
         k = np.broadcast_to(np.asarray(k, dtype=float), (self.dim,))
@@ -110,6 +155,8 @@ class MSPHConduction(Conduction):
         return sp.csr_matrix(out)
 
     def apply(self, T, k, t=0.0, homogeneous=False):
+        if self.pair is not None:
+            return self._smeared(k) @ T
         k = np.broadcast_to(k, (self.n, self.dim))
         out = np.zeros(self.n)
         for a in range(self.dim):
@@ -118,7 +165,10 @@ class MSPHConduction(Conduction):
 
 
     def jacobian(self, T, k, kp, t=0.0):
-        """``sum_a diag(k_a) H_a + diag(k'_a H_a T) + diag(G_a T) G_a diag(k'_a) + diag(G_a k_a) G_a``."""
+        """``sum_a diag(k_a) H_a + diag(k'_a H_a T) + diag(G_a T) G_a diag(k'_a) + diag(G_a k_a) G_a`` (several
+        materials: the exact derivative of the pair form)."""
+        if self.pair is not None:
+            return self._smeared_jacobian(T, k, kp)
         k = np.broadcast_to(k, (self.n, self.dim))
         kp = np.broadcast_to(kp, (self.n, self.dim))
         J = sp.csr_matrix((self.n, self.n))
@@ -153,6 +203,16 @@ class BrookshawConduction(Conduction):
         # (x_i - x_j) . grad_i W = r W'(r)
         self._f = particles.volume[pairs.j] * pairs.r * dw / (pairs.r**2 + (ETA * pairs.h) ** 2)
         self._keep = self.free[pairs.i]
+        self._rows = (_pair_matrix(self.n, pairs, np.where(self._keep, -2.0 * self._f, 0.0))
+                      if self.pair is not None else None)
+
+    def _pair_rows(self) -> sp.csr_matrix:
+        assert self._rows is not None  # C_i = sum_j 2 k^H_ij f_ij (T_i - T_j)
+        return self._rows
+
+    def _pair_k(self, k) -> np.ndarray:
+        k = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
+        return np.broadcast_to(self._isotropic(k)[:, None], (self.n, self.dim))
 
     def _isotropic(self, k: np.ndarray) -> np.ndarray:
         if k.ndim == 2:
@@ -169,6 +229,8 @@ class BrookshawConduction(Conduction):
         return _pair_matrix(self.n, self.pairs, np.where(self._keep, -2.0 * float(k[0]) * self._f, 0.0))
 
     def apply(self, T, k, t=0.0, homogeneous=False):
+        if self.pair is not None:
+            return self._smeared(k) @ T
         k = self._isotropic(np.broadcast_to(k, (self.n, self.dim)) if np.ndim(k) else np.full(self.n, float(k)))
         ki, kj = k[self.pairs.i], k[self.pairs.j]
         kbar = 4.0 * ki * kj / (ki + kj)
@@ -178,7 +240,10 @@ class BrookshawConduction(Conduction):
 
     def jacobian(self, T, k, kp, t=0.0):
         """``dC_i/dT_j = -kbar_ij f_ij + f_ij (T_i - T_j) 4 k_i^2 / (k_i + k_j)^2 k'_j`` (j != i), the
-        diagonal minus the sum of the first terms plus the derivative of ``kbar`` in ``k_i``."""
+        diagonal minus the sum of the first terms plus the derivative of ``kbar`` in ``k_i`` (several materials:
+        the same for the pair form with the interface particles' k)."""
+        if self.pair is not None:
+            return self._smeared_jacobian(T, k, kp)
         k = self._isotropic(np.broadcast_to(k, (self.n, self.dim)) if np.ndim(k) else np.full(self.n, float(k)))
         kp = np.broadcast_to(kp, (self.n, self.dim))[:, 0] if np.ndim(kp) else np.full(self.n, float(kp))
         i, j = self.pairs.i, self.pairs.j

@@ -191,14 +191,15 @@ for _g, _text in _TWO_PASS_TEXT.items():
     register_scheme(SchemeSpec(
         _g, _two_pass(_g), _text,
         Capabilities(mpi=_g in ("fo-ssph", "sph"), min_neighbours=MIN_NEIGHBOURS[_g], gradient=_g,
-                     direct_rows=True)))
+                     direct_rows=True, materials="smeared")))
 register_scheme(SchemeSpec(
     "msph", _direct(MSPHConduction), "the MSPH Laplacian (Zhang & Batra 2004), Dirichlet walls only",
-    Capabilities(walls=frozenset({"dirichlet"}), min_neighbours=MIN_NEIGHBOURS["msph"])))
+    Capabilities(walls=frozenset({"dirichlet"}), min_neighbours=MIN_NEIGHBOURS["msph"], materials="smeared")))
 register_scheme(SchemeSpec(
     "brookshaw", _direct(BrookshawConduction),
     "the Brookshaw (1985) Laplacian with Cleary & Monaghan's harmonic mean, Dirichlet walls only",
-    Capabilities(walls=frozenset({"dirichlet"}), anisotropic=False, min_neighbours=MIN_NEIGHBOURS["sph"])))
+    Capabilities(walls=frozenset({"dirichlet"}), anisotropic=False, min_neighbours=MIN_NEIGHBOURS["sph"],
+                 materials="smeared")))
 register_scheme(SchemeSpec(
     "positive", _direct(PositiveConduction), "positive (M-matrix) stencils: no growing modes on any particle set",
     Capabilities(mpi=True, growing_modes="absent", step_bound=True, kernel_support=False),
