@@ -118,3 +118,14 @@ def test_contact_conductance_is_refused():
                         regions={"left": "left", "right": "rest"}, contact={"left|rest": 10.0})
     with pytest.raises(InputError, match=r"interfaces\.left\|rest: scheme 'efg' has no contact conductance"):
         fs.HeatModel(p, mats, {"xmin": Dirichlet(0.0), "xmax": Dirichlet(1.0)}, scheme="efg")
+
+
+if __name__ == "__main__":  # the measured orders: PYTHONPATH=src python tests/test_efg_materials.py
+    for title, case, ns in (("three-layer wall (1D)", three_layers, (41, 81, 161)),
+                            ("straight interface (2D)", straight_interface, (21, 41, 81))):
+        cells = []
+        for ratio in (10.0, 1000.0):
+            e = [steady_error(*case(n, ratio)) for n in ns]
+            orders = [order(e[i:i + 2], ns[i:i + 2]) for i in range(len(ns) - 1)]
+            cells.append(f"ratio {ratio:g}: {e[-1]:.2e} " + " ".join(f"{o:.2f}" for o in orders))
+        print(f"efg, {title}, max error at n = {ns[-1]} and observed orders {ns}: " + " | ".join(cells))

@@ -216,3 +216,16 @@ def test_contact_conductance_is_refused_naming_the_schemes_with_one():
     for scheme in SMEARED:
         with pytest.raises(InputError, match=rf"interfaces\.left\|rest: scheme '{scheme}' has no contact conductance"):
             fs.HeatModel(p, mats, {"xmin": Dirichlet(0.0), "xmax": Dirichlet(1.0)}, scheme=scheme)
+
+
+if __name__ == "__main__":  # the table of measured orders: PYTHONPATH=src python tests/operators/test_smeared_materials.py
+    for title, error, ns in (("three-layer wall (1D)", wall_error, (41, 81, 161)),
+                             ("straight interface (2D)", interface_error, (21, 41, 81))):
+        print(f"{title}: max error at n = {ns[-1]} and observed orders {ns}")
+        for scheme in SMEARED:
+            cells = []
+            for ratio in (10.0, 1000.0):
+                e = [error(scheme, n, ratio) for n in ns]
+                orders = [order(e[i:i + 2], [1.0 / (n - 1) for n in ns[i:i + 2]]) for i in range(len(ns) - 1)]
+                cells.append(f"ratio {ratio:g}: {e[-1]:.2e} " + " ".join(f"{o:.2f}" for o in orders))
+            print(f"  {scheme:10s} " + " | ".join(cells))

@@ -167,7 +167,8 @@ class EFGProblem:
         self._source_g = None if self.source is None or callable(self.source) else self.domain.values(self.source)
         self._source_T = callable(self.source) and self._source_depends_on_T()
         lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
-        self.k_ref = (self.k.constant if self.k.is_constant else self.k.maximum(*lo_hi)).max()
+        k_const = self.k.constant
+        self.k_ref = (k_const if k_const is not None else self.k.maximum(*lo_hi)).max()
         # the cell size across the wall: the adjacent box cell's extent along the normal, or the spacing
         self.penalty = self.nitsche * self.k_ref / width if width.size else width  # (Gb,)
         beta_t = self.boundaries.time_dependent()[1]
