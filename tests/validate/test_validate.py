@@ -232,3 +232,39 @@ def test_report_md_explains_itself(run):
     for line in md.splitlines():
         if line.startswith("| ") or line.startswith("|---"):
             assert line.rstrip().endswith("|"), line  # no table row broken over lines
+
+
+def test_materials_section(run):
+    """Issue 22, item 4: every case with every scheme of the quick run, each cell a number or the
+    model's own one-line refusal (never a failure); the numbers recomputed here through the public API."""
+    from fossph.reference.materials import LayeredWall
+    from fossph.validate import materials
+    from fossph.validate.config import QUICK
+
+    out, r, md = run
+    m = r["materials"]
+    assert set(m["cases"]) == set(materials.CASES)
+    for case, row in m["cases"].items():
+        assert list(row) == list(QUICK.materials_schemes)
+        for s, d in row.items():
+            assert "failed" not in d, (case, s, d["failed"])
+            if "refused" not in d:
+                assert all(np.isfinite(e) and e >= 0 for e in d["errors"]) and d["error"] == d["errors"][-1]
+    p, mats, _ = materials.wall_case(81, contact=False)
+    walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0)}
+    exact = LayeredWall((1.0, 1000.0, 10.0), (0.3, 0.4, 0.3), 1.0, 0.0)
+    for s, d in m["cases"]["wall"].items():
+        if "refused" in d:
+            with pytest.raises(fs.InputError) as err:
+                fs.HeatModel(p, mats, walls, scheme=s)
+            assert d["refused"] == " ".join(str(err.value).split())
+        else:
+            model = fs.HeatModel(p, mats, walls, scheme=s)
+            T = model.temperatures(fs.steady_state(model, solver="direct"))
+            assert d["error"] == pytest.approx(np.abs(T - exact.temperature(p.x[:, 0])).max(), rel=1e-6, abs=1e-12)
+    wire = m["cases"]["wire"]["positive"]
+    if "refused" not in wire:  # the centre at a / 10 (positive stencils: within 1e-3, issue 22)
+        assert wire["sizes"][-1] == 10 and wire["error"] <= 1e-3
+    assert "## Materials and radiation" in md and "(fig_materials.png)" in md
+    data = (out / "fig_materials.png").read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

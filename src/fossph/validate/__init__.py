@@ -1,9 +1,10 @@
 """Reproduce every table and figure of the paper: ``fossph validate [-o DIR] [--quick]``.
 
-:func:`run_validation` runs the experiments of :mod:`fossph.validate.experiments`, draws the
-figures, and writes ``report.md``, ``report.json`` and the PNGs into one directory. The FEM
-reference needs scikit-fem (``pip install 'fossph[validate]'``); without it the FEM columns are
-left out and the report says so.
+:func:`run_validation` runs the experiments of :mod:`fossph.validate.experiments` (and the section
+on several materials and radiation walls, :mod:`fossph.validate.materials`), draws the figures,
+and writes ``report.md``, ``report.json`` and the PNGs into one directory. The FEM reference needs
+scikit-fem (``pip install 'fossph[validate]'``); without it the FEM columns are left out and the
+report says so.
 """
 
 from __future__ import annotations
@@ -95,5 +96,6 @@ def _figures(out: Path, data: dict) -> list[Path]:
     paths += figures.fig4(out, data["square"])
     paths.append(figures.fig5(out, data["table2"]))
     paths += figures.fig6_7(out, data["nonlinear"])
+    paths.append(figures.fig_materials(out, data["materials"]))
     return paths
 

@@ -49,6 +49,17 @@ class Config:
     #: operator stability diagnostic: lattice size (dense eigenvalues) and grading amplitudes
     spectrum_n: int = 21
     spectrum_gradings: tuple[float, ...] = (0.0, 0.2, 0.5)
+    #: materials and radiation (:mod:`fossph.validate.materials`): schemes, and the sizes of each
+    #: case's convergence: wall particles, rings per wire radius (spacing a / m), contact particles
+    #: on [-1, 1], radiation slab particles
+    materials_schemes: tuple[str, ...] = ("positive", "fourth-order", "fo-ssph", "sph", "cspm", "fpm", "msph",
+                                          "brookshaw", "efg")
+    wall_sizes: tuple[int, ...] = (21, 41, 81)
+    wire_per_radius: tuple[int, ...] = (6, 10, 20)
+    contact_sizes: tuple[int, ...] = (101, 201, 401)
+    radiation_sizes: tuple[int, ...] = (11, 21, 41)
+    #: particles of the lumped radiative cooling (nearly uniform T: few particles)
+    lumped_size: int = 6
 
 
 FULL = Config(quick=False, table1_sizes=(21, 41, 81, 121))
@@ -67,4 +78,8 @@ QUICK = Config(
     timing_steps=100,
     timing_repeats=2,
     spectrum_n=15,
+    materials_schemes=("positive", "fourth-order", "fo-ssph", "brookshaw", "efg"),
+    wire_per_radius=(6, 10),
+    contact_sizes=(101, 201),
+    radiation_sizes=(11, 21),
 )

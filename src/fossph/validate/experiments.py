@@ -478,7 +478,14 @@ def run_schemes(cfg: Config):
     return out, meta
 
 
+def run_materials(cfg: Config):
+    """Several materials, interfaces and radiation walls against exact solutions (:mod:`fossph.validate.materials`)."""
+    from .materials import run_materials as run
+
+    return run(cfg)
+
+
 EXPERIMENTS: dict[str, Callable] = {
     "table1": run_case1, "square": run_square, "table2": run_plate, "nonlinear": run_nonlinear,
-    "table3": run_table3, "schemes": run_schemes,
+    "table3": run_table3, "schemes": run_schemes, "materials": run_materials,
 }

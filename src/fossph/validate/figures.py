@@ -162,3 +162,43 @@ def fig6_7(outdir: Path, data: dict) -> list[Path]:
     fig6.suptitle(f"Fig. 6: case 4, FO-SSPH ({NONLINEAR_1D.n} particles, h = {NONLINEAR_1D.smoothing:g} d0)")
     fig7.suptitle("Fig. 7: case 4, FO-SSPH against the FEM reference")
     return [_save(fig6, outdir / "fig6.png"), _save(fig7, outdir / "fig7.png")]
+
+
+#: markers of the schemes in the materials figure (any other scheme: ``x``)
+MATERIALS_MARKERS = {"positive": "^", "fourth-order": "o", "fo-ssph": "s", "sph": "v", "cspm": "<", "fpm": ">",
+                     "msph": "D", "brookshaw": "P", "efg": "*"}
+
+
+def fig_materials(outdir: Path, data: dict) -> Path:
+    """The insulated wire's radial profile and the semi-infinite contact's profiles (ratio 10, perfect
+    contact and h_c) of every scheme that ran them, against the exact solutions."""
+    from ..reference.materials import InsulatedWire, SemiInfiniteContact
+    from .materials import CONTACT_HC, CONTACT_T, CONTACT_TIME, WIRE
+
+    fig, ax = _figure(11.0, 4.2, ncols=2)
+    left, right = ax[0]
+    wire = InsulatedWire(**WIRE)
+    r = np.linspace(0.0, WIRE["b"], 301)
+    left.plot(r, wire.temperature(r), color="k", lw=1.0, label="exact")
+    for s, d in data.get("wire", {}).items():
+        left.plot(d["r"], d["T"], ls="none", marker=MATERIALS_MARKERS.get(s, "x"), ms=3, mfc="none", label=s)
+    left.axvline(WIRE["a"], color="0.6", lw=0.8, ls=":")
+    left.set_xlabel("r")
+    left.set_ylabel("T")
+    left.set_title("insulated wire (rings of particles)")
+    x = np.linspace(-0.5, 0.5, 401)
+    colors = {"perfect": "tab:blue", "hc": "tab:red"}
+    for label, case, hc in (("perfect", "contact_10", None), ("hc", "contact_10_hc", CONTACT_HC)):
+        exact = SemiInfiniteContact(1.0, 1.0, CONTACT_T[0], 10.0, 10.0, CONTACT_T[1], hc)
+        name = "perfect contact" if hc is None else f"h_c = {hc:g}"
+        right.plot(x, exact.temperature(x, CONTACT_TIME, x <= 0), color=colors[label], lw=1.0, label=f"exact, {name}")
+        for s, d in data.get(case, {}).items():
+            near = np.abs(d["x"]) <= 0.5
+            right.plot(d["x"][near], d["T"][near], ls="none", marker=MATERIALS_MARKERS.get(s, "x"), ms=3, mfc="none",
+                       color=colors[label], label=f"{s}, {name}")
+    right.set_xlabel("x")
+    right.set_title(f"two bodies in contact, k ratio 10, t = {CONTACT_TIME:g}")
+    for a in (left, right):
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize="x-small")
+    return _save(fig, outdir / "fig_materials.png")

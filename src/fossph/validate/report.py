@@ -89,6 +89,7 @@ def build(results: dict) -> str:
     _nonlinear(L, results.get("nonlinear"))
     _table3(L, results.get("table3"), meta)
     _schemes(L, results.get("schemes"), results.get("schemes_meta"))
+    _materials(L, results.get("materials"))
     return "\n".join(L) + "\n"
 
 
@@ -355,3 +356,48 @@ def _schemes(L, r, meta):
     L += ["Formulas (docstrings of `fossph.operators.corrected` / `fossph.operators`):", ""]
     L += [f"- **{SCHEME_NAMES.get(s, s)}**: {SCHEME_SOURCES.get(s, '')}" for s in r]
     L += [""]
+
+
+def _materials_cell(d: dict) -> str:
+    """One scheme's result on one case: the finest run's error (and the fitted order), or why none."""
+    if "refused" in d:
+        return f"refused: {d['refused']}"
+    if "failed" in d:
+        return f"failed: {d['failed']}"
+    text = _e(d["error"])
+    if d.get("order") is not None:
+        text += f" (order {d['order']:.2f})"
+    elif len(d["errors"]) > 1:
+        text += " (round-off at every size)"
+    return text
+
+
+def _materials(L, r):
+    if r is None:
+        return
+    pw, pc, pr = r["parameters"]["wire"], r["parameters"]["contact"], r["parameters"]["wall"]
+    L += ["## Materials and radiation", ""]
+    L += ["Several materials with perfect or imperfect contact, and radiation walls, against exact solutions "
+          "(`fossph.reference.materials`, and the radiation closed forms; docs/method.md, \"Materials and interfaces\" "
+          "and \"Radiation walls\"). Each cell is the error of the finest run and, where the case runs at several "
+          "sizes, the order fitted over them; a scheme that does not support a case is refused by the model in one "
+          "line (**refused**), a run that fails says so (**failed**).", ""]
+    L += [f"Three-layer wall: k = {', '.join(f'{v:g}' for v in pr['k'])}, thicknesses "
+          f"{', '.join(f'{v:g}' for v in pr['thickness'])}, T = 1 and 0 at the ends, steady; with contact: h_c = "
+          f"{', '.join(f'{v:g}' for v in pr['contact'])} on the two faces (twinned particles). Insulated wire: a = "
+          f"{pw['a']:g}, b = {pw['b']:g}, q = {pw['source']:g}, h = {pw['h']:g}, k_w = {pw['k_wire']:g}, k_i = "
+          f"{pw['k_insulation']:g}, exact centre {pw['centre']:.7g}; concentric rings of particles (spacing a / m, "
+          f"interface ring at r = a), with contact h_c = {pw['contact']:g} at r = a. Semi-infinite contact on "
+          f"[-1, 1]: T = {pc['t1']:g} | {pc['t2']:g}, k and rho c_p both in the ratio (equal diffusivities), from the "
+          f"exact field at t = {pc['start']:g} to t = {pc['time']:g}; with contact h_c = {pc['h_c']:g}.", ""]
+    schemes = r["schemes"]
+    header = ["case", "sizes"] + [SCHEME_NAMES.get(s, s) for s in schemes]
+    rows = []
+    for case, label in r["labels"].items():
+        row = r["cases"][case]
+        sizes = next((d["sizes"] for d in row.values() if "sizes" in d), None)
+        rows.append([label, ", ".join(str(n) for n in sizes) if sizes else "-"] + [_materials_cell(row[s]) for s in schemes])
+    L += _table(header, rows)
+    L += ["Sizes: particles (wall, contact, radiation) or rings per wire radius m (spacing a / m). Seconds per case: "
+          + ", ".join(f"{k} {v:.1f}" for k, v in r["seconds"].items()) + ".", ""]
+    L += [_img("fig_materials.png", "Materials: the wire's radial profile and the contact problem's profiles"), ""]
