@@ -309,6 +309,6 @@ class SemiInfiniteContact:
         if t.size and t.min() <= 0.0:
             raise InputError("t must be > 0")
         dT = self.t1 - self.t2
-        if self.H is None:
+        if self.contact is None or self.H is None:
             return self.e1 * self.e2 / (self.e1 + self.e2) * dT / np.sqrt(np.pi * t)
         return self.contact * dT * erfcx(self.H * np.sqrt(t))

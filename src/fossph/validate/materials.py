@@ -24,6 +24,7 @@ A scheme that does not support a case is refused by the model (one-line
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any
 
@@ -85,6 +86,19 @@ def _attempt(func: Callable[[], dict]) -> dict:
         return {"failed": f"{type(err).__name__}: " + " ".join(str(err).split())}
 
 
+def _model(particles: Particles, materials: Materials | Material, walls: dict, **kw) -> HeatModel:
+    """``HeatModel(particles, materials, walls, **kw)`` (its ``material`` takes a :class:`Materials`;
+    the annotation there names :class:`Material`)."""
+    material: Any = materials
+    return HeatModel(particles, material, walls, **kw)
+
+
+def _material_id(model: HeatModel) -> np.ndarray:
+    """The material of every particle of a model of several materials."""
+    assert model.materials is not None, "a model of several materials"
+    return model.materials.material_id
+
+
 def _steady(model: HeatModel) -> np.ndarray:
     from ..stepping import steady_state
 
@@ -139,9 +153,9 @@ def _wall_error(scheme: str, n: int, contact: bool, keep: dict | None = None) ->
     from ..boundary import Dirichlet
 
     p, mats, exact = wall_case(n, contact)
-    model = HeatModel(p, mats, {"xmin": Dirichlet(1.0), "xmax": Dirichlet(0.0)}, scheme=scheme)
+    model = _model(p, mats, {"xmin": Dirichlet(1.0), "xmax": Dirichlet(0.0)}, scheme=scheme)
     T = _steady(model)
-    layer = model.materials.material_id  # materials in layer order
+    layer = _material_id(model)  # materials in layer order
     x = p.x[:, 0]
     ex = exact.temperature(x, right_side=layer > exact.layer(x))
     if keep is not None:
@@ -203,9 +217,11 @@ def generated_wire_particles(per_radius: int, smoothing: float = 1.1) -> Particl
     spacing ``a / per_radius`` (regions ``wire``, ``insulation``, interface ``wire|insulation``, wall
     ``outer``); an InputError where this build has no assemblies."""
     try:
-        from ..shapes import Assembly, Polygon, circle, generate  # type: ignore[attr-defined]
-    except ImportError as err:
+        shapes = importlib.import_module("fossph.shapes")
+        Assembly = shapes.Assembly
+    except (ImportError, AttributeError) as err:
         raise InputError(f"fossph.shapes.Assembly is not in this build: {str(err).split(' (')[0]}") from None
+    Polygon, circle, generate = shapes.Polygon, shapes.circle, shapes.generate
     a, b = WIRE["a"], WIRE["b"]
     domain = Assembly({"wire": Polygon(circle((0.0, 0.0), a)),
                        "insulation": Polygon(circle((0.0, 0.0), b), holes=[circle((0.0, 0.0), a)], names="outer")})
@@ -241,9 +257,9 @@ def _wire_error(scheme: str, per_radius: int, contact: bool, keep: dict | None =
     from ..boundary import Convection
 
     p, mats, source, exact = wire_case(per_radius, contact, generated)
-    model = HeatModel(p, mats, {"outer": Convection(WIRE["h"], 0.0)}, source=source, scheme=scheme)
+    model = _model(p, mats, {"outer": Convection(WIRE["h"], 0.0)}, source=source, scheme=scheme)
     T = _steady(model)
-    wire = model.materials.material_id == 0
+    wire = _material_id(model) == 0
     centre = float(model.interpolate(T, np.zeros((1, 2)))[0])
     if keep is not None:
         keep.update(r=np.linalg.norm(p.x, axis=1), T=T, n=p.n,
@@ -276,8 +292,8 @@ def _contact_error(scheme: str, n: int, ratio: float, hc: float | None, keep: di
     from ..boundary import Dirichlet
 
     p, mats, exact = contact_case(n, ratio, hc)
-    model = HeatModel(p, mats, {"xmin": Dirichlet(CONTACT_T[0]), "xmax": Dirichlet(CONTACT_T[1])}, scheme=scheme)
-    first = model.materials.material_id == 0
+    model = _model(p, mats, {"xmin": Dirichlet(CONTACT_T[0]), "xmax": Dirichlet(CONTACT_T[1])}, scheme=scheme)
+    first = _material_id(model) == 0
     x = p.x[:, 0]
     T = _transient(model, exact.temperature(x, CONTACT_START, first), CONTACT_TIME, t0=CONTACT_START)
     ex = exact.temperature(x, CONTACT_TIME, first)
@@ -297,9 +313,9 @@ def _radiation():
     """``(Radiation, closed forms)``: the radiation wall and :mod:`fossph.reference.radiation`; an
     InputError saying they are missing from this build (the section then reports it per cell)."""
     try:
-        from .. import Radiation  # type: ignore[attr-defined]
-        from ..reference import radiation  # type: ignore[attr-defined]
-    except ImportError as err:
+        Radiation = importlib.import_module("fossph").Radiation
+        radiation = importlib.import_module("fossph.reference.radiation")
+    except (ImportError, AttributeError) as err:
         raise InputError(f"radiation walls (fossph.Radiation, fossph.reference.radiation) are not in this build: "
                          f"{str(err).split(' (')[0]}") from None
     return Radiation, radiation
