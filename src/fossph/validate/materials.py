@@ -268,7 +268,7 @@ def _wire_error(scheme: str, per_radius: int, contact: bool, keep: dict | None =
 
 
 def run_wire(scheme: str, cfg: Config, keep: dict, contact: bool, generated: bool = False) -> dict:
-    sizes = cfg.wire_per_radius if not (contact or generated) else cfg.wire_per_radius[-1:]
+    sizes = cfg.wire_per_radius if not contact else cfg.wire_per_radius[-1:]
     return _attempt(lambda: _converge([WIRE["a"] / m for m in sizes],
                                       lambda m, kp: _wire_error(scheme, m, contact, kp, generated), sizes, keep))
 
