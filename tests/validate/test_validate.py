@@ -250,7 +250,7 @@ def test_materials_section(run):
             assert "failed" not in d, (case, s, d["failed"])
             if "refused" not in d:
                 assert all(np.isfinite(e) and e >= 0 for e in d["errors"]) and d["error"] == d["errors"][-1]
-    p, mats, _ = materials.wall_case(81, contact=False)
+    p, mats, _ = materials.wall_case(121, contact=False)
     walls = {"xmin": fs.Dirichlet(1.0), "xmax": fs.Dirichlet(0.0)}
     exact = LayeredWall((1.0, 1000.0, 10.0), (0.3, 0.4, 0.3), 1.0, 0.0)
     for s, d in m["cases"]["wall"].items():

@@ -54,7 +54,7 @@ class Config:
     #: on [-1, 1], radiation slab particles
     materials_schemes: tuple[str, ...] = ("positive", "fourth-order", "fo-ssph", "sph", "cspm", "fpm", "msph",
                                           "brookshaw", "efg")
-    wall_sizes: tuple[int, ...] = (21, 41, 81)
+    wall_sizes: tuple[int, ...] = (31, 61, 121)
     wire_per_radius: tuple[int, ...] = (6, 10, 20)
     contact_sizes: tuple[int, ...] = (101, 201, 401)
     radiation_sizes: tuple[int, ...] = (11, 21, 41)
