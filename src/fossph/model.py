@@ -351,9 +351,9 @@ class HeatModel:
 
     def source_values(self, t: float, T: np.ndarray) -> np.ndarray | float:
         """G at time t (n,) or 0, for the state ``T`` (a source ``G(x, t, T)`` sees the particle
-        temperatures of the state: :meth:`temperatures`). A shared interface particle takes the two
-        sides' values, ``G`` just inside each (a source may jump there), combined as its row combines
-        the sides (:meth:`_interface_sides`)."""
+        temperatures of the state: :meth:`temperatures`). At interfaces a source may jump: a shared
+        interface particle takes the two sides' values, ``G`` just inside each, combined as its row
+        combines the sides; each copy of a twinned one its own side's (:meth:`_interface_sides`)."""
         if self.source is None:
             return 0.0
         if callable(self.source):
@@ -362,38 +362,46 @@ class HeatModel:
             if sides is None:
                 g = np.asarray(self.source(self.particles.x, t, Tp), dtype=float)
                 return np.broadcast_to(g, (self.n,))
-            idx, xa, xb, theta = sides
+            x, idx, xb, theta = sides
             m = idx.size
-            x = np.concatenate([self.particles.x, xa, xb])
-            g = np.broadcast_to(np.asarray(self.source(x, t, np.concatenate([Tp, Tp[idx], Tp[idx]])), dtype=float),
-                                (self.n + 2 * m,))
+            g = np.broadcast_to(np.asarray(self.source(np.concatenate([x, xb]), t, np.concatenate([Tp, Tp[idx]])),
+                                           dtype=float), (self.n + m,))
             out = g[:self.n].copy()
-            out[idx] = theta * g[self.n:self.n + m] + (1.0 - theta) * g[self.n + m:]
+            out[idx] = theta * out[idx] + (1.0 - theta) * g[self.n:]
             return out
         return self.source
 
     def _interface_sides(self):
-        """``(idx, x_a, x_b, theta)`` of the shared interface particles between two materials: points
-        ``SIDE_SHIFT`` spacings inside side a and side b, and the weight of side a in the particle's
-        row (the scheme's :meth:`side_mean` where it has one, else one half). None without any."""
+        """``(x, idx, x_b, theta)`` where a source is evaluated at interfaces: ``x`` (n, dim) the particle
+        positions, those of interface particles moved :data:`SIDE_SHIFT` spacings into their side
+        (side a for shared ones, which are also evaluated at ``x_b`` inside side b); ``theta`` the weight
+        of side a in a shared particle's row (the scheme's ``side_mean`` where it has one, else one
+        half). None without interfaces between materials."""
         if self.materials is None:
             return None
         if self._sides is None:
-            faces = [f for f in self.materials.interfaces if f.face.twin is None and f.a != f.b]
-            if not faces:
+            if not self.materials.interfaces:
                 self._sides = ()
                 return None
-            idx = np.concatenate([f.face.index for f in faces])
-            nrm = np.concatenate([f.face.normal for f in faces])
-            shift = SIDE_SHIFT * self.particles.spacing[idx][:, None] * nrm
+            x = self.particles.x.copy()
+            spacing = self.particles.spacing
+            shared = [f for f in self.materials.interfaces if f.face.twin is None and f.a != f.b]
+            for f in self.materials.interfaces:
+                shift = SIDE_SHIFT * spacing[f.face.index][:, None] * f.face.normal
+                x[f.face.index] -= shift
+                if f.face.twin is not None:
+                    x[f.face.twin] += shift
+            idx = np.concatenate([f.face.index for f in shared]) if shared else np.zeros(0, dtype=np.int64)
+            nrm = np.concatenate([f.face.normal for f in shared]) if shared else np.zeros((0, self.dim))
             theta = np.full(idx.size, 0.5)
             side_mean = getattr(self.conduction, "side_mean", None)
-            if callable(side_mean):
+            if callable(side_mean) and idx.size:
                 V = [np.zeros(self.n) for _ in range(self.materials.count)]
-                for f in faces:
+                for f in shared:
                     V[f.a][f.face.index] = 1.0
                 theta = np.asarray(side_mean(V), dtype=float)[idx]
-            self._sides = (idx, self.particles.x[idx] - shift, self.particles.x[idx] + shift, theta)
+            xb = self.particles.x[idx] + SIDE_SHIFT * spacing[idx][:, None] * nrm
+            self._sides = (x, idx, xb, theta)
         return self._sides or None
 
     def constrain(self, t: float, T: np.ndarray) -> None:

@@ -31,16 +31,6 @@ def test_ring_particles_cover_the_disc_with_an_interface_ring(m):
     assert face.index.size == round(2 * np.pi * m)
 
 
-def test_ring_fraction_is_the_control_volume_inside_the_wire():
-    # both sides at spacing 0.2 (a / 10, (b - a) / 5): 1/2 - d / (8 a)
-    assert vm.ring_fraction(10) == pytest.approx(0.5 - 0.2 / 16, rel=1e-14)
-    p = vm.ring_particles(vm.WIRE["a"], vm.WIRE["b"], 6)
-    face = p.interfaces["wire|insulation"].index
-    d = vm.WIRE["a"] / 6
-    inner = np.pi * (vm.WIRE["a"] ** 2 - (vm.WIRE["a"] - d / 2) ** 2) / face.size
-    assert inner / p.volume[face[0]] == pytest.approx(vm.ring_fraction(6), rel=1e-12)
-
-
 def test_wire_case_materials_source_and_contact():
     q = vm.WIRE["source"]
     p, mats, src, exact = vm.wire_case(10, contact=False)
@@ -48,14 +38,20 @@ def test_wire_case_materials_source_and_contact():
     (face,) = m.interfaces
     assert (m.names, face.a, face.b, face.h_c) == (["wire", "insulation"], 0, 1, None)
     idx = face.face.index
-    np.testing.assert_allclose(src[idx], q * vm.ring_fraction(10))
     r = np.linalg.norm(p.x, axis=1)
-    assert np.all(src[r < 1.9] == q) and np.all(src[r > 2.1] == 0.0)
+    g = src(p.x, 0.0, np.zeros(p.n))
+    assert np.all(g[r < 1.9] == q) and np.all(g[r > 2.1] == 0.0)
+    # the model takes the interface particles' source from both sides, weighted as their rows
+    model = fs.HeatModel(p, mats, {"outer": fs.Convection(vm.WIRE["h"], 0.0)}, source=src, scheme="positive")
+    s = model.source_values(0.0, np.zeros(p.n))
+    assert np.all((s[idx] > 0.2 * q) & (s[idx] < 0.8 * q))
     assert exact.centre == pytest.approx(0.8943001, rel=1e-6)
     p, mats, src, exact = vm.wire_case(10, contact=True)
     (face,) = mats.resolve(p).interfaces
     assert face.h_c == vm.WIRE_CONTACT and face.face.twin is not None
-    assert np.all(src[face.face.index] == q) and np.all(src[face.face.twin] == 0.0)
+    model = fs.HeatModel(p, mats, {"outer": fs.Convection(vm.WIRE["h"], 0.0)}, source=src, scheme="positive")
+    s = model.source_values(0.0, np.zeros(p.n))
+    assert np.all(s[face.face.index] == q) and np.all(s[face.face.twin] == 0.0)
     assert exact.centre > vm.InsulatedWire(**vm.WIRE).centre
 
 
