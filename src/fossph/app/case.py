@@ -7,6 +7,8 @@ The schema is documented key by key in ``docs/case-format.md``.  In short::
     [particles]   smoothing, kernel, grading, jitter, seed, volume
     [scheme]      name
     [material]    rho, cp, k
+    [materials.<name>]  rho, cp, k, region       (several materials, instead of [material])
+    [interfaces.<name>] h_c | resistance
     [source]      G
     [initial]     T
     [boundary.<wall>]  type = dirichlet | flux | robin | convection, value / b / h / t_inf
@@ -54,6 +56,7 @@ from .. import cases, geometry
 from ..errors import InputError, NumericalError, ParticleError, StabilityError
 from ..kernels import KERNELS
 from ..material import Conductivity, Material
+from ..materials import Materials
 from ..model import HeatModel
 from ..operators.auto import AUTO
 from ..operators.registry import default_integrator, get_scheme, option_owner, scheme_names
@@ -69,6 +72,16 @@ from .exact_solutions import (
 )
 from .examples import example_path, list_examples
 from .expressions import Expression, suggest
+from .material_regions import (
+    MaterialEntry,
+    build_materials,
+    check_regions,
+    contact_faces,
+    lay_regions,
+    parse_contact,
+    parse_region,
+    split_contacts,
+)
 from .overrides import UNSET, apply_overrides, dump_toml, override_text, parse_override, reconcile
 from .plugins import load_plugins
 from .schema import (
@@ -272,7 +285,7 @@ class CaseFile:
 
     # -- validation ----------------------------------------------------------------------
     def _validate(self, data: dict, default_name: str) -> None:
-        check_keys(data, "", SECTIONS, required=("domain", "material", "initial", "boundary", "time"),
+        check_keys(data, "", SECTIONS, required=("domain", "initial", "boundary", "time"),
                    what="section or key")
         if "plugins" in data:  # first: the conditions and schemes they register are named below
             origin = Path(self.origin)
@@ -287,7 +300,7 @@ class CaseFile:
         self._domain(table(data["domain"], "domain"))
         self._particles(table(data.get("particles", {}), "particles"))
         self._scheme(table(data.get("scheme", {}), "scheme"))
-        self._material(table(data["material"], "material"))
+        self._material_sections(data)
         self._source(table(data.get("source", {}), "source"))
         initial = table(data["initial"], "initial")
         check_keys(initial, "initial", ("T",), required=("T",))
@@ -481,6 +494,46 @@ class CaseFile:
         if amplitude >= 1.0:
             raise fail(f"{field}.amplitude", f"must be in [0, 1), got {amplitude:g}")
         return geometry.sine_grading(amplitude)
+
+    def _material_sections(self, data: dict) -> None:
+        """``[material]`` (one material) or ``[materials.NAME]`` (several) with ``[interfaces.NAME]``."""
+        #: the ``[materials.NAME]`` tables (None: one ``[material]``) and ``{interface: h_c}``
+        self.material_entries: list[MaterialEntry] | None = None
+        self.contact: dict[str, float] = {}
+        if "material" in data and "materials" in data:
+            raise fail("materials", "give either [material] (one material) or [materials.NAME] tables "
+                                    "(several), not both")
+        if "materials" in data:
+            return self._materials(table(data["materials"], "materials"), table(data.get("interfaces", {}),
+                                                                                  "interfaces"))
+        if "interfaces" in data:
+            raise fail("interfaces", "interfaces are between several materials: give [materials.NAME] tables "
+                                     "instead of [material]")
+        if "material" not in data:
+            raise fail("material", "missing (this section is required; or give several materials as "
+                                   "[materials.NAME] tables)")
+        self._material(table(data["material"], "material"))
+
+    def _materials(self, m: dict, interfaces: dict) -> None:
+        """Several materials, each on its region (:mod:`fossph.app.material_regions`)."""
+        if not m:
+            raise fail("materials", "give at least one [materials.NAME] table (keys k, rho, cp, region)")
+        entries = []
+        for name, spec in m.items():
+            field = f"materials.{name}"
+            if not KEY_RE.fullmatch(name) or "." in name or name == "rest":
+                raise fail(field, "a material name must be letters, digits, '_', '-' (and not 'rest')")
+            spec = table(spec, field)
+            check_keys(spec, field, ("rho", "cp", "k", "region"), required=("rho", "cp", "k", "region"))
+            self.k_table = None
+            conductivity = self._conductivity(spec["k"], f"{field}.k")
+            entries.append(MaterialEntry(name, self._positive_field(spec["rho"], f"{field}.rho"),
+                                         self._positive_field(spec["cp"], f"{field}.cp"), conductivity,
+                                         parse_region(spec["region"], f"{field}.region", self.axes), self.k_table))
+        check_regions(entries, self.shape_domain is None, self.domain_type)
+        self.material_entries = entries
+        self.contact = {name: parse_contact(spec, f"interfaces.{name}") for name, spec in interfaces.items()}
+        self.k_polynomial, self.k_table, self.diffusivity = None, None, None
 
     def _material(self, m: dict) -> None:
         check_keys(m, "material", ("rho", "cp", "k"), required=("rho", "cp", "k"))
@@ -724,7 +777,15 @@ class CaseFile:
 
     # -- assembly ------------------------------------------------------------------------
     def particles(self) -> Particles:
-        """The particle set of ``[domain]`` and ``[particles]``."""
+        """The particle set of ``[domain]`` and ``[particles]``; with ``[materials.NAME]`` their box
+        regions laid on it and the interfaces of ``[interfaces.NAME]`` twinned."""
+        p = self._domain_particles()
+        if self.material_entries is None:
+            return p
+        p = lay_regions(p, self.material_entries, self.shape_domain is None)
+        return split_contacts(p, self.contact)
+
+    def _domain_particles(self) -> Particles:
         if self.shape_domain is not None:
             from ..shapes.generate import generate
 
@@ -762,9 +823,17 @@ class CaseFile:
         return out
 
     def material_and_source(self, p: Particles):
-        """The :class:`Material` and the source (None, (n,) array or callable) on particles ``p``."""
-        material = Material(k=self.conductivity, rho=self._per_particle(self.rho, p.x, "material.rho", True),
-                            cp=self._per_particle(self.cp, p.x, "material.cp", True))
+        """The :class:`Material` (or, with ``[materials.NAME]``, the :class:`fossph.Materials`) and the
+        source (None, (n,) array or callable) on particles ``p`` (made by :meth:`particles`)."""
+        material: Material | Materials
+        if self.material_entries is not None:
+            material = build_materials(
+                p, self.material_entries, contact_faces(p, self.contact), self.shape_domain is None,
+                lambda e: (self._per_particle(e.rho, p.x, f"materials.{e.name}.rho", True),
+                           self._per_particle(e.cp, p.x, f"materials.{e.name}.cp", True)))
+        else:
+            material = Material(k=self.conductivity, rho=self._per_particle(self.rho, p.x, "material.rho", True),
+                                cp=self._per_particle(self.cp, p.x, "material.cp", True))
         source: float | np.ndarray | Callable[..., np.ndarray] | None
         expr = self.source
         if isinstance(expr, Expression):
@@ -813,20 +882,31 @@ class CaseFile:
                           self.description)
 
     def check_conductivity_range(self, model: HeatModel, T0: np.ndarray) -> None:
-        """Fail early (naming material.k) when k(T) is invalid over the initial and boundary temperatures."""
+        """Fail early (naming material.k, or materials.NAME.k) when k(T) is invalid over the initial and
+        boundary temperatures."""
         if model.k.is_constant:
             return
         lo, hi = model.temperature_range(T0, 0.0)
-        if self.k_table is not None and (lo < self.k_table[0] or hi > self.k_table[1]):
-            raise fail("material.k", f"the table covers T in [{self.k_table[0]:g}, {self.k_table[1]:g}] but the "
-                                     f"initial and boundary temperatures span [{lo:.6g}, {hi:.6g}]")
-        T = np.linspace(lo, hi, 201)
-        for a, f in enumerate(model.k.funcs):
-            k = np.broadcast_to(np.asarray(f(T), dtype=float), T.shape)
-            if not np.all(np.isfinite(k) & (k > 0)):
-                i = int(np.flatnonzero(~(np.isfinite(k) & (k > 0)))[0])
-                raise fail("material.k", f"k_{AXES[a]}(T) = {k[i]:.6g} is not positive at T = {T[i]:.6g}, within "
-                                         f"the initial and boundary temperatures [{lo:.6g}, {hi:.6g}]")
+        if self.material_entries is None:
+            parts = [("material.k", model.k, self.k_table)]
+        elif getattr(model.k, "parts", None) is None:  # one material on every particle: the homogeneous problem
+            e = self.material_entries[0]
+            parts = [(f"materials.{e.name}.k", model.k, e.k_table)]
+        else:
+            parts = [(f"materials.{e.name}.k", k, e.k_table) for e, k in zip(self.material_entries, model.k.parts)]
+        for field, conductivity, k_table in parts:
+            if conductivity.is_constant:
+                continue
+            if k_table is not None and (lo < k_table[0] or hi > k_table[1]):
+                raise fail(field, f"the table covers T in [{k_table[0]:g}, {k_table[1]:g}] but the "
+                                  f"initial and boundary temperatures span [{lo:.6g}, {hi:.6g}]")
+            T = np.linspace(lo, hi, 201)
+            for a, f in enumerate(conductivity.funcs):
+                k = np.broadcast_to(np.asarray(f(T), dtype=float), T.shape)
+                if not np.all(np.isfinite(k) & (k > 0)):
+                    i = int(np.flatnonzero(~(np.isfinite(k) & (k > 0)))[0])
+                    raise fail(field, f"k_{AXES[a]}(T) = {k[i]:.6g} is not positive at T = {T[i]:.6g}, within "
+                                      f"the initial and boundary temperatures [{lo:.6g}, {hi:.6g}]")
 
     def simulation(self, case: cases.Case) -> Simulation:
         """The :class:`~fossph.runner.Simulation` of a built case (time step checked)."""

@@ -22,7 +22,7 @@ from .ranks import kernels_compiled, mark_compiled
 from .run import peak_memory_mib
 from .stencils import stencil_lines
 
-__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes"]
+__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes", "material_lines"]
 
 #: the particle-quality report (moment matrices) is computed up to this many particles
 QUALITY_MAX_PARTICLES = 200_000
@@ -59,6 +59,7 @@ class CheckReport:
     step_error: StabilityError | None  #: the refusal of a given dt above the stable limit
     moments: dict | None  #: the worst moment matrix (:func:`fossph.shapes.quality.quality_report`)
     stencils: list[str]  #: lines on direct stencils (:func:`fossph.app.stencils.stencil_lines`)
+    materials: list[str]  #: the materials, interfaces and the scheme's handling of them (:func:`material_lines`)
 
     @property
     def run_time(self) -> float | None:
@@ -109,8 +110,29 @@ def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckRe
         growth_limit=sim.GROWTH_LIMIT, verdict=sim.growth_verdict(case.end) if growing else None,
         refusal=sim.growing_mode_error(case.end) if growing else None, step_error=step_error,
         moments=_moments(p) if model.n <= QUALITY_MAX_PARTICLES else None,
-        stencils=stencil_lines(model, dt_bound=True),
+        stencils=stencil_lines(model, dt_bound=True), materials=material_lines(model),
     )
+
+
+#: what a scheme does where materials meet, by its ``Capabilities.materials``
+MATERIAL_HANDLING = {
+    "sharp": "interfaces resolved sharply (their particles carry the flux balance; material boundaries "
+             "without interface particles smeared by the harmonic-mean pair conductivity)",
+    "smeared": "material boundaries smeared by the harmonic-mean pair conductivity (Cleary & Monaghan)",
+}
+
+
+def material_lines(model) -> list[str]:
+    """The materials and interfaces of a model of several materials
+    (:meth:`fossph.materials.MaterialMap.describe`) and how its scheme treats them; none for one material."""
+    materials = getattr(model, "materials", None)
+    if materials is None:
+        return []
+    cap = model.spec.capabilities
+    handling = MATERIAL_HANDLING.get(cap.materials, cap.materials)
+    if any(face.h_c is not None for face in materials.interfaces):
+        handling += "; contact conductance across twinned interfaces"
+    return [*materials.describe(), f"scheme {model.scheme}: {handling}"]
 
 
 def _time_steps(sim: Simulation, dt: float) -> tuple[float, int]:

@@ -34,7 +34,7 @@ from ..runner import Observer, Simulation
 from .ranks import SERIAL, Ranks
 
 __all__ = ["ProbeInterpolator", "ProbeSampler", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
-           "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter"]
+           "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter", "material_fields"]
 
 
 def temperatures(model, state: np.ndarray) -> np.ndarray:
@@ -96,11 +96,22 @@ class ProbeSampler:
         return np.array(kept).reshape(len(kept), -1)
 
 
+def material_fields(model) -> dict[str, np.ndarray]:
+    """``{"material": (n,) int32}``, the material id of each particle, for a model of several
+    materials (:attr:`fossph.HeatModel.materials`); empty for one."""
+    materials = getattr(model, "materials", None)
+    if materials is None:
+        return {}
+    return {"material": np.asarray(materials.material_id, dtype=np.int32)}
+
+
 class VTKWriter(Observer):
     """Fields at every output time as ``fields_NNNNNN.vtu`` + ``fields.pvd`` (ParaView time series).
 
     Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed),
-    ``wall_tag`` (bit k set on the k-th wall) and ``normal`` (outward, 0 inside).
+    ``wall_tag`` (bit k set on the k-th wall), ``normal`` (outward, 0 inside) and, with several
+    materials, ``material`` (the material id of each particle, counted from 0 in the order of
+    :attr:`fossph.materials.MaterialMap.names`; see :func:`material_fields`).
     ``resume_time`` continues an existing series after a restart.
 
     On MPI ranks (``ranks`` a :class:`fossph.parallel.ranks.MPIRanks`) each rank writes its piece
@@ -115,7 +126,8 @@ class VTKWriter(Observer):
             self.series = VTKSeries(directory, "fields", resume_time=resume_time, piece=ranks.rank,
                                     pieces=ranks.size)
         p = model.particles
-        self._static = {"wall_tag": p.wall_tags(), "normal": p.normals(), **ranks.vtk_fields(model)}
+        self._static = {"wall_tag": p.wall_tags(), "normal": p.normals(), **material_fields(model),
+                        **ranks.vtk_fields(model)}
 
     def on_output(self, sim: Simulation) -> None:
         q = self.model.flux(sim.t, sim.T)

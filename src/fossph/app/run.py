@@ -173,6 +173,22 @@ def summary_steps(case: CaseFile, sim) -> dict:
             "dt_auto": sim.auto_dt, "t": sim.t, "t_end": case.end, "steps": sim.steps}
 
 
+def materials_summary(model) -> dict:
+    """The ``materials`` (name -> particle count) and ``interfaces`` (name -> materials either side,
+    points, contact conductance ``h_c``, null for perfect contact) of a model of several materials
+    (:attr:`fossph.HeatModel.materials`); empty for one material."""
+    materials = getattr(model, "materials", None)
+    if materials is None:
+        return {}
+    ids = np.asarray(materials.material_id)
+    return {
+        "materials": {name: int(np.count_nonzero(ids == m)) for m, name in enumerate(materials.names)},
+        "interfaces": {face.name: {"materials": [materials.names[face.a], materials.names[face.b]],
+                                   "points": int(face.face.index.size), "h_c": face.h_c}
+                       for face in materials.interfaces},
+    }
+
+
 def run_info(info: dict) -> dict:
     """A run's ``info`` as JSON can hold it: strings, integers, booleans and finite floats."""
     return {k: v for k, v in info.items()

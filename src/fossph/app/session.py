@@ -46,6 +46,7 @@ from .ranks import SERIAL, Ranks
 from .run import (
     clean_stale_temporaries,
     json_list,
+    materials_summary,
     output_path,
     output_rows,
     peak_memory_mib,
@@ -165,7 +166,7 @@ class _Run:
             out.update(particles=self.ranks.n_particles(model), dim=model.dim, scheme=case.scheme,
                        scheme_resolved=getattr(model, "scheme", case.scheme),
                        scheme_reason=getattr(model, "scheme_reason", None), kernel=case.kernel,
-                       integrator=case.integrator)
+                       integrator=case.integrator, **materials_summary(model))
         if sim is not None:
             out.update(summary_steps(case, sim))
         if self.info:

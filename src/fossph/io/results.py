@@ -8,6 +8,7 @@ Reads what ``fossph run`` wrote, serial or MPI (``fields.pvd`` listing ``.vtu`` 
     r.x                     # (n, dim) particle positions
     r.temperature           # (m, n)
     r.heat_flux             # (m, n, dim)
+    r.material              # (n,) material id per particle (several materials), else None
     r.at(0.1)               # temperature (n,) at the output time nearest 0.1
     r.probe_times, r.probes # (k,) and {name: (k,)}: probes.csv (dense history)
     r.summary, r.case       # summary.json (dict) and the case.toml text
@@ -42,6 +43,8 @@ class RunResults:
     heat_flux: np.ndarray
     wall_tag: np.ndarray | None
     normal: np.ndarray | None
+    #: the material id of each particle (several materials; names in ``summary["materials"]``), else None
+    material: np.ndarray | None
     probe_times: np.ndarray
     probes: dict[str, np.ndarray]
     summary: dict = field(repr=False)
@@ -85,7 +88,7 @@ def load(directory: str | os.PathLike[str]) -> RunResults:
     x = np.zeros((0, max(dim, 1)))
     temperature = np.zeros((0, 0))
     heat_flux = np.zeros((0, 0, max(dim, 1)))
-    wall_tag = normal = None
+    wall_tag = normal = material = None
     if (d / "fields.pvd").is_file():
         series = read_series(d)
         if series:
@@ -100,10 +103,13 @@ def load(directory: str | os.PathLike[str]) -> RunResults:
                 wall_tag = np.asarray(first.point_data["wall_tag"])
             if "normal" in first.point_data:
                 normal = np.asarray(first.point_data["normal"], dtype=float)[:, :dim]
+            if "material" in first.point_data:
+                material = np.asarray(first.point_data["material"]).astype(np.int64)
     probe_times: np.ndarray = np.zeros(0)
     probes: dict[str, np.ndarray] = {}
     if (d / "probes.csv").is_file():
         probe_times, probes = read_probes(d / "probes.csv")
     if times.size == 0 and summary.get("output_times"):
         times = np.array([0.0, *summary["output_times"]], dtype=float)
-    return RunResults(d, times, x, temperature, heat_flux, wall_tag, normal, probe_times, probes, summary, case)
+    return RunResults(d, times, x, temperature, heat_flux, wall_tag, normal, material, probe_times, probes, summary,
+                      case)

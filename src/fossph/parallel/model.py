@@ -40,6 +40,7 @@ from ..errors import FossphError, InputError, ParticleError
 from ..geometry import lattice_jitter
 from ..kernels import Kernel, get_kernel
 from ..material import Material
+from ..materials import MaterialMap, Materials
 from ..model import ARPACK_MAX, LinearRate, checked_source
 from ..neighbors import Pairs, find_pairs
 from ..operators import MIN_NEIGHBOURS, assembly, check_moments, pair_vectors
@@ -70,6 +71,15 @@ def parallel_schemes() -> tuple[str, ...]:
 TAG_T, TAG_Q = 21, 22
 #: largest problem whose stability eigenvalue is computed from the dense operator (as in serial)
 DENSE_LIMIT = 400
+
+
+def _one_material(material) -> None:
+    """Refuse anything but one :class:`Material`: several materials (:class:`fossph.Materials`) run serially."""
+    if isinstance(material, (Materials, MaterialMap)):
+        raise InputError("material: DistributedModel supports one fossph.Material; several materials "
+                         "(fossph.Materials) run serially (fossph.HeatModel)")
+    if not isinstance(material, Material):
+        raise InputError("material must be a fossph Material")
 
 
 def _subset(particles: Particles, gid: np.ndarray) -> Particles:
@@ -127,8 +137,7 @@ class DistributedModel:
     def _partition(self, particles, material, scheme, kernel, owner):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
-        if not isinstance(material, Material):
-            raise InputError("material must be a fossph Material")
+        _one_material(material)
         self._check_scheme(scheme)
         self.material = material
         self._counts = None
@@ -186,8 +195,7 @@ class DistributedModel:
             if properties is not None:
                 material, source = properties(owned)
                 owned_arrays = True
-            if not isinstance(material, Material):
-                raise InputError("material must be a fossph Material")
+            _one_material(material)
             self.material = material
             self._setup_local(local, owned, material, boundaries, source, owned_arrays)
 

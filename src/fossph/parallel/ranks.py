@@ -90,6 +90,10 @@ class MPIRanks(Ranks):
         return model.gather(values, 0)
 
     def build(self, case: Any, phases: Callable) -> tuple[Any, Any]:
+        if getattr(case, "material_entries", None) is not None:
+            raise InputError(f"materials: parallel runs support one material ([material]); this case has "
+                             f"[materials.NAME] tables ({', '.join(e.name for e in case.material_entries)}): "
+                             f"run it serially (fossph run, without mpiexec)")
         if case.implicit:
             raise InputError(f"time.integrator: {case.integrator!r} is implicit; parallel runs support the "
                              f"explicit integrators pc, euler, rk4 (run implicit ones serially)")
