@@ -20,6 +20,7 @@ from fossph.app.case import CaseFile
 from fossph.app.check import material_lines
 from fossph.app.observers import material_fields
 from fossph.app.run import materials_summary
+from fossph.app.schema import SHAPE_TYPES
 from fossph.errors import InputError
 from fossph.io.vtk import VTKSeries
 from fossph.materials import Materials
@@ -306,10 +307,50 @@ def test_two_material_plate_runs_to_the_exact_steady_state(tmp_path):
     out = tmp_path / "run"
     assert main(["run", "two-material-plate", "-o", str(out), "--quiet"]) == 0
     r = fs.load(out)
-    assert r.summary["materials"] == {"aluminium": 121, "steel": 132}
+    assert r.summary["materials"] == {"aluminium": 121, "steel": 121}
     assert r.summary["interfaces"]["aluminium|steel"]["h_c"] == pytest.approx(1e4)
-    assert r.material is not None and np.array_equal(np.bincount(r.material), [121, 132])
+    assert r.material is not None and np.array_equal(np.bincount(r.material), [121, 121])
     q = 100.0 / (0.05 / 200.0 + 1e-4 + 0.05 / 50.0)
     exact = {"aluminium": 100.0 - q * 0.025 / 200.0, "steel": q * 0.025 / 50.0}
     for name, value in exact.items():
-        assert math.isclose(r.probes[name][-1], value, rel_tol=1e-2), (name, r.probes[name][-1], value)
+        assert math.isclose(r.probes[name][-1], value, rel_tol=1e-3), (name, r.probes[name][-1], value)
+
+
+ASSEMBLY = "assembly" in SHAPE_TYPES
+needs_assembly = pytest.mark.skipif(not ASSEMBLY, reason="[domain] type = 'assembly' (fossph.shapes) is not on "
+                                                         "this branch yet")
+WIRE_CENTRE = 5 * 2**2 / (4 * 101) * (1 + 2 * (101 / 11) * math.log(3 / 2) + 2 * 101 / (3 * 7))
+
+
+@needs_assembly
+def test_insulated_wire_example_parses():
+    """The wire: two regions of an assembly domain, one interface on r = 2 (perfect contact), the
+    source q = 5 in the core, half of it on the shared joint particles."""
+    pytest.importorskip("shapely")
+    c = CaseFile.load("insulated-wire")
+    assert [(e.name, e.region.kind, e.region.name) for e in c.material_entries] == [
+        ("wire", "name", "core"), ("insulation", "name", "insulation")]
+    p, mm = resolved(c)
+    (iface,) = mm.interfaces
+    assert (iface.name, mm.names[iface.a], mm.names[iface.b], iface.h_c) == ("core|insulation", "wire",
+                                                                               "insulation", None)
+    r = np.hypot(p.x[:, 0], p.x[:, 1])
+    np.testing.assert_allclose(r[iface.face.index], 2.0, atol=1e-3)
+    assert np.all(mm.material_id[r < 1.99] == 0) and np.all(mm.material_id[r > 2.01] == 1)
+    _, source = c.material_and_source(p)
+    np.testing.assert_allclose(source[iface.face.index], 2.5)
+    assert np.all(source[r < 1.99] == 5.0) and np.all(source[r > 2.01] == 0.0)
+    assert c.references["centre"].values == (pytest.approx(WIRE_CENTRE, abs=1e-4),)
+
+
+@needs_schemes
+@needs_assembly
+def test_insulated_wire_reaches_the_centre_temperature(tmp_path):
+    """The example's steady centre temperature within 1% of the closed form at its spacing a / 8."""
+    from fossph.cli import main
+
+    out = tmp_path / "wire"
+    assert main(["run", "insulated-wire", "-o", str(out), "--quiet"]) == 0
+    r = fs.load(out)
+    assert set(r.summary["materials"]) == {"wire", "insulation"}
+    assert math.isclose(r.probes["centre"][-1], WIRE_CENTRE, rel_tol=1e-2), r.probes["centre"][-1]

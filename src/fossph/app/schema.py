@@ -37,8 +37,8 @@ AXES = "xyz"
 DOMAIN_TYPES = {"interval": 1, "rectangle": 2, "box": 3, "polygon": 2, "extrusion": 3, "surface": 3}
 #: domain types built by :mod:`fossph.shapes` (needs the ``geometry`` extra)
 SHAPE_TYPES = ("polygon", "extrusion", "surface")
-SECTIONS = ("name", "description", "plugins", "exact", "domain", "particles", "scheme", "efg", "material", "materials",
-            "interfaces", "source", "initial", "boundary", "time", "probes", "reference", "output", "units")
+SECTIONS = ("name", "description", "plugins", "exact", "domain", "particles", "scheme", "efg", "material", "source",
+            "materials", "interfaces", "initial", "boundary", "time", "probes", "reference", "output", "units")
 #: keys of the optional ``[units]`` table (plain text for axis labels, e.g. length = "m")
 UNIT_KEYS = ("length", "time", "temperature")
 GRADINGS = ("uniform", "sine")
