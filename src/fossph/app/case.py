@@ -500,6 +500,9 @@ class CaseFile:
         #: the ``[materials.NAME]`` tables (None: one ``[material]``) and ``{interface: h_c}``
         self.material_entries: list[MaterialEntry] | None = None
         self.contact: dict[str, float] = {}
+        self.k_polynomial: list[list[float]] | None = None
+        self.k_table: tuple[float, float] | None = None
+        self.diffusivity: float | None = None
         if "material" in data and "materials" in data:
             raise fail("materials", "give either [material] (one material) or [materials.NAME] tables "
                                     "(several), not both")
@@ -539,13 +542,11 @@ class CaseFile:
         check_keys(m, "material", ("rho", "cp", "k"), required=("rho", "cp", "k"))
         self.rho = self._positive_field(m["rho"], "material.rho")
         self.cp = self._positive_field(m["cp"], "material.cp")
-        self.k_polynomial: list[list[float]] | None = None
-        self.k_table: tuple[float, float] | None = None
         self.conductivity = self._conductivity(m["k"], "material.k")
         k_const = self.conductivity.constant
         if (k_const is not None and np.all(k_const == k_const[0]) and isinstance(self.rho, float)
                 and isinstance(self.cp, float)):
-            self.diffusivity: float | None = float(k_const[0]) / (self.rho * self.cp)
+            self.diffusivity = float(k_const[0]) / (self.rho * self.cp)
         else:
             self.diffusivity = None
 
@@ -887,6 +888,7 @@ class CaseFile:
         if model.k.is_constant:
             return
         lo, hi = model.temperature_range(T0, 0.0)
+        parts: list[tuple[str, Any, tuple[float, float] | None]]
         if self.material_entries is None:
             parts = [("material.k", model.k, self.k_table)]
         elif getattr(model.k, "parts", None) is None:  # one material on every particle: the homogeneous problem

@@ -26,10 +26,10 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
 from ..material import Conductivity, Material
 from ..materials import REST, Materials, regions_from_boxes, split_interface
 from ..particles import Particles
@@ -233,7 +233,7 @@ def build_materials(p: Particles, entries: Sequence[MaterialEntry], contact: Map
     """The :class:`fossph.Materials` of the entries on ``p`` (regions laid by :func:`lay_regions`);
     ``properties(entry)`` gives its ``(rho, cp)`` on the particles of ``p``."""
     materials: dict[str, Material] = {}
-    regions: dict[str, object] = {}
+    regions: dict[str, Any] = {}
     for e in entries:
         rho, cp = properties(e)
         materials[e.name] = Material(k=e.conductivity, rho=rho, cp=cp)

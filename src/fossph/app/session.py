@@ -28,6 +28,7 @@ from ..io.atomic import DirectoryLock, atomic_write
 from ..io.tables import read_json, same_time, write_json
 from ..operators.auto import scheme_text
 from .case import CaseFile
+from .check import material_lines
 from .figures import draw_plots
 from .observers import (
     Checkpointer,
@@ -282,7 +283,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             raise
         run.info["setup_s"] = round(sum(phases.times.values()), 3)
         log(f"{ranks.model_text(case, model, sim)}; set-up {phases.text()}")
-        for line in stencil_lines(model):
+        for line in [*material_lines(model), *stencil_lines(model)]:
             log(line)
         if resume is None:
             times = [0.0, *case.times]
