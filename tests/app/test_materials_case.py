@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -18,6 +19,7 @@ import pytest
 import fossph as fs
 from fossph.app.case import CaseFile
 from fossph.app.check import material_lines
+from fossph.app.examples import example_path
 from fossph.app.observers import material_fields
 from fossph.app.run import materials_summary
 from fossph.app.schema import SHAPE_TYPES
@@ -247,7 +249,9 @@ def test_an_unknown_region_of_a_shapes_domain_lists_the_regions():
         'type = "polygon"\nvertices = [[0, 0], [1, 0], [1, 1], [0, 1]]\nnames = "outer"\nspacing = 0.1')
     text = polygon + ('[materials.wire]\nk = 1.0\nrho = 1.0\ncp = 1.0\nregion = "core"\n'
                       '[initial]\nT = 0.0\n[boundary.outer]\ntype = "dirichlet"\nvalue = 0.0\n[time]\nend = 1.0\n')
-    assert error(text).startswith("materials.wire.region: 'core' is not a region of the particle set (regions: none)")
+    # checked before generation where the domain's regions are known, else on the particles
+    assert re.match(r"materials\.wire\.region: 'core' is not a region of the (domain; regions: none|particle set "
+                    r"\(regions: none\))$", error(text))
 
 
 def test_mpi_runs_refuse_several_materials():
@@ -298,12 +302,15 @@ def test_two_material_plate_example_parses():
 
 
 @needs_schemes
-def test_two_material_plate_runs_to_the_exact_steady_state(tmp_path):
+def test_two_material_plate_runs_to_the_exact_steady_state(tmp_path, capsys):
     """The example end to end: check, run, summary, VTK material id, fossph.load; the steady probes
-    within 1% of the piecewise-linear exact solution with the jump q R at the joint."""
+    within 0.1% of the piecewise-linear exact solution with the jump q R at the joint."""
     from fossph.cli import main
 
     assert main(["check", "two-material-plate"]) == 0
+    printed = capsys.readouterr().out
+    assert "  materials   material 'aluminium': 121 particles" in printed
+    assert "interface 'aluminium|steel': aluminium | steel, 11 points, contact conductance h_c = 10000" in printed
     out = tmp_path / "run"
     assert main(["run", "two-material-plate", "-o", str(out), "--quiet"]) == 0
     r = fs.load(out)
@@ -341,6 +348,10 @@ def test_insulated_wire_example_parses():
     np.testing.assert_allclose(source[iface.face.index], 2.5)
     assert np.all(source[r < 1.99] == 5.0) and np.all(source[r > 2.01] == 0.0)
     assert c.references["centre"].values == (pytest.approx(WIRE_CENTRE, abs=1e-4),)
+    text = example_path("insulated-wire").read_text().replace('region = "core"', 'region = "cor"')
+    with pytest.raises(InputError, match=r"^materials\.wire\.region: 'cor' is not a region of the domain \(did you "
+                                         r"mean 'core'\?\); regions: core, insulation$"):
+        CaseFile.from_text(text)
 
 
 @needs_schemes

@@ -77,6 +77,7 @@ from .material_regions import (
     build_materials,
     check_regions,
     contact_faces,
+    domain_regions,
     lay_regions,
     parse_contact,
     parse_region,
@@ -533,7 +534,7 @@ class CaseFile:
             entries.append(MaterialEntry(name, self._positive_field(spec["rho"], f"{field}.rho"),
                                          self._positive_field(spec["cp"], f"{field}.cp"), conductivity,
                                          parse_region(spec["region"], f"{field}.region", self.axes), self.k_table))
-        check_regions(entries, self.shape_domain is None, self.domain_type)
+        check_regions(entries, self.shape_domain is None, self.domain_type, domain_regions(self.shape_domain))
         self.material_entries = entries
         self.contact = {name: parse_contact(spec, f"interfaces.{name}") for name, spec in interfaces.items()}
         self.k_polynomial, self.k_table, self.diffusivity = None, None, None

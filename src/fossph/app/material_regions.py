@@ -37,7 +37,7 @@ from .expressions import CONSTANTS, Expression, suggest
 from .schema import describe, fail, number, table
 
 __all__ = ["Region", "MaterialEntry", "parse_region", "parse_contact", "check_regions", "lay_regions",
-           "interface_name", "split_contacts", "contact_faces", "build_materials"]
+           "interface_name", "split_contacts", "contact_faces", "build_materials", "domain_regions"]
 
 #: a region name (of a shapes domain): a plain word, told apart from an expression such as "x < 0.5"
 REGION_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
@@ -162,6 +162,18 @@ def check_regions(entries: Sequence[MaterialEntry], lattice: bool, domain_type: 
                                                  f"box regions (material {box!r}): their interfaces are laid on "
                                                  "the lattice from the boxes; give it a box too, or use "
                                                  "expressions only")
+
+
+def domain_regions(domain) -> list[str] | None:
+    """The region names of a shapes domain before its particles exist: an assembly's regions, none
+    for a single polygon, extrusion or surface (None: not known here)."""
+    if domain is None:
+        return None
+    try:
+        from ..shapes.assembly import Assembly  # type: ignore[import-not-found,unused-ignore]
+    except ImportError:  # a build without assembly domains: the names are checked on the particles
+        return None
+    return list(domain.regions) if isinstance(domain, Assembly) else []
 
 
 def _box_mask(p: Particles, r: Region) -> np.ndarray:
