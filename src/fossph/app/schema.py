@@ -38,7 +38,7 @@ DOMAIN_TYPES = {"interval": 1, "rectangle": 2, "box": 3, "polygon": 2, "extrusio
 #: domain types built by :mod:`fossph.shapes` (needs the ``geometry`` extra)
 SHAPE_TYPES = ("polygon", "extrusion", "surface", "assembly")
 SECTIONS = ("name", "description", "plugins", "exact", "domain", "particles", "scheme", "efg", "material", "source",
-            "initial", "boundary", "time", "probes", "reference", "output", "units")
+            "materials", "interfaces", "initial", "boundary", "time", "probes", "reference", "output", "units")
 #: keys of the optional ``[units]`` table (plain text for axis labels, e.g. length = "m")
 UNIT_KEYS = ("length", "time", "temperature")
 GRADINGS = ("uniform", "sine")

@@ -28,6 +28,7 @@ from ..io.atomic import DirectoryLock, atomic_write
 from ..io.tables import read_json, same_time, write_json
 from ..operators.auto import scheme_text
 from .case import CaseFile
+from .check import material_lines
 from .figures import draw_plots
 from .observers import (
     Checkpointer,
@@ -46,6 +47,7 @@ from .ranks import SERIAL, Ranks
 from .run import (
     clean_stale_temporaries,
     json_list,
+    materials_summary,
     output_path,
     output_rows,
     peak_memory_mib,
@@ -165,7 +167,7 @@ class _Run:
             out.update(particles=self.ranks.n_particles(model), dim=model.dim, scheme=case.scheme,
                        scheme_resolved=getattr(model, "scheme", case.scheme),
                        scheme_reason=getattr(model, "scheme_reason", None), kernel=case.kernel,
-                       integrator=case.integrator)
+                       integrator=case.integrator, **materials_summary(model))
         if sim is not None:
             out.update(summary_steps(case, sim))
         if self.info:
@@ -281,7 +283,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             raise
         run.info["setup_s"] = round(sum(phases.times.values()), 3)
         log(f"{ranks.model_text(case, model, sim)}; set-up {phases.text()}")
-        for line in stencil_lines(model):
+        for line in [*material_lines(model), *stencil_lines(model)]:
             log(line)
         if resume is None:
             times = [0.0, *case.times]
