@@ -125,6 +125,20 @@ def _one_blas_thread():
     return threadpool_limits(1, user_api="blas")
 
 
+class SpaceSource:
+    """A heat source ``G(x)`` of the coordinates only (x (n, dim) -> (n,)): :class:`HeatModel`
+    evaluates it once on the particles, at interface particles just inside either side (a source may
+    jump there; :meth:`HeatModel.source_values`), and keeps the values."""
+
+    def __init__(self, g: Callable[[np.ndarray], Any]):
+        if not callable(g):
+            raise InputError("SpaceSource needs a callable G(x)")
+        self.g = g
+
+    def __call__(self, x: np.ndarray, t: float = 0.0, T: np.ndarray | None = None) -> np.ndarray:
+        return np.asarray(self.g(x), dtype=float)
+
+
 def checked_source(source, n: int, shape_text: str = "shape"):
     """A heat source as the model keeps it: None (none or all zero), the callable, or a finite
     contiguous (n,) array from a number or an (n,) array; one-line InputError otherwise."""
@@ -176,8 +190,9 @@ class HeatModel:
         materials on regions of the particles (:class:`fossph.Materials`, resolved on ``particles``;
         :attr:`materials` is then the :class:`fossph.materials.MaterialMap`).
     boundaries : one condition per wall name of ``particles.walls``.
-    source : volumetric heat source G [W/m^3]: a number, an (n,) array, or a
-        vectorised callable ``G(x, t, T)`` with x (n, dim), T (n,).
+    source : volumetric heat source G [W/m^3]: a number, an (n,) array, a vectorised callable
+        ``G(x, t, T)`` with x (n, dim), T (n,), or a :class:`SpaceSource` ``G(x)`` (evaluated once). A
+        callable is evaluated at interface particles just inside either side (:meth:`source_values`).
     scheme : ``"auto"`` (default: the positive or fourth-order stencils, chosen from the particles,
         walls and material by :func:`fossph.operators.auto.resolve_scheme`; :attr:`scheme` is the
         scheme chosen, :attr:`scheme_requested` and :attr:`scheme_reason` say why), or a registered
@@ -231,8 +246,9 @@ class HeatModel:
         self.source = self._check_source(source)
         #: the scheme asked for (``"auto"`` or a name) and, for ``"auto"``, why :attr:`scheme` was chosen
         self.scheme_requested = scheme
-        scheme, self.scheme_reason = chosen_scheme(scheme, particles, self.boundaries, self.k, source=self.source,
-                                                   options=bool(options))
+        space = isinstance(self.source, SpaceSource)
+        scheme, self.scheme_reason = chosen_scheme(scheme, particles, self.boundaries, self.k,
+                                                   source=None if space else self.source, options=bool(options))
         #: the scheme's registry entry (:class:`fossph.operators.protocol.SchemeSpec`)
         self.spec = spec = get_scheme(scheme)
         self.options = check_options(spec, options)
@@ -251,6 +267,8 @@ class HeatModel:
         if self.materials is not None:  # interface rows may combine both sides' capacities
             self.capacity = np.asarray(self.conduction.capacity(np.asarray(self.capacity, dtype=float)), dtype=float)
             self._capacity_hook()
+        if space:  # G(x): its values on the particles, once
+            self.source = self._check_source(self.source_values(0.0, np.zeros(self.n)))
         #: the mass operator ``M C`` (n, n) of a scheme with one (``scheme="fourth-order"``), else None
         self.mass = None
         self.definite_pencil = False

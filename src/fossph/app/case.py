@@ -57,7 +57,7 @@ from ..errors import InputError, NumericalError, ParticleError, StabilityError
 from ..kernels import KERNELS
 from ..material import Conductivity, Material
 from ..materials import Materials
-from ..model import HeatModel
+from ..model import HeatModel, SpaceSource
 from ..operators.auto import AUTO
 from ..operators.registry import default_integrator, get_scheme, option_owner, scheme_names
 from ..particles import Particles
@@ -841,6 +841,8 @@ class CaseFile:
         if isinstance(expr, Expression):
             if expr.names & {"t", "T"}:
                 source = lambda x, t, T: expr.finite(**self._coordinates(x), t=t, T=T)  # noqa: E731
+            elif p.interfaces:  # G(x) may jump at an interface: the model takes both sides' values
+                source = SpaceSource(lambda x: expr.finite(**self._coordinates(x)))
             else:
                 source = self._per_particle(expr, p.x, "source.G")
         else:
