@@ -13,7 +13,12 @@ The semi-discrete system is ``M C dT/dt = L Phi(T) + B g(t, T) + M s`` on the fr
   are RBF-FD-type stencils exact for polynomials of degree 4 (weighted least-norm by default, polyharmonic splines as an option)
   (:mod:`fossph.operators.rbffd`, ``M`` = identity there) with the wall's conormal derivative
   ``g = Khat n . grad Phi = -(q . n) = -(alpha + beta T)`` inside the stencil (``B``);
-* ``C`` is the heat capacity ``rho c_p`` per particle and ``s`` the source.
+* ``C`` is the heat capacity ``rho c_p`` per particle and ``s`` the source;
+* with several materials (:class:`fossph.materials.MaterialConductivity`, constant k per material)
+  every row is built from its own material's particles and its interfaces' (one-sided degree-4
+  stencils with the interface flux as a conormal column), shared interface particles combine both
+  sides' rows with the flux balance, twinned ones carry the contact conductance
+  (:mod:`fossph.operators.fourth_materials`).
 
 The mass operator couples a free row to its Dirichlet neighbours: integrating the system over a jump
 of the wall data (at t = 0, interior and wall values differ) gives the consistent start
@@ -32,7 +37,8 @@ from ..errors import InputError
 from ..kernels import Kernel
 from ..material import Conductivity
 from ..particles import Particles
-from . import mehrstellen
+from . import fourth_materials, mehrstellen
+from .fourth_materials import MaterialRows
 from .output import GradientOutput, scale_rows
 from .positive import conductivity_shape
 from .protocol import ConductionOperator
@@ -76,11 +82,17 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         self.conductivity = conductivity
         self.n, self.dim = n, dim = particles.n, particles.dim
         self.free = np.ones(n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+        #: several materials: their assembled rows (:mod:`fossph.operators.fourth_materials`), else None
+        self.materials: MaterialRows | None = None
+        self._k0: np.ndarray | None = None
+        if getattr(conductivity, "parts", None) is not None:
+            self._init_materials(particles, boundaries, conductivity, stencil, rbf)
+            return
         khat = conductivity_shape(conductivity, dim)
         if khat is None:
             raise InputError("material.k: scheme 'fourth-order' needs per-axis conductivities of one temperature "
                              "dependence, k_a(T) = c_a k(T) (the Kirchhoff transform); use scheme 'positive'")
-        self.khat = np.diag(khat).copy()
+        self.khat: np.ndarray | None = np.diag(khat).copy()
         self._kref_func = conductivity.funcs[0] if not conductivity.is_constant else None
         lattice = mehrstellen.lattice_index(particles.x) if stencil != "rbf-fd" else None
         if stencil == "mehrstellen" and lattice is None:
@@ -100,6 +112,43 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
             parts_L.append(self.rbf.matrix())
         L = sp.csr_matrix((n, n)) if not parts_L else sp.csr_matrix(sum(parts_L[1:], parts_L[0]))
         L.sort_indices()
+        self._split(L, mass, compact)
+        if self.rbf is not None:
+            self.wall_rows, self.wall_w = self.rbf.wall_rows, self.rbf.wall_w
+        else:
+            self.wall_rows = np.zeros(0, dtype=np.int64)
+            self.wall_w = np.zeros(0)
+            if boundaries.groups:
+                q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
+                self.wall_rows = np.zeros(q, dtype=np.int64)
+                self.wall_w = np.zeros(q)
+        #: every free row compact (a lattice, no flux-type walls): ``L_ff`` is symmetric negative definite
+        #: and ``M_ff`` symmetric positive definite, so ``M^-1 L`` has real negative eigenvalues only
+        self.definite = self.rbf is None
+        self._stats(lattice is not None, int(np.count_nonzero(compact)), int(np.count_nonzero(rest)),
+                    None if self.rbf is None else self.rbf.stats)
+
+    def _init_materials(self, particles: Particles, boundaries: BoundarySet, conductivity, stencil: str,
+                        rbf: dict | None) -> None:
+        """Several materials: rows one-sided at the interfaces with the flux balance
+        (:mod:`fossph.operators.fourth_materials`), each material's conductivity folded into ``L``."""
+        self.khat = None
+        self._kref_func = None
+        self.rbf = None
+        rows = fourth_materials.assemble(particles, boundaries, conductivity, self.free, stencil, rbf)
+        self.materials = rows
+        self._k0 = np.asarray(conductivity.constant, dtype=float)[:, 0].copy()
+        self._split(rows.L, rows.mass, rows.compact)
+        self.wall_rows, self.wall_w = rows.wall_rows, rows.wall_w
+        self.definite = False
+        st = rows.stats
+        self._stats(st["lattice"], st["mehrstellen_rows"], st["rbf_rows"], st.get("rbf"))
+        self.stats["interface_rows"] = st["interface_rows"]
+        self.stats["contact_rows"] = st["contact_rows"]
+
+    def _split(self, L: sp.csr_matrix, mass: sp.csr_matrix, compact: np.ndarray) -> None:
+        """``W`` (off-diagonal), ``rowsum`` and the positions of the diagonal of the operator ``L``."""
+        n = self.n
         rowp = np.repeat(np.arange(n), np.diff(L.indptr))
         on_diag = L.indices == rowp
         diag = np.zeros(n)
@@ -117,30 +166,25 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         self._diag_pos[rowp[on_diag]] = np.flatnonzero(on_diag)
         self.mass = mass
         self.compact = compact
-        if self.rbf is not None:
-            self.wall_rows, self.wall_w = self.rbf.wall_rows, self.rbf.wall_w
-        else:
-            self.wall_rows = np.zeros(0, dtype=np.int64)
-            self.wall_w = np.zeros(0)
-            if boundaries.groups:
-                q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
-                self.wall_rows = np.zeros(q, dtype=np.int64)
-                self.wall_w = np.zeros(q)
-        #: every free row compact (a lattice, no flux-type walls): ``L_ff`` is symmetric negative definite
-        #: and ``M_ff`` symmetric positive definite, so ``M^-1 L`` has real negative eigenvalues only
-        self.definite = self.rbf is None
+
+    def _stats(self, lattice: bool, mehrstellen_rows: int, rbf_rows: int, rbf: dict | None) -> None:
         rows = np.flatnonzero(self.free)
-        nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(1)
+        nnz = np.diff(self.W.indptr)[rows] + 1 if rows.size else np.zeros(1)
         self.stats: dict = {
             "rows": int(rows.size),
-            "lattice": lattice is not None,
-            "mehrstellen_rows": int(np.count_nonzero(compact)),
-            "rbf_rows": int(np.count_nonzero(rest)),
+            "lattice": lattice,
+            "mehrstellen_rows": mehrstellen_rows,
+            "rbf_rows": rbf_rows,
             "nnz_per_row": float(nnz.mean()),
             "nnz_max": int(nnz.max()),
         }
-        if self.rbf is not None:
-            self.stats["rbf"] = dict(self.rbf.stats)
+        if rbf is not None:
+            self.stats["rbf"] = dict(rbf)
+
+    def capacity(self, C: np.ndarray) -> np.ndarray:
+        """The heat capacity per row: ``C``, with the combined capacity of both sides on shared
+        interface rows (several materials, :meth:`fossph.operators.fourth_materials.MaterialRows.capacity`)."""
+        return C if self.materials is None else self.materials.capacity(C)
 
     # -- values between particles ----------------------------------------------------------------------
     def interpolate(self, T: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -177,9 +221,15 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
     def _wall_coefficients(self, t: float, T: np.ndarray | None = None):
         return self.boundaries.entry_coefficients(t, T)
 
-    @staticmethod
-    def _scalar(k) -> float:
-        return float(np.ravel(np.asarray(k, dtype=float))[0])
+    def _scalar(self, k) -> float | np.ndarray:
+        """``k_ref`` of one material; with several (their conductivities folded into the rows) the
+        factor per row of ``k`` over the materials' own (1.0 when k is theirs)."""
+        if self._k0 is None:
+            return float(np.ravel(np.asarray(k, dtype=float))[0])
+        kk = np.asarray(k, dtype=float)
+        ratio = (np.broadcast_to(kk, (self.n, self.dim)) if kk.ndim == 2 else
+                 np.broadcast_to(kk.reshape(-1)[:1], (self.n, 1)))[:, 0] / self._k0
+        return 1.0 if np.allclose(ratio, 1.0, rtol=1e-14, atol=0.0) else ratio
 
     # -- the operator --------------------------------------------------------------------------------
     def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
@@ -187,7 +237,11 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         ``k_ref``), the Robin / convection coefficients at time t on the diagonal, rows scaled by
         ``rowscale``."""
         kref = self._scalar(k)
-        L = self._L1 * kref
+        if np.ndim(kref):
+            L = self._L1.copy()
+            L.data *= np.repeat(kref, np.diff(L.indptr))
+        else:
+            L = self._L1 * kref
         if self.wall_w.size:
             _, beta = self._wall_coefficients(t)
             robin = np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
@@ -217,7 +271,7 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         """``d apply(T) / dT`` (n, n): ``W diag(k_ref(T)) - diag(rowsum k_ref(T)) - B beta`` (exact:
         ``d Phi / dT = k_ref``)."""
         kref = np.broadcast_to(self._kref(T) if self._kref_func is not None else self._scalar(k), (self.n,))
-        off = self.W.data * kref[self.W.indices]
+        off = self.W.data * (kref[self.W.indices] if self._k0 is None else kref[self._rowp])
         diag = -self.rowsum * kref
         if self.wall_w.size:
             _, beta = self._wall_coefficients(t, T)
@@ -240,4 +294,7 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
             if rbf.get("hyperviscosity"):
                 text += f", hyperviscosity {rbf['hyperviscosity']:g} of order {rbf['hyper_order']}"
             parts.append(text + ")")
+        if self.materials is not None:
+            parts.append(f"{st['interface_rows']} interface rows with the flux balance of both sides, "
+                         f"{st['contact_rows']} contact rows (one-sided stencils per material)")
         return [", ".join(parts)]

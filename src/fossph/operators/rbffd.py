@@ -143,17 +143,22 @@ def _conormal_at_zero(exps: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 
 # -- neighbourhoods ---------------------------------------------------------------------------
-def _neighbourhoods(x: np.ndarray, s: np.ndarray, rows: np.ndarray, m: int, cap: int, tree: cKDTree):
+def _neighbourhoods(x: np.ndarray, s: np.ndarray, rows: np.ndarray, m: int, cap: int, tree: cKDTree,
+                    members: np.ndarray | None = None):
     """Nearest neighbours of ``rows``: (idx (r, cap) with the particle itself first, size (r,)).
 
     The first ``m`` (the particle included) are kept, and those further ones tied with the m-th
-    distance (up to ``cap``), so that stencils on lattices are symmetric."""
-    k = min(cap, x.shape[0])
+    distance (up to ``cap``), so that stencils on lattices are symmetric. ``members``: the tree holds
+    only these particles (the candidates of one material), its indices are mapped back through them."""
+    total = x.shape[0] if members is None else members.size
+    k = min(cap, total)
     if k < m:
-        raise ParticleError(f"fourth-order stencil: {x.shape[0]} particles, fewer than the {m} a stencil needs")
+        raise ParticleError(f"fourth-order stencil: {total} particles, fewer than the {m} a stencil needs")
     dist, idx = tree.query(x[rows], k=k)
     dist = dist.reshape(rows.size, k)
     idx = idx.reshape(rows.size, k).astype(np.int64)
+    if members is not None:
+        idx = members[idx]
     # the particle itself first (coincident particles would make a stencil singular)
     if np.any(dist[:, 1] <= 1e-12 * s[rows]):
         bad = rows[int(np.argmax(dist[:, 1] <= 1e-12 * s[rows]))]
@@ -167,6 +172,23 @@ def _neighbourhoods(x: np.ndarray, s: np.ndarray, rows: np.ndarray, m: int, cap:
     edge = dist[:, m - 1:m] * (1.0 + TIE) + 1e-14 * s[rows][:, None]
     size = np.maximum(np.count_nonzero(dist <= edge, axis=1), m)
     return idx, size
+
+
+def _with_faces(nptr: np.ndarray, nrm: np.ndarray, index: np.ndarray, normal: np.ndarray):
+    """The wall normals by particle (``nptr``, ``nrm``) with the further data ``index`` / ``normal``
+    merged in, each particle's wall entries first: ``(nptr, nrm, from_wall, from_face)``, the last two
+    the positions of the wall entries (in their order) and of the further ones (in theirs)."""
+    n = nptr.size - 1
+    if index.size == 0:
+        return nptr, nrm, np.arange(nrm.shape[0]), np.zeros(0, dtype=np.int64)
+    owner = np.concatenate([np.repeat(np.arange(n), np.diff(nptr)), index])
+    order = np.argsort(owner, kind="stable")
+    where = np.empty(order.size, dtype=np.int64)
+    where[order] = np.arange(order.size)
+    out = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(owner, minlength=n), out=out[1:])
+    q = nrm.shape[0]
+    return out, np.ascontiguousarray(np.concatenate([nrm, normal])[order]), where[:q], where[q:]
 
 
 def _canonical(z: np.ndarray, idx: np.ndarray):
@@ -268,6 +290,11 @@ class RBFFDLaplacian:
         (9 in 1D, 29 in 2D, 100 in 3D at degree 4), extended by the ties of its last distance.
     hyperviscosity : ``gamma`` of the added ``gamma (-1)^(k+1) s_i^(2k) Delta^k`` (0: none).
     hyper_order : ``k``.
+    candidates : (n,) bool, the particles a stencil may use (None: every particle): the particles of
+        one material and its interfaces (:mod:`fossph.operators.fourth_materials`); every row must be one.
+    faces : ``(index (f,), normal (f, dim))``, further Hermite data, a conormal derivative
+        ``(Khat n . grad Phi)(x_i)`` at particle ``index[e]`` with the outward normal ``normal[e]``
+        (an interface seen from one side); their weights are ``face_w`` (f,) (zero on rows not built).
 
     Attributes ``W`` (off-diagonal weights, csr, zero diagonal, sorted indices), ``rowsum``,
     ``wall_rows`` / ``wall_w`` (the conormal column, group-major order of
@@ -279,7 +306,8 @@ class RBFFDLaplacian:
 
     def __init__(self, particles: Particles, boundaries: BoundarySet, khat=1.0, free: np.ndarray | None = None,
                  degree: int = 4, method: str = "gfd", stencil: int | None = None, power: int = PHS_POWER,
-                 hyperviscosity: float = 0.0, hyper_order: int = 2, decay: float = DECAY):
+                 hyperviscosity: float = 0.0, hyper_order: int = 2, decay: float = DECAY,
+                 candidates: np.ndarray | None = None, faces: tuple[np.ndarray, np.ndarray] | None = None):
         if method not in METHODS:
             raise InputError(f"stencil method must be one of {', '.join(METHODS)}, got {method!r}")
         if int(degree) != degree or degree < 2:
@@ -293,6 +321,11 @@ class RBFFDLaplacian:
             raise InputError(f"khat must be positive per-axis ratios, got {khat!r}")
         self.khat = kd
         self.free = np.ones(self.n, dtype=bool) if free is None else np.asarray(free, dtype=bool).copy()
+        self.candidates = None if candidates is None else np.flatnonzero(np.asarray(candidates, dtype=bool))
+        if faces is None:
+            faces = (np.zeros(0, dtype=np.int64), np.zeros((0, self.dim)))
+        self.faces = (np.asarray(faces[0], dtype=np.int64).ravel(),
+                      np.asarray(faces[1], dtype=float).reshape(-1, self.dim))
         self.degree, self.method, self.power = int(degree), method, int(power)
         self.exps = exponents(self.dim, self.degree)
         npoly = self.exps.shape[0]
@@ -316,11 +349,13 @@ class RBFFDLaplacian:
         s = np.ascontiguousarray(p.spacing, dtype=float)
         rows = np.flatnonzero(self.free).astype(np.int64)
         nptr, nrm, order = _wall_normals(p, self.boundaries)
+        nptr, nrm, from_wall, from_face = _with_faces(nptr, nrm, *self.faces)
         nwall = np.diff(nptr)
-        tree = cKDTree(x)
+        members = self.candidates
+        tree = cKDTree(x if members is None else x[members])
         m = self.stencil
         cap = m + 4 * dim
-        idx, size = _neighbourhoods(x, s, rows, m, cap, tree) if rows.size else (
+        idx, size = _neighbourhoods(x, s, rows, m, cap, tree, members) if rows.size else (
             np.zeros((0, m), dtype=np.int64), np.zeros(0, dtype=np.int64))
         ws_all = np.zeros(nrm.shape[0])
         r_parts, c_parts, w_parts, h_parts = [], [], [], []
@@ -336,10 +371,10 @@ class RBFFDLaplacian:
         if compiled:  # one pass over the rows, no classes (each row costs a few microseconds)
             pending, idx_t, size_t = rows, idx, size
             for tier, grow in enumerate(WIDEN):
-                last = tier == len(WIDEN) - 1 or int(round(m * grow)) >= n
+                last = tier == len(WIDEN) - 1 or int(round(m * grow)) >= (n if members is None else members.size)
                 if tier:
                     mt = min(int(round(m * grow)), n)
-                    idx_t, size_t = _neighbourhoods(x, s, pending, mt, mt + 4 * dim, tree)
+                    idx_t, size_t = _neighbourhoods(x, s, pending, mt, mt + 4 * dim, tree, members)
                 w = np.zeros(idx_t.shape)
                 status = np.zeros(pending.size, dtype=np.int64)
                 _rk.least_norm_rows(x, s, pending, idx_t, size_t, nptr, nrm, self.khat, self.exps, ltarget,
@@ -422,13 +457,17 @@ class RBFFDLaplacian:
         self.W = W
         rowp = np.repeat(np.arange(n), np.diff(W.indptr))
         self.rowsum = np.bincount(rowp, weights=W.data, minlength=n)
-        owner = np.repeat(np.arange(n, dtype=np.int64), nwall)
+        owner_all = np.repeat(np.arange(n, dtype=np.int64), nwall)
+        ws_all = np.where(self.free[owner_all], ws_all, 0.0)
+        owner = owner_all[from_wall]
         self.wall_rows = np.empty(owner.size, dtype=np.int64)
         self.wall_rows[order] = owner
         self.wall_w = np.empty(owner.size)
-        self.wall_w[order] = np.where(self.free[owner], ws_all, 0.0)
+        self.wall_w[order] = ws_all[from_wall]
+        #: the weights of the further Hermite data ``faces`` (f,), in their order
+        self.face_w = ws_all[from_face]
         nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(1)
-        self.stats = {
+        self.stats: dict = {
             "rows": int(rows.size),
             "method": self.method,
             "degree": self.degree,

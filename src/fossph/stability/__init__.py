@@ -137,7 +137,8 @@ class GrowthCheck:
         if getattr(model, "definite_pencil", False):
             return 0.0, "symmetric", 0.0
         if L is None and getattr(model, "stiffness", None) is not None and nfree <= MAX_PARTICLES:
-            radius = abs(model.jacobian_radius(np.broadcast_to(model.k.constant, (model.dim,)), 0.0))
+            k = np.asarray(model.k.constant, dtype=float)  # (n, dim) per particle with several materials
+            radius = abs(model.jacobian_radius(k if k.ndim == 2 else np.broadcast_to(k, (model.dim,)), 0.0))
             g = growth_rate(model.stiffness, model.free, radius, mass=model.mass)
             return g, "eigenvalues", 1e-5 * radius if detect is None else detect
         if L is not None and nfree <= MAX_PARTICLES:
