@@ -8,6 +8,7 @@ from scipy.optimize import brentq
 
 import fossph as fs
 from fossph.errors import InputError
+from fossph.material import Conductivity
 from fossph.materials import regions_from_boxes, split_interface
 from fossph.particles import Interface, Particles, Wall
 from fossph.stability import GrowthCheck
@@ -203,9 +204,47 @@ def test_materials_meeting_between_particles_are_refused():
         fs.HeatModel(p, mats, {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fourth-order")
 
 
-def test_conductivity_of_T_with_several_materials_is_refused():
-    p = regions_from_boxes(fs.interval(21), {"a": ([0.0], [0.5])})
-    mats = fs.Materials({"a": fs.Material(k=lambda T: 1.0 + T), "b": fs.Material(k=2.0)},
+def _kirchhoff_layers():
+    """k_a = 1 + T / 2 on [0, 1/2], k_b = 20 (1 + T / 5) beyond, source 4 sin(2x), T = 0 and 2 at the
+    ends: the Kirchhoff variables Phi_s = int k_s are sin(2x) + c1 x + c0_s (one flux k T' both
+    sides), c1 from the continuity of T at x = 1/2."""
+    Ai = (lambda P: (-1.0 + np.sqrt(1.0 + P)) / 0.5)  # the inverse of Phi_a = T + T^2 / 4
+    B, Bi = (lambda T: 20.0 * (T + 0.1 * T ** 2)), (lambda P: (-1.0 + np.sqrt(1.0 + 0.02 * P)) / 0.2)
+
+    def c0b(c1):
+        return B(2.0) - np.sin(2.0) - c1
+
+    c1 = brentq(lambda c: Ai(np.sin(1.0) + 0.5 * c) - Bi(np.sin(1.0) + 0.5 * c + c0b(c)), 0.0, 40.0)
+
+    def exact(x):
+        return np.where(x <= 0.5, Ai(np.sin(2 * x) + c1 * x), Bi(np.sin(2 * x) + c1 * x + c0b(c1)))
+
+    mats = fs.Materials({"a": fs.Material(k=lambda T: 1.0 + 0.5 * T), "b": fs.Material(k=lambda T: 20.0 * (1.0 + 0.2 * T))},
                         regions={"a": "a", "b": "rest"})
+    return mats, exact
+
+
+def test_conductivity_of_T_per_material_kirchhoff():
+    """Each side's rows on its own Kirchhoff variable; measured slope 5.0 (max errors 5.4e-7, 1.6e-8,
+    5.1e-10 at 21, 41, 81 particles); the Jacobian is the derivative of the rate."""
+    mats, exact = _kirchhoff_layers()
+    ns, errors = (21, 41, 81), []
+    for n in ns:
+        p = regions_from_boxes(fs.interval(n), {"a": ([0.0], [0.5])})
+        x = p.x[:, 0]
+        model = fs.HeatModel(p, mats, {"xmin": fs.Dirichlet(0.0), "xmax": fs.Dirichlet(2.0)},
+                             source=4.0 * np.sin(2.0 * x), scheme="fourth-order")
+        errors.append(np.abs(fs.steady_state(model, guess=2.0 * x) - exact(x)).max())
+    assert _slope(1.0 / (np.array(ns) - 1.0), errors) >= 3.0, errors
+    op, T = model.conduction, 2.0 * x + 0.3 * np.sin(7.0 * x)
+    J, dT = op.jacobian(T, None, None).toarray(), 1e-6
+    fd = np.column_stack([(op.apply(T + dT * e, None) - op.apply(T - dT * e, None)) / (2 * dT) for e in np.eye(p.n)])
+    np.testing.assert_allclose(J, fd, rtol=0, atol=1e-6 * np.abs(J).max())
+
+
+def test_conductivity_shapes_of_different_temperature_dependence_are_refused():
+    p = regions_from_boxes(fs.rectangle(11), {"a": ([0.0, 0.0], [0.5, 1.0])})
+    k = Conductivity.polynomial([1.0, 2.0], beta=[1.0, 0.0])  # k_x(T), constant k_y
+    mats = fs.Materials({"a": fs.Material(k=k), "b": fs.Material(k=2.0)}, regions={"a": "a", "b": "rest"})
     with pytest.raises(InputError, match=r"materials\.a\.k: scheme 'fourth-order'.*use scheme 'positive'"):
         fs.HeatModel(p, mats, {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fourth-order")

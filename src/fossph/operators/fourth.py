@@ -52,6 +52,12 @@ _GAUSS_X = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
 
 
+def _phi_differences(kref, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``int_a^b k_ref`` per pair by 3-point Gauss-Legendre (exact for quintic k)."""
+    half, mid = 0.5 * (b - a), 0.5 * (b + a)
+    return half * sum(w * kref(mid + x * half) for x, w in zip(_GAUSS_X, _GAUSS_W))
+
+
 class FourthOrderConduction(GradientOutput, ConductionOperator):
     """The fourth-order conduction operator (see the module docstring).
 
@@ -85,6 +91,10 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         #: several materials: their assembled rows (:mod:`fossph.operators.fourth_materials`), else None
         self.materials: MaterialRows | None = None
         self._k0: np.ndarray | None = None
+        #: several materials with k(T): per material ``(k_ref, W, rows of W's entries, rowsum)`` on its
+        #: Kirchhoff variable, and the contact part (on T)
+        self._sides: list | None = None
+        self._contact: sp.csr_matrix | None = None
         if getattr(conductivity, "parts", None) is not None:
             self._init_materials(particles, boundaries, conductivity, stencil, rbf)
             return
@@ -137,8 +147,19 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         self.rbf = None
         rows = fourth_materials.assemble(particles, boundaries, conductivity, self.free, stencil, rbf)
         self.materials = rows
-        self._k0 = np.asarray(conductivity.constant, dtype=float)[:, 0].copy()
         self._split(rows.L, rows.mass, rows.compact)
+        if conductivity.is_constant:
+            self._k0 = np.asarray(conductivity.constant, dtype=float)[:, 0].copy()
+        else:
+            self._sides = []
+            for part, U in zip(conductivity.parts, rows.unit):
+                rowp = np.repeat(np.arange(self.n), np.diff(U.indptr))
+                off = U.indices != rowp
+                W = sp.csr_matrix((np.where(off, U.data, 0.0), U.indices, U.indptr), shape=U.shape)
+                W.eliminate_zeros()
+                Wr = np.repeat(np.arange(self.n), np.diff(W.indptr))
+                self._sides.append((part.funcs[0], W, Wr, np.bincount(Wr, weights=W.data, minlength=self.n)))
+            self._contact = rows.contact
         self.wall_rows, self.wall_w = rows.wall_rows, rows.wall_w
         self.definite = False
         st = rows.stats
@@ -212,11 +233,19 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
 
     def phi_differences(self, T: np.ndarray) -> np.ndarray:
         """``Phi(T_j) - Phi(T_i)`` per stored pair of ``W`` (Gauss-Legendre in T)."""
-        i, j = self._rowp, self.W.indices
-        a, b = T[i], T[j]
-        half, mid = 0.5 * (b - a), 0.5 * (b + a)
-        k = sum(w * self._kref(mid + x * half) for x, w in zip(_GAUSS_X, _GAUSS_W))
-        return half * k
+        return _phi_differences(self._kref, T[self._rowp], T[self.W.indices])
+
+    def _materials_kirchhoff(self, T: np.ndarray) -> np.ndarray:
+        """Several materials with k(T): ``sum_m L_m Phi_m(T)`` plus the contact part (n,)."""
+        assert self._sides is not None and self._contact is not None
+        out = self._contact @ T
+        for func, W, rowp, _ in self._sides:
+            def kref(v, f=func):
+                return np.broadcast_to(np.asarray(f(v), dtype=float), np.shape(v))
+
+            out += np.bincount(rowp, weights=W.data * _phi_differences(kref, T[rowp], T[W.indices]),
+                               minlength=self.n)
+        return out
 
     def _wall_coefficients(self, t: float, T: np.ndarray | None = None):
         return self.boundaries.entry_coefficients(t, T)
@@ -235,8 +264,20 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
     def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
         """(n, n) operator for a constant conductivity ``k`` (per axis; the first axis' value is
         ``k_ref``), the Robin / convection coefficients at time t on the diagonal, rows scaled by
-        ``rowscale``."""
+        ``rowscale``. Several materials with k(T): each row's part of every material scaled by the
+        row's own ``k`` (the given frozen values; a shared row's by its side a's)."""
         kref = self._scalar(k)
+        if self._sides is not None and self._contact is not None:
+            kk = np.asarray(k, dtype=float)
+            kr = (np.broadcast_to(kk, (self.n, self.dim)) if kk.ndim == 2 else
+                  np.broadcast_to(kk.reshape(-1)[:1], (self.n, 1)))[:, 0]
+            L = sp.csr_matrix(self._contact + sum(sp.diags(kr) @ (W - sp.diags(r)) for _, W, _, r in self._sides))
+            L.sort_indices()
+            if self.wall_w.size:
+                _, beta = self._wall_coefficients(t)
+                L = sp.csr_matrix(L - sp.diags(np.bincount(self.wall_rows, weights=self.wall_w * beta,
+                                                           minlength=self.n)))
+            return scale_rows(L, rowscale)
         if np.ndim(kref):
             L = self._L1.copy()
             L.data *= np.repeat(kref, np.diff(L.indptr))
@@ -255,7 +296,9 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
 
     def apply(self, T: np.ndarray, k, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``L Phi(T) + B g`` (n,); ``homogeneous`` drops the known fluxes (alpha)."""
-        if self._kref_func is None:
+        if self._sides is not None:
+            out = self._materials_kirchhoff(T)
+        elif self._kref_func is None:
             out = self._scalar(k) * (self.W @ T - self.rowsum * T)
         else:
             out = np.bincount(self._rowp, weights=self.W.data * self.phi_differences(T), minlength=self.n)
@@ -269,7 +312,9 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
 
     def jacobian(self, T: np.ndarray, k, kp=None, t: float = 0.0) -> sp.csr_matrix:
         """``d apply(T) / dT`` (n, n): ``W diag(k_ref(T)) - diag(rowsum k_ref(T)) - B beta`` (exact:
-        ``d Phi / dT = k_ref``)."""
+        ``d Phi / dT = k_ref``; several materials with k(T): the sum of the materials' own)."""
+        if self._sides is not None:
+            return self._materials_jacobian(T, t)
         kref = np.broadcast_to(self._kref(T) if self._kref_func is not None else self._scalar(k), (self.n,))
         off = self.W.data * (kref[self.W.indices] if self._k0 is None else kref[self._rowp])
         diag = -self.rowsum * kref
@@ -278,6 +323,19 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
             diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
         J = sp.csr_matrix((off, self.W.indices, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
         return sp.csr_matrix(J)
+
+    def _materials_jacobian(self, T: np.ndarray, t: float) -> sp.csr_matrix:
+        assert self._sides is not None and self._contact is not None
+        J = sp.csr_matrix(self._contact)
+        diag = np.zeros(self.n)
+        for func, W, _, rowsum in self._sides:
+            kref = np.broadcast_to(np.asarray(func(T), dtype=float), (self.n,))
+            J = J + sp.csr_matrix((W.data * kref[W.indices], W.indices, W.indptr), shape=W.shape)
+            diag -= rowsum * kref
+        if self.wall_w.size:
+            _, beta = self._wall_coefficients(t, T)
+            diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
+        return sp.csr_matrix(J + sp.diags(diag))
 
     def describe(self) -> list[str]:
         """One line on the stencils."""

@@ -23,7 +23,9 @@ planes keep the scheme's order (measured >= 3 with conductivity ratios 10 and 1e
 tests/operators/test_fourth_materials.py; docs/method.md, materials and interfaces). Refused in one
 line, with scheme ``positive`` suggested: materials that meet between particles (no interface
 particles to carry the flux balance), a particle on two interfaces, a one-sided stencil whose
-interface weight is not positive, and k(T) (not built for several materials yet).
+interface weight is not positive. With k(T) each side's rows act on its own Kirchhoff variable
+``Phi_m(T) = int k_m``: ``Khat_m n . grad Phi_m = n . K_m(T) grad T`` is the physical flux, so the
+flux balance and ``theta`` (which depend on the geometry only) are unchanged.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ class MaterialRows:
     """The assembled rows of several materials (see the module docstring).
 
     ``L`` (n, n) the conduction operator for the materials' own conductivities (contact
-    conductances included), ``mass`` (n, n), ``compact`` (n,) the Mehrstellen rows, ``wall_rows`` /
+    conductances included; for k(T) its pattern only), ``mass`` (n, n), ``compact`` (n,) the Mehrstellen rows, ``wall_rows`` /
     ``wall_w`` the flux-wall column, ``shared`` the rows that combine two sides with ``theta`` (s, 2)
     of the materials ``sides`` (s, 2), ``side_capacity`` the materials' ``rho c_p`` per particle."""
 
@@ -71,6 +73,10 @@ class MaterialRows:
     sides: np.ndarray
     side_capacity: list = field(default_factory=list)
     stats: dict = field(default_factory=dict)
+    #: per material, its rows for unit ``k_ref`` (on ``Phi_m``), weighted (``theta`` on shared rows)
+    unit: list = field(default_factory=list)
+    #: the contact conductances' part of ``L`` (on T)
+    contact: sp.csr_matrix | None = None
 
     def capacity(self, C: np.ndarray) -> np.ndarray:
         """``C`` with each combined interface row's capacity ``theta_a C_a + theta_b C_b``."""
@@ -144,12 +150,15 @@ def assemble(particles: Particles, boundaries: BoundarySet, conductivity, free: 
     n, dim = particles.n, particles.dim
     parts, material_id = conductivity.parts, conductivity.material_id
     names = conductivity.names
+    khat = []
     for name, part in zip(names, parts):
-        if not part.is_constant:
-            raise InputError(f"materials.{name}.k: scheme 'fourth-order' needs a constant conductivity per material "
-                             f"when there are several, got k(T); {ADVICE}")
-    kref = [float(np.ravel(np.broadcast_to(p.constant, (dim,)))[0]) for p in parts]
-    khat = [np.diag(np.asarray(conductivity_shape(p, dim))).copy() for p in parts]  # constant: never None
+        shape = conductivity_shape(part, dim)
+        if shape is None:
+            raise InputError(f"materials.{name}.k: scheme 'fourth-order' needs per-axis conductivities of one "
+                             f"temperature dependence, k_a(T) = c_a k(T) (the Kirchhoff transform); {ADVICE}")
+        khat.append(np.diag(shape).copy())
+    # the operators per material for unit k_ref (k_ref = k along the first axis), weighted per row
+    unit = [sp.csr_matrix((n, n)) for _ in parts]
     faces, on_face = _faces(conductivity, n)
     _check_meeting(particles, material_id, on_face, len(parts))
     members = [material_id == m for m in range(len(parts))]
@@ -164,7 +173,6 @@ def assemble(particles: Particles, boundaries: BoundarySet, conductivity, free: 
     compact_of = _compact_rows(particles.x, lattice, free, owner) if lattice is not None else np.full(n, -1)
     compact = compact_of >= 0
     # each side's rows, its interface data (normal out of the side) and weights
-    L = sp.csr_matrix((n, n))
     mass_parts = []
     q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
     wall_rows, wall_w = np.zeros(q, dtype=np.int64), np.zeros(q)
@@ -180,7 +188,7 @@ def assemble(particles: Particles, boundaries: BoundarySet, conductivity, free: 
     for m in range(len(parts)):
         if np.any(compact_of == m):
             Lm, Mm = mehrstellen.operators(particles.x, compact_of == m, khat[m], lattice)
-            L = L + kref[m] * Lm
+            unit[m] = unit[m] + Lm
             mass_parts.append(Mm)
         rows = free & members[m] & ~compact
         if not rows.any():
@@ -232,18 +240,22 @@ def assemble(particles: Particles, boundaries: BoundarySet, conductivity, free: 
     for s in range(2):
         weight[sides[:, s], shared] = theta[:, s]
     for m, rows, R, _, _ in built:
-        Lm = sp.csr_matrix(sp.diags(weight[m] * kref[m]) @ R.matrix())
-        L = L + Lm
+        unit[m] = unit[m] + sp.diags(weight[m]) @ R.matrix()
         if q:
             wall_rows = R.wall_rows
             wall_w = wall_w + weight[m, R.wall_rows] * R.wall_w
+    Lc = sp.csr_matrix((n, n))
     if contact:
         i, j, c = (np.array(v) for v in zip(*contact))
-        L = L + sp.csr_matrix((np.concatenate([-c, c]), (np.concatenate([i, i]), np.concatenate([i, j]))),
-                              shape=(n, n))
-    L = sp.csr_matrix(L)
-    L.sum_duplicates()
-    L.sort_indices()
+        Lc = sp.csr_matrix((np.concatenate([-c, c]), (np.concatenate([i, i]), np.concatenate([i, j]))), shape=(n, n))
+    unit = [_canonical(U) for U in unit]
+    Lc = _canonical(Lc)
+    if all(p.is_constant for p in parts):
+        kref = [float(np.ravel(np.broadcast_to(p.constant, (dim,)))[0]) for p in parts]
+        L = _canonical(sum((k * U for k, U in zip(kref, unit)), Lc))
+    else:  # the pattern only (the rates go material by material through the Kirchhoff variables)
+        L = _canonical(sum(unit, Lc))
+        L.data[:] = 1.0
     ident = np.flatnonzero(~compact)
     M = sp.csr_matrix((np.ones(ident.size), (ident, ident)), shape=(n, n))
     for Mm in mass_parts:
@@ -259,4 +271,11 @@ def assemble(particles: Particles, boundaries: BoundarySet, conductivity, free: 
     if stats_rbf is not None:
         stats_rbf.update(rows=rbf_rows, hermite_rows=hermite)
         stats["rbf"] = stats_rbf
-    return MaterialRows(L, M, compact, wall_rows, wall_w, shared, theta, sides, side_capacity, stats)
+    return MaterialRows(L, M, compact, wall_rows, wall_w, shared, theta, sides, side_capacity, stats, unit, Lc)
+
+
+def _canonical(A) -> sp.csr_matrix:
+    A = sp.csr_matrix(A)
+    A.sum_duplicates()
+    A.sort_indices()
+    return A
