@@ -248,3 +248,24 @@ def test_conductivity_shapes_of_different_temperature_dependence_are_refused():
     mats = fs.Materials({"a": fs.Material(k=k), "b": fs.Material(k=2.0)}, regions={"a": "a", "b": "rest"})
     with pytest.raises(InputError, match=r"materials\.a\.k: scheme 'fourth-order'.*use scheme 'positive'"):
         fs.HeatModel(p, mats, {w: fs.Dirichlet(0.0) for w in p.walls}, scheme="fourth-order")
+
+
+def test_a_source_in_one_material_combines_on_interface_rows():
+    """The insulated wire (a = 0.6, b = 1, q = 5, k_w = 101, k_i = 11, T = 0 at r = b): centre
+    ``q a^2 / (4 k_w) [1 + 2 (k_w / k_i) ln(b / a)]``. The source of the combined interface rows is
+    ``theta_a q`` (``material_source``): measured relative centre errors 1.4e-3, 1.0e-4, 7.0e-6 at
+    N = 10, 20, 40; the core's q there instead gives 8.7e-2, 4.2e-2, 2.1e-2 (first order)."""
+    kw, ki, q = 101.0, 11.0, 5.0
+    errors = []
+    for N in (10, 20):
+        p = _rings(N, int(0.6 * N))
+        a = int(0.6 * N) / N
+        mats = fs.Materials({"w": fs.Material(k=kw), "i": fs.Material(k=ki)}, regions={"w": "core", "i": "ins"})
+        model = fs.HeatModel(p, mats, {"outer": fs.Dirichlet(0.0)}, scheme="fourth-order")
+        source = model.conduction.material_source([q, 0.0])
+        face = p.interfaces["wire"].index
+        np.testing.assert_allclose(source[face], q * model.conduction.materials.theta[:, 0])
+        model = fs.HeatModel(p, mats, {"outer": fs.Dirichlet(0.0)}, source=source, scheme="fourth-order")
+        centre = q * a ** 2 / (4 * kw) * (1 + 2 * kw / ki * np.log(1.0 / a))
+        errors.append(abs(fs.steady_state(model)[0] - centre) / centre)
+    assert errors[1] < 2e-4 and errors[0] / errors[1] > 8.0, errors

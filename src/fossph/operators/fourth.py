@@ -207,6 +207,14 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         interface rows (several materials, :meth:`fossph.operators.fourth_materials.MaterialRows.capacity`)."""
         return C if self.materials is None else self.materials.capacity(C)
 
+    def material_source(self, values) -> np.ndarray:
+        """Several materials: the (n,) source array of a model from one source per material
+        (``values[m]`` a number or (n,)), combined on shared interface rows as their equations are
+        (:meth:`fossph.operators.fourth_materials.MaterialRows.source`)."""
+        if self.materials is None:
+            raise InputError("material_source: the model has one material; give its source as it is")
+        return self.materials.source(values)
+
     # -- values between particles ----------------------------------------------------------------------
     def interpolate(self, T: np.ndarray, points: np.ndarray) -> np.ndarray:
         """T at points (m, dim) to fourth order: least-norm weights over the nearest particles, exact

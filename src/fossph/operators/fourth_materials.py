@@ -77,6 +77,8 @@ class MaterialRows:
     unit: list = field(default_factory=list)
     #: the contact conductances' part of ``L`` (on T)
     contact: sp.csr_matrix | None = None
+    #: (n,) the material of each particle (side a on shared interface particles)
+    material_id: np.ndarray | None = None
 
     def capacity(self, C: np.ndarray) -> np.ndarray:
         """``C`` with each combined interface row's capacity ``theta_a C_a + theta_b C_b``."""
@@ -85,6 +87,22 @@ class MaterialRows:
             ca = np.array([self.side_capacity[a][i] for a, i in zip(self.sides[:, 0], self.shared)])
             cb = np.array([self.side_capacity[b][i] for b, i in zip(self.sides[:, 1], self.shared)])
             out[self.shared] = self.theta[:, 0] * ca + self.theta[:, 1] * cb
+        return out
+
+    def source(self, values) -> np.ndarray:
+        """(n,) the source per row from one per material (``values[m]``: a number or (n,)): each
+        particle its material's, a shared interface row ``theta_a s_a + theta_b s_b`` (a row there is
+        both sides' equations combined; the source of one side alone there costs an O(h) error)."""
+        assert self.material_id is not None
+        n = self.material_id.size
+        per = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
+        if per.shape[0] != len(self.unit):
+            raise InputError(f"source: give one value per material ({len(self.unit)}), got {per.shape[0]}")
+        out = per[self.material_id, np.arange(n)]
+        if self.shared.size:
+            va = np.array([per[a][i] for a, i in zip(self.sides[:, 0], self.shared)])
+            vb = np.array([per[b][i] for b, i in zip(self.sides[:, 1], self.shared)])
+            out[self.shared] = self.theta[:, 0] * va + self.theta[:, 1] * vb
         return out
 
 
@@ -271,7 +289,8 @@ def assemble(particles: Particles, boundaries: BoundarySet, conductivity, free: 
     if stats_rbf is not None:
         stats_rbf.update(rows=rbf_rows, hermite_rows=hermite)
         stats["rbf"] = stats_rbf
-    return MaterialRows(L, M, compact, wall_rows, wall_w, shared, theta, sides, side_capacity, stats, unit, Lc)
+    return MaterialRows(L, M, compact, wall_rows, wall_w, shared, theta, sides, side_capacity, stats, unit, Lc,
+                        np.asarray(material_id, dtype=np.int64))
 
 
 def _canonical(A) -> sp.csr_matrix:
