@@ -13,7 +13,12 @@ The semi-discrete system is ``M C dT/dt = L Phi(T) + B g(t, T) + M s`` on the fr
   are RBF-FD-type stencils exact for polynomials of degree 4 (weighted least-norm by default, polyharmonic splines as an option)
   (:mod:`fossph.operators.rbffd`, ``M`` = identity there) with the wall's conormal derivative
   ``g = Khat n . grad Phi = -(q . n) = -(alpha + beta T)`` inside the stencil (``B``);
-* ``C`` is the heat capacity ``rho c_p`` per particle and ``s`` the source.
+* ``C`` is the heat capacity ``rho c_p`` per particle and ``s`` the source;
+* with several materials (:class:`fossph.materials.MaterialConductivity`, constant k per material)
+  every row is built from its own material's particles and its interfaces' (one-sided degree-4
+  stencils with the interface flux as a conormal column), shared interface particles combine both
+  sides' rows with the flux balance, twinned ones carry the contact conductance
+  (:mod:`fossph.operators.fourth_materials`).
 
 The mass operator couples a free row to its Dirichlet neighbours: integrating the system over a jump
 of the wall data (at t = 0, interior and wall values differ) gives the consistent start
@@ -32,7 +37,8 @@ from ..errors import InputError
 from ..kernels import Kernel
 from ..material import Conductivity
 from ..particles import Particles
-from . import mehrstellen
+from . import fourth_materials, mehrstellen
+from .fourth_materials import MaterialRows
 from .output import GradientOutput, scale_rows
 from .positive import conductivity_shape
 from .protocol import ConductionOperator
@@ -44,6 +50,12 @@ STENCILS = ("auto", "mehrstellen", "rbf-fd")
 #: 3-point Gauss-Legendre nodes and weights on [-1, 1]
 _GAUSS_X = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 9.0
+
+
+def _phi_differences(kref, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``int_a^b k_ref`` per pair by 3-point Gauss-Legendre (exact for quintic k)."""
+    half, mid = 0.5 * (b - a), 0.5 * (b + a)
+    return half * sum(w * kref(mid + x * half) for x, w in zip(_GAUSS_X, _GAUSS_W))
 
 
 class FourthOrderConduction(GradientOutput, ConductionOperator):
@@ -76,11 +88,21 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         self.conductivity = conductivity
         self.n, self.dim = n, dim = particles.n, particles.dim
         self.free = np.ones(n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+        #: several materials: their assembled rows (:mod:`fossph.operators.fourth_materials`), else None
+        self.materials: MaterialRows | None = None
+        self._k0: np.ndarray | None = None
+        #: several materials with k(T): per material ``(k_ref, W, rows of W's entries, rowsum)`` on its
+        #: Kirchhoff variable, and the contact part (on T)
+        self._sides: list | None = None
+        self._contact: sp.csr_matrix | None = None
+        if getattr(conductivity, "parts", None) is not None:
+            self._init_materials(particles, boundaries, conductivity, stencil, rbf)
+            return
         khat = conductivity_shape(conductivity, dim)
         if khat is None:
             raise InputError("material.k: scheme 'fourth-order' needs per-axis conductivities of one temperature "
                              "dependence, k_a(T) = c_a k(T) (the Kirchhoff transform); use scheme 'positive'")
-        self.khat = np.diag(khat).copy()
+        self.khat: np.ndarray | None = np.diag(khat).copy()
         self._kref_func = conductivity.funcs[0] if not conductivity.is_constant else None
         lattice = mehrstellen.lattice_index(particles.x) if stencil != "rbf-fd" else None
         if stencil == "mehrstellen" and lattice is None:
@@ -100,6 +122,54 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
             parts_L.append(self.rbf.matrix())
         L = sp.csr_matrix((n, n)) if not parts_L else sp.csr_matrix(sum(parts_L[1:], parts_L[0]))
         L.sort_indices()
+        self._split(L, mass, compact)
+        if self.rbf is not None:
+            self.wall_rows, self.wall_w = self.rbf.wall_rows, self.rbf.wall_w
+        else:
+            self.wall_rows = np.zeros(0, dtype=np.int64)
+            self.wall_w = np.zeros(0)
+            if boundaries.groups:
+                q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
+                self.wall_rows = np.zeros(q, dtype=np.int64)
+                self.wall_w = np.zeros(q)
+        #: every free row compact (a lattice, no flux-type walls): ``L_ff`` is symmetric negative definite
+        #: and ``M_ff`` symmetric positive definite, so ``M^-1 L`` has real negative eigenvalues only
+        self.definite = self.rbf is None
+        self._stats(lattice is not None, int(np.count_nonzero(compact)), int(np.count_nonzero(rest)),
+                    None if self.rbf is None else self.rbf.stats)
+
+    def _init_materials(self, particles: Particles, boundaries: BoundarySet, conductivity, stencil: str,
+                        rbf: dict | None) -> None:
+        """Several materials: rows one-sided at the interfaces with the flux balance
+        (:mod:`fossph.operators.fourth_materials`), each material's conductivity folded into ``L``."""
+        self.khat = None
+        self._kref_func = None
+        self.rbf = None
+        rows = fourth_materials.assemble(particles, boundaries, conductivity, self.free, stencil, rbf)
+        self.materials = rows
+        self._split(rows.L, rows.mass, rows.compact)
+        if conductivity.is_constant:
+            self._k0 = np.asarray(conductivity.constant, dtype=float)[:, 0].copy()
+        else:
+            self._sides = []
+            for part, U in zip(conductivity.parts, rows.unit):
+                rowp = np.repeat(np.arange(self.n), np.diff(U.indptr))
+                off = U.indices != rowp
+                W = sp.csr_matrix((np.where(off, U.data, 0.0), U.indices, U.indptr), shape=U.shape)
+                W.eliminate_zeros()
+                Wr = np.repeat(np.arange(self.n), np.diff(W.indptr))
+                self._sides.append((part.funcs[0], W, Wr, np.bincount(Wr, weights=W.data, minlength=self.n)))
+            self._contact = rows.contact
+        self.wall_rows, self.wall_w = rows.wall_rows, rows.wall_w
+        self.definite = False
+        st = rows.stats
+        self._stats(st["lattice"], st["mehrstellen_rows"], st["rbf_rows"], st.get("rbf"))
+        self.stats["interface_rows"] = st["interface_rows"]
+        self.stats["contact_rows"] = st["contact_rows"]
+
+    def _split(self, L: sp.csr_matrix, mass: sp.csr_matrix, compact: np.ndarray) -> None:
+        """``W`` (off-diagonal), ``rowsum`` and the positions of the diagonal of the operator ``L``."""
+        n = self.n
         rowp = np.repeat(np.arange(n), np.diff(L.indptr))
         on_diag = L.indices == rowp
         diag = np.zeros(n)
@@ -117,30 +187,33 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
         self._diag_pos[rowp[on_diag]] = np.flatnonzero(on_diag)
         self.mass = mass
         self.compact = compact
-        if self.rbf is not None:
-            self.wall_rows, self.wall_w = self.rbf.wall_rows, self.rbf.wall_w
-        else:
-            self.wall_rows = np.zeros(0, dtype=np.int64)
-            self.wall_w = np.zeros(0)
-            if boundaries.groups:
-                q = sum(g[1].shape[0] * g[1].shape[1] for g in boundaries.groups)
-                self.wall_rows = np.zeros(q, dtype=np.int64)
-                self.wall_w = np.zeros(q)
-        #: every free row compact (a lattice, no flux-type walls): ``L_ff`` is symmetric negative definite
-        #: and ``M_ff`` symmetric positive definite, so ``M^-1 L`` has real negative eigenvalues only
-        self.definite = self.rbf is None
+
+    def _stats(self, lattice: bool, mehrstellen_rows: int, rbf_rows: int, rbf: dict | None) -> None:
         rows = np.flatnonzero(self.free)
-        nnz = np.diff(W.indptr)[rows] + 1 if rows.size else np.zeros(1)
+        nnz = np.diff(self.W.indptr)[rows] + 1 if rows.size else np.zeros(1)
         self.stats: dict = {
             "rows": int(rows.size),
-            "lattice": lattice is not None,
-            "mehrstellen_rows": int(np.count_nonzero(compact)),
-            "rbf_rows": int(np.count_nonzero(rest)),
+            "lattice": lattice,
+            "mehrstellen_rows": mehrstellen_rows,
+            "rbf_rows": rbf_rows,
             "nnz_per_row": float(nnz.mean()),
             "nnz_max": int(nnz.max()),
         }
-        if self.rbf is not None:
-            self.stats["rbf"] = dict(self.rbf.stats)
+        if rbf is not None:
+            self.stats["rbf"] = dict(rbf)
+
+    def capacity(self, C: np.ndarray) -> np.ndarray:
+        """The heat capacity per row: ``C``, with the combined capacity of both sides on shared
+        interface rows (several materials, :meth:`fossph.operators.fourth_materials.MaterialRows.capacity`)."""
+        return C if self.materials is None else self.materials.capacity(C)
+
+    def side_mean(self, values) -> np.ndarray:
+        """Several materials: the (n,) source array of a model from one source per material
+        (``values[m]`` a number or (n,)), combined on shared interface rows as their equations are
+        (:meth:`fossph.operators.fourth_materials.MaterialRows.source`)."""
+        if self.materials is None:
+            raise InputError("side_mean: the fourth-order operator has one material")
+        return self.materials.source(values)
 
     # -- values between particles ----------------------------------------------------------------------
     def interpolate(self, T: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -168,26 +241,56 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
 
     def phi_differences(self, T: np.ndarray) -> np.ndarray:
         """``Phi(T_j) - Phi(T_i)`` per stored pair of ``W`` (Gauss-Legendre in T)."""
-        i, j = self._rowp, self.W.indices
-        a, b = T[i], T[j]
-        half, mid = 0.5 * (b - a), 0.5 * (b + a)
-        k = sum(w * self._kref(mid + x * half) for x, w in zip(_GAUSS_X, _GAUSS_W))
-        return half * k
+        return _phi_differences(self._kref, T[self._rowp], T[self.W.indices])
+
+    def _materials_kirchhoff(self, T: np.ndarray) -> np.ndarray:
+        """Several materials with k(T): ``sum_m L_m Phi_m(T)`` plus the contact part (n,)."""
+        assert self._sides is not None and self._contact is not None
+        out = self._contact @ T
+        for func, W, rowp, _ in self._sides:
+            def kref(v, f=func):
+                return np.broadcast_to(np.asarray(f(v), dtype=float), np.shape(v))
+
+            out += np.bincount(rowp, weights=W.data * _phi_differences(kref, T[rowp], T[W.indices]),
+                               minlength=self.n)
+        return out
 
     def _wall_coefficients(self, t: float, T: np.ndarray | None = None):
         return self.boundaries.entry_coefficients(t, T)
 
-    @staticmethod
-    def _scalar(k) -> float:
-        return float(np.ravel(np.asarray(k, dtype=float))[0])
+    def _scalar(self, k) -> float | np.ndarray:
+        """``k_ref`` of one material; with several (their conductivities folded into the rows) the
+        factor per row of ``k`` over the materials' own (1.0 when k is theirs)."""
+        if self._k0 is None:
+            return float(np.ravel(np.asarray(k, dtype=float))[0])
+        kk = np.asarray(k, dtype=float)
+        ratio = (np.broadcast_to(kk, (self.n, self.dim)) if kk.ndim == 2 else
+                 np.broadcast_to(kk.reshape(-1)[:1], (self.n, 1)))[:, 0] / self._k0
+        return 1.0 if np.allclose(ratio, 1.0, rtol=1e-14, atol=0.0) else ratio
 
     # -- the operator --------------------------------------------------------------------------------
     def matrix(self, k, t: float = 0.0, rowscale: np.ndarray | None = None) -> sp.csr_matrix:
         """(n, n) operator for a constant conductivity ``k`` (per axis; the first axis' value is
         ``k_ref``), the Robin / convection coefficients at time t on the diagonal, rows scaled by
-        ``rowscale``."""
+        ``rowscale``. Several materials with k(T): each row's part of every material scaled by the
+        row's own ``k`` (the given frozen values; a shared row's by its side a's)."""
         kref = self._scalar(k)
-        L = self._L1 * kref
+        if self._sides is not None and self._contact is not None:
+            kk = np.asarray(k, dtype=float)
+            kr = (np.broadcast_to(kk, (self.n, self.dim)) if kk.ndim == 2 else
+                  np.broadcast_to(kk.reshape(-1)[:1], (self.n, 1)))[:, 0]
+            L = sp.csr_matrix(self._contact + sum(sp.diags(kr) @ (W - sp.diags(r)) for _, W, _, r in self._sides))
+            L.sort_indices()
+            if self.wall_w.size:
+                _, beta = self._wall_coefficients(t)
+                L = sp.csr_matrix(L - sp.diags(np.bincount(self.wall_rows, weights=self.wall_w * beta,
+                                                           minlength=self.n)))
+            return scale_rows(L, rowscale)
+        if np.ndim(kref):
+            L = self._L1.copy()
+            L.data *= np.repeat(kref, np.diff(L.indptr))
+        else:
+            L = self._L1 * kref
         if self.wall_w.size:
             _, beta = self._wall_coefficients(t)
             robin = np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
@@ -201,7 +304,9 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
 
     def apply(self, T: np.ndarray, k, t: float = 0.0, homogeneous: bool = False) -> np.ndarray:
         """``L Phi(T) + B g`` (n,); ``homogeneous`` drops the known fluxes (alpha)."""
-        if self._kref_func is None:
+        if self._sides is not None:
+            out = self._materials_kirchhoff(T)
+        elif self._kref_func is None:
             out = self._scalar(k) * (self.W @ T - self.rowsum * T)
         else:
             out = np.bincount(self._rowp, weights=self.W.data * self.phi_differences(T), minlength=self.n)
@@ -215,15 +320,30 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
 
     def jacobian(self, T: np.ndarray, k, kp=None, t: float = 0.0) -> sp.csr_matrix:
         """``d apply(T) / dT`` (n, n): ``W diag(k_ref(T)) - diag(rowsum k_ref(T)) - B beta`` (exact:
-        ``d Phi / dT = k_ref``)."""
+        ``d Phi / dT = k_ref``; several materials with k(T): the sum of the materials' own)."""
+        if self._sides is not None:
+            return self._materials_jacobian(T, t)
         kref = np.broadcast_to(self._kref(T) if self._kref_func is not None else self._scalar(k), (self.n,))
-        off = self.W.data * kref[self.W.indices]
+        off = self.W.data * (kref[self.W.indices] if self._k0 is None else kref[self._rowp])
         diag = -self.rowsum * kref
         if self.wall_w.size:
             _, beta = self._wall_coefficients(t, T)
             diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
         J = sp.csr_matrix((off, self.W.indices, self.W.indptr), shape=(self.n, self.n)) + sp.diags(diag)
         return sp.csr_matrix(J)
+
+    def _materials_jacobian(self, T: np.ndarray, t: float) -> sp.csr_matrix:
+        assert self._sides is not None and self._contact is not None
+        J = sp.csr_matrix(self._contact)
+        diag = np.zeros(self.n)
+        for func, W, _, rowsum in self._sides:
+            kref = np.broadcast_to(np.asarray(func(T), dtype=float), (self.n,))
+            J = J + sp.csr_matrix((W.data * kref[W.indices], W.indices, W.indptr), shape=W.shape)
+            diag -= rowsum * kref
+        if self.wall_w.size:
+            _, beta = self._wall_coefficients(t, T)
+            diag = diag - np.bincount(self.wall_rows, weights=self.wall_w * beta, minlength=self.n)
+        return sp.csr_matrix(J + sp.diags(diag))
 
     def describe(self) -> list[str]:
         """One line on the stencils."""
@@ -240,4 +360,7 @@ class FourthOrderConduction(GradientOutput, ConductionOperator):
             if rbf.get("hyperviscosity"):
                 text += f", hyperviscosity {rbf['hyperviscosity']:g} of order {rbf['hyper_order']}"
             parts.append(text + ")")
+        if self.materials is not None:
+            parts.append(f"{st['interface_rows']} interface rows with the flux balance of both sides, "
+                         f"{st['contact_rows']} contact rows (one-sided stencils per material)")
         return [", ".join(parts)]
