@@ -22,7 +22,6 @@ from fossph.app.check import material_lines
 from fossph.app.examples import example_path
 from fossph.app.observers import material_fields
 from fossph.app.run import materials_summary
-from fossph.app.schema import SHAPE_TYPES
 from fossph.errors import InputError
 from fossph.io.vtk import VTKSeries
 from fossph.materials import Materials
@@ -68,9 +67,6 @@ c = [0.5, 0.25]
 BOX = 'region = {box = [[0.0, 0.0], [0.5, 0.5]]}'
 CONTACT = '\n[interfaces."copper|steel"]\nresistance = 0.01\n'
 
-SHARP = get_scheme("positive").capabilities.materials != "none"
-needs_schemes = pytest.mark.skipif(not SHARP, reason="no scheme takes several materials on this branch yet "
-                                                     "(positive stencils get materials = 'sharp' at the merge)")
 
 
 def case(text: str, *overrides: str) -> CaseFile:
@@ -301,7 +297,6 @@ def test_two_material_plate_example_parses():
     assert (iface.name, iface.face.index.size, iface.h_c) == ("aluminium|steel", 11, pytest.approx(1e4))
 
 
-@needs_schemes
 def test_two_material_plate_runs_to_the_exact_steady_state(tmp_path, capsys):
     """The example end to end: check, run, summary, VTK material id, fossph.load; the steady probes
     within 0.1% of the piecewise-linear exact solution with the jump q R at the joint."""
@@ -323,13 +318,9 @@ def test_two_material_plate_runs_to_the_exact_steady_state(tmp_path, capsys):
         assert math.isclose(r.probes[name][-1], value, rel_tol=1e-3), (name, r.probes[name][-1], value)
 
 
-ASSEMBLY = "assembly" in SHAPE_TYPES
-needs_assembly = pytest.mark.skipif(not ASSEMBLY, reason="[domain] type = 'assembly' (fossph.shapes) is not on "
-                                                         "this branch yet")
 WIRE_CENTRE = 5 * 2**2 / (4 * 101) * (1 + 2 * (101 / 11) * math.log(3 / 2) + 2 * 101 / (3 * 7))
 
 
-@needs_assembly
 def test_insulated_wire_example_parses():
     """The wire: two regions of an assembly domain, one interface on r = 2 (perfect contact), the
     source q = 5 in the core, half of it on the shared joint particles."""
@@ -354,8 +345,6 @@ def test_insulated_wire_example_parses():
         CaseFile.from_text(text)
 
 
-@needs_schemes
-@needs_assembly
 def test_insulated_wire_reaches_the_centre_temperature(tmp_path):
     """The example's steady centre temperature within 1% of the closed form at its spacing a / 8."""
     from fossph.cli import main

@@ -54,7 +54,15 @@ def resolve_scheme(particles: Particles, boundaries: BoundarySet, conductivity: 
     if parallel:
         return PARALLEL
     if getattr(conductivity, "parts", None) is not None:
-        return POSITIVE, "several materials: positive stencils (sharp interfaces, M-matrix)"
+        from .fourth_materials import refusal
+
+        linear = (conductivity.is_constant and not callable(source) and not boundaries.nonlinear
+                  and not boundaries.time_dependent()[1])
+        if not linear or particles.n > FOURTH_MAX:
+            return POSITIVE, "several materials, not a small linear problem: positive stencils (sharp interfaces)"
+        if refusal(particles, conductivity) is not None:
+            return POSITIVE, "several materials meeting between particles: positive stencils"
+        return FOURTH, "several materials, linear: fourth-order stencils with sharp interfaces (screened)"
     if conductivity_shape(conductivity, particles.dim) is None:
         return POSITIVE, "per-axis k(T) of different temperature dependence: positive stencils"
     if not conductivity.is_constant:

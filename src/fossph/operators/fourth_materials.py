@@ -126,7 +126,8 @@ def _faces(conductivity, n: int):
 
 def _check_meeting(particles: Particles, material_id: np.ndarray, on_face: np.ndarray, count: int) -> None:
     """Refuse materials that meet between particles: a particle off the interfaces within ``MEET``
-    spacings of one of another material off them."""
+    spacings of one of another material off them, with no interface particle within 3/4 of a spacing of
+    the pair's midpoint (a curved interface between generated particles has its particles there)."""
     x, s = particles.x, particles.spacing
     for m in range(count):
         mine = np.flatnonzero((material_id == m) & ~on_face)
@@ -135,11 +136,30 @@ def _check_meeting(particles: Particles, material_id: np.ndarray, on_face: np.nd
             continue
         d, j = cKDTree(x[other]).query(x[mine])
         close = d < MEET * np.minimum(s[mine], s[other[j]])
+        if np.any(close) and on_face.any():  # an interface between them: its particles near the pair's midpoint
+            face = np.flatnonzero(on_face)
+            mid = 0.5 * (x[mine] + x[other[j]])
+            gap, _ = cKDTree(x[face]).query(mid)
+            close &= gap > 0.75 * s[mine]
         if np.any(close):
             i = int(mine[np.argmax(close)])
             raise InputError(f"materials: scheme 'fourth-order' needs interface particles where materials meet; "
                              f"{_at(particles, i)} and its neighbour across are of different materials with none "
                              f"between (regions along lattice lines: fossph.materials.regions_from_boxes); {ADVICE}")
+
+
+def refusal(particles: Particles, conductivity) -> str | None:
+    """Why the fourth-order rows refuse these materials (the one-line message), or None: what
+    ``scheme="auto"`` asks before choosing them (:mod:`fossph.operators.auto`)."""
+    try:
+        for name, part in zip(conductivity.names, conductivity.parts):
+            if conductivity_shape(part, particles.dim) is None:
+                return f"materials.{name}.k: per-axis conductivities of different temperature dependence"
+        _, on_face = _faces(conductivity, particles.n)
+        _check_meeting(particles, conductivity.material_id, on_face, len(conductivity.parts))
+    except InputError as err:
+        return str(err)
+    return None
 
 
 def _compact_rows(x: np.ndarray, lattice, free: np.ndarray, owner: np.ndarray) -> np.ndarray:
