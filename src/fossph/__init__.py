@@ -13,7 +13,7 @@ Typical use::
 
 from . import cases, ordering
 from ._version import __version__
-from .boundary import Convection, Dirichlet, Flux, Robin, VariableConvection, register_condition
+from .boundary import Convection, ConvectionRadiation, Dirichlet, Flux, Radiation, Robin, VariableConvection, register_condition
 from .errors import FossphError, InputError, NumericalError, ParticleError, StabilityError
 from .geometry import block, box, interval, lattice, number_density_volume, rectangle, sine_grading
 from .io.results import RunResults, load
@@ -30,7 +30,7 @@ from .stepping import get_integrator, implicit, steady_state
 __all__ = [
     "__version__", "cases", "exact", "implicit", "ordering", "steady_state", "Convection", "Dirichlet", "Flux", "Robin",
     "FossphError", "InputError",
-    "VariableConvection", "register_condition",
+    "VariableConvection", "register_condition", "Radiation", "ConvectionRadiation",
     "NumericalError", "ParticleError", "StabilityError", "block", "box", "interval", "lattice",
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",
     "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "Materials", "HeatModel",

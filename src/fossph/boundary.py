@@ -3,7 +3,8 @@
 The conditions themselves live in :mod:`fossph.conditions` (the protocol
 :class:`Condition`, the table of condition types kept by :func:`register_condition`, and the
 built-in walls :class:`Dirichlet`, :class:`Flux`, :class:`Robin`, :class:`Convection`,
-:class:`VariableConvection`); they are re-exported here.
+:class:`VariableConvection`, :class:`Radiation`, :class:`ConvectionRadiation`); they are
+re-exported here.
 
 Held walls (Dirichlet) fix the particle's value. Flux-type walls fix the outward normal heat
 flux ``q.n = g(x, t, T)``; the particles then evolve by the heat equation (Jiang, Ouyang et al.,
@@ -28,10 +29,13 @@ from .conditions import (
     CaseReader,
     Condition,
     Convection,
+    ConvectionRadiation,
     Dirichlet,
     Flux,
+    Radiation,
     Robin,
     VariableConvection,
+    WallTemperatureError,
     condition_types,
     register_condition,
 )
@@ -39,7 +43,8 @@ from .errors import InputError
 from .particles import Particles
 
 __all__ = ["BoundarySet", "Condition", "AffineCondition", "CaseReader", "register_condition", "condition_types",
-           "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection", "registered"]
+           "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection", "Radiation", "ConvectionRadiation",
+           "registered"]
 
 
 def registered(cond) -> bool:
@@ -188,7 +193,10 @@ class BoundarySet:
                 for name, members in walls.items():
                     cond = self.conditions[name]  # the groups hold flux-type walls only
                     at = idx[members]
-                    a, b = self.wall_coefficients(cond, x[at], t, None if T is None else T[at])
+                    try:
+                        a, b = self.wall_coefficients(cond, x[at], t, None if T is None else T[at])
+                    except WallTemperatureError as err:  # name the wall and the particle
+                        raise err.at_wall(name, int(at[err.index])) from None
                     alpha[members, s] = a
                     beta[members, s] = b
             out.append((alpha, beta))

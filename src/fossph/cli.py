@@ -158,6 +158,7 @@ def cmd_check(args) -> int:
                                    f"at particle {worst['worst_at']} {tuple(round(c, 6) for c in worst['worst_position'])}"))
     for i, line in enumerate(r.stencils):
         rows.insert(4 + i, ("stencils" if i == 0 else "", line))
+    rows += [("walls" if i == 0 else "", line) for i, line in enumerate(r.walls)]
     for key, text in rows:
         print(f"  {key:<11} {text}")
     if r.refusal is not None:

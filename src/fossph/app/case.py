@@ -181,6 +181,19 @@ class _WallReader:
     def fail(self, key: str, message: str) -> InputError:
         return fail(f"{self.field}.{key}", message)
 
+    def given(self, key: str) -> bool:
+        return key in self.spec
+
+    def temperature_unit(self) -> str:
+        # read here, before [units] is validated: a wall that needs absolute temperatures names it
+        units = self.case.data.get("units", {})
+        unit = units.get("temperature") if isinstance(units, dict) else None
+        if unit not in ("C", "K"):
+            got = "it is missing" if unit is None else f"got {describe(unit)}"
+            raise fail("units.temperature", f'the {self.spec["type"]} wall {self.field} needs the temperature '
+                                            f'unit, "C" or "K" ([units] temperature = "C"); {got}')
+        return unit
+
 
 class CaseFile:
     """A validated case file.
@@ -593,7 +606,7 @@ class CaseFile:
         try:
             return cls.from_case(_WallReader(self, spec, field))
         except InputError as err:
-            if str(err).startswith(f"{field}"):
+            if str(err).startswith((field, "units.")):  # (a wall needing the temperature unit names it)
                 raise
             raise fail(field, str(err)) from None
 

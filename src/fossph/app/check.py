@@ -22,7 +22,7 @@ from .ranks import kernels_compiled, mark_compiled
 from .run import peak_memory_mib
 from .stencils import stencil_lines
 
-__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes"]
+__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes", "wall_lines"]
 
 #: the particle-quality report (moment matrices) is computed up to this many particles
 QUALITY_MAX_PARTICLES = 200_000
@@ -59,6 +59,7 @@ class CheckReport:
     step_error: StabilityError | None  #: the refusal of a given dt above the stable limit
     moments: dict | None  #: the worst moment matrix (:func:`fossph.shapes.quality.quality_report`)
     stencils: list[str]  #: lines on direct stencils (:func:`fossph.app.stencils.stencil_lines`)
+    walls: list[str]  #: lines on the walls (:func:`wall_lines`: a radiating wall's temperature unit)
 
     @property
     def run_time(self) -> float | None:
@@ -109,8 +110,15 @@ def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckRe
         growth_limit=sim.GROWTH_LIMIT, verdict=sim.growth_verdict(case.end) if growing else None,
         refusal=sim.growing_mode_error(case.end) if growing else None, step_error=step_error,
         moments=_moments(p) if model.n <= QUALITY_MAX_PARTICLES else None,
-        stencils=stencil_lines(model, dt_bound=True),
+        stencils=stencil_lines(model, dt_bound=True), walls=wall_lines(model),
     )
+
+
+def wall_lines(model) -> list[str]:
+    """What the walls say of themselves (:meth:`fossph.boundary.Condition.notes`), one line each:
+    ``radiation wall top: temperatures in C, converted to K (T + 273.15)``."""
+    return [f"{cond.type_name} wall {name}: {note}" for name, cond in model.boundaries.conditions.items()
+            for note in cond.notes()]
 
 
 def _time_steps(sim: Simulation, dt: float) -> tuple[float, int]:

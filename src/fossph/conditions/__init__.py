@@ -6,8 +6,10 @@ docs/extending.md shows how to add one from outside the package.
 """
 
 from .affine import Convection, Dirichlet, Flux, Robin
-from .base import AffineCondition, CaseReader, Condition, condition_types, register_condition
+from .base import AffineCondition, CaseReader, Condition, WallTemperatureError, condition_types, register_condition
 from .nonlinear import VariableConvection
+from .radiation import STEFAN_BOLTZMANN, ConvectionRadiation, Radiation
 
-__all__ = ["Condition", "AffineCondition", "CaseReader", "register_condition", "condition_types",
-           "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection"]
+__all__ = ["Condition", "AffineCondition", "CaseReader", "WallTemperatureError", "register_condition", "condition_types",
+           "Dirichlet", "Flux", "Robin", "Convection", "VariableConvection", "Radiation", "ConvectionRadiation",
+           "STEFAN_BOLTZMANN"]

@@ -23,10 +23,10 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, NumericalError
 
-__all__ = ["Condition", "AffineCondition", "TowardsAmbient", "CaseReader", "register_condition", "condition_types",
-           "evaluate", "of_time", "check_number"]
+__all__ = ["Condition", "AffineCondition", "TowardsAmbient", "CaseReader", "WallTemperatureError", "register_condition",
+           "condition_types", "evaluate", "of_time", "check_number"]
 
 Value = float | Callable
 
@@ -83,6 +83,31 @@ class CaseReader(Protocol):
     def fail(self, key: str, message: str) -> InputError:
         """The one-line error ``boundary.<wall>.<key>: message`` (to raise)."""
         ...
+
+    def given(self, key: str) -> bool:
+        """Whether the table holds ``key`` (for an optional key without a numeric default)."""
+        ...
+
+    def temperature_unit(self) -> str:
+        """The case's temperature unit, ``"C"`` or ``"K"`` (``[units] temperature``), for a
+        condition that needs absolute temperatures; a missing or other unit raises the one-line
+        error naming ``units.temperature``."""
+        ...
+
+
+class WallTemperatureError(NumericalError):
+    """A wall condition met a temperature it cannot take (below absolute zero at a radiating wall):
+    the one-line numerical failure. ``index`` is the offending point among those the condition was
+    given; :class:`fossph.boundary.BoundarySet` re-raises it naming the wall and the particle
+    (:meth:`at_wall`)."""
+
+    def __init__(self, index: int, detail: str):
+        super().__init__(detail)
+        self.index, self.detail = int(index), detail
+
+    def at_wall(self, wall: str, particle: int) -> "WallTemperatureError":
+        """The same failure, naming the wall and the particle."""
+        return WallTemperatureError(self.index, f"wall '{wall}', particle {particle}: {self.detail}")
 
 
 class Condition:
@@ -148,6 +173,11 @@ class Condition:
         data-range check, :class:`fossph.stability.step.DataRange`), or None where it adds heat of
         its own (then no maximum principle bounds the solution)."""
         return np.zeros(0)
+
+    def notes(self) -> list[str]:
+        """Lines ``fossph check`` prints about this wall (how it reads the temperatures, ...); none
+        by default."""
+        return []
 
     # -- the held kind ----------------------------------------------------------------------------
     def values(self, x: np.ndarray, t: float) -> np.ndarray:

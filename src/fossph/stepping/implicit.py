@@ -291,7 +291,11 @@ class MassImplicitProblem(ImplicitProblem):
             size = float(np.max(np.abs(dx))) if dx.size else 0.0
             if not np.isfinite(size):
                 raise NumericalError(f"Newton iteration diverged at t = {t_new:.6g}")
-            if not fresh and size > 0.5 * last:  # slow contraction: a Jacobian at the current state
+            # slow contraction: theta = size / last above 1/2, or too slow to reach the tolerance
+            # within 3 more iterations (a wall nonlinear in T, such as radiation's T^4, after a
+            # large change of state): a Jacobian at the current state
+            theta = size / last
+            if not fresh and (theta > 0.5 or size * theta ** 3 > newton_tol * scale):
                 fresh = True
                 last = math.inf
                 continue
