@@ -670,7 +670,10 @@ class DistributedModel:
         """
         kk = np.broadcast_to(np.asarray(k, dtype=float), (self.n, self.dim))
         if self.local_conduction is not None:
-            # positive stencils: the Gershgorin enclosure, as the serial model (no eigenvalue solve)
+            # positive stencils: the Gershgorin enclosure, as the serial model (no eigenvalue solve);
+            # nonlinear walls (radiation) on the wide halo linearised over the span the model's are
+            if self.boundaries.nonlinear:
+                self.local_conduction.boundaries.linearise_over(*self.boundaries.span)
             a = self.local_conduction.diagonal_bound(kk[0], t)[self.wide.own] * self.inv_capacity
             top = self.allreduce(float(np.max(a[self.free])) if np.any(self.free) else 0.0, "max")
             return complex(-2.0 * top, 0.0)
