@@ -105,8 +105,8 @@ def test_slope_bound_is_the_hot_end_and_bounds_the_explicit_step():
     sampled = cond.flux(np.zeros((101, 1)), 0.0, np.linspace(20.0, 400.0, 101))[1]
     assert sampled.max() == pytest.approx(bound[0], rel=1e-15) and np.all(sampled <= bound[0])
     # the explicit stable step over the data range [20, 400] C is that of a linear convective wall
-    # whose coefficient is the radiation slope at 400 C: 4 eps sigma (673.15 K)^3 = 55.3 W/(m^2 K),
-    # larger than the conduction's own limit would allow (a wall with the slope at 20 C: 4.6)
+    # whose coefficient is the radiation slope at 400 C, 4 eps sigma (673.15 K)^3 = 55.3 W/(m^2 K);
+    # the slope at 20 C (4.6 W/(m^2 K)) would allow a step more than twice as long
     p = fs.interval(11)
     steep = 4 * EPS * SIGMA * (T0 + KELVIN) ** 3
     limits = {}
@@ -118,14 +118,15 @@ def test_slope_bound_is_the_hot_end_and_bounds_the_explicit_step():
     assert limits["radiation"] < 0.5 * limits["cold"]
 
 
-@pytest.mark.parametrize("scheme", ["fo-ssph", "positive", "fourth-order", "efg"])
+@pytest.mark.parametrize("scheme", ["fo-ssph", "sph", "cspm", "fpm", "positive", "fourth-order", "efg"])
 def test_slab_steady_state_is_the_root_of_the_quartic(scheme):
     # T is linear in the slab, so every scheme meets the quartic's root up to its error on linear
-    # fields; measured relative errors (drop T0 - Ts): fo-ssph 0, positive 3.6e-14, fourth-order
-    # 7e-16 (steady Newton); efg 1.4e-6 (its first-order quadrature / Nitsche error on linear fields)
+    # fields; measured relative errors (drop T0 - Ts) of the steady Newton solve: fo-ssph, sph, cspm,
+    # fpm, fourth-order <= 2e-16, positive 3.6e-14; efg 2.2e-9 at the wall (1.4e-6 at worst over the
+    # particles: its first-order quadrature / Nitsche error on linear fields)
     model = slab_model(scheme)
-    assert slab_error(model, steady_state(model)) < (1e-4 if scheme == "efg" else 1e-10)
-    # from 20 C to the steady state, dt = 2 (15 steps; measured at most 7.4e-13, efg 1.4e-6)
+    assert slab_error(model, steady_state(model)) < (1e-6 if scheme == "efg" else 1e-10)
+    # from 20 C to the steady state, dt = 2 (15 steps; measured at most 7.4e-13)
     for integrator in ("bdf2",) if scheme == "efg" else ("backward-euler", "bdf2"):
         res = fs.Simulation(model, TSUR, integrator=integrator, dt=2.0).run([30.0])
         assert slab_error(model, res.temperatures[-1]) < 1e-4, integrator
@@ -148,6 +149,15 @@ def test_slab_explicit_run_reaches_the_root_of_the_quartic(scheme):
     model = slab_model(scheme)
     res = fs.Simulation(model, TSUR).run([2.0])
     assert slab_error(model, res.temperatures[-1]) < 1e-4
+
+
+def test_schemes_without_flux_walls_refuse_radiation_in_one_line():
+    for scheme in ("msph", "brookshaw"):
+        with pytest.raises(fs.InputError) as info:
+            slab_model(scheme)
+        assert str(info.value) == (f"boundary.xmax: scheme '{scheme}' supports Dirichlet walls only; wall 'xmax' is "
+                                   "radiation (schemes with radiation walls: fo-ssph, sph, cspm, fpm, positive, "
+                                   "fourth-order, efg)")
 
 
 # -- lumped cooling: a thin, highly conducting slab radiating from both faces --------------------

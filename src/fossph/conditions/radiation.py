@@ -176,6 +176,7 @@ class Radiation(_Radiating, Condition):
     @classmethod
     def from_case(cls, read: CaseReader) -> "Radiation":
         emissivity, t_sur, unit = cls.read_radiation(read)
+        assert t_sur is not None  # required here
         return cls(emissivity, t_sur, unit)
 
 
@@ -189,7 +190,7 @@ class ConvectionRadiation(_Radiating, Condition):
     h: Value
     t_inf: Value
     emissivity: Value
-    t_surroundings: Value = None  # type: ignore[assignment]  # None: t_inf
+    t_surroundings: Value | None = None  # type: ignore[assignment]  # None: t_inf
     unit: str = "K"
 
     type_name = "convection-radiation"
