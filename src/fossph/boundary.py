@@ -260,6 +260,12 @@ class BoundarySet:
                            shape=(dim * n, n))
         return Mq, Mt, a_vec
 
+    def notes(self) -> list[str]:
+        """What the walls say of themselves (:meth:`Condition.notes`), one line each, as ``fossph
+        check`` prints them: ``radiation wall top: temperatures in C, converted to K (T + 273.15)``."""
+        return [f"{cond.type_name} wall {name}: {note}" for name, cond in self.conditions.items()
+                for note in cond.notes()]
+
     def time_dependent(self) -> tuple[bool, bool]:
         """Whether ``(alpha, beta)`` of the flux-type conditions depend on time."""
         alpha = beta = False

@@ -149,6 +149,7 @@ def cmd_check(args) -> int:
                  f"{against} by t = {case.end:g} (runs where a mode gains more than x{r.growth_limit:g} on the "
                  f"answer are refused{'' if verdict['refused'] else '; this one is accepted, with a warning'})")
     rows.insert(3, ("modes", modes))
+    rows += [("walls" if i == 0 else "", line) for i, line in enumerate(r.walls)]
     repair = getattr(r.sim, "repair", None)
     if repair is not None:
         rows.insert(4, ("repair", repair.text))
@@ -158,7 +159,6 @@ def cmd_check(args) -> int:
                                    f"at particle {worst['worst_at']} {tuple(round(c, 6) for c in worst['worst_position'])}"))
     for i, line in enumerate(r.stencils):
         rows.insert(4 + i, ("stencils" if i == 0 else "", line))
-    rows += [("walls" if i == 0 else "", line) for i, line in enumerate(r.walls)]
     for key, text in rows:
         print(f"  {key:<11} {text}")
     if r.refusal is not None:

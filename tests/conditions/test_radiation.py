@@ -326,12 +326,11 @@ def test_check_names_the_unit_conversion(capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "convection-radiation wall ymax: temperatures in C, converted to K (T + 273.15)" in out
-    from fossph.app.check import wall_lines
-
     case = CaseFile.from_text(SLAB)
-    assert wall_lines(case.build().model) == ["radiation wall xmax: temperatures in C, converted to K (T + 273.15)"]
+    assert case.build().model.boundaries.notes() == [
+        "radiation wall xmax: temperatures in C, converted to K (T + 273.15)"]
     kelvin = CaseFile.from_text(SLAB.replace('"C"', '"K"'))
-    assert wall_lines(kelvin.build().model) == ["radiation wall xmax: temperatures in K (absolute)"]
+    assert kelvin.build().model.boundaries.notes() == ["radiation wall xmax: temperatures in K (absolute)"]
 
 
 def test_radiating_fin_example_runs(tmp_path, capsys):

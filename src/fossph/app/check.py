@@ -22,7 +22,7 @@ from .ranks import kernels_compiled, mark_compiled
 from .run import peak_memory_mib
 from .stencils import stencil_lines
 
-__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes", "wall_lines"]
+__all__ = ["CheckReport", "check_case", "closest_pair", "operator_bytes"]
 
 #: the particle-quality report (moment matrices) is computed up to this many particles
 QUALITY_MAX_PARTICLES = 200_000
@@ -55,11 +55,11 @@ class CheckReport:
     growth_threshold: float | None
     growth_limit: float  #: a mode may gain this factor on the answer (:data:`fossph.stability.GROWTH_LIMIT`)
     verdict: dict | None  #: :meth:`fossph.Simulation.growth_verdict` to the end, with a growing mode
+    walls: list[str]  #: what the walls say of themselves (:meth:`fossph.boundary.BoundarySet.notes`)
     refusal: NumericalError | None  #: the run's refusal on its growing mode (None: it may run)
     step_error: StabilityError | None  #: the refusal of a given dt above the stable limit
     moments: dict | None  #: the worst moment matrix (:func:`fossph.shapes.quality.quality_report`)
     stencils: list[str]  #: lines on direct stencils (:func:`fossph.app.stencils.stencil_lines`)
-    walls: list[str]  #: lines on the walls (:func:`wall_lines`: a radiating wall's temperature unit)
 
     @property
     def run_time(self) -> float | None:
@@ -103,22 +103,15 @@ def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckRe
         steps=None if adaptive else planned_steps(case.times, dt),
         steps_may_grow=not (model.k.is_constant or case.dt is not None or adaptive),
         per_step=per_step, timed_steps=timed, setup=setup, setup_text=phases.text(),
-        neighbours=(int(counts.min()), float(counts.mean()), int(counts.max())),
+        neighbours=(int(counts.min()), float(counts.mean()), int(counts.max())), walls=model.boundaries.notes(),
         smallest_spacing=float(p.spacing.min()), closest_pair=closest_pair(p.x),
         operator_bytes=operator_bytes(model), field_bytes=((6 + 2 * model.dim) + len(case.times) + 1) * model.n * 8,
         peak_mib=peak, growth=growth, growth_method=sim.growth_method, growth_threshold=sim.growth_threshold,
         growth_limit=sim.GROWTH_LIMIT, verdict=sim.growth_verdict(case.end) if growing else None,
         refusal=sim.growing_mode_error(case.end) if growing else None, step_error=step_error,
         moments=_moments(p) if model.n <= QUALITY_MAX_PARTICLES else None,
-        stencils=stencil_lines(model, dt_bound=True), walls=wall_lines(model),
+        stencils=stencil_lines(model, dt_bound=True),
     )
-
-
-def wall_lines(model) -> list[str]:
-    """What the walls say of themselves (:meth:`fossph.boundary.Condition.notes`), one line each:
-    ``radiation wall top: temperatures in C, converted to K (T + 273.15)``."""
-    return [f"{cond.type_name} wall {name}: {note}" for name, cond in model.boundaries.conditions.items()
-            for note in cond.notes()]
 
 
 def _time_steps(sim: Simulation, dt: float) -> tuple[float, int]:
