@@ -55,6 +55,7 @@ class CheckReport:
     growth_threshold: float | None
     growth_limit: float  #: a mode may gain this factor on the answer (:data:`fossph.stability.GROWTH_LIMIT`)
     verdict: dict | None  #: :meth:`fossph.Simulation.growth_verdict` to the end, with a growing mode
+    walls: list[str]  #: what the walls say of themselves (:meth:`fossph.boundary.BoundarySet.notes`)
     refusal: NumericalError | None  #: the run's refusal on its growing mode (None: it may run)
     step_error: StabilityError | None  #: the refusal of a given dt above the stable limit
     moments: dict | None  #: the worst moment matrix (:func:`fossph.shapes.quality.quality_report`)
@@ -103,7 +104,7 @@ def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckRe
         steps=None if adaptive else planned_steps(case.times, dt),
         steps_may_grow=not (model.k.is_constant or case.dt is not None or adaptive),
         per_step=per_step, timed_steps=timed, setup=setup, setup_text=phases.text(),
-        neighbours=(int(counts.min()), float(counts.mean()), int(counts.max())),
+        neighbours=(int(counts.min()), float(counts.mean()), int(counts.max())), walls=model.boundaries.notes(),
         smallest_spacing=float(p.spacing.min()), closest_pair=closest_pair(p.x),
         operator_bytes=operator_bytes(model), field_bytes=((6 + 2 * model.dim) + len(case.times) + 1) * model.n * 8,
         peak_mib=peak, growth=growth, growth_method=sim.growth_method, growth_threshold=sim.growth_threshold,
