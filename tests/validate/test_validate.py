@@ -236,7 +236,8 @@ def test_report_md_explains_itself(run):
 
 def test_materials_section(run):
     """Issue 22, item 4: every case with every scheme of the quick run, each cell a number or the
-    model's own one-line refusal (never a failure); the numbers recomputed here through the public API."""
+    model's own one-line refusal or the growing-mode screen's (never a failure); the numbers recomputed
+    here through the public API."""
     from fossph.reference.materials import LayeredWall
     from fossph.validate import materials
     from fossph.validate.config import QUICK

@@ -117,8 +117,8 @@ def check_case(case: CaseFile, phases, skip_mode_check: bool = False) -> CheckRe
 
 #: what a scheme does where materials meet, by its ``Capabilities.materials``
 MATERIAL_HANDLING = {
-    "sharp": "interfaces resolved sharply (their particles carry the flux balance; material boundaries "
-             "without interface particles smeared by the harmonic-mean pair conductivity)",
+    "sharp": "interfaces resolved sharply (their particles carry the flux balance of both sides; see the "
+             "stencils line for material boundaries without interface particles)",
     "smeared": "material boundaries smeared by the harmonic-mean pair conductivity (Cleary & Monaghan)",
 }
 

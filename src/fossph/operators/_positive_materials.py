@@ -44,8 +44,11 @@ class MaterialRows:
     """The parts of every row of a several-material positive operator, their stencils and the
     assembled weights (see the module docstring). Built by :class:`PositiveConduction`."""
 
-    def __init__(self, op: Any):
-        from .positive import WIDER, _candidates, _wall_normals, conductivity_shape
+    def __init__(self, op: Any, geometry: Any):
+        # the positive operator's candidate search, wall normals, widening radii and conductivity shape
+        # (``geometry``: passed in, so that this module does not import the operator's)
+        _candidates, _wall_normals = geometry.candidates, geometry.wall_normals
+        WIDER, conductivity_shape = geometry.wider, geometry.conductivity_shape
 
         mc = op.conductivity
         p = op.particles

@@ -60,6 +60,7 @@ References
 
 from __future__ import annotations
 
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -232,7 +233,8 @@ class PositiveConduction(GradientOutput, ConductionOperator):
         boundaries (:mod:`fossph.operators._positive_materials`)."""
         self.tables = [np.eye(self.dim)]
         self._box = None
-        sides = MaterialRows(self)
+        sides = MaterialRows(self, SimpleNamespace(candidates=_candidates, wall_normals=_wall_normals, wider=WIDER,
+                                                   conductivity_shape=conductivity_shape))
         self.sides = sides
         self.khat = sides.khats[0]
         self._wall_w, self._wall_rows = sides.wall_w, sides.wall_rows

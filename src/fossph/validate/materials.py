@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, NumericalError
 from ..material import Material
 from ..materials import Materials, regions_from_boxes, split_interface
 from ..model import HeatModel
@@ -75,13 +75,17 @@ ROUND_OFF = 1e-11
 
 
 def _attempt(func: Callable[[], dict]) -> dict:
-    """``func()``, or ``{"refused": message}`` where the model refuses the case (InputError) and
+    """``func()``, or ``{"refused": message}`` where the model refuses the case (InputError, or the
+    growing-mode screen refusing the run) and
     ``{"failed": message}`` where the run fails (any other error, shown in the report's cell rather
     than ending the whole validation run)."""
     try:
         return func()
     except InputError as err:
         return {"refused": " ".join(str(err).split())}
+    except NumericalError as err:  # the growing-mode screen refuses a run before its first step
+        text = " ".join(str(err).split())
+        return {"refused" if "has a growing mode" in text else "failed": text}
     except Exception as err:  # noqa: BLE001 -- a failing scheme is a result of the section
         return {"failed": f"{type(err).__name__}: " + " ".join(str(err).split())}
 
