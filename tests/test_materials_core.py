@@ -180,3 +180,11 @@ def test_a_source_that_jumps_at_the_interface_is_taken_from_both_sides():
     x = p.x[:, 0]
     exact = np.where(x <= 0.5, -q * x**2 / (2 * ka) + A * x, B * (1 - x))
     np.testing.assert_allclose(fs.steady_state(model), exact, rtol=0, atol=1e-12)
+
+
+def test_efg_refuses_materials_of_different_heat_capacity():
+    p = layered()
+    bcs = {w: fs.Dirichlet(0.0) for w in p.walls}
+    mats = fs.Materials({"a": fs.Material(k=1.0), "b": fs.Material(k=2.0, rho=10.0)}, regions={"a": "a", "b": "rest"})
+    with pytest.raises(fs.InputError, match="scheme 'efg' needs one heat capacity"):
+        fs.HeatModel(p, mats, bcs, scheme="efg")

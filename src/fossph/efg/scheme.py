@@ -24,7 +24,8 @@ The options are those of ``[scheme] name = "efg"`` in case files (``basis``, ``s
 ``quadrature``, ``nitsche``; :data:`OPTIONS`, :data:`SPEC`).
 
 Several materials (a :class:`fossph.materials.MaterialConductivity`): each integration cell takes its
-material's ``k(T)`` (:mod:`fossph.efg.cells`), the heat capacity stays the model's per particle;
+material's ``k(T)`` (:mod:`fossph.efg.cells`), the heat capacity stays the model's per particle (so one
+``rho c_p`` for all materials: a capacity jump is refused);
 interfaces in perfect contact only (``Capabilities.materials = "smeared"``: the MLS field is smooth
 across the interface, whose kink it cannot follow; the order measured is in docs/method.md).
 """
@@ -81,6 +82,13 @@ class EFGConduction:
                  options: Mapping[str, Any] | None = None):
         opts = {"basis": "linear", "support": None, "quadrature": None, "nitsche": DEFAULT_NITSCHE}
         opts.update(options or {})
+        mm = getattr(conductivity, "materials", None)
+        if mm is not None and np.unique(np.concatenate([np.ravel(m.rho * m.cp) for m in mm.parts])).size > 1:
+            # the model scales the mass per particle, M diag(C): with C jumping between materials the pair
+            # (K, M diag(C)) is no longer symmetric-definite and growing modes appear (+1.7e6 1/s at a ratio
+            # of 1000); rho c_p per integration cell would need the source's load apart from the mass
+            raise InputError("materials: scheme 'efg' needs one heat capacity rho c_p for all materials (its "
+                             "consistent mass takes the capacity per particle); use scheme 'positive'")
         self.problem = P = EFGProblem(particles, _unit_capacity(particles, conductivity), boundaries.conditions,
                                       basis=opts["basis"], support=opts["support"], order=opts["quadrature"],
                                       nitsche=opts["nitsche"])
