@@ -80,6 +80,10 @@ def cmd_check(args) -> int:
 
     case = CaseFile.load(args.case, args.set)
     _print_notes(case, False)
+    if getattr(args, "plot", False):  # first: the picture is wanted most when the check then fails
+        from .app.figures import draw_particles
+
+        print(f"wrote {draw_particles(case)}")
     est = getattr(case, "size_estimate", None)
     if est is not None and est.particles > CHECK_BUILD_LIMIT and not getattr(args, "build", False):
         # assembling millions of particles takes minutes: answer from the estimate
@@ -174,7 +178,7 @@ def cmd_check(args) -> int:
 def cmd_plot(args) -> int:
     d = Path(args.dir)
     case = session.read_run_case(d)
-    files = draw_plots(d, case)
+    files = draw_plots(d, case, planes=args.slice, pyvista=args.pyvista)
     if not files:
         raise InputError(f"{d} has no fields.pvd, profiles.csv or probes.csv to plot")
     print(f"wrote {', '.join(str(d / f) for f in files)}")
@@ -275,10 +279,22 @@ def _parser() -> _Parser:
     check.add_argument("--skip-mode-check", action="store_true", help=f"skip the growing-mode check ({SKIP_RISK})")
     check.add_argument("--build", action="store_true",
                        help=f"assemble the model even above {CHECK_BUILD_LIMIT:.0e} particles (slow)")
+    check.add_argument("--plot", action="store_true",
+                       help="also draw the particles coloured by wall (and by material) to "
+                            "results/NAME-particles.png (2D and 3D cases; needs matplotlib)")
     check.set_defaults(func=cmd_check)
 
-    plot = sub.add_parser("plot", help="redraw the plots of a run directory")
+    plot = sub.add_parser("plot", help="redraw the plots of a run directory",
+                          description="Redraw the plots of a run: 1D profiles, 2D contours, 3D slices "
+                                      "(slices_NNNNNN.png, one per output time, the three planes through "
+                                      "the centre unless --slice names others), probes.")
     plot.add_argument("dir", help="a directory written by fossph run")
+    plot.add_argument("--slice", action="append", default=[], metavar="AXIS=VALUE",
+                      help="3D runs: a plane to draw, e.g. --slice x=0.5 --slice z=0.1 (repeatable; "
+                           "default the three orthogonal planes through the centre of the domain)")
+    plot.add_argument("--pyvista", action="store_true",
+                      help="3D runs: also render the planes in 3D with pyvista, off-screen, to "
+                           "view_NNNNNN.png (needs pyvista: pip install 'fossph[plot]')")
     plot.set_defaults(func=cmd_plot)
 
     ex = sub.add_parser("examples", help="list the shipped examples, print one, or copy one out")

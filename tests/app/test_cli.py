@@ -282,7 +282,7 @@ def test_run_3d_example_small(tmp_path, run_cli):
     assert code == 0, err
     assert "probe centre at (0.5, 0.5, 0.5)" in out and "exact" in out
     d = tmp_path / "cube"
-    assert (d / "slice.png").is_file() and (d / "probes.png").is_file()
+    assert (d / "slices_000001.png").is_file() and (d / "probes.png").is_file()
     mesh = read_series(d)[-1][1]
     assert mesh.points.shape == (1331, 3) and mesh.point_data["heat_flux"].shape == (1331, 3)
     exact = fs.exact.cube_mode(mesh.points, 0.05)

@@ -73,7 +73,7 @@ def test_load_and_plot_an_mpi_run(tmp_path):
     assert np.array_equal(par.probe_times, ser.probe_times)
     code = cli.main(["plot", str(tmp_path / "par")])
     assert code == 0
-    assert (tmp_path / "par" / "slice.png").is_file() and (tmp_path / "par" / "probes.png").is_file()
+    assert list((tmp_path / "par").glob("slices_*.png")) and (tmp_path / "par" / "probes.png").is_file()
     assert json.loads((tmp_path / "par" / "summary.json").read_text())["status"] == "completed"
 
 

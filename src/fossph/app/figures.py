@@ -1,10 +1,11 @@
-"""The plots of a run directory (``profiles.png``, ``contours.png``, ``slice.png``, ``probes.png``,
+"""The plots of a run directory (``profiles.png``, ``contours.png``, ``slices_NNNNNN.png``, ``probes.png``,
 ``animation.gif``), drawn from its files (VTK series, ``profiles.csv``, ``probes.csv``) by
 :func:`draw_plots`: at the end of a run and by ``fossph plot DIR``. The drawing itself is
-:mod:`fossph.io.plots` (matplotlib)."""
+:mod:`fossph.io.plots` (matplotlib) and, for ``fossph plot --pyvista``, :mod:`fossph.io.render3d`."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +13,13 @@ import numpy as np
 from ..errors import InputError
 from ..io import plots
 from ..io.tables import read_probes
-from ..io.vtk import read_series
+from ..io.vtk import read_pvd, read_series
 from .case import CaseFile
 
-__all__ = ["draw_plots"]
+__all__ = ["draw_plots", "run_figures", "draw_particles", "particles_path", "slice_files", "MAX_SLICE_TIMES"]
+
+#: a 3D run gets slice pictures at this many of its output times at most (evenly spread, the last included)
+MAX_SLICE_TIMES = 12
 
 
 def _pick(times: list[float], most: int) -> list[int]:
@@ -23,6 +27,8 @@ def _pick(times: list[float], most: int) -> list[int]:
     idx = [i for i, t in enumerate(times) if t > 0] or list(range(len(times)))
     if len(idx) <= most:
         return idx
+    if most <= 1:
+        return idx[-1:]
     return [idx[int(round(k))] for k in np.linspace(0, len(idx) - 1, most)]
 
 
@@ -47,61 +53,159 @@ def _profiles_1d(outdir: Path) -> tuple[list[float], np.ndarray, list[np.ndarray
     return times, data[:, 0], [data[:, j + 1] for j in range(len(times))]
 
 
-def draw_plots(outdir: Path, case: CaseFile) -> list[str]:
-    """Redraw the PNG plots (and the GIF if ``output.animation``) of a run from its files."""
-    written: list[Path] = []
-    title = f"{case.name}: temperature"
-    T_label = _label(case, "temperature", "temperature T")
-    x_label = _label(case, "length", "x")
+def slice_files(outdir: Path, indices: Sequence[int], prefix: str = "slices") -> list[Path]:
+    """``slices_NNNNNN.png``: the picture of output ``NNNNNN`` (the number of its ``fields_NNNNNN.vtu``,
+    else its place in the series)."""
+    numbers = list(range(max(indices, default=-1) + 1))
+    pvd = outdir / "fields.pvd"
+    if pvd.is_file():
+        files = [Path(f).stem for _, f in read_pvd(pvd)]
+        found = [f.rsplit("_", 1)[-1] for f in files]
+        if len(found) >= len(numbers) and all(f.isdigit() for f in found):
+            numbers = [int(f) for f in found]
+    return [outdir / f"{prefix}_{numbers[i]:06d}.png" for i in indices]
+
+
+def _planes(case: CaseFile, planes: Sequence[str] | None) -> list:
+    from ..io.slices import centre_planes, parse_plane
+
+    if not planes:
+        return centre_planes(case.lower, case.upper)
+    return [parse_plane(text) for text in planes]
+
+
+def _series(outdir: Path, case: CaseFile) -> tuple[list[float], np.ndarray | None, list[np.ndarray]]:
+    """Output times, particle positions (n, dim) and temperature fields of a run, from its VTK series
+    (a 1D run without one: from ``profiles.csv``); empty where it has neither."""
     series = read_series(outdir) if (outdir / "fields.pvd").is_file() else []
     if series:
-        times = [t for t, _ in series]
-        x = np.asarray(series[0][1].points)[:, :case.dim]
-        fields = [np.asarray(m.point_data["temperature"], dtype=float) for _, m in series]
-    elif case.dim == 1 and (profiles := _profiles_1d(outdir)) is not None:
+        return ([t for t, _ in series], np.asarray(series[0][1].points)[:, :case.dim],
+                [np.asarray(m.point_data["temperature"], dtype=float) for _, m in series])
+    if case.dim == 1 and (profiles := _profiles_1d(outdir)) is not None:
         times, x1, fields = profiles
-        x = x1[:, None]
-    else:
-        times, x, fields = [], None, []
-    if fields and x is not None:
-        ex = case.exact
-        if case.dim == 1:
-            sel = _pick(times, 8)
-            exact = None if ex is None or ex.steady else (lambda xf, t: ex(xf[:, None], t))
-            steady = (lambda xf: ex(xf[:, None], 0.0)) if ex is not None and ex.steady else None
-            written.append(plots.plot_profiles_1d(outdir / "profiles.png", x[:, 0], [times[i] for i in sel],
-                                                  [fields[i] for i in sel], exact=exact, title=title,
-                                                  xlabel=x_label, ylabel=T_label, steady=steady))
-        elif case.dim == 2:
-            sel = _pick(times, 6)
-            written.append(plots.plot_contours_2d(outdir / "contours.png", x, [fields[i] for i in sel],
-                                                  [times[i] for i in sel], title=title, label=T_label))
-            if case.output.animation:
-                frames = sorted({0, *_pick(times, 199)})  # the initial state and at most 199 more
-                written.append(plots.animate_2d(outdir / "animation.gif", x, [times[i] for i in frames],
-                                                [fields[i] for i in frames], title=case.name))
-        else:
-            z = x[:, 2]
-            mid = 0.5 * (case.lower[2] + case.upper[2])
-            layer = z[np.argmin(np.abs(z - mid))]
-            step = (case.upper[2] - case.lower[2]) / (case.n[2] - 1)
-            mask = np.abs(z - layer) <= 0.25 * step
-            if mask.sum() >= 3:
-                sel = _pick(times, 6)
-                written.append(plots.plot_contours_2d(outdir / "slice.png", x[mask, :2],
-                                                      [fields[i][mask] for i in sel], [times[i] for i in sel],
-                                                      title=f"{title}, slice z = {layer:.4g}", label=T_label))
-    if (outdir / "probes.csv").is_file():
-        t, values = read_probes(outdir / "probes.csv")
-        if t.size >= 2 and values:
-            probe_exact = None
-            if case.exact is not None:
-                te = t[np.unique(np.linspace(0, t.size - 1, min(t.size, 400)).astype(int))]
-                probe_exact = {k: (te, np.array([case.exact(np.array([case.probes[k]]), tt)[0] for tt in te]))
-                         for k in values if k in case.probes}
-            refs = {k: (r.label, r.times, r.values) for k, r in case.references.items() if k in values}
-            written.append(plots.plot_probes(outdir / "probes.png", t, values, title=f"{case.name}: probes",
-                                             xlabel=_label(case, "time", "time t"), ylabel=T_label,
-                                             exact=probe_exact, references=refs,
-                                             output_times=[0.0, *case.times]))
+        return times, x1[:, None], fields
+    return [], None, []
+
+
+def _field_figures(outdir: Path, case: CaseFile, times: list[float], x: np.ndarray, fields: list[np.ndarray],
+                   planes: Sequence, most_slices: int) -> dict[str, object]:
+    title = f"{case.name}: temperature"
+    T_label = _label(case, "temperature", "temperature T")
+    ex = case.exact
+    if case.dim == 1:
+        sel = _pick(times, 8)
+        exact = None if ex is None or ex.steady else (lambda xf, t: ex(xf[:, None], t))
+        steady = (lambda xf: ex(xf[:, None], 0.0)) if ex is not None and ex.steady else None
+        return {"profiles.png": plots.profiles_1d_figure(x[:, 0], [times[i] for i in sel], [fields[i] for i in sel],
+                                                         exact=exact, title=title, xlabel=_label(case, "length", "x"),
+                                                         ylabel=T_label, steady=steady)}
+    if case.dim == 2:
+        sel = _pick(times, 6)
+        return {"contours.png": plots.contours_2d_figure(x, [fields[i] for i in sel], [times[i] for i in sel],
+                                                         title=title, label=T_label)}
+    sel = _pick(times, most_slices)
+    figs = plots.slice_figures(x, [fields[i] for i in sel], [times[i] for i in sel], planes, probes=_probes_3d(case),
+                               title=title, label=T_label, axis_labels=tuple(_label(case, "length", a) for a in "xyz"))
+    return {path.name: fig for path, fig in zip(slice_files(outdir, sel), figs)}
+
+
+def _probes_3d(case: CaseFile) -> dict[str, Sequence[float]]:
+    return {k: v for k, v in case.probes.items() if len(v) == 3}
+
+
+def _probe_figure(outdir: Path, case: CaseFile) -> dict[str, object]:
+    if not (outdir / "probes.csv").is_file():
+        return {}
+    t, values = read_probes(outdir / "probes.csv")
+    if t.size < 2 or not values:
+        return {}
+    probe_exact = None
+    if case.exact is not None:
+        te = t[np.unique(np.linspace(0, t.size - 1, min(t.size, 400)).astype(int))]
+        probe_exact = {k: (te, np.array([case.exact(np.array([case.probes[k]]), tt)[0] for tt in te]))
+                       for k in values if k in case.probes}
+    refs = {k: (r.label, r.times, r.values) for k, r in case.references.items() if k in values}
+    return {"probes.png": plots.probes_figure(t, values, title=f"{case.name}: probes",
+                                              xlabel=_label(case, "time", "time t"),
+                                              ylabel=_label(case, "temperature", "temperature T"),
+                                              exact=probe_exact, references=refs, output_times=[0.0, *case.times])}
+
+
+def _check_planes(case: CaseFile, planes: Sequence[str] | None, pyvista: bool = False) -> list:
+    if (planes or pyvista) and case.dim != 3:
+        raise InputError(f"{'--pyvista' if pyvista else '--slice'}: slices are drawn for 3D runs; this run is "
+                         f"{case.dim}D")
+    return _planes(case, planes) if case.dim == 3 else []
+
+
+def run_figures(outdir: Path, case: CaseFile, planes: Sequence[str] | None = None,
+                most_slices: int = MAX_SLICE_TIMES) -> dict[str, object]:
+    """The standard figures of the run in ``outdir`` (unsaved matplotlib figures, by the file name
+    :func:`draw_plots` gives each): ``profiles.png`` (1D), ``contours.png`` (2D) or
+    ``slices_NNNNNN.png`` (3D: at most ``most_slices`` output times, the planes ``planes``,
+    ``"x=0.5"`` texts, by default the three orthogonal ones through the centre of the domain), and
+    ``probes.png``."""
+    chosen = _check_planes(case, planes)
+    times, x, fields = _series(outdir, case)
+    figs = _field_figures(outdir, case, times, x, fields, chosen, most_slices) if fields and x is not None else {}
+    return {**figs, **_probe_figure(outdir, case)}
+
+
+def draw_plots(outdir: Path, case: CaseFile, planes: Sequence[str] | None = None, pyvista: bool = False) -> list[str]:
+    """Redraw the PNG plots (and the GIF if ``output.animation``) of a run from its files.
+
+    The figures are :func:`run_figures`: a 3D run gets ``slices_NNNNNN.png`` at (at most
+    :data:`MAX_SLICE_TIMES` of) its output times, the field on ``planes``; ``pyvista`` adds
+    ``view_NNNNNN.png``, the same planes rendered in 3D (:mod:`fossph.io.render3d`, needs pyvista:
+    the ``plot`` extra), drawn after the others (a failure to render leaves them written)."""
+    chosen = _check_planes(case, planes, pyvista)
+    if pyvista:
+        from ..io.render3d import require_pyvista
+
+        require_pyvista()
+    times, x, fields = _series(outdir, case)
+    figs = _field_figures(outdir, case, times, x, fields, chosen, MAX_SLICE_TIMES) if fields and x is not None else {}
+    figs.update(_probe_figure(outdir, case))
+    written = [plots.save_figure(fig, outdir / name) for name, fig in figs.items()]
+    if x is not None and fields and case.dim == 2 and case.output.animation:
+        frames = sorted({0, *_pick(times, 199)})  # the initial state and at most 199 more
+        written.append(plots.animate_2d(outdir / "animation.gif", x, [times[i] for i in frames],
+                                        [fields[i] for i in frames], title=case.name))
+    if pyvista and x is not None and fields:
+        from ..io.render3d import render_slices
+
+        sel = _pick(times, MAX_SLICE_TIMES)
+        written += render_slices(slice_files(outdir, sel, "view"), x, [fields[i] for i in sel],
+                                 [times[i] for i in sel], chosen, probes=_probes_3d(case), title=case.name,
+                                 label=_label(case, "temperature", "temperature T"))
     return [p.name for p in written]
+
+
+def particles_path(case: CaseFile) -> Path:
+    """Where ``fossph check --plot`` writes: ``results/<name>-particles.png``, beside the directory the
+    run would write by default (inside it, the file would make that directory one fossph did not write)."""
+    return Path("results") / f"{case.name}-particles.png"
+
+
+def draw_particles(case: CaseFile, path: Path | None = None) -> Path:
+    """The particles of ``case`` (built, not run) coloured by wall and, with several materials, by
+    material (:func:`fossph.io.plots.plot_particles`), to ``path`` (default :func:`particles_path`)."""
+    from ..io.atomic import ensure_directory
+
+    if case.dim == 1:
+        raise InputError("--plot: particle pictures are drawn for 2D and 3D cases; this case is 1D")
+    p = case.particles()
+    materials = None
+    if case.material_entries is not None:
+        material, _ = case.material_and_source(p)
+        if hasattr(material, "resolve"):  # fossph.Materials: its MaterialMap on these particles
+            material = material.resolve(p)
+        ids = getattr(material, "material_id", None)
+        names = getattr(material, "names", [])
+        if ids is not None and len(names) > 1:
+            materials = {name: np.flatnonzero(ids == m) for m, name in enumerate(names)}
+    target = particles_path(case) if path is None else Path(path)
+    ensure_directory(target.parent)
+    walls = {name: wall.index for name, wall in p.walls.items()}
+    return plots.plot_particles(target, p.x, walls, materials,
+                                title=f"{case.name}: {p.n} particles, {len(walls)} wall{'s' if len(walls) != 1 else ''}")

@@ -6,13 +6,15 @@ Agg canvas (``matplotlib.figure.Figure`` + ``FigureCanvasAgg``), so nothing
 here touches pyplot's global state or the user's chosen backend, and no
 figure is left open.  Every file is written atomically; the format follows the
 file extension (``.png`` unless another extension matplotlib knows is given;
-no extension means PNG).
+no extension means PNG).  The ``*_figure`` / ``slice_figures`` functions return the figures
+unsaved (``fossph.load(DIR).plot()`` shows them in a notebook).
 
 Argument order, as specified:
 
 * ``plot_profiles_1d(path, x, times, temperatures, exact=None, ...)``
 * ``plot_contours_2d(path, points, temperatures, times, ...)`` -- note
   temperatures *before* times here;
+* ``plot_slices_3d(paths, points, temperatures, times, planes=None, ...)`` -- one file per time;
 * ``plot_probes(path, times, probes, ...)``
 * ``plot_convergence(path, sizes, errors, orders=None, ...)``
 * ``animate_2d(path, points, times, temperatures, ...)``
@@ -37,6 +39,14 @@ __all__ = [
     "plot_profiles_1d",
     "plot_contours_2d",
     "plot_probes",
+    "plot_slices_3d",
+    "slice_figures",
+    "profiles_1d_figure",
+    "contours_2d_figure",
+    "probes_figure",
+    "plot_particles",
+    "save_figure",
+    "particles_figure",
     "plot_convergence",
     "animate_2d",
     "fit_order",
@@ -78,6 +88,12 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
             f"cannot save figure {p}: unknown image format {fmt!r} (use one of {', '.join(sorted(supported))})"
         )
     return atomic_save(p, lambda tmp: fig.savefig(tmp, format=fmt, dpi=DPI))
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str]) -> Path:
+    """Save a figure of this module (the ``*_figure`` functions) to ``path``, atomically; the format
+    follows the extension (PNG without one). Returns the path."""
+    return _save(fig, path)
 
 
 def _colors(k: int, cmap: str = "viridis") -> list[Any]:
@@ -155,6 +171,18 @@ def plot_profiles_1d(
     times: Sequence[float] | np.ndarray,
     temperatures: Sequence[Any] | np.ndarray,
     exact: Callable[[np.ndarray, float], Any] | None = None,
+    **options: Any,
+) -> Path:
+    """Temperature against ``x`` at several times, one coloured line per time, saved to ``path``
+    (:func:`profiles_1d_figure`, its options). Returns the path."""
+    return _save(profiles_1d_figure(x, times, temperatures, exact, **options), path)
+
+
+def profiles_1d_figure(
+    x: Any,
+    times: Sequence[float] | np.ndarray,
+    temperatures: Sequence[Any] | np.ndarray,
+    exact: Callable[[np.ndarray, float], Any] | None = None,
     *,
     title: str | None = "Temperature profiles",
     xlabel: str = "x",
@@ -167,7 +195,7 @@ def plot_profiles_1d(
     drawing); ``temperatures`` is a list of ``(n,)`` arrays (or a ``(k, n)``
     array) matching ``times``.  ``exact(x, t)`` -- vectorised over ``x`` --
     is drawn dashed in the same colour on a fine grid; ``steady(x)`` (an exact
-    steady profile) black and dotted.  Returns the path.
+    steady profile) black and dotted.  Returns the (Agg) figure.
     """
     xv = _vector(x, "x")
     fields = _fields(temperatures, xv.size)
@@ -195,7 +223,7 @@ def plot_profiles_1d(
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
-    return _save(fig, path)
+    return fig
 
 
 # -- 2D contours --------------------------------------------------------------------------
@@ -285,6 +313,18 @@ def plot_contours_2d(
     temperatures: Sequence[Any] | np.ndarray,
     times: Sequence[float] | np.ndarray,
     title: str | None = "Temperature",
+    **options: Any,
+) -> Path:
+    """Filled contours of 2D fields, one panel per time, saved to ``path`` (:func:`contours_2d_figure`,
+    its options). Returns the path."""
+    return _save(contours_2d_figure(points, temperatures, times, title, **options), path)
+
+
+def contours_2d_figure(
+    points: Any,
+    temperatures: Sequence[Any] | np.ndarray,
+    times: Sequence[float] | np.ndarray,
+    title: str | None = "Temperature",
     *,
     levels: int = 20,
     ncols: int | None = None,
@@ -339,14 +379,238 @@ def plot_contours_2d(
         fig.colorbar(mappable, ax=used, label=label, ticks=_ticks())
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return fig
+
+
+# -- 3D slices -------------------------------------------------------------------------------
+
+
+def _points_3d(points: Any) -> np.ndarray:
+    try:
+        p = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError("points must be a numeric (n, 3) array") from None
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 4:
+        raise InputError(f"points must have shape (n, 3) with n >= 4, got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise InputError("points contain non-finite coordinates")
+    return p
+
+
+def _slice_panel(ax: Any, sl: Any, values: np.ndarray, levels: np.ndarray, cmap: str) -> Any:
+    """Filled contours of one slice (NaN outside the solid left blank); None if nothing is inside."""
+    data = np.ma.masked_invalid(values)
+    if data.mask.all():
+        ax.text(0.5, 0.5, "no material here", transform=ax.transAxes, ha="center", va="center")
+        return None
+    return ax.contourf(sl.u, sl.v, data, levels=levels, cmap=cmap)
+
+
+def _mark_probes(ax: Any, plane: Any, probes: Mapping[str, Any], near: float) -> None:
+    """Probe locations projected on the plane: filled within ``near`` of it, hollow farther away."""
+    a, b = plane.in_plane
+    for name, point in probes.items():
+        q = np.asarray(point, dtype=float).reshape(-1)
+        if q.size != 3:
+            continue
+        on = abs(q[plane.axis] - plane.value) <= near
+        ax.plot(q[a], q[b], ls="none", marker="o", markersize=6, mew=1.2, markeredgecolor="black" if on else "0.8",
+                markerfacecolor="white" if on else "none")
+        ax.annotate(str(name) if on else f"({name})", (q[a], q[b]), xytext=(4, 4), textcoords="offset points",
+                    fontsize="x-small", color="black" if on else "0.3",
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.6, lw=0))
+
+
+def slice_figures(
+    points: Any,
+    temperatures: Sequence[Any] | np.ndarray,
+    times: Sequence[float] | np.ndarray,
+    planes: Sequence[Any] | None = None,
+    *,
+    probes: Mapping[str, Any] | None = None,
+    title: str | None = "Temperature",
+    levels: int = 20,
+    cmap: str = "inferno",
+    label: str = "T",
+    axis_labels: Sequence[str] = ("x", "y", "z"),
+    resolution: int | None = None,
+) -> list[Any]:
+    """Slices through a 3D solid: one figure per time, one panel per plane, one colour scale for all.
+
+    ``points`` is ``(n, 3)``; ``temperatures`` a list of ``(n,)`` fields (or ``(k, n)``) matching
+    ``times``; ``planes`` are :class:`fossph.io.slices.Plane` (or ``"x=0.5"`` texts), by default the
+    three orthogonal planes through the centre of the particles' bounding box. Each panel is the
+    field interpolated onto a grid on the plane (:class:`fossph.io.slices.Slicer`: linear in 3D,
+    blank where there is no material). ``probes`` (name -> (x, y, z)) are marked: a filled circle
+    within one particle spacing of the plane, a hollow one (name in parentheses) where the probe
+    lies off it. The colour scale spans the particle values of every field given.
+    """
+    from scipy.spatial import cKDTree
+
+    from .slices import Plane, Slicer, centre_planes, parse_plane, particle_spacings
+
+    p = _points_3d(points)
+    fields = _fields(temperatures, p.shape[0])
+    tv = _times(times, len(fields))
+    if planes is None:
+        chosen = centre_planes(p.min(axis=0), p.max(axis=0))
+    else:
+        chosen = [q if isinstance(q, Plane) else parse_plane(str(q), "plane") for q in planes]
+    if not chosen:
+        raise InputError("no slice planes to draw")
+    lv = _color_levels(fields, levels)
+    tree = cKDTree(p)
+    spacing = particle_spacings(tree, p)
+    near = float(np.median(spacing))
+    slicers = [Slicer(p, q, resolution=resolution, tree=tree, spacing=spacing) for q in chosen]
+    nc = min(len(chosen), 3)
+    nr = math.ceil(len(chosen) / nc)
+    sizes = [_panel_size(np.stack([s.u[[0, -1]], s.v[[0, -1]]], axis=1)) for s in slicers]
+    pw = max(w for w, _ in sizes)
+    ph = max(h for _, h in sizes)
+    figs = []
+    for t, T in zip(tv, fields):
+        fig = _figure(pw * nc + 1.2, ph * nr + (0.4 if title else 0.0))
+        axes = fig.subplots(nr, nc, squeeze=False)
+        used, mappable = [], None
+        for i in range(nr * nc):
+            ax = axes[i // nc][i % nc]
+            if i >= len(slicers):
+                ax.set_visible(False)
+                continue
+            sl = slicers[i]
+            used.append(ax)
+            cs = _slice_panel(ax, sl, sl(T), lv, cmap)
+            if mappable is None and cs is not None:
+                mappable = cs
+            if probes:
+                _mark_probes(ax, sl.plane, probes, near)
+            a, b = sl.plane.in_plane
+            ax.set_xlim(sl.u[0], sl.u[-1])
+            ax.set_ylim(sl.v[0], sl.v[-1])
+            ax.set_aspect("equal")
+            ax.set_title(sl.plane.text, fontsize="medium")
+            ax.set_xlabel(axis_labels[a])
+            ax.set_ylabel(axis_labels[b])
+        if mappable is not None:
+            fig.colorbar(mappable, ax=used, label=label, ticks=_ticks())
+        fig.suptitle((f"{title}, " if title else "") + _time_label(float(t)))
+        figs.append(fig)
+    return figs
+
+
+def plot_slices_3d(
+    paths: Sequence[str | os.PathLike[str]],
+    points: Any,
+    temperatures: Sequence[Any] | np.ndarray,
+    times: Sequence[float] | np.ndarray,
+    planes: Sequence[Any] | None = None,
+    **options: Any,
+) -> list[Path]:
+    """:func:`slice_figures` saved one per time to ``paths`` (one path per time). Returns the paths."""
+    figs = slice_figures(points, temperatures, times, planes, **options)
+    if len(paths) != len(figs):
+        raise InputError(f"got {len(paths)} file names for {len(figs)} times")
+    return [_save(fig, path) for fig, path in zip(figs, paths)]
+
+
+# -- particles (fossph check --plot) ---------------------------------------------------------
+
+#: a particle picture draws at most this many particles per group (wall, material): an even subset
+MAX_SCATTER_POINTS = 30_000
+
+
+def _scatter_size(n: int, dim: int) -> float:
+    return float(min(24.0, max(0.3, (4000.0 if dim == 2 else 1500.0) / max(n, 1))))
+
+
+def _spread(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    return idx if idx.size <= MAX_SCATTER_POINTS else idx[spread_subset(x[idx], MAX_SCATTER_POINTS)]
+
+
+def _scatter_panel(fig: Any, spec: Any, x: np.ndarray, groups: Mapping[str, np.ndarray], rest: np.ndarray | None,
+                   title: str, cmap: str) -> Any:
+    """One panel: the particles of each group in a colour of its own (a legend entry each), ``rest``
+    (2D only) small and grey beneath them."""
+    dim = x.shape[1]
+    ax = fig.add_subplot(spec, projection="3d" if dim == 3 else None)
+    size = _scatter_size(sum(int(g.size) for g in groups.values()) + (0 if rest is None else int(rest.size)), dim)
+    if rest is not None and rest.size:
+        r = _spread(x, rest)
+        ax.scatter(*x[r].T, s=size, color="0.8", linewidths=0, label="interior")
+    colors = _colors(len(groups), "tab10" if len(groups) <= 10 else cmap)
+    for color, (name, idx) in zip(colors, groups.items()):
+        i = _spread(x, np.asarray(idx, dtype=np.int64))
+        ax.scatter(*x[i].T, s=max(size, 1.5 if dim == 2 else 3.0), color=color, linewidths=0, label=f"{name} ({idx.size})",
+                   **({"depthshade": False} if dim == 3 else {}))
+    ax.set_title(title, fontsize="medium")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    if dim == 3:
+        ax.set_zlabel("z")
+        ax.set_box_aspect(tuple(float(v) or 1.0 for v in np.ptp(x, axis=0)))
+    else:
+        ax.set_aspect("equal")
+    ax.legend(fontsize="x-small", markerscale=max(1.0, 3.0 / np.sqrt(max(size, 0.1))), loc="upper left",
+              bbox_to_anchor=(1.0, 1.0))
+    return ax
+
+
+def particles_figure(
+    points: Any,
+    walls: Mapping[str, Any],
+    materials: Mapping[str, Any] | None = None,
+    *,
+    title: str | None = "Particles",
+) -> Any:
+    """The particles of a case before it runs: coloured by wall (a panel), and by material where
+    ``materials`` (name -> particle indices) has several.
+
+    ``points`` is ``(n, 2)`` or ``(n, 3)``; ``walls`` maps a wall name to its particle indices. In 2D
+    every particle is drawn (interior ones grey); in 3D the wall particles only, in a 3D scatter (the
+    material panel shows every particle). Groups of more than :data:`MAX_SCATTER_POINTS` particles
+    are drawn from an evenly spread subset. Returns the (Agg) figure.
+    """
+    try:
+        x = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError("points must be a numeric (n, dim) array") from None
+    if x.ndim != 2 or x.shape[1] not in (2, 3) or x.shape[0] < 2:
+        raise InputError(f"particle pictures need (n, 2) or (n, 3) points, got shape {x.shape}")
+    n, dim = x.shape
+    wall_groups = {str(k): np.asarray(v, dtype=np.int64).reshape(-1) for k, v in walls.items()}
+    on_wall = np.zeros(n, dtype=bool)
+    for idx in wall_groups.values():
+        on_wall[idx] = True
+    panels = 2 if materials is not None and len(materials) > 1 else 1
+    w, h = _panel_size(x[:, :2]) if dim == 2 else (4.6, 4.2)
+    fig = _figure((w + 1.8) * panels, h + (0.4 if title else 0.0))
+    grid = fig.add_gridspec(1, panels)
+    _scatter_panel(fig, grid[0, 0], x, wall_groups, np.flatnonzero(~on_wall) if dim == 2 else None,
+                   "walls" if dim == 2 else "wall particles", "tab20")
+    if panels == 2 and materials is not None:
+        groups = {str(k): np.asarray(v, dtype=np.int64).reshape(-1) for k, v in materials.items()}
+        _scatter_panel(fig, grid[0, 1], x, groups, None, "materials", "viridis")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_particles(path: str | os.PathLike[str], points: Any, walls: Mapping[str, Any],
+                   materials: Mapping[str, Any] | None = None, **options: Any) -> Path:
+    """:func:`particles_figure` saved to ``path``. Returns the path."""
+    return _save(particles_figure(points, walls, materials, **options), path)
 
 
 # -- probes ----------------------------------------------------------------------------------
 
 
-def plot_probes(
-    path: str | os.PathLike[str],
+def plot_probes(path: str | os.PathLike[str], times: Any, probes: Mapping[str, Any], **options: Any) -> Path:
+    """Time histories of probes saved to ``path`` (:func:`probes_figure`, its options). Returns the path."""
+    return _save(probes_figure(times, probes, **options), path)
+
+
+def probes_figure(
     times: Any,
     probes: Mapping[str, Any],
     *,
@@ -397,7 +661,7 @@ def plot_probes(
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
-    return _save(fig, path)
+    return fig
 
 
 # -- convergence ------------------------------------------------------------------------------

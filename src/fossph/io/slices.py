@@ -1,0 +1,172 @@
+"""Planar slices through a 3D particle field, for pictures: :class:`Plane` and :class:`Slicer`.
+
+A slice is a regular grid on an axis-aligned plane (``x = 0.5``) through the solid. Each grid
+point takes the temperature linearly interpolated in 3D, on a Delaunay tetrahedralisation of the
+particles in a slab around the plane (the tetrahedron and barycentric weights of each grid point are
+found once per plane and reused for every time), and is *masked* -- NaN -- where there is no
+material: a grid point farther from its nearest particle than that particle's own spacing to its
+neighbours is outside the solid (a hole, a notch, the air around a curved body). A particle lattice
+puts every point of the solid within about ``0.87 d`` (cubic) of a particle, so the solid is kept
+whole while a hole shows, blurred by at most one spacing at its edge. Grid points inside the solid
+that the slab's tetrahedra do not reach (rounding on the outer faces) take the nearest particle's
+value.
+
+Only numpy and scipy: the drawing is :func:`fossph.io.plots.plot_slices_3d`.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import InputError
+from ..geometry import spread_subset
+
+__all__ = ["Plane", "Slicer", "particle_spacings", "parse_plane", "centre_planes", "SLAB_SPACINGS", "MAX_SLAB_POINTS", "MAX_GRID"]
+
+AXES = "xyz"
+#: the slab around a plane holds the particles within this many (typical) spacings of it
+SLAB_SPACINGS = 2.0
+#: a slab of more particles is tetrahedralised from an evenly spread subset of this many
+MAX_SLAB_POINTS = 200_000
+#: most grid points along one side of a slice picture
+MAX_GRID = 300
+#: a grid point is inside the solid when within this factor of its nearest particle's spacing of it
+INSIDE_FACTOR = 1.0
+
+_PLANE_RE = re.compile(r"\s*([xyzXYZ])\s*=\s*(\S+)\s*")
+
+
+@dataclass(frozen=True)
+class Plane:
+    """The plane ``x[axis] = value`` (axis 0, 1, 2 for x, y, z)."""
+
+    axis: int
+    value: float
+
+    @property
+    def in_plane(self) -> tuple[int, int]:
+        """The two axes that span the plane, in order (x = c: y, z; y = c: x, z; z = c: x, y)."""
+        a, b = (i for i in range(3) if i != self.axis)
+        return a, b
+
+    @property
+    def text(self) -> str:
+        return f"{AXES[self.axis]} = {self.value:.4g}"
+
+
+def parse_plane(text: str, field: str = "--slice") -> Plane:
+    """``"x=0.5"`` (or ``y=...``, ``z=...``) as a :class:`Plane`; a one-line error naming ``field``."""
+    m = _PLANE_RE.fullmatch(str(text))
+    value = None
+    if m:
+        try:
+            value = float(m.group(2))
+        except ValueError:
+            value = None
+    if m is None or value is None or not np.isfinite(value):
+        raise InputError(f"{field} {text!r}: expected AXIS=VALUE with AXIS x, y or z, e.g. z=0.5")
+    return Plane(AXES.index(m.group(1).lower()), value)
+
+
+def centre_planes(lower: Sequence[float], upper: Sequence[float]) -> list[Plane]:
+    """The three orthogonal planes through the centre of the box ``[lower, upper]``."""
+    return [Plane(a, 0.5 * (float(lower[a]) + float(upper[a]))) for a in range(3)]
+
+
+def particle_spacings(tree: cKDTree, x: np.ndarray) -> np.ndarray:
+    """(n,) distance of each particle to its nearest *distinct* neighbour (twinned interface
+    particles share a position: the zero distance is skipped)."""
+    k = min(5, x.shape[0])
+    d, _ = tree.query(x, k=k)
+    d = np.asarray(d)[:, 1:]
+    scale = float(np.ptp(x, axis=0).max()) or 1.0
+    d = np.where(d > 1e-9 * scale, d, np.inf)
+    s = d.min(axis=1)
+    finite = np.isfinite(s)
+    if not finite.any():
+        raise InputError("slice: the particles are all at one point")
+    return np.where(finite, s, float(np.median(s[finite])))
+
+
+class Slicer:
+    """Interpolate fields of the particles ``x`` (n, 3) onto a grid on ``plane``.
+
+    ``lower``/``upper`` bound the grid in the plane's two axes (default: the particles' bounding box);
+    ``resolution`` is the most grid points along the longer side (default: three per particle spacing, at least 60,
+    at most :data:`MAX_GRID`). After construction: :attr:`u`, :attr:`v` the grid coordinates along
+    :attr:`Plane.in_plane`, :attr:`inside` (nv, nu) where there is material, :attr:`points` (nv*nu, 3).
+    Calling the slicer with a field (n,) gives the (nv, nu) slice, NaN outside the solid.
+    """
+
+    def __init__(self, x: Any, plane: Plane, *, resolution: int | None = None,
+                 tree: cKDTree | None = None, spacing: np.ndarray | None = None):
+        from scipy.spatial import Delaunay, QhullError
+
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 4:
+            raise InputError(f"slices need (n, 3) particle positions with n >= 4, got shape {x.shape}")
+        self.plane = plane
+        self.n = x.shape[0]
+        tree = cKDTree(x) if tree is None else tree
+        spacing = particle_spacings(tree, x) if spacing is None else spacing
+        a, b = plane.in_plane
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        if not lo[plane.axis] <= plane.value <= hi[plane.axis]:
+            raise InputError(f"slice {plane.text} is outside the particles ({AXES[plane.axis]} from "
+                             f"{lo[plane.axis]:.4g} to {hi[plane.axis]:.4g})")
+        d = float(np.median(spacing))
+        if resolution is None:
+            resolution = int(min(MAX_GRID, max(60, np.ceil(3 * max(hi[a] - lo[a], hi[b] - lo[b]) / d) + 1)))
+        if resolution < 2:
+            raise InputError(f"slice resolution must be >= 2, got {resolution}")
+        long = max(hi[a] - lo[a], hi[b] - lo[b])
+        nu = max(2, int(round(resolution * (hi[a] - lo[a]) / long)) if long > 0 else 2)
+        nv = max(2, int(round(resolution * (hi[b] - lo[b]) / long)) if long > 0 else 2)
+        self.u = np.linspace(lo[a], hi[a], nu)
+        self.v = np.linspace(lo[b], hi[b], nv)
+        U, V = np.meshgrid(self.u, self.v)  # (nv, nu)
+        pts = np.empty((U.size, 3))
+        pts[:, a], pts[:, b], pts[:, plane.axis] = U.ravel(), V.ravel(), plane.value
+        self.points = pts
+        dist, near = tree.query(pts)
+        self._near = np.asarray(near)
+        self.inside = (np.asarray(dist) <= INSIDE_FACTOR * spacing[self._near]).reshape(U.shape)
+        # the slab: particles within a few spacings of the plane, tetrahedralised once
+        half = SLAB_SPACINGS * float(np.quantile(spacing, 0.9))
+        slab = np.flatnonzero(np.abs(x[:, plane.axis] - plane.value) <= half)
+        if slab.size > MAX_SLAB_POINTS:
+            slab = slab[spread_subset(x[slab], MAX_SLAB_POINTS)]
+        # each grid point inside: the slab tetrahedron holding it and its barycentric weights, once
+        inside = self.inside.ravel()
+        self._rows = np.flatnonzero(inside)
+        self._corners = np.zeros((0, 4), dtype=np.int64)
+        self._weights = np.zeros((0, 4))
+        if slab.size >= 5:
+            try:
+                tri = Delaunay(x[slab])
+            except (QhullError, ValueError):  # a flat slab (one layer of particles): nearest values only
+                tri = None
+            if tri is not None:
+                q = pts[self._rows]
+                simplex = tri.find_simplex(q)
+                found = simplex >= 0
+                m = tri.transform[simplex[found]]  # (k, 4, 3): the inverse map and the last vertex
+                b = np.einsum("kij,kj->ki", m[:, :3], q[found] - m[:, 3])
+                self._rows = self._rows[found]
+                self._corners = slab[tri.simplices[simplex[found]]]
+                self._weights = np.column_stack([b, 1.0 - b.sum(axis=1)])
+
+    def __call__(self, field: Any) -> np.ndarray:
+        """The (nv, nu) slice of ``field`` (n,), NaN outside the solid."""
+        f = np.asarray(field, dtype=float).reshape(-1)
+        if f.size != self.n:
+            raise InputError(f"slice: field has {f.size} values for {self.n} particles")
+        out = np.where(self.inside.ravel(), f[self._near], np.nan)  # nearest values where no tetrahedron
+        out[self._rows] = np.einsum("ki,ki->k", f[self._corners], self._weights)
+        return out.reshape(self.inside.shape)
