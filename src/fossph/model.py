@@ -290,6 +290,16 @@ class HeatModel:
         self.linear_rate = None if self.linear is None else LinearRate(
             self.linear, self.free, self._const_rate, self._forcing, not self.boundaries.time_dependent_dirichlet)
 
+    def __repr__(self) -> str:
+        from .io.notebook import describe, model_rows
+
+        return describe(self, type(self).__name__, model_rows)
+
+    def _repr_html_(self) -> str:
+        from .io.notebook import describe, model_rows
+
+        return describe(self, type(self).__name__, model_rows, as_html=True)
+
     def _capacity_hook(self) -> None:
         """:attr:`inv_capacity` from :attr:`capacity`; a uniform capacity as read-only views of one number (memory)."""
         if np.all(self.capacity == self.capacity[0]):

@@ -20,6 +20,7 @@ output rows and empty fields.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -70,6 +71,24 @@ class RunResults:
         if name not in self.probes:
             raise InputError(f"no probe {name!r} in {self.directory}; probes: {', '.join(self.probes) or 'none'}")
         return self.probe_times, self.probes[name]
+
+    def plot(self, planes: Sequence[str] | None = None, most: int = 4):
+        """The standard figures of the run (those of ``fossph plot``: profiles, contours or 3D slices on
+        ``planes``, ``"x=0.5"`` texts, at ``most`` output times; probes), a list of matplotlib figures
+        shown inline in a notebook (:class:`fossph.io.notebook.Figures`). Needs matplotlib."""
+        from .notebook import run_figures
+
+        return run_figures(self, planes, most)
+
+    def __repr__(self) -> str:
+        from .notebook import describe, run_rows
+
+        return describe(self, "RunResults", run_rows)
+
+    def _repr_html_(self) -> str:
+        from .notebook import describe, run_rows
+
+        return describe(self, "RunResults", run_rows, as_html=True)
 
 
 def load(directory: str | os.PathLike[str]) -> RunResults:
