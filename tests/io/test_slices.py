@@ -99,3 +99,6 @@ def test_pyvista_render_where_it_can(tmp_path):
 
     img = imread(paths[0])
     assert img.shape[:2] == (240, 320) and float(img[..., :3].std()) > 0.05
+    sl = Slicer(_holed_cube(), Plane(2, 0.5), resolution=21)
+    grid = render3d._grid(render3d.require_pyvista(), sl)  # the hole's cells left out
+    assert 0.6 * 20 * 20 < grid.n_cells < 0.9 * 20 * 20 and np.all(sl.inside.ravel()[grid.point_data["row"]])
