@@ -44,6 +44,8 @@ def test_slice_is_linear_exact_and_blank_in_the_hole():
     exact = 1.0 + U + 2.0 * V - 3.0 * 0.45
     inner = solid & (U > 0.1) & (U < 0.9) & (V > 0.1) & (V < 0.9)
     assert np.max(np.abs(values[inner] - exact[inner])) < 1e-9  # linear interpolation of a linear field
+    bump = np.sin(np.pi * x[:, 0]) * np.sin(np.pi * x[:, 1])  # 0 on the sides: a fit would dip below
+    assert np.nanmin(sl(bump)) >= 0.0 and np.nanmax(sl(bump)) <= bump.max()
     with pytest.raises(InputError, match="field has 3 values"):
         sl(np.zeros(3))
     with pytest.raises(InputError, match=r"slice y = 2 is outside the particles \(y from 0 to 1\)"):

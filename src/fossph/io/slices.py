@@ -1,15 +1,16 @@
 """Planar slices through a 3D particle field, for pictures: :class:`Plane` and :class:`Slicer`.
 
 A slice is a regular grid on an axis-aligned plane (``x = 0.5``) through the solid. Each grid
-point takes the temperature linearly interpolated in 3D, on a Delaunay tetrahedralisation of the
-particles in a slab around the plane (the tetrahedron and barycentric weights of each grid point are
-found once per plane and reused for every time), and is *masked* -- NaN -- where there is no
-material: a grid point farther from its nearest particle than that particle's own spacing to its
-neighbours is outside the solid (a hole, a notch, the air around a curved body). A particle lattice
-puts every point of the solid within about ``0.87 d`` (cubic) of a particle, so the solid is kept
-whole while a hole shows, blurred by at most one spacing at its edge. Grid points inside the solid
-that the slab's tetrahedra do not reach (rounding on the outer faces) take the nearest particle's
-value.
+point takes the value at it of a weighted least-squares plane through the temperatures of its
+:data:`NEIGHBOURS` nearest particles (:func:`linear_fit_weights`: linear in 3D, exact for a linear
+field; the weights are found once per plane and reused for every time; the value is kept within
+the neighbours' values, which a fit overshoots at corners), and is *masked* -- NaN --
+where there is no material: a grid point farther from its nearest particle than that particle's own
+spacing to its neighbours is outside the solid (a hole, a notch, the air around a curved body). A
+particle lattice puts every point of the solid within about ``0.87 d`` (cubic) of a particle, so the
+solid is kept whole while a hole shows, blurred by at most one spacing at its edge. (A Delaunay
+tetrahedralisation of the particles near the plane, the obvious alternative, spent seconds locating
+the grid points among the slivers of a regular lattice: 3 s for one 122^2 grid in a 41^3 cube.)
 
 Only numpy and scipy: the drawing is :func:`fossph.io.plots.plot_slices_3d`.
 """
@@ -25,15 +26,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..geometry import spread_subset
 
-__all__ = ["Plane", "Slicer", "particle_spacings", "parse_plane", "centre_planes", "SLAB_SPACINGS", "MAX_SLAB_POINTS", "MAX_GRID"]
+__all__ = ["Plane", "Slicer", "particle_spacings", "parse_plane", "centre_planes", "linear_fit_weights", "NEIGHBOURS",
+           "MAX_GRID"]
 
 AXES = "xyz"
-#: the slab around a plane holds the particles within this many (typical) spacings of it
-SLAB_SPACINGS = 2.0
-#: a slab of more particles is tetrahedralised from an evenly spread subset of this many
-MAX_SLAB_POINTS = 200_000
+#: the value at a grid point is fitted to this many nearest particles
+NEIGHBOURS = 16
 #: most grid points along one side of a slice picture
 MAX_GRID = 300
 #: a grid point is inside the solid when within this factor of its nearest particle's spacing of it
@@ -106,8 +105,6 @@ class Slicer:
 
     def __init__(self, x: Any, plane: Plane, *, resolution: int | None = None,
                  tree: cKDTree | None = None, spacing: np.ndarray | None = None):
-        from scipy.spatial import Delaunay, QhullError
-
         x = np.asarray(x, dtype=float)
         if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 4:
             raise InputError(f"slices need (n, 3) particle positions with n >= 4, got shape {x.shape}")
@@ -137,36 +134,35 @@ class Slicer:
         dist, near = tree.query(pts)
         self._near = np.asarray(near)
         self.inside = (np.asarray(dist) <= INSIDE_FACTOR * spacing[self._near]).reshape(U.shape)
-        # the slab: particles within a few spacings of the plane, tetrahedralised once
-        half = SLAB_SPACINGS * float(np.quantile(spacing, 0.9))
-        slab = np.flatnonzero(np.abs(x[:, plane.axis] - plane.value) <= half)
-        if slab.size > MAX_SLAB_POINTS:
-            slab = slab[spread_subset(x[slab], MAX_SLAB_POINTS)]
-        # each grid point inside: the slab tetrahedron holding it and its barycentric weights, once
-        inside = self.inside.ravel()
-        self._rows = np.flatnonzero(inside)
-        self._corners = np.zeros((0, 4), dtype=np.int64)
-        self._weights = np.zeros((0, 4))
-        if slab.size >= 5:
-            try:
-                tri = Delaunay(x[slab])
-            except (QhullError, ValueError):  # a flat slab (one layer of particles): nearest values only
-                tri = None
-            if tri is not None:
-                q = pts[self._rows]
-                simplex = tri.find_simplex(q)
-                found = simplex >= 0
-                m = tri.transform[simplex[found]]  # (k, 4, 3): the inverse map and the last vertex
-                b = np.einsum("kij,kj->ki", m[:, :3], q[found] - m[:, 3])
-                self._rows = self._rows[found]
-                self._corners = slab[tri.simplices[simplex[found]]]
-                self._weights = np.column_stack([b, 1.0 - b.sum(axis=1)])
+        # each grid point inside: its nearest particles and their weights in a linear fit, once
+        self._rows = np.flatnonzero(self.inside.ravel())
+        k = min(NEIGHBOURS, self.n)
+        dist, idx = tree.query(pts[self._rows], k=k)
+        self._idx = np.asarray(idx).reshape(self._rows.size, k)
+        self._weights = linear_fit_weights(x, pts[self._rows], self._idx, np.asarray(dist).reshape(self._rows.size, k))
 
     def __call__(self, field: Any) -> np.ndarray:
         """The (nv, nu) slice of ``field`` (n,), NaN outside the solid."""
         f = np.asarray(field, dtype=float).reshape(-1)
         if f.size != self.n:
             raise InputError(f"slice: field has {f.size} values for {self.n} particles")
-        out = np.where(self.inside.ravel(), f[self._near], np.nan)  # nearest values where no tetrahedron
-        out[self._rows] = np.einsum("ki,ki->k", f[self._corners], self._weights)
+        out = np.full(self.inside.size, np.nan)
+        near = f[self._idx]
+        # within the neighbours' values: a fit overshoots at corners and edges, never a picture
+        out[self._rows] = np.clip(np.einsum("mk,mk->m", near, self._weights), near.min(axis=1), near.max(axis=1))
         return out.reshape(self.inside.shape)
+
+
+def linear_fit_weights(x: np.ndarray, q: np.ndarray, idx: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """(m, k) weights ``phi`` with ``sum_k phi[j, k] f[idx[j, k]]`` the value at ``q[j]`` of the weighted
+    least-squares plane through the values ``f`` of the particles ``idx[j]`` (a moving least-squares
+    fit of degree 1: exact for linear fields). The weights ``(1 - (r/R)^2)^2`` fall off with the
+    distance ``r`` to ``q[j]``, ``R`` a little beyond the farthest of the ``k``; a neighbourhood
+    flat in one direction (a one-particle-thick layer) is fitted in its own plane (pseudo-inverse)."""
+    m, k = idx.shape
+    R = 1.1 * np.maximum(dist.max(axis=1), 1e-300)[:, None]
+    w = (1.0 - (dist / R) ** 2) ** 2
+    P = np.concatenate([np.ones((m, k, 1)), (x[idx] - q[:, None, :]) / R[..., None]], axis=2)  # (m, k, 4)
+    A = np.einsum("mk,mki,mkj->mij", w, P, P)
+    c = np.linalg.pinv(A, rcond=1e-10, hermitian=True)[:, 0, :]  # e_1^T A^-1
+    return w * np.einsum("mi,mki->mk", c, P)
