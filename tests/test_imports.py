@@ -177,7 +177,8 @@ def test_cycle_check_sees_a_cycle(tmp_path, monkeypatch):
 
 #: what the parent loads before forking (fossph's own imports are then what each child does)
 PRELOAD = ("numpy", "scipy.sparse", "scipy.sparse.linalg", "scipy.spatial", "scipy.optimize", "scipy.special",
-           "scipy.integrate", "numba", "tomllib", "json", "argparse", "concurrent.futures")
+           "scipy.integrate", "numba", "tomllib", "json", "argparse", "concurrent.futures",
+           "matplotlib.pyplot", "meshio", "shapely", "trimesh", "skfem", "tqdm", "threadpoolctl")
 
 if __name__ == "__main__":
     for _name in PRELOAD:
