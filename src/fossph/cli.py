@@ -122,7 +122,7 @@ def cmd_check(args) -> int:
                      + f" ({r.per_step * 1e3:.3g} ms per step over {r.timed_steps} steps, + {r.setup:.2g} s set-up: "
                        f"{r.setup_text}; outputs not included)"),
         ("outputs", ", ".join(filter(None, [
-            "VTK" if case.output.vtk else "", "plots" if case.output.plots else "",
+            " + ".join(f.upper() for f in case.output.formats) if case.output.vtk else "", "plots" if case.output.plots else "",
             "animation" if case.output.animation else "",
             f"probes {', '.join(case.probes)}" if case.probes else "",
             f"exact {case.exact.name}" if case.exact else ""])) or "summary only"),

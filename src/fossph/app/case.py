@@ -120,11 +120,31 @@ __all__ = ["CaseFile", "OutputOptions", "Reference", "ExactSolution", "EXACT_SOL
 
 
 # --------------------------------------------------------------------------- the case
+#: the field formats of ``output.format``
+FIELD_FORMATS = ("vtk", "xdmf")
+
+
+def _formats(v: Any, field: str) -> tuple[str, ...]:
+    """``output.format``: one of :data:`FIELD_FORMATS` or a non-empty list of them (no repeats)."""
+    if isinstance(v, list):
+        if not v:
+            raise fail(field, f"expected a format or a list of formats ({', '.join(FIELD_FORMATS)}), got an empty array")
+        names = [string(item, f"{field}[{i}]", FIELD_FORMATS) for i, item in enumerate(v)]
+        if len(set(names)) < len(names):
+            raise fail(field, f"lists a format twice: {describe(v)}")
+        return tuple(names)
+    if not isinstance(v, str):
+        raise fail(field, f"expected a format ({', '.join(FIELD_FORMATS)}) or a list of them, got {describe(v)}")
+    return (string(v, field, FIELD_FORMATS),)
+
+
 @dataclass(frozen=True)
 class OutputOptions:
     """The ``[output]`` section."""
 
     vtk: bool = True
+    #: how the fields are written (when ``vtk``): "vtk" (fields.pvd + .vtu files), "xdmf" (fields.h5 + fields.xdmf)
+    formats: tuple[str, ...] = ("vtk",)
     plots: bool = True
     animation: bool = False
     checkpoint_seconds: float | None = 300.0
@@ -772,13 +792,18 @@ class CaseFile:
             self.references[probe] = Reference(label, lists[0], lists[1])
 
     def _output(self, o: dict) -> None:
-        check_keys(o, "output", ("vtk", "plots", "animation", "checkpoint_every", "probe_every"))
+        check_keys(o, "output", ("vtk", "format", "plots", "animation", "checkpoint_every", "probe_every"))
         seconds, steps = _checkpoint_every(o.get("checkpoint_every", 300.0), "output.checkpoint_every")
         animation = boolean(o.get("animation", False), "output.animation")
         if animation and self.dim != 2:
             raise fail("output.animation", f"animations are drawn for 2D cases; this case is {self.dim}D")
+        vtk = boolean(o.get("vtk", True), "output.vtk")
+        formats = _formats(o.get("format", "vtk"), "output.format")
+        if not vtk and "format" in o:
+            raise fail("output.format", "given with output.vtk = false, which writes no fields; drop one of them")
         self.output = OutputOptions(
-            vtk=boolean(o.get("vtk", True), "output.vtk"),
+            vtk=vtk,
+            formats=formats,
             plots=boolean(o.get("plots", True), "output.plots"),
             animation=animation,
             checkpoint_seconds=seconds,

@@ -1,5 +1,5 @@
 """The plots of a run directory (``profiles.png``, ``contours.png``, ``slice.png``, ``probes.png``,
-``animation.gif``), drawn from its files (VTK series, ``profiles.csv``, ``probes.csv``) by
+``animation.gif``), drawn from its files (VTK series or XDMF file, ``profiles.csv``, ``probes.csv``) by
 :func:`draw_plots`: at the end of a run and by ``fossph plot DIR``. The drawing itself is
 :mod:`fossph.io.plots` (matplotlib)."""
 
@@ -11,8 +11,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import plots
+from ..io.results import read_fields
 from ..io.tables import read_probes
-from ..io.vtk import read_series
 from .case import CaseFile
 
 __all__ = ["draw_plots"]
@@ -53,7 +53,7 @@ def draw_plots(outdir: Path, case: CaseFile) -> list[str]:
     title = f"{case.name}: temperature"
     T_label = _label(case, "temperature", "temperature T")
     x_label = _label(case, "length", "x")
-    series = read_series(outdir) if (outdir / "fields.pvd").is_file() else []
+    series = read_fields(outdir)
     if series:
         times = [t for t, _ in series]
         x = np.asarray(series[0][1].points)[:, :case.dim]

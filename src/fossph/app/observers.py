@@ -1,4 +1,4 @@
-"""Run observers: VTK fields, probe CSV, log, progress bar, checkpoints and interrupt handling.
+"""Run observers: VTK / XDMF fields, probe CSV, log, progress bar, checkpoints and interrupt handling.
 
 Each class is a :class:`fossph.runner.Observer` attached to :meth:`Simulation.run` from
 outside, so the time loop knows nothing of files.  Every file is written atomically
@@ -29,11 +29,13 @@ from ..io.atomic import atomic_write
 from ..io.checkpoint import save_checkpoint
 from ..io.tables import ProbeTable, same_time
 from ..io.vtk import VTKSeries
+from ..io.xdmf import XDMFSeries
 from ..model import HeatModel
 from ..runner import Observer, Simulation
 from .ranks import SERIAL, Ranks
 
-__all__ = ["ProbeInterpolator", "ProbeSampler", "VTKWriter", "ProbeRecorder", "RunLog", "LogObserver", "ProgressBar",
+__all__ = ["ProbeInterpolator", "ProbeSampler", "VTKWriter", "XDMFWriter", "ProbeRecorder",
+           "RunLog", "LogObserver", "ProgressBar",
            "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter", "material_fields"]
 
 
@@ -136,6 +138,40 @@ class VTKWriter(Observer):
                                     {"temperature": temperatures(self.model, sim.T), "heat_flux": q, **self._static})
         with self.ranks.collective():
             self.series.commit()
+
+
+class XDMFWriter(Observer):
+    """Fields at every output time into one ``fields.h5`` with its index ``fields.xdmf``
+    (:class:`~fossph.io.xdmf.XDMFSeries`): the point data of :class:`VTKWriter`, the positions and the
+    fields that do not change (``wall_tag``, ``normal``, ``material``) stored once.
+
+    On MPI ranks the fields are gathered on rank 0 in the global particle order (``ranks.gather``,
+    one gather of ``temperature`` and ``heat_flux`` together per output), and rank 0 writes the file:
+    the pieces' ``rank`` and ``global_index`` are static fields there. Gathering was measured against
+    each rank writing its slab of the one file in turn (``benchmarks/bench_output.py --mpi``; the
+    h5py wheels have no parallel HDF5): see benchmarks/README.md.
+    """
+
+    def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None, *,
+                 ranks: Ranks = SERIAL):
+        self.model, self.ranks = model, ranks
+        p = model.particles
+        static = {"wall_tag": p.wall_tags(), "normal": p.normals(), **material_fields(model),
+                  **ranks.vtk_fields(model)}
+        x = ranks.gather(model, p.x)
+        gathered = {name: ranks.gather(model, a) for name, a in static.items()}
+        self.series: XDMFSeries | None = None
+        with ranks.collective():
+            if ranks.root:
+                self.series = XDMFSeries(directory, x, gathered, resume_time=resume_time)
+
+    def on_output(self, sim: Simulation) -> None:
+        T = np.asarray(temperatures(self.model, sim.T), dtype=float)
+        q = np.asarray(self.model.flux(sim.t, sim.T), dtype=float).reshape(T.size, -1)
+        both = self.ranks.gather(self.model, np.column_stack([T, q]))
+        with self.ranks.collective():
+            if self.series is not None and both is not None:
+                self.series.write(sim.t, {"temperature": both[:, 0], "heat_flux": both[:, 1:]})
 
 
 class ProbeRecorder(Observer):

@@ -25,6 +25,7 @@ from .case import CaseFile
 RUN_FORMAT = "fossph-run"
 #: files a run writes (and may remove when it replaces an earlier run); nothing else is touched
 RUN_FILES = ("case.toml", "summary.json", "probes.csv", "profiles.csv", "checkpoint.npz", "fossph.log", "fields.pvd",
+             "fields.xdmf", "fields.h5",
              "profiles.png", "contours.png", "slice.png", "probes.png", "animation.gif")
 RUN_GLOBS = ("fields_*.vtu", "fields_*.pvtu", "checkpoint.r*.npz")
 

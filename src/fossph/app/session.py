@@ -41,6 +41,7 @@ from .observers import (
     SetupPhases,
     StopRequested,
     VTKWriter,
+    XDMFWriter,
     temperatures,
 )
 from .ranks import SERIAL, Ranks
@@ -241,12 +242,18 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
         else:
             log(f"fossph {__version__}: restart {run.restarts} of case {case.name} from t = {resume[0]['t']:.9g}"
                 f"{ranks.where()}")
-        if case.output.vtk:
+        if case.output.vtk and "vtk" in case.output.formats:
             try:
                 import meshio  # noqa: F401
             except ImportError:
                 raise InputError("output.vtk: VTK output needs meshio: pip install 'fossph[vtk]' "
                                  "(or set output.vtk = false)") from None
+        if case.output.vtk and "xdmf" in case.output.formats:
+            try:
+                import h5py  # noqa: F401
+            except ImportError:
+                raise InputError("output.format: XDMF output needs h5py: pip install 'fossph[xdmf]' "
+                                 "(or set output.format = \"vtk\")") from None
     if resume is None:
         run.write_summary("running")
     guard = InterruptGuard(immediate=True, ranks=ranks)  # in set-up a signal stops at once: nothing to checkpoint
@@ -299,8 +306,10 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
         checkpointer = Checkpointer(ranks.checkpoint_path(outdir), run.checkpoint_meta, case.output.checkpoint_seconds,
                                     case.output.checkpoint_steps, last_output, log, ranks=ranks)
         attached: list = []
-        if case.output.vtk:
+        if case.output.vtk and "vtk" in case.output.formats:
             attached.append(VTKWriter(outdir, model, resume_time, ranks=ranks))
+        if case.output.vtk and "xdmf" in case.output.formats:
+            attached.append(XDMFWriter(outdir, model, resume_time, ranks=ranks))
         elif case.dim == 1 and case.output.plots:  # no VTK: keep the 1D profiles for the plot
             attached.append(ProfileWriter(outdir / "profiles.csv", model, resume_time, ranks=ranks))
         if case.probes:
@@ -411,7 +420,8 @@ def _report(run: _Run, plots: list[str]) -> None:
             print(f"  (largest next to the walls, where the boundary data may jump, e.g. at a corner; "
                   f"{INTERIOR_MARGIN:.0%} of the width or more inside: max {err['interior_max_abs']:.3e} at ({inner}))")
     extra = f"; plots {', '.join(plots)}" if plots else ""
-    pvd = "; ParaView: fields.pvd" if case.output.vtk else ""
+    views = [{"vtk": "fields.pvd", "xdmf": "fields.xdmf"}[f] for f in case.output.formats]
+    pvd = f"; ParaView: {', '.join(views)}" if case.output.vtk else ""
     print(f"results in {run.outdir}/ (summary.json, probes.csv{pvd}{extra})" if case.probes
           else f"results in {run.outdir}/ (summary.json{pvd}{extra})")
 

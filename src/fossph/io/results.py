@@ -1,7 +1,8 @@
 """A run's output directory back into Python: ``fossph.load(DIR)``.
 
 Reads what ``fossph run`` wrote, serial or MPI (``fields.pvd`` listing ``.vtu`` files or
-``.pvtu`` pieces; the pieces are put back in the serial particle order), into numpy arrays::
+``.pvtu`` pieces; the pieces are put back in the serial particle order; or ``fields.xdmf`` with
+its ``fields.h5``, ``output.format = "xdmf"``), into numpy arrays::
 
     r = fossph.load("results/plate")
     r.times                 # (m,) output times
@@ -28,8 +29,21 @@ import numpy as np
 from ..errors import InputError
 from .tables import read_json, read_probes
 from .vtk import read_series
+from .xdmf import read_xdmf
 
-__all__ = ["RunResults", "load"]
+__all__ = ["RunResults", "load", "read_fields"]
+
+
+def read_fields(directory: Path) -> list:
+    """The field series of a run directory, ``[(time, mesh), ...]`` (``mesh.points``, ``mesh.point_data``):
+    its VTK series (``fields.pvd``), else its XDMF file (``fields.xdmf``, :func:`fossph.io.xdmf.read_xdmf`),
+    else none."""
+    d = Path(directory)
+    if (d / "fields.pvd").is_file():
+        return read_series(d)
+    if (d / "fields.xdmf").is_file():
+        return read_xdmf(d / "fields.xdmf")
+    return []
 
 
 @dataclass(frozen=True)
@@ -89,8 +103,8 @@ def load(directory: str | os.PathLike[str]) -> RunResults:
     temperature = np.zeros((0, 0))
     heat_flux = np.zeros((0, 0, max(dim, 1)))
     wall_tag = normal = material = None
-    if (d / "fields.pvd").is_file():
-        series = read_series(d)
+    if (d / "fields.pvd").is_file() or (d / "fields.xdmf").is_file():
+        series = read_fields(d)
         if series:
             first = series[0][1]
             dim = dim or 3
