@@ -4,6 +4,7 @@ to the last complete output after an interruption."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -112,8 +113,8 @@ def test_xdmf_opens_with_meshio_and_equals_the_vtk_series(runs):
     assert np.ptp(steps[-1][1]["temperature"]) > 10  # the run did something
     with h5py.File(d / "fields.h5", "r") as f:  # positions and static fields stored once
         assert sorted(f) == ["mesh", "static", "steps"] and sorted(f["static"]) == ["material", "normal", "wall_tag"]
-        assert sorted(f["steps"]) == ["000000", "000001", "000002", "000003"]
-        assert f["steps/000002"].attrs["time"] == 10.0
+        assert sorted(f["steps"]) == ["000000", "000001", "000002", "000003"]  # laid out for the run's outputs
+        assert f["steps/000002/time"][()] == 10.0
 
 
 def test_xdmf_only_run_and_load(runs):
@@ -157,19 +158,23 @@ def test_interrupted_run_opens_up_to_its_last_output_and_restarts(tmp_path, caps
 
 KILLER = textwrap.dedent("""
     import os, signal, sys
+    import h5py
     import numpy as np
     from fossph.io.xdmf import XDMFSeries
 
-    class KilledMidStep(XDMFSeries):
-        def _store(self, f, group, t, data):
-            super()._store(f, group, t, data)
-            if len(self) == 3:  # the fourth step's datasets are made, the file open, nothing flushed
-                os.kill(os.getpid(), signal.SIGKILL)
-
     n = 20000
-    s = KilledMidStep(sys.argv[1], np.arange(2 * n).reshape(n, 2) / n, {"normal": np.ones((n, 2))})
+    write = h5py.Dataset.__setitem__
+
+    def killed_halfway(self, key, value):  # the fourth step: half of its heat flux written, then SIGKILL
+        if self.name == "/steps/000003/heat_flux":
+            write(self, slice(0, n // 2), np.asarray(value)[: n // 2])
+            os.kill(os.getpid(), signal.SIGKILL)
+        write(self, key, value)
+
+    h5py.Dataset.__setitem__ = killed_halfway
+    s = XDMFSeries(sys.argv[1], np.arange(2 * n).reshape(n, 2) / n, {"normal": np.ones((n, 2))}, slots=6)
     for k in range(6):
-        s.write(0.5 * k, {"temperature": np.full(n, float(k)), "heat_flux": np.full((n, 2), -k)})
+        s.write(0.5 * k, {"temperature": np.full(n, float(k)), "heat_flux": np.full((n, 2), -float(k))})
 """)
 
 
@@ -181,6 +186,7 @@ def test_a_writer_killed_mid_step_leaves_the_complete_steps_readable(tmp_path):
     assert [t for t, _, _ in steps] == [0.0, 0.5, 1.0] and points.shape == (20000, 3)
     for k, (_, data, _) in enumerate(steps):
         assert np.all(data["temperature"] == k) and np.all(data["heat_flux"][:, :2] == -k)
+    assert [t for t, _ in read_xdmf(tmp_path / "fields.xdmf")] == [0.0, 0.5, 1.0]
     # a restart from t = 1 continues the file: the step the kill cut off is written again
     n = 20000
     s = XDMFSeries(tmp_path, np.arange(2 * n).reshape(n, 2) / n, {"normal": np.ones((n, 2))}, resume_time=1.0)
@@ -188,26 +194,107 @@ def test_a_writer_killed_mid_step_leaves_the_complete_steps_readable(tmp_path):
     s.write(1.5, {"temperature": np.full(n, 3.0), "heat_flux": np.zeros((n, 2))})
     got = read_xdmf(tmp_path / "fields.xdmf")
     assert [t for t, _ in got] == [0.0, 0.5, 1.0, 1.5] and np.all(got[-1][1].point_data["temperature"] == 3.0)
+    assert np.all(got[-1][1].point_data["heat_flux"] == 0.0)
+
+
+class _LoggedFile(io.RawIOBase):
+    """A file for h5py's file-object driver that records every write (offset, bytes) HDF5 makes."""
+
+    def __init__(self, path: Path, log: list):
+        self.f, self.log = open(path, "r+b"), log
+
+    def readable(self) -> bool:
+        return True
+
+    def writable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset, whence=0):
+        return self.f.seek(offset, whence)
+
+    def tell(self):
+        return self.f.tell()
+
+    def readinto(self, b):
+        return self.f.readinto(b)
+
+    def write(self, b):
+        self.log.append((self.f.tell(), bytes(b)))
+        return self.f.write(b)
+
+    def truncate(self, size=None):
+        self.log.append((size, None))
+        return self.f.truncate(size)
+
+    def close(self):
+        self.f.close()
+        super().close()
+
+
+@pytest.mark.parametrize("step", [1, 5, 16])
+def test_an_output_cut_after_any_of_its_writes_leaves_the_listed_steps_intact(tmp_path, monkeypatch, step):
+    """Every prefix of the writes HDF5 makes for one output (a kill between two ``pwrite`` calls),
+    replayed on a copy of the file before it: the steps listed before are all intact."""
+    from fossph.io import xdmf
+
+    n = 50
+    s = XDMFSeries(tmp_path / "d", np.random.default_rng(1).random((n, 3)), {"normal": np.ones((n, 3))}, slots=20)
+    for k in range(step):
+        s.write(0.5 * k, {"temperature": np.full(n, float(k)), "heat_flux": np.full((n, 3), -float(k))})
+    before = s.h5_path.read_bytes()
+    log: list = []
+    opened = xdmf._open
+    monkeypatch.setattr(xdmf, "_open", lambda h5, path, mode: h5.File(_LoggedFile(path, log), mode)
+                        if mode == "r+" else opened(h5, path, mode))
+    s.write(0.5 * step, {"temperature": np.full(n, float(step)), "heat_flux": np.full((n, 3), -float(step))})
+    assert sum(b is not None for _, b in log) >= 3  # the time, the two fields (and a superblock)
+    cut = tmp_path / "cut.h5"
+    for p in range(len(log) + 1):
+        buf = bytearray(before)
+        for offset, b in log[:p]:
+            if b is None:
+                del buf[offset:]
+            else:
+                buf[len(buf):offset] = bytes(max(0, offset - len(buf)))
+                buf[offset:offset + len(b)] = b
+        cut.write_bytes(buf)
+        with h5py.File(cut, "r") as f:
+            assert np.array_equal(f["mesh/geometry"][()], s.points) and np.all(f["static/normal"][()] == 1)
+            for k in range(step):
+                assert f[f"steps/{k:06d}/time"][()] == 0.5 * k, (p, k)
+                assert np.all(f[f"steps/{k:06d}/temperature"][()] == k), (p, k)
+                assert np.all(f[f"steps/{k:06d}/heat_flux"][()] == -k), (p, k)
 
 
 def test_series_rules(tmp_path):
     x = np.linspace(0, 1, 5)
-    s = XDMFSeries(tmp_path, x, {"wall_tag": np.array([1, 0, 0, 0, 2])})
+    s = XDMFSeries(tmp_path, x, {"wall_tag": np.array([1, 0, 0, 0, 2])}, slots=2)
     assert read_xdmf(tmp_path / "fields.xdmf") == [] and len(s) == 0
     s.write(0.0, {"temperature": np.zeros(5)})
     s.write(0.0, {"temperature": np.ones(5)})  # the same time replaces the step
     s.write(1.0, {"temperature": np.full(5, 2.0)})
+    s.write(2.0, {"temperature": np.full(5, 3.0)})  # past the two slots: two more laid out
     got = read_xdmf(tmp_path / "fields.xdmf")
-    assert [t for t, _ in got] == [0.0, 1.0] and got[0][1].point_data["temperature"].tolist() == [1.0] * 5
+    assert [t for t, _ in got] == [0.0, 1.0, 2.0] and got[0][1].point_data["temperature"].tolist() == [1.0] * 5
+    assert got[2][1].point_data["temperature"].tolist() == [3.0] * 5
+    with h5py.File(tmp_path / "fields.h5", "r") as f:
+        assert sorted(f["steps"]) == ["000000", "000001", "000002", "000003"] and np.isnan(f["steps/000003/time"][()])
     assert got[0][1].points.shape == (5, 3) and got[0][1].point_data["wall_tag"].tolist() == [1, 0, 0, 0, 2]
     with pytest.raises(InputError, match="before the last written time"):
-        s.write(0.5, {"temperature": np.zeros(5)})
+        s.write(1.5, {"temperature": np.zeros(5)})
     with pytest.raises(InputError, match="must be finite"):
         s.write(float("nan"), {"temperature": np.zeros(5)})
     with pytest.raises(InputError, match=r"shape \(5,\)"):
         s.write(2.0, {"temperature": np.zeros(4)})
-    with pytest.raises(InputError, match="both a static and a per-step field"):
+    with pytest.raises(InputError, match="static field or the step's time"):
         s.write(2.0, {"wall_tag": np.zeros(5)})
+    with pytest.raises(InputError, match=r"differ from the series' \{temperature: float64\[5\]\}"):
+        s.write(2.0, {"temperature": np.zeros(5), "heat_flux": np.zeros((5, 3))})
+    with pytest.raises(InputError, match="slots must be a whole number"):
+        XDMFSeries(tmp_path / "other", x, slots=0)
     with pytest.raises(InputError, match="holds another"):
         XDMFSeries(tmp_path, x + 1, resume_time=1.0)
     (tmp_path / "bad.xdmf").write_text("<Xdmf><Domain/></Xdmf>")

@@ -147,13 +147,14 @@ class XDMFWriter(Observer):
 
     On MPI ranks the fields are gathered on rank 0 in the global particle order (``ranks.gather``,
     one gather of ``temperature`` and ``heat_flux`` together per output), and rank 0 writes the file:
-    the pieces' ``rank`` and ``global_index`` are static fields there. Gathering was measured against
+    the pieces' ``rank`` and ``global_index`` are static fields there. ``outputs`` (the number of
+    output times still to write) is how many slots the file is laid out for. Gathering was measured against
     each rank writing its slab of the one file in turn (``benchmarks/bench_output.py --mpi``; the
     h5py wheels have no parallel HDF5): see benchmarks/README.md.
     """
 
     def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None, *,
-                 ranks: Ranks = SERIAL):
+                 outputs: int = 16, ranks: Ranks = SERIAL):
         self.model, self.ranks = model, ranks
         p = model.particles
         static = {"wall_tag": p.wall_tags(), "normal": p.normals(), **material_fields(model),
@@ -163,7 +164,7 @@ class XDMFWriter(Observer):
         self.series: XDMFSeries | None = None
         with ranks.collective():
             if ranks.root:
-                self.series = XDMFSeries(directory, x, gathered, resume_time=resume_time)
+                self.series = XDMFSeries(directory, x, gathered, slots=max(outputs, 1), resume_time=resume_time)
 
     def on_output(self, sim: Simulation) -> None:
         T = np.asarray(temperatures(self.model, sim.T), dtype=float)

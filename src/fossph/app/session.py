@@ -309,8 +309,8 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
         if case.output.vtk and "vtk" in case.output.formats:
             attached.append(VTKWriter(outdir, model, resume_time, ranks=ranks))
         if case.output.vtk and "xdmf" in case.output.formats:
-            attached.append(XDMFWriter(outdir, model, resume_time, ranks=ranks))
-        elif case.dim == 1 and case.output.plots:  # no VTK: keep the 1D profiles for the plot
+            attached.append(XDMFWriter(outdir, model, resume_time, outputs=len(times), ranks=ranks))
+        if not case.output.vtk and case.dim == 1 and case.output.plots:  # no VTK: keep the 1D profiles for the plot
             attached.append(ProfileWriter(outdir / "profiles.csv", model, resume_time, ranks=ranks))
         if case.probes:
             recorder = ProbeRecorder(outdir / "probes.csv", model, case.probes, case.output.probe_every,

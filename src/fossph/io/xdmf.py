@@ -7,10 +7,10 @@ VisIt and ``meshio.xdmf.TimeSeriesReader`` open as a time series. Layout of the 
     /mesh/geometry            (n, 3) float64  particle positions, zero-padded to 3D (written once)
     /mesh/topology            (n, 1) int64    one Polyvertex cell per particle (written once)
     /static/<name>            fields that do not change over the run (wall_tag, normal, material, ...)
-    /steps/<index:06d>/<name> the fields of one output time (temperature, heat_flux); the group's
-                              attribute ``time`` is its time
+    /steps/<slot:06d>/<name>  the fields of the slot-th output time (temperature, heat_flux)
+    /steps/<slot:06d>/time    its time (NaN in a slot not yet written)
 
-The index is a temporal collection of one Uniform grid per output time (``Name="<basename>_<index:06d>"``);
+The index is a temporal collection of one Uniform grid per output time (``Name="<basename>_<slot:06d>"``);
 each grid's Geometry, Topology and static Attributes point at the same datasets, so the static data is
 stored once.
 
@@ -22,22 +22,27 @@ current directory, not next to the index; it never flushes between steps; and it
 once but every other field per step. The writer here is h5py; the layout is one meshio's
 ``TimeSeriesReader`` reads (the tests open every file with it).
 
-**Interrupted runs.** :meth:`XDMFSeries.write` opens the HDF5 file, writes the step into a new
-group, closes the file (HDF5 writes every buffer and its metadata) and ``fsync``s it, and only then
-replaces the index atomically (temporary file, ``fsync``, rename: :mod:`fossph.io.atomic`) with one
-listing the new time. The file is open only while an output is written, so a run killed between
-outputs (where it spends nearly all of its time) leaves a closed HDF5 file and an index of every
-complete output. A run killed while writing an output leaves the index of the outputs before it:
-the step's few new metadata entries sit in HDF5's metadata cache (far below its size) until the
-close, and its raw data goes to space past the end of file the last close recorded, so the file
-on disk is the one of the last close plus unlisted bytes (tested by killing a writer in the middle
-of a step and reopening). The file keeps HDF5's earliest format (no superblock status flags that
-a killed writer would leave set, after which HDF5 refuses to open the file until ``h5clear``),
-and is opened without HDF5's file lock, so a viewer that holds it open cannot make a run fail.
+**Interrupted runs.** HDF5 (without SWMR) is not safe against a writer killed while it changes the
+file's structure: adding a group or dataset rewrites B-tree nodes and heaps of existing groups in
+place, one ``pwrite`` after the other, and a file cut between them loses existing datasets too
+(measured: a kill after the third of the 16 writes of adding one step's group made every earlier
+step unreadable). So the structure is written once: the first :meth:`XDMFSeries.write` lays out
+``slots`` slots, every dataset allocated then (contiguous and not filled, so the file is sparse:
+it has its full length at once, the disk holds what is written), and each output after that
+writes only the bytes of its own slot's datasets, into space no listed step uses. After writing
+it closes the file, ``fsync``s it, and only then replaces the index atomically (temporary file,
+``fsync``, rename: :mod:`fossph.io.atomic`) with one that lists the new slot. A run killed at any
+moment leaves a file whose listed steps are intact and an index of every complete output (tested by
+replaying every prefix of the ``pwrite`` calls of an output, and by killing a writer in the
+middle of one). The exceptions: a series that outgrows its slots lays out as many again (a run
+lays out exactly its number of outputs, so it never does), and the first write (nothing is listed
+then). The file keeps HDF5's earliest format (no superblock status flags that a killed writer
+would leave set, after which HDF5 refuses to open the file until ``h5clear``), and is opened
+without HDF5's file lock, so a viewer that holds it open cannot make a run fail.
 
-A restarted run (``resume_time``) reopens both and drops the steps after the restart time from the
-index. A step is never written over: every write makes a new group (the groups of dropped or
-replaced steps stay in the file, unlisted), so what the index lists is never touched again.
+A restarted run (``resume_time``) reopens both, drops the steps after the restart time from the
+index and writes the next ones into the slots they used (a slot is written only while it is not
+listed: a replaced step is unlisted first). A restart that keeps no step starts the file again.
 
 Requires :mod:`h5py` (``pip install 'fossph[xdmf]'``), imported only when a series is created or read.
 """
@@ -125,10 +130,6 @@ def _field(name: str, arr: Any, n: int) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def _data_item(a: np.ndarray, ref: str) -> str:
-    return _item(a.dtype.name, a.shape, ref)
-
-
 def _item(dtype: str, shape: tuple[int, ...], ref: str) -> str:
     kind, precision = _XDMF_TYPES[dtype]
     dims = " ".join(str(d) for d in shape)
@@ -136,10 +137,10 @@ def _item(dtype: str, shape: tuple[int, ...], ref: str) -> str:
             f"{ref}</DataItem>")
 
 
-def _attribute(name: str, a: np.ndarray, ref: str) -> str:
-    kind = "Scalar" if a.ndim == 1 else "Vector" if a.shape[1] == 3 else "Matrix"
+def _attribute(name: str, shape: tuple[int, ...], dtype: str, ref: str) -> str:
+    kind = "Scalar" if len(shape) == 1 else "Vector" if shape[1] == 3 else "Matrix"
     return (f'<Attribute Name={quoteattr(name)} AttributeType="{kind}" Center="Node">'
-            f"{_data_item(a, ref)}</Attribute>")
+            f"{_item(dtype, shape, ref)}</Attribute>")
 
 
 _HEAD = ('<?xml version="1.0"?>\n<Xdmf Version="3.0">\n  <Domain>\n'
@@ -160,6 +161,10 @@ class XDMFSeries:
         Fields that do not change over the run (written once, listed at every step).
     basename:
         Files are ``<basename>.h5`` and ``<basename>.xdmf``.
+    slots:
+        How many output times the file is laid out for at the first write (a run passes its number
+        of outputs). A series that outgrows them lays out as many again: the one write that changes
+        the file's structure after the first (see the module's notes).
     resume_time:
         ``None`` starts a new series (an existing file of that name is replaced). A float resumes a
         restarted run: the steps listed with a time later than ``resume_time`` are dropped (the index
@@ -173,6 +178,7 @@ class XDMFSeries:
         static: Mapping[str, Any] | None = None,
         basename: str = "fields",
         *,
+        slots: int = 16,
         resume_time: float | None = None,
     ) -> None:
         self._h5py = h5py_module()
@@ -183,44 +189,49 @@ class XDMFSeries:
         self.points = _points(points)
         self.n = self.points.shape[0]
         self.static = {name: _field(name, a, self.n) for name, a in (static or {}).items()}
-        self._steps: list[tuple[float, int, str]] = []  # (time, index, grid XML)
-        resuming = resume_time is not None and self.h5_path.is_file() and self.xdmf_path.is_file()
+        if isinstance(slots, bool) or not isinstance(slots, int | np.integer) or slots < 1:
+            raise InputError(f"XDMF slots must be a whole number >= 1, got {slots!r}")
+        self.slots = int(slots)
         if resume_time is not None and math.isnan(float(resume_time)):
             raise InputError("XDMF resume time must be a number, got nan")
-        if resuming:
-            t = float(resume_time)  # type: ignore[arg-type]
+        self._steps: list[tuple[float, int, str]] = []  # (time, slot, grid XML); slot k holds the k-th step
+        #: the per-step fields, name -> (shape, dtype), fixed by the first write (None: no slot laid out)
+        self._layout: dict[str, tuple[tuple[int, ...], str]] | None = None
+        self._allocated = 0
+        self._pending: tuple[float, int] | None = None  # the (time, slot) _begin made ready
+        if resume_time is not None and self.h5_path.is_file() and self.xdmf_path.is_file():
+            t = float(resume_time)
             self._steps = [s for s in self._read_steps() if s[0] <= t or same_time(s[0], t)]
-        with _open(self._h5py, self.h5_path, "a" if resuming else "w") as f:
-            self._put_static(f, "mesh/geometry", self.points, resuming)
-            self._put_static(f, "mesh/topology", np.arange(self.n, dtype=np.int64).reshape(-1, 1), resuming)
-            for name, a in self.static.items():
-                self._put_static(f, f"static/{name}", a, resuming)
-            self._next = max((int(k) for k in f.get("steps", {}) if k.isdigit()), default=-1) + 1
-        _fsync_path(self.h5_path)
+        if self._steps:  # continue the file: its structure stays as it is
+            with _open(self._h5py, self.h5_path, "r") as f:
+                self._check_same(f)
+                self._layout, self._allocated = _layout_of(f)
+        else:  # a new file (also a restart that keeps no step: nothing listed to keep)
+            with _open(self._h5py, self.h5_path, "w") as f:
+                f.create_dataset("mesh/geometry", data=self.points)
+                f.create_dataset("mesh/topology", data=np.arange(self.n, dtype=np.int64).reshape(-1, 1))
+                for name, a in self.static.items():
+                    f.create_dataset(f"static/{name}", data=a)
+            _fsync_path(self.h5_path)
         self._mesh_xml = self._mesh_text()
         self._write_index()
 
-    def _put_static(self, f: Any, path: str, a: np.ndarray, resuming: bool) -> None:
-        """Write a dataset of the mesh or a static field; a resumed series keeps an equal one (and
-        refuses another: the file is of other particles)."""
-        if path in f:
-            old = f[path]
-            if old.shape == a.shape and old.dtype == a.dtype and np.array_equal(old[()], a):
-                return
-            if resuming:
-                raise InputError(f"XDMF file {self.h5_path} holds another {path} than this run: "
-                                 "it cannot be resumed")
-            del f[path]
-        f.create_dataset(path, data=a)
+    def _check_same(self, f: Any) -> None:
+        """A resumed file must hold this run's positions and static fields."""
+        for path, a in (("mesh/geometry", self.points), *((f"static/{k}", a) for k, a in self.static.items())):
+            old = f.get(path)
+            if old is None or old.shape != a.shape or old.dtype != a.dtype or not np.array_equal(old[()], a):
+                raise InputError(f"XDMF file {self.h5_path} holds another {path} than this run: it cannot be resumed")
 
     # -- state ---------------------------------------------------------------
     def _read_steps(self) -> list[tuple[float, int, str]]:
-        steps = []
+        steps: list[tuple[float, int, str]] = []
         for grid in _collection(self.xdmf_path):
             t = _grid_time(grid, self.xdmf_path)
             m = _STEP.fullmatch(grid.get("Name", ""))
-            if m is None:
-                raise InputError(f"XDMF index {self.xdmf_path}: a step without a {self.basename}_NNNNNN name")
+            if m is None or int(m.group(2)) != len(steps):
+                raise InputError(f"XDMF index {self.xdmf_path}: step {len(steps)} is not named "
+                                 f"{self.basename}_{len(steps):06d}; it cannot be resumed")
             steps.append((t, int(m.group(2)), "      " + ET.tostring(grid, encoding="unicode").strip() + "\n"))
         times = [s[0] for s in steps]
         if any(b < a for a, b in zip(times, times[1:])):
@@ -244,8 +255,8 @@ class XDMFSeries:
     def _mesh_text(self) -> str:
         return (f'<Topology TopologyType="Polyvertex" NumberOfElements="{self.n}" NodesPerElement="1">'
                 f'{_item("int64", (self.n, 1), self._ref("/mesh/topology"))}</Topology>'
-                f'<Geometry GeometryType="XYZ">{_data_item(self.points, self._ref("/mesh/geometry"))}</Geometry>'
-                + "".join(_attribute(k, a, self._ref(f"/static/{k}")) for k, a in self.static.items()))
+                f'<Geometry GeometryType="XYZ">{_item("float64", self.points.shape, self._ref("/mesh/geometry"))}</Geometry>'
+                + "".join(_attribute(k, a.shape, a.dtype.name, self._ref(f"/static/{k}")) for k, a in self.static.items()))
 
     def _write_index(self) -> None:
         with atomic_write(self.xdmf_path, "w") as fh:
@@ -255,45 +266,99 @@ class XDMFSeries:
     def write(self, time: float, point_data: Mapping[str, Any] | None = None) -> None:
         """Write one output time: its fields into the HDF5 file, then the index listing it.
 
-        ``point_data`` maps names to ``(n,)`` or ``(n, k)`` arrays (``k < 3`` zero-padded to 3).
-        Times must not decrease; a time equal to the last written one replaces that step (a resumed
-        run re-writing its initial state).
+        ``point_data`` maps names to ``(n,)`` or ``(n, k)`` arrays (``k < 3`` zero-padded to 3), the
+        same names, shapes and dtypes at every step. Times must not decrease; a time equal to the last
+        written one replaces that step (a resumed run re-writing its initial state).
         """
+        data = {name: _field(name, a, self.n) for name, a in (point_data or {}).items()}
+        group = self._begin(time, {k: (a.shape, a.dtype.name) for k, a in data.items()})
+        with _open(self._h5py, self.h5_path, "r+") as f:
+            g = f[group]
+            g["time"][()] = self._pending[0]  # type: ignore[index]
+            for name, a in data.items():
+                g[name][...] = a
+        self._commit()
+
+    def _begin(self, time: float, layout: Mapping[str, tuple[tuple[int, ...], str]]) -> str:
+        """Check an output time and its fields; return the HDF5 group of the slot it goes into, laid
+        out and unlisted (the caller writes its ``time`` and fields into it, then :meth:`_commit`
+        lists it)."""
         t = float(time)
         if not math.isfinite(t):
             raise InputError(f"XDMF output time must be finite, got {time!r}")
-        data = {name: _field(name, a, self.n) for name, a in (point_data or {}).items()}
-        clash = sorted(set(data) & set(self.static))
+        layout = dict(layout)
+        clash = sorted(set(layout) & (set(self.static) | {"time"}))
         if clash:
-            raise InputError(f"XDMF field {clash[0]!r} is both a static and a per-step field")
-        replace = False
+            raise InputError(f"XDMF field {clash[0]!r} is a static field or the step's time, not a per-step field")
+        if self._layout is not None and layout != self._layout:
+            raise InputError(f"XDMF step fields {_describe(layout)} differ from the series' {_describe(self._layout)}")
         if self._steps:
             last = self._steps[-1][0]
-            if same_time(t, last):
-                replace = True
+            if same_time(t, last):  # replace the last step: unlist its slot before writing it again
+                self._steps.pop()
+                self._write_index()
             elif t < last:
                 raise InputError(f"XDMF output time {t!r} is before the last written time {last!r} in {self.xdmf_path}")
-        index = self._next  # never an existing group: a listed step stays intact until the index drops it
-        group = f"/steps/{index:06d}"
-        with _open(self._h5py, self.h5_path, "a") as f:
-            self._store(f, group, t, data)
-        self._next += 1
+        slot = len(self._steps)
+        if self._layout is None or slot >= self._allocated:
+            self._layout = layout
+            self._allocate(self._allocated + self.slots)
+        self._pending = (t, slot)
+        return f"/steps/{slot:06d}"
+
+    def _commit(self) -> None:
+        """fsync the HDF5 file, then list the slot :meth:`_begin` returned in the index."""
+        if self._pending is None:
+            raise RuntimeError("XDMFSeries._commit without _begin")
+        (t, slot), self._pending = self._pending, None
         _fsync_path(self.h5_path)
-        xml = (f'      <Grid Name="{self.basename}_{index:06d}" GridType="Uniform"><Time Value="{t!r}"/>'
+        group = f"/steps/{slot:06d}"
+        assert self._layout is not None
+        xml = (f'      <Grid Name="{self.basename}_{slot:06d}" GridType="Uniform"><Time Value="{t!r}"/>'
                f"{self._mesh_xml}"
-               + "".join(_attribute(k, a, self._ref(f"{group}/{k}")) for k, a in data.items()) + "</Grid>\n")
-        if replace:
-            self._steps[-1] = (t, index, xml)
-        else:
-            self._steps.append((t, index, xml))
+               + "".join(_attribute(k, shape, dtype, self._ref(f"{group}/{k}")) for k, (shape, dtype) in self._layout.items())
+               + "</Grid>\n")
+        self._steps.append((t, slot, xml))
         self._write_index()
 
-    def _store(self, f: Any, group: str, t: float, data: Mapping[str, np.ndarray]) -> None:
-        """The step's datasets in a new group of the open HDF5 file."""
-        g = f.create_group(group)
-        g.attrs["time"] = t
-        for name, a in data.items():
-            g.create_dataset(name, data=a)
+    def _allocate(self, stop: int) -> None:
+        """Lay out the slots up to ``stop``: each a group ``/steps/NNNNNN`` of the fields of
+        :attr:`_layout` and a scalar ``time`` (NaN until written), every dataset allocated now
+        (contiguous, not filled: the file is sparse until written), so that writing a step later
+        changes no HDF5 structure, only the bytes of its own datasets."""
+        assert self._layout is not None
+        h5py = self._h5py
+        with _open(h5py, self.h5_path, "r+") as f:
+            for slot in range(self._allocated, stop):
+                g = f.require_group(f"/steps/{slot:06d}")
+                for name, (shape, dtype) in self._layout.items():
+                    g.create_dataset(name, shape=shape, dtype=dtype, dcpl=_early(h5py, fill=False))
+                g.create_dataset("time", shape=(), dtype="float64", dcpl=_early(h5py, fill=True), fillvalue=np.nan)
+        _fsync_path(self.h5_path)
+        self._allocated = stop
+
+
+def _early(h5py: Any, fill: bool) -> Any:
+    """A dataset creation property list: storage allocated at creation, filled (with the fill value) or not."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+    dcpl.set_fill_time(h5py.h5d.FILL_TIME_ALLOC if fill else h5py.h5d.FILL_TIME_NEVER)
+    return dcpl
+
+
+def _layout_of(f: Any) -> tuple[dict[str, tuple[tuple[int, ...], str]] | None, int]:
+    """The per-step fields of an open series file (those of slot 0) and how many slots it has."""
+    steps = f.get("steps")
+    slots = sorted(k for k in steps if k.isdigit()) if steps is not None else []
+    if not slots:
+        return None, 0
+    first = steps[slots[0]]
+    layout = {k: (tuple(d.shape), d.dtype.name) for k, d in first.items() if k != "time"}
+    return layout, len(slots)
+
+
+def _describe(layout: Mapping[str, tuple[tuple[int, ...], str]]) -> str:
+    return "{" + ", ".join(f"{k}: {dtype}{list(shape)}" for k, (shape, dtype) in layout.items()) + "}"
 
 
 # --------------------------------------------------------------------------- reading
