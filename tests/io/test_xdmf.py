@@ -117,6 +117,28 @@ def test_xdmf_opens_with_meshio_and_equals_the_vtk_series(runs):
         assert f["steps/000002/time"][()] == 10.0
 
 
+def test_vtk_xdmf_reader_opens_it(runs):
+    """VTK's vtkXdmfReader (ParaView's "XDMF Reader") reads every time and field (runs where the vtk
+    wheel is installed: ``pip install vtk``; checked with VTK 9.7.2)."""
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    d = runs["both"]
+    reader = vtk.vtkXdmfReader()
+    reader.SetFileName(str(d / "fields.xdmf"))
+    reader.UpdateInformation()
+    times = reader.GetOutputInformation(0).Get(vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS())
+    vtu = read_series(d)
+    assert list(times) == [t for t, _ in vtu]
+    for t, mesh in vtu:
+        reader.UpdateTimeStep(t)
+        grid = reader.GetOutputDataObject(0)
+        assert grid.GetNumberOfPoints() == grid.GetNumberOfCells() == 66
+        np.testing.assert_array_equal(vtk_to_numpy(grid.GetPoints().GetData()), mesh.points)
+        for name, a in mesh.point_data.items():
+            np.testing.assert_array_equal(vtk_to_numpy(grid.GetPointData().GetArray(name)), a, err_msg=name)
+
+
 def test_xdmf_only_run_and_load(runs):
     d, both = runs["xdmf"], runs["both"]
     assert not list(d.glob("fields*.vtu")) and not (d / "fields.pvd").exists()
