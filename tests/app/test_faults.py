@@ -333,7 +333,8 @@ def test_directory_and_symlink_loop_as_case_file(tmp_path, run_cli):
     assert "c.toml is a dangling symlink" in error_of(run_cli, "check", tmp_path / "c.toml")
 
 
-@pytest.mark.parametrize("content", [os.urandom(3000), b"solid x\n facet \xff\xfe normal\nendsolid\n"])
+@pytest.mark.parametrize("content", [np.random.default_rng(3).bytes(3000), b"solid x\n facet \xff\xfe normal\nendsolid\n"],
+                         ids=["random-bytes", "bad-ascii"])
 def test_garbage_stl_is_one_line(tmp_path, run_cli, content):
     pytest.importorskip("trimesh")
     (tmp_path / "part.stl").write_bytes(b"\xfa" + content)
