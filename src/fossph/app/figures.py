@@ -1,5 +1,5 @@
 """The plots of a run directory (``profiles.png``, ``contours.png``, ``slices_NNNNNN.png``, ``probes.png``,
-``animation.gif``), drawn from its files (VTK series, ``profiles.csv``, ``probes.csv``) by
+``animation.gif``), drawn from its files (VTK series or XDMF file, ``profiles.csv``, ``probes.csv``) by
 :func:`draw_plots`: at the end of a run and by ``fossph plot DIR``. The drawing itself is
 :mod:`fossph.io.plots` (matplotlib) and, for ``fossph plot --pyvista``, :mod:`fossph.io.render3d`."""
 
@@ -12,8 +12,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import plots
+from ..io.results import read_fields
 from ..io.tables import read_probes
-from ..io.vtk import read_pvd, read_series
+from ..io.vtk import read_pvd
 from .case import CaseFile
 
 __all__ = ["draw_plots", "run_figures", "draw_particles", "particles_path", "slice_files", "MAX_SLICE_TIMES"]
@@ -75,9 +76,9 @@ def _planes(case: CaseFile, planes: Sequence[str] | None) -> list:
 
 
 def _series(outdir: Path, case: CaseFile) -> tuple[list[float], np.ndarray | None, list[np.ndarray]]:
-    """Output times, particle positions (n, dim) and temperature fields of a run, from its VTK series
-    (a 1D run without one: from ``profiles.csv``); empty where it has neither."""
-    series = read_series(outdir) if (outdir / "fields.pvd").is_file() else []
+    """Output times, particle positions (n, dim) and temperature fields of a run, from its VTK series or
+    XDMF file (a 1D run without either: from ``profiles.csv``); empty where it has none."""
+    series = read_fields(outdir)
     if series:
         return ([t for t, _ in series], np.asarray(series[0][1].points)[:, :case.dim],
                 [np.asarray(m.point_data["temperature"], dtype=float) for _, m in series])
