@@ -105,15 +105,6 @@ class Result:
             return self.model.interpolate(fields[self.index(time)], points)
         return np.array([self.model.interpolate(T, points) for T in fields])
 
-    def plot(self, planes: Sequence[Any] | None = None, most: int = 4):
-        """The field at (at most ``most`` of) the output times: profiles (1D), contours (2D) or slices
-        through the solid (3D, on ``planes``, ``"x=0.5"`` texts, by default the three through the
-        centre), a list of matplotlib figures shown inline in a notebook
-        (:func:`fossph.io.notebook.result_figures`). Needs matplotlib."""
-        from .io.notebook import result_figures
-
-        return result_figures(self, planes, most)
-
     def __repr__(self) -> str:
         from .io.notebook import describe, result_rows
 

@@ -1,7 +1,7 @@
 """3D pictures and notebooks (issue 25, items 4 and 5): ``fossph plot`` slices of a 3D run (the
 cube-3d example, few particles), ``--slice`` planes, ``--pyvista`` without pyvista, ``fossph check
---plot``, and the summaries and inline figures of ``fossph.load`` results, HeatModel, Simulation and
-Result."""
+--plot``, the summaries of ``fossph.load`` results, HeatModel, Simulation and Result, and the inline
+figures of ``fossph.load(DIR).plot()``."""
 
 from __future__ import annotations
 
@@ -109,11 +109,6 @@ def test_model_simulation_result_summaries():
     result = sim.run([0.01, 0.02])
     assert repr(result).startswith("Result(outputs: 0.01, 0.02, particles: 36 (2D, spacing 0.2), steps: ")
     assert "T at the last output" in result._repr_html_() and "<table>" in sim._repr_html_()
-    figs = result.plot()
-    assert len(figs) == 1 and [a.get_title() for a in figs[0].axes if a.get_title()] == ["t = 0.01", "t = 0.02"]
-    box = fs.Simulation(fs.HeatModel(fs.box(5), fs.Material(), {w: fs.Dirichlet(0.0) for w in fs.box(5).walls},
-                                     scheme="fo-ssph"), initial=1.0).run([0.001])
-    assert [a.get_title() for a in box.plot(planes=["z=0.5"])[0].axes if a.get_title()] == ["z = 0.5"]
 
 
 def test_a_repr_never_raises():

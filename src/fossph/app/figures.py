@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import plots
-from ..io.results import read_fields
+from ..io.fields import read_fields
 from ..io.tables import read_probes
 from ..io.vtk import read_pvd
 from .case import CaseFile

@@ -3,9 +3,9 @@
 The ``__repr__`` (one line) and ``_repr_html_`` (a small table) of :class:`fossph.HeatModel`,
 :class:`fossph.Simulation`, :class:`fossph.Result` and :class:`fossph.RunResults` are built here
 from rows of ``(label, text)`` (:func:`one_line`, :func:`html_table`); :class:`Figures` is the
-list of matplotlib figures that ``result.plot()`` returns, shown inline as PNG images whatever
-the notebook's matplotlib backend. numpy and the standard library only: the figures themselves are
-:mod:`fossph.io.plots`'s (:func:`result_figures`, :func:`run_figures`).
+list of matplotlib figures that ``fossph.load(DIR).plot()`` returns, shown inline as PNG images
+whatever the notebook's matplotlib backend. numpy and the standard library only (the numerical
+core's summaries import it): the figures themselves are :func:`fossph.app.figures.run_figures`.
 """
 
 from __future__ import annotations
@@ -18,8 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Figures", "describe", "one_line", "html_table", "model_rows", "simulation_rows", "result_rows", "run_rows",
-           "result_figures", "run_figures"]
+__all__ = ["Figures", "describe", "one_line", "html_table", "model_rows", "simulation_rows", "result_rows", "run_rows"]
 
 #: a table cell is cut to this many characters
 MAX_CELL = 160
@@ -181,28 +180,3 @@ def _title(fig: Any) -> str:
     if not text and fig.axes:
         text = fig.axes[0].get_title()
     return repr(text or "figure")
-
-
-def result_figures(result: Any, planes: Sequence[Any] | None = None, most: int = 4) -> Figures:
-    """The field of a :class:`fossph.Result` at (at most ``most`` of) its output times: profiles (1D),
-    contours (2D), or slices through the solid (3D, on ``planes``: :func:`fossph.io.plots.slice_figures`)."""
-    from . import plots
-
-    x = np.asarray(result.particles.x, dtype=float)
-    times = np.asarray(result.times, dtype=float)
-    T = np.asarray(result.temperatures, dtype=float)
-    keep = np.unique(np.linspace(0, times.size - 1, min(most, times.size)).round().astype(int))
-    if x.shape[1] == 1:
-        return Figures([plots.profiles_1d_figure(x[:, 0], times[keep], T[keep], title="temperature")])
-    if x.shape[1] == 2:
-        return Figures([plots.contours_2d_figure(x, T[keep], times[keep], title="temperature")])
-    return Figures(plots.slice_figures(x, T[keep], times[keep], planes, title="temperature"))
-
-
-def run_figures(r: Any, planes: Sequence[str] | None = None, most: int = 4) -> Figures:
-    """The standard figures of a :class:`fossph.RunResults` (those of ``fossph plot``, unsaved:
-    :func:`fossph.app.figures.run_figures`), 3D slices at (at most) ``most`` output times."""
-    from ..app.figures import run_figures as figures_of_run
-    from ..app.session import read_run_case
-
-    return Figures(figures_of_run(r.directory, read_run_case(r.directory), planes, most).values())

@@ -28,23 +28,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .fields import read_fields
 from .tables import read_json, read_probes
-from .vtk import read_series
-from .xdmf import read_xdmf
 
 __all__ = ["RunResults", "load", "read_fields"]
-
-
-def read_fields(directory: Path) -> list:
-    """The field series of a run directory, ``[(time, mesh), ...]`` (``mesh.points``, ``mesh.point_data``):
-    its VTK series (``fields.pvd``), else its XDMF file (``fields.xdmf``, :func:`fossph.io.xdmf.read_xdmf`),
-    else none."""
-    d = Path(directory)
-    if (d / "fields.pvd").is_file():
-        return read_series(d)
-    if (d / "fields.xdmf").is_file():
-        return read_xdmf(d / "fields.xdmf")
-    return []
 
 
 @dataclass(frozen=True)
@@ -89,10 +76,13 @@ class RunResults:
     def plot(self, planes: Sequence[str] | None = None, most: int = 4):
         """The standard figures of the run (those of ``fossph plot``: profiles, contours or 3D slices on
         ``planes``, ``"x=0.5"`` texts, at ``most`` output times; probes), a list of matplotlib figures
-        shown inline in a notebook (:class:`fossph.io.notebook.Figures`). Needs matplotlib."""
-        from .notebook import run_figures
+        shown inline in a notebook (:func:`fossph.app.figures.run_figures` of the run's ``case.toml``, as
+        :class:`fossph.io.notebook.Figures`). Needs matplotlib."""
+        from ..app.figures import run_figures
+        from ..app.session import read_run_case
+        from .notebook import Figures
 
-        return run_figures(self, planes, most)
+        return Figures(run_figures(self.directory, read_run_case(self.directory), planes, most).values())
 
     def __repr__(self) -> str:
         from .notebook import describe, run_rows
