@@ -76,9 +76,18 @@ def test_plot_bad_planes_and_pyvista_missing(cube, capsys, monkeypatch):
 
 def test_check_plot_draws_the_particles(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert cli.main(["check", "two-material-plate", "--set", "domain.n=[11, 5]", "--plot"]) == 0
-    assert "wrote results/two-material-plate-particles.png" in capsys.readouterr().out
-    _picture(tmp_path / "results" / "two-material-plate-particles.png")
+    from fossph.io import plots
+
+    seen = {}
+    real = plots._save
+    monkeypatch.setattr(plots, "_save", lambda fig, path: seen.setdefault(path.name, fig) and real(fig, path))
+    # a shapes case (two regions of an assembly, two materials)
+    assert cli.main(["check", "insulated-wire", "--set", "domain.spacing=0.5", "--plot"]) == 0
+    assert "wrote results/insulated-wire-particles.png" in capsys.readouterr().out
+    _picture(tmp_path / "results" / "insulated-wire-particles.png")
+    walls, materials = (a.get_legend() for a in seen["insulated-wire-particles.png"].axes)
+    assert [t.get_text().split(" (")[0] for t in walls.get_texts()] == ["interior", "outer"]
+    assert [t.get_text().split(" (")[0] for t in materials.get_texts()] == ["wire", "insulation"]
     assert cli.main(["check", "cube-3d", "--set", "domain.n=5", "--plot"]) == 0
     _picture(tmp_path / "results" / "cube-3d-particles.png")
     assert cli.main(["check", "linear-1d", "--plot"]) != 0
