@@ -188,7 +188,7 @@ def profiles_1d_figure(
     xlabel: str = "x",
     ylabel: str = "temperature T",
     steady: Callable[[np.ndarray], Any] | None = None,
-) -> Path:
+) -> Any:
     """Temperature against ``x`` at several times, one coloured line per time.
 
     ``x`` is ``(n,)`` (or ``(n, 1)``), in any order (it is sorted for
@@ -331,7 +331,7 @@ def contours_2d_figure(
     cmap: str = "inferno",
     label: str = "T",
     max_edge_factor: float | None = 3.0,
-) -> Path:
+) -> Any:
     """Filled contours of 2D fields, one panel per time, one shared colour scale.
 
     ``points`` is ``(n, 2)``; ``temperatures`` a list of ``(n,)`` arrays (or
@@ -341,6 +341,7 @@ def contours_2d_figure(
     triangles with an edge longer than ``max_edge_factor`` times the median
     are hidden so concave domains (L-shapes, holes) are not filled across
     (``None`` keeps the whole convex hull).  Non-finite values leave holes.
+    Returns the (Agg) figure.
     """
     p = _points_2d(points)
     fields = _fields(temperatures, p.shape[0])
@@ -620,13 +621,13 @@ def probes_figure(
     exact: Mapping[str, tuple[Any, Any]] | None = None,
     references: Mapping[str, tuple[str, Any, Any]] | None = None,
     output_times: Sequence[float] | None = None,
-) -> Path:
+) -> Any:
     """Time histories: one line per probe (``probes`` maps name -> values at ``times``).
 
     ``exact`` maps a probe to ``(times, values)`` of the exact solution (drawn dashed in the
     probe's colour), ``references`` to ``(label, times, values)`` (published values, drawn as
     crosses); ``output_times`` get a marker on each line.  The legend has one entry per probe
-    (its colour) and one per line style.
+    (its colour) and one per line style.  Returns the (Agg) figure.
     """
     tv = _vector(times, "times")
     if not probes:
