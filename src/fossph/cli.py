@@ -20,6 +20,7 @@ from typing import Any
 from ._version import __version__
 from .app import session
 from .app.case import UNSET, CaseFile, example_path, list_examples
+from .app.examples import example_files
 from .app.exits import exit_for, is_bug
 from .app.figures import draw_plots
 from .app.observers import SetupPhases
@@ -199,6 +200,10 @@ def cmd_examples(args) -> int:
         raise InputError(f"{target} exists; use --force to replace it")
     with atomic_write(target) as fh:
         fh.write(text)
+    for extra in example_files(args.name):  # the mesh file a gmsh example reads
+        with atomic_write(target.parent / extra.name, "wb") as fh:
+            fh.write(extra.read_bytes())
+        print(f"wrote {target.parent / extra.name}")
     print(f"wrote {target}; run it with: fossph run {target}")
     return 0
 

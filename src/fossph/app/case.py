@@ -70,7 +70,7 @@ from .exact_solutions import (
     ExactSolution,
     exact_solution,
 )
-from .examples import example_path, list_examples
+from .examples import example_base, example_path, list_examples
 from .expressions import Expression, suggest
 from .material_regions import (
     MaterialEntry,
@@ -424,11 +424,16 @@ class CaseFile:
         from .shapes import GEOMETRY_KEYS, domain_from_spec
 
         kind = d["type"]
+        nodes = kind == "gmsh" and d.get("particles") == "nodes"
         check_keys(d, "domain", ("type", "spacing", "lattice", "clearance", *sorted(GEOMETRY_KEYS[kind])),
-                   required=("type", "spacing"))
+                   required=("type",) if nodes else ("type", "spacing"))
         origin = Path(self.origin)
-        base = origin.parent if origin.is_file() else None
+        base = origin.parent if origin.is_file() else example_base(self.origin)
         geometry_keys = {k: v for k, v in d.items() if k not in ("spacing", "lattice", "clearance")}
+        if nodes:
+            extra = [k for k in ("spacing", "lattice", "clearance") if k in d]
+            if extra:
+                raise fail(f"domain.{extra[0]}", 'the mesh nodes are the particles (particles = "nodes"); leave it out')
         self.shape_domain = dom = domain_from_spec(geometry_keys, base, "domain")
         self.domain_type = kind
         self.dim = dom.dim
@@ -436,6 +441,13 @@ class CaseFile:
         self.walls = tuple(dom.wall_names)
         lo, hi = dom.bounds
         self.lower, self.upper = [float(v) for v in lo], [float(v) for v in hi]
+        self._spacing_samples: np.ndarray | None = None
+        self.shape_spacing: float | Expression
+        if nodes:  # the mesh's own spacing: nodes per measure, for display and 3D slices only
+            self.shape_spacing = nominal = float((dom.measure / max(dom.n_nodes, 1)) ** (1.0 / dom.dim))
+            self.shape_options = {"lattice": "hexagonal", "clearance": 0.0}
+            self.n = [max(2, int(round((b - a) / nominal)) + 1) for a, b in zip(self.lower, self.upper)]
+            return
         self.shape_spacing = expression(d["spacing"], "domain.spacing", self.axes)
         if isinstance(self.shape_spacing, float) and not self.shape_spacing > 0:
             raise fail("domain.spacing", f"must be positive, got {self.shape_spacing:g}")
@@ -443,11 +455,17 @@ class CaseFile:
                                                 "domain.lattice", ("square", "hexagonal") if dom.dim == 2
                                                 else ("cubic", "hexagonal")),
                               "clearance": number(d.get("clearance", 0.5), "domain.clearance", nonnegative=True)}
-        self._spacing_samples: np.ndarray | None = None
         if isinstance(self.shape_spacing, float):
             nominal = self.shape_spacing
         else:
             nominal = self._check_spacing_expression(self.shape_spacing, dom, lo, hi)
+        if kind == "gmsh":  # a units mistake between the mesh and the spacing
+            from ..shapes.meshfile import check_spacing
+
+            try:
+                check_spacing(dom, nominal, str(d["file"]))
+            except InputError as err:
+                raise fail("domain.spacing", str(err)) from None
         # bounding-box lattice counts at the nominal spacing: only for display and 3D slices
         self.n = [max(2, int(round((b - a) / nominal)) + 1) for a, b in zip(self.lower, self.upper)]
 
@@ -492,6 +510,9 @@ class CaseFile:
         self.volume = string(p.get("volume", "spacing"), "particles.volume", VOLUMES)
         grading = p.get("grading", {"type": "uniform"})
         self.gradings = per_axis(grading, "particles.grading", self.dim, self._grading)
+        if self.jitter > 0 and self._mesh_nodes():
+            raise fail("particles.jitter", 'the mesh nodes are the particles (domain.particles = "nodes"); '
+                                           "they do not move")
         if self.shape_domain is not None and any(g is not None for g in self.gradings):
             raise fail("particles.grading", f"applies to interval, rectangle and box domains; a {self.domain_type} "
                                             "domain is graded by a domain.spacing expression")
@@ -800,7 +821,23 @@ class CaseFile:
         p = lay_regions(p, self.material_entries, self.shape_domain is None)
         return split_contacts(p, self.contact)
 
+    def _mesh_nodes(self) -> bool:
+        """Whether the particles are the nodes of a gmsh mesh (``domain.particles = "nodes"``)."""
+        if self.domain_type != "gmsh":
+            return False
+        from ..shapes.meshfile import GmshMesh
+
+        return isinstance(self.shape_domain, GmshMesh)
+
     def _domain_particles(self) -> Particles:
+        if self._mesh_nodes():  # the mesh nodes
+            try:
+                p = self.shape_domain.nodes(self.smoothing)  # type: ignore[attr-defined]
+            except InputError as err:
+                raise fail("domain", str(err)) from None
+            if self.volume == "number_density":
+                p = p.with_volume(geometry.number_density_volume(p, self.kernel))
+            return p
         if self.shape_domain is not None:
             from ..shapes.generate import generate
 

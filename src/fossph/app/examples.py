@@ -9,11 +9,12 @@ from __future__ import annotations
 import tomllib
 from importlib import resources
 from importlib.resources.abc import Traversable
+from pathlib import Path
 
 from ..errors import InputError
 from .expressions import suggest
 
-__all__ = ["examples_dir", "list_examples", "example_path"]
+__all__ = ["examples_dir", "list_examples", "example_path", "example_base", "example_files"]
 
 
 def examples_dir() -> Traversable:
@@ -40,3 +41,26 @@ def example_path(name: str) -> Traversable:
     if name not in names:
         raise InputError(f"unknown example {name!r}{suggest(name, names)}; examples: {', '.join(names)}")
     return examples_dir() / f"{name}.toml"
+
+
+#: the origin :meth:`fossph.app.case.CaseFile.load` gives a case loaded by its example name
+EXAMPLE_ORIGIN = "example "
+
+
+def example_base(origin: str) -> Path | None:
+    """The folder an example's relative file paths (a mesh file) are read from, for a case whose
+    origin is ``"example NAME"``; None for any other origin (or examples not on the file system)."""
+    if not origin.startswith(EXAMPLE_ORIGIN) or origin[len(EXAMPLE_ORIGIN):] not in list_examples():
+        return None
+    folder = Path(str(examples_dir()))
+    return folder if folder.is_dir() else None
+
+
+def example_files(name: str) -> list[Traversable]:
+    """The shipped files example ``name`` reads besides its case file (its ``[domain] file``)."""
+    data = tomllib.loads(example_path(name).read_text(encoding="utf-8"))
+    file = data.get("domain", {}).get("file")
+    if not isinstance(file, str) or Path(file).is_absolute():
+        return []
+    entry = examples_dir() / file
+    return [entry] if entry.is_file() else []

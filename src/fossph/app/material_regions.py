@@ -173,6 +173,10 @@ def domain_regions(domain) -> list[str] | None:
         from ..shapes.assembly import Assembly  # type: ignore[import-not-found,unused-ignore]
     except ImportError:  # a build without assembly domains: the names are checked on the particles
         return None
+    from ..shapes.meshfile import GmshMesh
+
+    if isinstance(domain, GmshMesh):  # the mesh nodes: the regions of its physical groups
+        return list(domain.regions)
     return list(domain.regions) if isinstance(domain, Assembly) else []
 
 

@@ -34,9 +34,10 @@ __all__ = ["AXES", "DOMAIN_TYPES", "SHAPE_TYPES", "boundary_keys", "SECTIONS", "
            "boolean", "per_axis", "expression", "check_nesting", "plain_text"]
 
 AXES = "xyz"
-DOMAIN_TYPES = {"interval": 1, "rectangle": 2, "box": 3, "polygon": 2, "extrusion": 3, "surface": 3, "assembly": 2}
+DOMAIN_TYPES = {"interval": 1, "rectangle": 2, "box": 3, "polygon": 2, "extrusion": 3, "surface": 3, "assembly": 2,
+                "gmsh": 2}
 #: domain types built by :mod:`fossph.shapes` (needs the ``geometry`` extra)
-SHAPE_TYPES = ("polygon", "extrusion", "surface", "assembly")
+SHAPE_TYPES = ("polygon", "extrusion", "surface", "assembly", "gmsh")
 SECTIONS = ("name", "description", "plugins", "exact", "domain", "particles", "scheme", "efg", "material", "source",
             "materials", "interfaces", "initial", "boundary", "time", "probes", "reference", "output", "units")
 #: keys of the optional ``[units]`` table (plain text for axis labels, e.g. length = "m")

@@ -3,7 +3,7 @@ from a plain mapping.
 
 Schema of ``spec`` (keys not listed are an error)::
 
-    type        "polygon" | "extrusion" | "box" | "surface" | "assembly"
+    type        "polygon" | "extrusion" | "box" | "surface" | "assembly" | "gmsh"
 
     # polygon and extrusion: the 2D outline, either inline or from a file
     vertices    [[x, y], ...]                 exterior ring (or ``file``); a ring may be a circle:
@@ -31,7 +31,14 @@ Schema of ``spec`` (keys not listed are an error)::
                 (unnamed ones are "<a>|<b>"; the normal points from a into b)
     tolerance   shared-boundary distance [m] (default 1e-6 x the largest extent)
 
-    # particles (all types)
+    # gmsh: a mesh whose physical groups name the walls (and, several of top dimension, the regions)
+    file        "part.msh" (read with meshio) | "part.geo" (meshed with the gmsh package)
+    particles   "generate" (default: particles at ``spacing`` inside the mesh's boundary; a 2D mesh
+                becomes a polygon, or an assembly of one polygon per region, a 3D one a surface) |
+                "nodes" (the mesh nodes, lumped volumes; no spacing, lattice, clearance, jitter)
+    corner_angle (2D) / crease_angle (3D) as for polygon / surface
+
+    # particles (all types; with gmsh particles = "nodes" only smoothing)
     spacing     d (number) or an expression of x, y (, z) for graded spacing
     lattice     "square" (2D) | "cubic" (3D) | "hexagonal"
     smoothing   h / d (default 1.0); clearance (0.5); jitter (0); seed (0); relax (40)
@@ -57,7 +64,10 @@ GEOMETRY_KEYS = {
     "box": {"lower", "upper"},
     "surface": {"file", "regions", "crease_angle"},
     "assembly": {"regions", "interfaces", "tolerance"},
+    "gmsh": {"file", "particles", "corner_angle", "crease_angle"},
 }
+#: how a gmsh domain gets its particles
+GMSH_PARTICLES = ("generate", "nodes")
 #: the region types of an assembly
 REGION_TYPES = ("polygon", "extrusion", "box")
 PARTICLE_KEYS = {"spacing", "lattice", "smoothing", "clearance", "jitter", "seed", "relax"}
@@ -118,6 +128,35 @@ def _assembly(spec: Mapping, base, field: str):
         raise InputError(msg if msg.startswith(field) else f"{field}.{msg}") from None
 
 
+def _gmsh(spec: Mapping, base, field: str):
+    """A gmsh domain: the shapes domain of the mesh's geometry (``particles = "generate"``) or the
+    :class:`~fossph.shapes.meshfile.GmshMesh` itself, whose nodes are the particles (``"nodes"``)."""
+    from ..shapes.meshfile import read_gmsh
+
+    mode = spec.get("particles", "generate")
+    if mode not in GMSH_PARTICLES:
+        raise InputError(f"{field}.particles: expected one of {', '.join(GMSH_PARTICLES)}, got {mode!r}")
+    if "file" not in spec:
+        raise InputError(f"{field}.file: missing (a gmsh domain needs file = \"part.msh\" or \"part.geo\")")
+    for key in ("corner_angle", "crease_angle"):
+        value = spec.get(key, 25.0)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{field}.{key}: expected a number of degrees, got {value!r}")
+    if mode == "nodes":
+        extra = sorted(set(spec) & (PARTICLE_KEYS - {"smoothing"} | {"corner_angle", "crease_angle"}))
+        if extra:
+            raise InputError(f"{field}.{extra[0]}: the mesh nodes are the particles (particles = \"nodes\"); "
+                             "leave it out")
+    try:
+        mesh = read_gmsh(_path(spec["file"], base, f"{field}.file"))
+        if mode == "nodes":
+            return mesh
+        return mesh.domain(spec.get("corner_angle", 25.0), spec.get("crease_angle", 30.0))
+    except InputError as err:
+        msg = str(err)
+        raise InputError(msg if msg.startswith(field) else f"{field}: {msg}") from None
+
+
 def domain_from_spec(spec: Mapping, base=None, field: str = "domain"):
     """The domain object described by ``spec`` (see the module docstring)."""
     from ..shapes.polygon import Polygon, read_polygon
@@ -135,6 +174,8 @@ def domain_from_spec(spec: Mapping, base=None, field: str = "domain"):
             raise InputError(f"{field}: unknown key {key!r} for a {kind} domain{_suggest(key, allowed)}")
     if kind == "assembly":
         return _assembly(spec, base, field)
+    if kind == "gmsh":
+        return _gmsh(spec, base, field)
     try:
         if kind in ("polygon", "extrusion"):
             angle = spec.get("corner_angle", 25.0)
@@ -175,8 +216,14 @@ def particles_from_spec(spec: Mapping, base=None, field: str = "domain") -> Part
     file's directory).
     """
     from ..shapes.generate import generate
+    from ..shapes.meshfile import GmshMesh, check_spacing
 
     domain = domain_from_spec(spec, base, field)
+    if isinstance(domain, GmshMesh):
+        try:
+            return domain.nodes(spec.get("smoothing", 1.0))
+        except InputError as err:
+            raise InputError(f"{field}: {err}") from None
     if "spacing" not in spec:
         raise InputError(f"{field}.spacing: missing (a number, or an expression of x, y, z)")
     spacing = spec["spacing"]
@@ -188,6 +235,11 @@ def particles_from_spec(spec: Mapping, base=None, field: str = "domain") -> Part
             return np.broadcast_to(expr(**{n: x[:, a] for a, n in enumerate(names)}), (x.shape[0],))
     elif isinstance(spacing, bool) or not isinstance(spacing, (int, float)):
         raise InputError(f"{field}.spacing: expected a number or an expression string, got {spacing!r}")
+    if spec.get("type") == "gmsh" and not callable(spacing):
+        try:
+            check_spacing(domain, spacing, str(spec.get("file")))
+        except InputError as err:
+            raise InputError(f"{field}.spacing: {err}") from None
     opts = {k: spec[k] for k in ("lattice", "smoothing", "clearance", "jitter", "seed", "relax") if k in spec}
     try:
         return generate(domain, spacing, **opts)

@@ -105,7 +105,12 @@ def expected_size(domain, spacing: float | np.ndarray, lattice: str) -> SizeEsti
     ``spacing`` is the uniform spacing ``d``, or samples of a size function ``d(x)`` spread over
     the domain (an array: the set is graded).
     """
+    from .meshfile import GmshMesh
+
     dim = domain.dim
+    if isinstance(domain, GmshMesh):  # its nodes are the particles
+        n = float(domain.n_nodes)
+        return SizeEstimate(n, n, dim, "hexagonal", f"mesh {domain.path.name} of {n:.0f} nodes")
     measure, boundary = domain_measure(domain), boundary_measure(domain)
     lo, hi = (np.asarray(b, dtype=float) for b in domain.bounds)
     kind = type(domain).__name__.lower()
