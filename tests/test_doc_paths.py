@@ -27,7 +27,7 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 NOT_NAMES = {"fossph.log"}
 #: third-party modules of optional extras: a name that needs a missing one is skipped
 OPTIONAL = {"numba", "mpi4py", "meshio", "matplotlib", "skfem", "shapely", "trimesh", "tqdm", "pyamg",
-            "threadpoolctl"}
+            "threadpoolctl", "gmsh"}
 SUBPACKAGES = sorted(p.parent.name for p in SRC.glob("*/__init__.py"))
 
 _DOTTED = re.compile(r"(?<![\w./-])fossph(?:\.[A-Za-z_]\w*)+")

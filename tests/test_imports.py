@@ -27,7 +27,7 @@ import pytest
 SRC = pathlib.Path(importlib.util.find_spec("fossph").origin).parent
 #: third-party modules a module may need without fossph requiring them (optional extras)
 OPTIONAL = {"numba", "mpi4py", "meshio", "matplotlib", "skfem", "shapely", "trimesh", "tqdm", "pyamg",
-            "threadpoolctl"}
+            "threadpoolctl", "gmsh"}
 
 
 def _modules() -> dict[str, tuple[pathlib.Path, bool]]:

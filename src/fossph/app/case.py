@@ -229,6 +229,8 @@ class CaseFile:
         self.origin = origin
         #: what an edit (``--set`` / ``--unset``) changed beyond the keys it named, one line each
         self.notes: list[str] = []
+        #: the files the domain reads, ``(domain.file as written, the file read)`` (a run copies them)
+        self.input_files: tuple[tuple[str, Path], ...] = ()
         self._lenient_exact = lenient_exact
         self._validate(data, default_name)
 
@@ -435,6 +437,9 @@ class CaseFile:
             if extra:
                 raise fail(f"domain.{extra[0]}", 'the mesh nodes are the particles (particles = "nodes"); leave it out')
         self.shape_domain = dom = domain_from_spec(geometry_keys, base, "domain")
+        file = d.get("file")
+        if isinstance(file, str) and not Path(file).is_absolute():
+            self.input_files = ((file, Path(base) / file if base is not None else Path(file)),)
         self.domain_type = kind
         self.dim = dom.dim
         self.axes = tuple(AXES[:dom.dim])

@@ -46,6 +46,20 @@ def remove_run_files(d: Path) -> None:
             f.unlink(missing_ok=True)
 
 
+def copy_input_files(case: CaseFile, d: Path) -> None:
+    """Copy the files the case's domain reads (a mesh, an outline) into its run directory ``d``
+    under the relative path ``case.toml`` names them by, so that ``--restart`` and ``fossph plot``
+    read the run directory alone. A path leaving ``d`` (``..``) is not copied."""
+    for written, source in case.input_files:
+        target = d / written
+        if ".." in Path(written).parts or not source.is_file():
+            continue
+        if target.exists() and target.samefile(source):
+            continue
+        ensure_directory(target.parent)
+        target.write_bytes(source.read_bytes())
+
+
 def output_path(text: str | Path, option: str = "-o") -> Path:
     """The directory named by ``-o DIR`` (or ``--restart DIR``): refused when blank or holding a control
     character (``-o ""`` would otherwise be the current directory, unasked; ``-o .`` names it)."""

@@ -46,6 +46,7 @@ from .observers import (
 from .ranks import SERIAL, Ranks
 from .run import (
     clean_stale_temporaries,
+    copy_input_files,
     json_list,
     materials_summary,
     output_path,
@@ -235,6 +236,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             if root:
                 with atomic_write(outdir / "case.toml") as fh:
                     fh.write(case.text)
+                copy_input_files(case, outdir)
             log(f"fossph {__version__}: case {case.name} from {case.origin}{ranks.where()}")
             for note in getattr(case, "notes", ()):
                 log(f"note: {note}")

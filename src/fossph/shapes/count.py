@@ -105,10 +105,8 @@ def expected_size(domain, spacing: float | np.ndarray, lattice: str) -> SizeEsti
     ``spacing`` is the uniform spacing ``d``, or samples of a size function ``d(x)`` spread over
     the domain (an array: the set is graded).
     """
-    from .meshfile import GmshMesh
-
     dim = domain.dim
-    if isinstance(domain, GmshMesh):  # its nodes are the particles
+    if hasattr(domain, "n_nodes"):  # a mesh whose nodes are the particles (a GmshMesh of shapes.meshfile)
         n = float(domain.n_nodes)
         return SizeEstimate(n, n, dim, "hexagonal", f"mesh {domain.path.name} of {n:.0f} nodes")
     measure, boundary = domain_measure(domain), boundary_measure(domain)

@@ -78,7 +78,7 @@ def _meshio():
     try:
         import meshio
     except ImportError:  # pragma: no cover - depends on the environment
-        raise InputError("gmsh meshes need meshio: pip install 'fossph[gmsh]'") from None
+        raise InputError("gmsh meshes need meshio: pip install 'fossph[mesh]'") from None
     return meshio
 
 
@@ -86,7 +86,8 @@ def _gmsh():
     try:
         import gmsh
     except ImportError:  # pragma: no cover - depends on the environment
-        raise InputError("meshing .geo files needs the gmsh package: pip install 'fossph[gmsh]'") from None
+        raise InputError("meshing .geo files needs the gmsh package: pip install 'fossph[mesh]' "
+                         "(or mesh it to a .msh elsewhere)") from None
     except OSError as err:  # pragma: no cover - the wheel's shared libraries are missing
         raise InputError(f"the gmsh package does not load ({err}); install its system libraries "
                          "or give a .msh file") from None
@@ -115,7 +116,7 @@ def _mesh_geo(p: Path, order: int = 1):
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "mesh.msh"
             gmsh.write(str(out))
-            return _meshio().read(str(out), file_format="gmsh")
+            return _meshio().gmsh.read(str(out))
     except InputError:
         raise
     except Exception as err:  # gmsh raises plain Exceptions carrying its last error
@@ -136,7 +137,7 @@ def read_gmsh(path) -> "GmshMesh":
     elif suffix == ".msh":
         meshio = _meshio()
         try:
-            mesh = meshio.read(str(p), file_format="gmsh")
+            mesh = meshio.gmsh.read(str(p))  # raises (meshio.read would print and exit)
         except Exception as err:  # meshio raises ReadError, ValueError, ... on bad files
             raise InputError(f"cannot read mesh file {p}: {_first_line(err)}") from None
     else:
