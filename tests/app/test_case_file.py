@@ -198,12 +198,22 @@ def test_exact_registry_and_inference():
         "exact.D: unknown key")
 
 
+def _gmsh_loads() -> bool:
+    try:
+        from fossph.shapes.meshfile import gmsh_loads
+    except ImportError:  # no meshio
+        return False
+    return gmsh_loads()
+
+
 def test_examples_all_load_and_have_descriptions():
     names = list_examples()
     for required in ("plate", "linear-1d", "linear-1d-graded", "square-dirichlet", "square-insulated-top",
                      "nonlinear-1d-softening", "nonlinear-1d-hardening", "nonlinear-1d-mixed", "cube-3d"):
         assert required in names
     for name, description in names.items():
+        if ".geo" in example_path(name).read_text() and not _gmsh_loads():
+            continue  # a .geo mesh needs the gmsh package (tests/shapes/test_gmsh.py)
         c = CaseFile.load(name)
         assert description and c.name == name and c.probes
         assert tomllib.loads(example_path(name).read_text())["name"] == name

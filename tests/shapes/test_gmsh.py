@@ -15,7 +15,7 @@ from fossph import shapes  # noqa: E402
 from fossph.app.case import CaseFile  # noqa: E402
 from fossph.app.examples import examples_dir  # noqa: E402
 from fossph.app.shapes import particles_from_spec  # noqa: E402
-from fossph.shapes.meshfile import check_spacing, read_gmsh  # noqa: E402
+from fossph.shapes.meshfile import check_spacing, gmsh_loads, read_gmsh  # noqa: E402
 
 
 # ------------------------------------------------------------------------------ meshes
@@ -90,6 +90,8 @@ def cube(path, n=4, two_regions=False):
     return write_msh(path, pts, [("tetra", tets, reg)], groups)
 
 
+#: tests that mesh a .geo file need the gmsh package and its system libraries
+needs_gmsh = pytest.mark.skipif(not gmsh_loads(), reason="the gmsh package does not load")
 GEO_PLATE = (examples_dir() / "gmsh-plate-hole.geo")
 MSH_BLOCK = (examples_dir() / "gmsh-block-3d.msh")
 
@@ -112,8 +114,8 @@ Physical Surface("ring") = {{1}};
 
 
 # ------------------------------------------------------------------------------ walls and volumes
+@needs_gmsh
 def test_walls_are_the_physical_groups_of_a_geo_file():
-    pytest.importorskip("gmsh")
     mesh = read_gmsh(GEO_PLATE)
     assert mesh.dim == 2 and sorted(mesh.wall_names) == ["hole", "left", "right", "sides"]
     for p in (shapes.generate(mesh.domain(), 0.05), mesh.nodes()):
@@ -229,10 +231,10 @@ def steady_error(p):
     return float(np.abs(T - harmonic(p.x)).max())
 
 
+@needs_gmsh
 def test_orders_on_a_harmonic_solution_match_the_shapes_built_annulus(tmp_path):
     """Steady T = e^x cos y in the annulus 0.4 < r < 1, Dirichlet on both circles, positive stencils:
     generated in the mesh's boundary (a .geo meshed at h = 0.04) and in shapes' 512-gons."""
-    pytest.importorskip("gmsh")
     mesh = read_gmsh(annulus_geo(tmp_path / "ring.geo", 0.04))
     ref = shapes.Polygon(shapes.circle((0, 0), 1.0), holes=[shapes.circle((0, 0), 0.4)], names="rim",
                          hole_names=["hole"])
@@ -245,9 +247,9 @@ def test_orders_on_a_harmonic_solution_match_the_shapes_built_annulus(tmp_path):
     assert np.all(np.array(e_mesh) < 1.3 * np.array(e_ref)), (e_mesh, e_ref)
 
 
+@needs_gmsh
 def test_mesh_nodes_converge_on_the_harmonic_solution(tmp_path):
     """The same problem on the nodes of the annulus meshed at h = 0.2, 0.1, 0.05."""
-    pytest.importorskip("gmsh")
     errors, sizes = [], []
     for h in (0.2, 0.1, 0.05):
         p = read_gmsh(annulus_geo(tmp_path / f"ring{h}.geo", h)).nodes()
@@ -310,11 +312,12 @@ def test_case_file_gmsh_domains(tmp_path):
 
 def test_gmsh_examples_load():
     for name, kind in (("gmsh-block-3d", "nodes"), ("gmsh-plate-hole", "generate")):
-        if name == "gmsh-plate-hole":
-            pytest.importorskip("gmsh")
+        if name == "gmsh-plate-hole" and not gmsh_loads():
+            continue
         c = CaseFile.load(name)
         p = c.particles()
         assert c.domain_type == "gmsh" and set(c.walls) == set(p.walls) and p.n > 500, (name, kind)
+        assert c.data["domain"].get("particles", "generate") == kind
 
 
 # ------------------------------------------------------------------------------ bad meshes
@@ -374,8 +377,8 @@ def test_spacing_absurd_for_the_mesh_is_refused(tmp_path):
         case('type = "gmsh"\nfile = "nothere.msh"\nspacing = 0.1', ("xmin",), tmp_path)
 
 
+@needs_gmsh
 def test_geo_that_gmsh_cannot_read(tmp_path):
-    pytest.importorskip("gmsh")
     (tmp_path / "bad.geo").write_text("Point(1) = {0, 0, 0\n")
     with pytest.raises(InputError, match="gmsh cannot mesh .*bad.geo") as err:
         read_gmsh(tmp_path / "bad.geo")
@@ -410,3 +413,13 @@ def test_examples_copy_their_mesh_and_runs_keep_it(tmp_path, capsys):
     capsys.readouterr()
     assert cli.main(["check", str(out / "case.toml")]) == 0
     assert "case OK" in capsys.readouterr().out
+
+
+def test_a_geo_without_gmsh_is_a_one_line_error(tmp_path, monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "gmsh", None)  # import gmsh raises ImportError
+    assert not gmsh_loads()
+    with pytest.raises(InputError, match=r"needs the gmsh package: pip install 'fossph\[mesh\]'") as err:
+        read_gmsh(GEO_PLATE)
+    assert "\n" not in str(err.value)
+    square(tmp_path / "sq.msh")
+    assert read_gmsh(tmp_path / "sq.msh").n_nodes == 81  # a .msh needs meshio only

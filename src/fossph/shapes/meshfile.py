@@ -44,7 +44,7 @@ import numpy as np
 from ..errors import InputError
 from ..particles import Interface, Particles, Wall
 
-__all__ = ["GmshMesh", "MAX_PARTICLES", "read_gmsh", "check_spacing", "BOUNDARY"]
+__all__ = ["GmshMesh", "MAX_PARTICLES", "read_gmsh", "check_spacing", "gmsh_loads", "BOUNDARY"]
 
 #: wall name of boundary facets in no physical group
 BOUNDARY = "boundary"
@@ -92,6 +92,16 @@ def _gmsh():
         raise InputError(f"the gmsh package does not load ({err}); install its system libraries "
                          "or give a .msh file") from None
     return gmsh
+
+
+def gmsh_loads() -> bool:
+    """Whether the gmsh package imports here (``.geo`` files can be meshed): its wheel needs the
+    system's OpenGL and X11 libraries (libGLU, libXcursor, libXft, libXinerama)."""
+    try:
+        _gmsh()
+    except InputError:
+        return False
+    return True
 
 
 def _first_line(err: BaseException) -> str:
