@@ -498,7 +498,11 @@ class CaseFile:
         return float(np.median(d))
 
     def domain_text(self) -> str:
-        return " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lower, self.upper))
+        box = " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lower, self.upper))
+        if self.domain_type != "gmsh":
+            return box
+        what = "its nodes" if self._mesh_nodes() else "generated"
+        return f"{box} (mesh {Path(str(self.data['domain']['file'])).name}, {what}; walls {', '.join(self.walls)})"
 
     def _particles(self, p: dict) -> None:
         check_keys(p, "particles", ("smoothing", "kernel", "grading", "jitter", "seed", "volume"))
