@@ -9,14 +9,20 @@ log-log slope (:func:`fossph.reference.norms.observed_order`), for
 
 * ``generate``: particles generated at spacing d inside the mesh's boundary
   (:meth:`~fossph.shapes.meshfile.GmshMesh.domain`) against the same spacing in the shapes-built
-  domain: the annulus 0.4 < r < 1 (a ``.geo`` meshed by gmsh at h = 0.04; shapes' 512-gons);
+  domain: the annulus 0.4 < r < 1 (a ``.geo`` meshed by gmsh at h = 0.04; shapes' 512-gons) and the
+  unit cube (a ``.msh`` of 4^3 cubes of 6 tetrahedra, its boundary a closed surface; the surface of an
+  STL cube, ``shapes.read_surface``: ``shapes.Box`` lays a different lattice, errors 2-10x smaller);
 * ``nodes``: the mesh nodes as particles (:meth:`~fossph.shapes.meshfile.GmshMesh.nodes`, lumped
   volumes) against particles generated at the mesh's spacing in the shapes-built domain: the unit
   square (a structured triangle ``.msh`` written with meshio, n x n cells, against the square lattice
   at d = 1/n), the unit cube (n^3 cubes of 6 tetrahedra against the cubic lattice at d = 1/n) and
   the annulus (a ``.geo`` meshed at h; against the hexagonal lattice at d = h).
 
-The mesh's d is the median node spacing. Each row prints the errors and the order.
+The mesh's d is the median node spacing. Each row prints the errors and the order. Steady rows do not
+see the particle volumes; the last rows (``transient``) do: the Dirichlet square's slowest mode
+T = sin(pi x) sin(pi y) exp(-2 pi^2 t) to t = 0.05 on the square's nodes (lumped volumes, summing to 1)
+and on the square lattice (volumes d^2, summing to (1 + d)^2), also with ``fo-ssph``, whose sums weigh
+the volumes (a set it refuses for a growing mode is left out of the fit).
 """
 
 from __future__ import annotations
@@ -45,6 +51,21 @@ def error(p, scheme: str) -> float:
     kw = {} if scheme == "auto" else {"scheme": scheme}
     T = fs.steady_state(fs.HeatModel(p, fs.Material(k=1.0), bcs, **kw))
     return float(np.abs(T - exact(p.x)).max())
+
+
+def mode(x: np.ndarray, t: float) -> np.ndarray:
+    return np.sin(np.pi * x[:, 0]) * np.sin(np.pi * x[:, 1]) * np.exp(-2.0 * np.pi**2 * t)
+
+
+def transient_error(p, scheme: str, t_end: float = 0.05) -> float:
+    """Max error of the square's slowest Dirichlet mode at ``t_end`` (nan: refused, a growing mode)."""
+    kw = {} if scheme == "auto" else {"scheme": scheme}
+    model = fs.HeatModel(p, fs.Material(k=1.0), {w: fs.Dirichlet(0.0) for w in p.walls}, **kw)
+    try:
+        res = fs.Simulation(model, lambda x: mode(x, 0.0)).run([t_end])
+    except fs.errors.NumericalError:
+        return float("nan")
+    return float(np.abs(res.at(t_end) - mode(p.x, t_end)).max())
 
 
 def structured_msh(path: Path, n: int, dim: int) -> Path:
@@ -84,6 +105,16 @@ def structured_msh(path: Path, n: int, dim: int) -> Path:
     return path
 
 
+def cube_stl(path: Path) -> Path:
+    """The unit cube as an STL file (12 triangles, trimesh)."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    box.apply_translation((0.5, 0.5, 0.5))
+    box.export(str(path))
+    return path
+
+
 def annulus_geo(path: Path, h: float) -> Path:
     """The annulus 0.4 < r < 1 at mesh size h, walls "rim" and "hole"."""
     path.write_text(f"""h = {h};
@@ -106,17 +137,24 @@ def annulus():
                           hole_names=["hole"])
 
 
-def row(label: str, mesh_sets, ref_sets, scheme: str) -> None:
+def _order(ds, es) -> str:
+    ok = [(d, e) for d, e in zip(ds, es) if np.isfinite(e)]
+    return f"{observed_order(*zip(*ok)):.2f}" if len(ok) >= 2 else "-"
+
+
+def row(label: str, mesh_sets, ref_sets, scheme: str, measure=error) -> None:
     """Errors and orders of the mesh's particle sets and the shapes-built ones (lists of (d, particles))."""
     t0 = time.perf_counter()
-    em = [error(p, scheme) for _, p in mesh_sets]
-    er = [error(p, scheme) for _, p in ref_sets]
+    em = [measure(p, scheme) for _, p in mesh_sets]
+    er = [measure(p, scheme) for _, p in ref_sets]
     dm, dr = [d for d, _ in mesh_sets], [d for d, _ in ref_sets]
-    om, orf = observed_order(dm, em), observed_order(dr, er)
-    print(f"{label:<34} {scheme:<9} mesh  n {[p.n for _, p in mesh_sets]}  err "
-          f"{', '.join(f'{e:.2e}' for e in em)}  order {om:.2f}")
-    print(f"{'':<34} {'':<9} shape n {[p.n for _, p in ref_sets]}  err "
-          f"{', '.join(f'{e:.2e}' for e in er)}  order {orf:.2f}   ({time.perf_counter() - t0:.1f} s)")
+
+    def text(es):
+        return ", ".join("refused" if not np.isfinite(e) else f"{e:.2e}" for e in es)
+
+    print(f"{label:<34} {scheme:<9} mesh  n {[p.n for _, p in mesh_sets]}  err {text(em)}  order {_order(dm, em)}")
+    print(f"{'':<34} {'':<9} shape n {[p.n for _, p in ref_sets]}  err {text(er)}  order {_order(dr, er)}"
+          f"   ({time.perf_counter() - t0:.1f} s)")
 
 
 def median_spacing(p) -> float:
@@ -143,6 +181,11 @@ def main(argv=None) -> None:
                 ds = (0.2, 0.1, 0.05, 0.025)
                 row("generate: annulus .geo (h 0.04)", [(d, shapes.generate(ring, d)) for d in ds],
                     [(d, shapes.generate(annulus(), d)) for d in ds], scheme)
+            cube = read_gmsh(structured_msh(folder / "cube.msh", 4, 3)).domain()
+            stl = shapes.read_surface(cube_stl(folder / "cube.stl"))
+            ds = (1 / 6, 1 / 9, 1 / 12)
+            row("generate: unit cube .msh (4^3)", [(d, shapes.generate(cube, d)) for d in ds],
+                [(d, shapes.generate(stl, d)) for d in ds], scheme)
             sets = []
             for n in (8, 16, 32):
                 sets.append((1.0 / n, read_gmsh(structured_msh(folder / f"sq{n}.msh", n, 2)).nodes()))
@@ -159,6 +202,10 @@ def main(argv=None) -> None:
                 sets = [(h, read_gmsh(annulus_geo(folder / f"ring{h}.geo", h)).nodes()) for h in hs]
                 row("nodes: annulus .geo (h)", [(median_spacing(p), p) for _, p in sets],
                     [(h, shapes.generate(annulus(), h)) for h in hs], scheme)
+        square_nodes = [(1.0 / n, read_gmsh(structured_msh(folder / f"sq{n}.msh", n, 2)).nodes()) for n in (8, 16, 32)]
+        lattice = [(d, shapes.generate(shapes.rectangle_polygon(), d, lattice="square")) for d, _ in square_nodes]
+        for scheme in ("fo-ssph", *schemes):
+            row("transient: unit square .msh nodes", square_nodes, lattice, scheme, transient_error)
 
 
 if __name__ == "__main__":
