@@ -33,7 +33,7 @@ Two constructions (``method``):
 
 Why the default (measured, steady manufactured solutions, 2D, 17^2 / 33^2 / 65^2): both reach
 order 4 (slopes 3.8-4.9) on lattices and +-0.2 d jitter; the least-norm errors are 1.5-3x smaller,
-its spectral radius is 3-4x smaller (|lambda| h^2 ~ 10 against 29-41 for PHS on 21^2-41^2 sets,
+its spectral radius is 3-4x smaller (``|lambda| h^2 ~ 10`` against 29-41 for PHS on 21^2-41^2 sets,
 i.e. a better-conditioned implicit matrix and a 3-4x larger explicit step), its 1D results on
 jittered particles are regular where PHS's are not (flux walls: slopes 6.7 then 2.1), and it
 costs an npoly x npoly solve per row instead of (m + npoly)^2 (1e5 particles in 2D: ~1.7-2.6 s

@@ -230,7 +230,7 @@ class InsulatedWire:
         return np.where(self.inside(r, wire), core, shell)
 
     def at(self, points, wire=None) -> np.ndarray:
-        """T at points (m, dim) of a cross-section centred on the origin (r = |x|)."""
+        """T at points (m, dim) of a cross-section centred on the origin (``r = |x|``)."""
         pts = np.asarray(points, dtype=float)
         return self.temperature(np.linalg.norm(pts.reshape(pts.shape[0], -1), axis=1), wire)
 

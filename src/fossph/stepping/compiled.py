@@ -34,7 +34,7 @@ from ..errors import InputError
 
 #: numba (the ``fast`` extra) is imported only when a compiled kernel is first needed
 
-#: rows join a stencil class when every value is within this fraction of the row's largest |value|
+#: rows join a stencil class when every value is within this fraction of the row's largest ``|value|``
 STENCIL_RTOL = 1e-13
 #: smallest number of rows worth a stencil class
 MIN_CLASS_ROWS = 32
@@ -326,7 +326,7 @@ class LinearStepper:
 
         ``b``, ``x`` (n,) with zeros on Dirichlet rows; ``x`` holds the guess and is overwritten.
         ``beta`` bounds the spectrum of ``I - gamma L`` above (1 bounds it below: the rate is
-        dissipative). Returns (iterations, max |residual|); converged when that is
+        dissipative). Returns (iterations, max ``|residual|``); converged when that is
         ``<= tol * max |b|``.
         """
         if self.backend != "compiled":

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from ..paper_cases import LINEAR_1D, PLATE
 
-#: Table 1: |error| of FO-SSPH at x = 0.5, case 1 (N particles, uniform, dt = 1e-4)
+#: Table 1: ``|error|`` of FO-SSPH at x = 0.5, case 1 (N particles, uniform, dt = 1e-4)
 TABLE1 = {
     21: {0.02: 0.00488063, 0.05: 0.00141239, 0.1: 0.00087740, 0.5: 0.00017878},
     41: {0.02: 0.00139862, 0.05: 0.00022943, 0.1: 0.00032239, 0.5: 0.00003967},
