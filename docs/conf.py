@@ -184,8 +184,8 @@ def _descriptions_after_names(app, what, name, obj, options, lines: list[str]) -
 nitpicky = True
 nitpick_ignore_regex = [
     (r"py:(class|obj|data|mod|func|meth|exc)", r"(typing|collections\.abc|numpy|np|npt|scipy|sp|pathlib|types|enum|"
-                                               r"abc|dataclasses|threading|contextlib|argparse|io|os|importlib|ast|"
-                                               r"difflib|meshio|shapely|trimesh|skfem|numba|mpi4py|matplotlib)(\..+)?"),
+                                               r"abc|dataclasses|threading|contextlib|argparse|os|importlib|ast|"
+                                               r"difflib|meshio|h5py|gmsh|vtk|pyamg|tqdm|shapely|trimesh|skfem|numba|mpi4py|matplotlib)(\..+)?"),
     # private helpers (``_assembly``, ``fossph.operators._positive_materials``): not on this site
     (r"py:.*", r"(.+\.)?_[A-Za-z]\w*(\..+)?"),
     (r"py:(class|obj|data|exc|func|meth|attr)", r"(object|int|float|complex|str|bytes|bool|list|tuple|dict|set|"
