@@ -106,6 +106,9 @@ def expected_size(domain, spacing: float | np.ndarray, lattice: str) -> SizeEsti
     the domain (an array: the set is graded).
     """
     dim = domain.dim
+    if hasattr(domain, "n_nodes"):  # a mesh whose nodes are the particles (a GmshMesh of shapes.meshfile)
+        n = float(domain.n_nodes)
+        return SizeEstimate(n, n, dim, "hexagonal", f"mesh {domain.path.name} of {n:.0f} nodes")
     measure, boundary = domain_measure(domain), boundary_measure(domain)
     lo, hi = (np.asarray(b, dtype=float) for b in domain.bounds)
     kind = type(domain).__name__.lower()
