@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
+import scipy.spatial
 
 from ..errors import InputError
 
@@ -78,7 +78,7 @@ def centre_planes(lower: Sequence[float], upper: Sequence[float]) -> list[Plane]
     return [Plane(a, 0.5 * (float(lower[a]) + float(upper[a]))) for a in range(3)]
 
 
-def particle_spacings(tree: cKDTree, x: np.ndarray) -> np.ndarray:
+def particle_spacings(tree: scipy.spatial.cKDTree, x: np.ndarray) -> np.ndarray:
     """(n,) distance of each particle to its nearest *distinct* neighbour (twinned interface
     particles share a position: the zero distance is skipped)."""
     k = min(5, x.shape[0])
@@ -96,21 +96,21 @@ def particle_spacings(tree: cKDTree, x: np.ndarray) -> np.ndarray:
 class Slicer:
     """Interpolate fields of the particles ``x`` (n, 3) onto a grid on ``plane``.
 
-    ``lower``/``upper`` bound the grid in the plane's two axes (default: the particles' bounding box);
-    ``resolution`` is the most grid points along the longer side (default: three per particle spacing, at least 60,
-    at most :data:`MAX_GRID`). After construction: :attr:`u`, :attr:`v` the grid coordinates along
-    :attr:`Plane.in_plane`, :attr:`inside` (nv, nu) where there is material, :attr:`points` (nv*nu, 3).
+    The grid spans the particles' bounding box in the plane's two axes; ``resolution`` is the most grid
+    points along its longer side (default: three per particle spacing, at least 60, at most :data:`MAX_GRID`); ``tree`` and ``spacing`` (:func:`particle_spacings`) of ``x``, where the
+    caller has them. After construction: ``u``, ``v`` the grid coordinates along :attr:`Plane.in_plane`,
+    ``inside`` (nv, nu) where there is material, ``points`` (nv*nu, 3).
     Calling the slicer with a field (n,) gives the (nv, nu) slice, NaN outside the solid.
     """
 
     def __init__(self, x: Any, plane: Plane, *, resolution: int | None = None,
-                 tree: cKDTree | None = None, spacing: np.ndarray | None = None):
+                 tree: scipy.spatial.cKDTree | None = None, spacing: np.ndarray | None = None):
         x = np.asarray(x, dtype=float)
         if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 4:
             raise InputError(f"slices need (n, 3) particle positions with n >= 4, got shape {x.shape}")
         self.plane = plane
         self.n = x.shape[0]
-        tree = cKDTree(x) if tree is None else tree
+        tree = scipy.spatial.cKDTree(x) if tree is None else tree
         spacing = particle_spacings(tree, x) if spacing is None else spacing
         a, b = plane.in_plane
         lo, hi = x.min(axis=0), x.max(axis=0)
