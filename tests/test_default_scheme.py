@@ -62,6 +62,23 @@ def test_auto_takes_the_positive_stencils_where_fourth_order_does_not_serve():
     assert resolve_scheme(big, fs.boundary.BoundarySet(big, {w: fs.Dirichlet(0.0) for w in big.walls}),
                           k)[0] == POSITIVE
 
+    # a set (or a material) smaller than a fourth-order stencil: positive, not a failed fourth-order set-up
+    assert resolve_scheme(p, bs, k)[0] == POSITIVE
+    def walls(q):
+        return fs.boundary.BoundarySet(q, {w: fs.Dirichlet(0.0) for w in q.walls})
+
+    assert resolve_scheme(fs.rectangle(6), walls(fs.rectangle(6)), k)[0] == FOURTH
+    mats = fs.Materials({"a": fs.Material(1.0), "b": fs.Material(10.0)}, regions={"a": ([0, 0], [0.25, 1]), "b": "rest"})
+    q = fs.rectangle(9)
+    assert resolve_scheme(q, walls(q), mats.resolve(q).conductivity)[0] == POSITIVE
+
+
+def test_a_small_two_material_case_checks_with_the_default_scheme(tmp_path, capsys):
+    from fossph.cli import main
+
+    assert main(["check", "two-material-plate", "--set", "domain.n=[9, 5]"]) == 0
+    assert "auto -> positive" in capsys.readouterr().out
+
 
 # -- the outcome: the annulus of the issue -----------------------------------------------------------
 @pytest.mark.parametrize("jitter", [0.0, 0.4])

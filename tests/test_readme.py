@@ -2,10 +2,13 @@
 ones CI runs."""
 
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from fossph.app.examples import examples_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -27,7 +30,8 @@ def test_opening_commands_are_the_main_job_and_the_ci_test_command():
 
 def test_python_api_snippets_run_as_written(tmp_path, monkeypatch):
     """The serial API snippets, in order, in one namespace (the later ones reuse ``p``); the geometry
-    snippet reads a user's ``part.stl``, which the test writes first (a closed box)."""
+    snippet reads a user's ``part.stl`` and ``part.msh``, which the test writes first (a closed box, the
+    block of the gmsh-block-3d example)."""
     blocks = [b for b in _blocks("python") if "fossph.parallel" not in b]
     assert len(blocks) >= 3
     monkeypatch.chdir(tmp_path)
@@ -36,6 +40,8 @@ def test_python_api_snippets_run_as_written(tmp_path, monkeypatch):
         pytest.importorskip("shapely")
         trimesh = pytest.importorskip("trimesh")
         trimesh.creation.box(extents=(0.1, 0.08, 0.06)).export(tmp_path / "part.stl")
+        pytest.importorskip("meshio")
+        shutil.copy(examples_dir() / "gmsh-block-3d.msh", tmp_path / "part.msh")  # a user's mesh: a block
     namespace: dict = {}
     for block in blocks:
         exec(compile(block, "README.md", "exec"), namespace)
@@ -47,4 +53,5 @@ def test_python_api_snippets_run_as_written(tmp_path, monkeypatch):
     assert np.abs(centre - exact).max() <= 0.07  # the README's own claim for the plate
     if geometry:
         assert namespace["part"].dim == 3 and namespace["p"].n > 1000
+        assert namespace["pm"].dim == 3 and set(namespace["pm"].walls) == set(namespace["mesh"].wall_names)
         assert (tmp_path / "plate.vtu").is_file()

@@ -942,7 +942,8 @@ class CaseFile:
                              options=self.options or None)
         except ParticleError as err:
             # kernel schemes: the support; direct stencils: the neighbours (the particle set)
-            field = "particles.smoothing" if get_scheme(self.scheme).capabilities.kernel_support else "particles"
+            kernel = self.scheme != AUTO and get_scheme(self.scheme).capabilities.kernel_support
+            field = "particles.smoothing" if kernel else "particles"
             raise InputError(f"{field}: {err}") from None
 
     def initial_value(self):

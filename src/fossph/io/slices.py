@@ -97,7 +97,8 @@ class Slicer:
     """Interpolate fields of the particles ``x`` (n, 3) onto a grid on ``plane``.
 
     The grid spans the particles' bounding box in the plane's two axes; ``resolution`` is the most grid
-    points along its longer side (default: three per particle spacing, at least 60, at most :data:`MAX_GRID`); ``tree`` and ``spacing`` (:func:`particle_spacings`) of ``x``, where the
+    points along its longer side (default: three per particle spacing, at least 60, at most
+    :data:`MAX_GRID`); ``tree`` and ``spacing`` (:func:`particle_spacings`) of ``x``, where the
     caller has them. After construction: ``u``, ``v`` the grid coordinates along :attr:`Plane.in_plane`,
     ``inside`` (nv, nu) where there is material, ``points`` (nv*nu, 3).
     Calling the slicer with a field (n,) gives the (nv, nu) slice, NaN outside the solid.

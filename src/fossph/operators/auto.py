@@ -33,6 +33,7 @@ from ..errors import InputError
 from ..material import Conductivity
 from ..particles import Particles
 from .positive import conductivity_shape
+from .rbffd import STENCIL_FACTOR, exponents
 
 #: the name of the default scheme
 AUTO = "auto"
@@ -41,6 +42,13 @@ POSITIVE, FOURTH = "positive", "fourth-order"
 #: "auto" takes the fourth-order stencils up to this many particles (their set-up: degree-4 stencils
 #: over 29 / 100 neighbours in 2D / 3D, ~7 s at 5 000 particles against the positive stencils' ~1 s)
 FOURTH_MAX = 20_000
+
+
+def fourth_stencil_size(dim: int) -> int:
+    """The particles a fourth-order stencil takes in ``dim`` dimensions (29 in 2D, 101 in 3D): a set,
+    or a material, with fewer cannot hold one."""
+    npoly = exponents(dim, 4).shape[0]
+    return max(int(round(STENCIL_FACTOR[dim] * npoly)) - 1, npoly + 1)
 
 
 #: what "auto" stands for in an MPI run (:class:`fossph.parallel.DistributedModel`)
@@ -60,6 +68,8 @@ def resolve_scheme(particles: Particles, boundaries: BoundarySet, conductivity: 
                   and not boundaries.time_dependent()[1])
         if not linear or particles.n > FOURTH_MAX:
             return POSITIVE, "several materials, not a small linear problem: positive stencils (sharp interfaces)"
+        if min(m.size for m in getattr(conductivity, "members")) < fourth_stencil_size(particles.dim):
+            return POSITIVE, "a material holds fewer particles than a fourth-order stencil: positive stencils"
         if refusal(particles, conductivity) is not None:
             return POSITIVE, "several materials meeting between particles: positive stencils"
         return FOURTH, "several materials, linear: fourth-order stencils with sharp interfaces (screened)"
@@ -75,6 +85,8 @@ def resolve_scheme(particles: Particles, boundaries: BoundarySet, conductivity: 
         return POSITIVE, "wall coefficients vary in time: positive stencils (M-matrix, no growing mode)"
     if particles.n > FOURTH_MAX:
         return POSITIVE, f"more than {FOURTH_MAX} particles: positive stencils (set-up cost)"
+    if particles.n < fourth_stencil_size(particles.dim):
+        return POSITIVE, "fewer particles than a fourth-order stencil: positive stencils"
     return FOURTH, "linear problem: fourth-order stencils (screened for growing modes)"
 
 
