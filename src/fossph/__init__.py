@@ -25,6 +25,7 @@ from .operators import GradientOperator, gradient_operator
 from .particles import Interface, Particles, Wall
 from .reference import exact
 from .runner import Observer, Result, Simulation
+from .sources import ExpressionPath, GaussianFlux, GaussianSource, GoldakSource, ScanPath, polyline
 from .stepping import get_integrator, implicit, steady_state
 
 __all__ = [
@@ -35,5 +36,5 @@ __all__ = [
     "number_density_volume", "rectangle", "sine_grading", "get_integrator", "CubicSpline",
     "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "Materials", "HeatModel",
     "GradientOperator", "gradient_operator", "Particles", "Wall", "Interface", "Observer", "Result", "Simulation",
-    "load", "RunResults",
+    "load", "RunResults", "GaussianSource", "GoldakSource", "GaussianFlux", "ScanPath", "ExpressionPath", "polyline",
 ]

@@ -28,7 +28,15 @@ from .particles import Particles
 from .stability import dominant_eigenvalue
 from .stepping import compiled as fast
 
-Source = float | np.ndarray | Callable | None
+
+class Bindable(Protocol):
+    """A source made for a particle set (the moving sources of :mod:`fossph.sources`): the model
+    calls ``bind(particles)`` and keeps the callable ``G(x, t, T)`` it returns."""
+
+    def bind(self, particles: Particles) -> Callable: ...
+
+
+Source = float | np.ndarray | Callable | Bindable | None
 
 #: above this many particles the explicit stability estimate uses
 #: :func:`fossph.stability.dominant_eigenvalue` instead of ARPACK (seconds at 1e6 particles)
@@ -191,7 +199,8 @@ class HeatModel:
         :attr:`materials` is then the :class:`fossph.materials.MaterialMap`).
     boundaries : one condition per wall name of ``particles.walls``.
     source : volumetric heat source G [W/m^3]: a number, an (n,) array, a vectorised callable
-        ``G(x, t, T)`` with x (n, dim), T (n,), or a :class:`SpaceSource` ``G(x)`` (evaluated once). A
+        ``G(x, t, T)`` with x (n, dim), T (n,), a :class:`SpaceSource` ``G(x)`` (evaluated once), or a
+        moving source of :mod:`fossph.sources` (bound to the particles: its power rescaled on their volumes). A
         callable is evaluated at interface particles just inside either side (:meth:`source_values`).
     scheme : ``"auto"`` (default: the positive or fourth-order stencils, chosen from the particles,
         walls and material by :func:`fossph.operators.auto.resolve_scheme`; :attr:`scheme` is the
@@ -365,6 +374,8 @@ class HeatModel:
         return self.gradient.matrix()
 
     def _check_source(self, source):
+        if hasattr(source, "bind"):  # a moving source (fossph.sources): rescaled on these particles' volumes
+            source = source.bind(self.particles)
         return checked_source(source, self.n)
 
     def source_values(self, t: float, T: np.ndarray) -> np.ndarray | float:

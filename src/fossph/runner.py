@@ -23,6 +23,7 @@ import numpy as np
 from .errors import InputError, NumericalError
 from .model import Model
 from .restart import RunState, StepHistory, validated_state
+from .sources.heat import step_limit
 from .stability import GROWTH_LIMIT as _GROWTH_LIMIT
 from .stability import DataRange, GrowthCheck, GrowthVerdict, StableStep, check_field, growth_verdict
 from .stability import growing_mode_error as refusal
@@ -116,7 +117,8 @@ class Simulation:
     dt : time step. Explicit integrators: ``None`` chooses ``safety * stable limit``; a given
         dt above the stable limit of the assembled problem raises :class:`StabilityError`.
         Implicit integrators have no limit; ``None`` turns on error-controlled ``adaptive``
-        steps (with a given dt as the first step).
+        steps (with a given dt as the first step). Every step is at most :attr:`source_dt`, the
+        limit of the model's moving sources (:mod:`fossph.sources`: a fraction of a radius per step).
     integrator : explicit ``"pc"`` (the paper's predictor-corrector), ``"euler"``, ``"rk4"``;
         implicit ``"backward-euler"``, ``"crank-nicolson"``, ``"bdf2"`` (:mod:`fossph.stepping.implicit`).
     safety : fraction of the stable limit used when dt is chosen automatically.
@@ -180,6 +182,8 @@ class Simulation:
         self.auto_dt = dt is None
         if dt is not None and not (np.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive number, got {dt!r}")
+        #: the longest step the model's moving sources allow (:func:`fossph.sources.step_limit`; inf without)
+        self.source_dt = step_limit(model)
         if self.implicit:
             self.stable_step = StableStep.of(model, self.integrator, lo, hi, self.t)
             self._init_implicit(dt, adaptive, rtol, atol, solver)
@@ -197,6 +201,7 @@ class Simulation:
         else:
             self.dt = float(dt)
             self.stable_step.require(self.dt)
+        self.dt = min(self.dt, self.source_dt)
 
     @property
     def lam(self) -> complex:
@@ -222,9 +227,10 @@ class Simulation:
         if not self.adaptive:
             if dt is None:
                 raise InputError("dt: fixed implicit steps (adaptive=False) need a time step dt")
-            self.dt = float(dt)
+            self.dt = min(float(dt), self.source_dt)
             return
-        self._adaptive_steps = AdaptiveSteps(self.model, integ, self.T, self.t, dt, rtol, atol, self._scale)
+        self._adaptive_steps = AdaptiveSteps(self.model, integ, self.T, self.t, dt, rtol, atol, self._scale,
+                                             h_max=self.source_dt)
         self.dt = self._adaptive_steps.h0
 
     def stepper(self):
@@ -393,7 +399,7 @@ class Simulation:
         self.stable_step = StableStep.of(self.model, self.integrator, lo, hi, self.t,
                                          matvec=None if stepper is None else stepper.matvec)
         if self.auto_dt:
-            self.dt = self.safety * self.dt_limit
+            self.dt = min(self.safety * self.dt_limit, self.source_dt)
         else:
             self.stable_step.require(self.dt)
 

@@ -118,19 +118,21 @@ class AdaptiveSteps:
 
     The first step is ``dt``, or :func:`first_step` when None (:attr:`h0`); ``rtol`` and ``atol`` are
     the local error tolerances per step (``atol`` None: ``rtol`` times the temperature ``scale`` of
-    the data). Linear problems (``model.linear`` or ``model.stiffness``) take their steps from the
-    ladder ``h0 * 2^j`` (:attr:`StepController.ladder`), so that factorisations are reused.
+    the data); no step is longer than ``h_max``. Linear problems (``model.linear`` or ``model.stiffness``)
+    take their steps from the ladder ``h0 * 2^j`` (:attr:`StepController.ladder`), so that factorisations are reused.
     """
 
     def __init__(self, model: Any, integrator: TrialIntegrator, T: np.ndarray, t: float, dt: float | None,
-                 rtol: float, atol: float | None, scale: float):
+                 rtol: float, atol: float | None, scale: float, h_max: float = np.inf):
         self.integrator = integrator
+        #: the longest step (a moving source's limit, :func:`fossph.sources.step_limit`)
+        self.h_max = float(h_max)
         if not (np.isfinite(rtol) and rtol > 0):  # before the first-step estimate divides by it
             raise InputError(f"rtol must be positive, got {rtol!r}")
         atol = rtol * scale if atol is None else atol
         linear = getattr(model, "linear", None) is not None or getattr(model, "stiffness", None) is not None
         #: the first step
-        self.h0 = float(dt) if dt is not None else first_step(model, integrator, T, t, rtol, atol)
+        self.h0 = min(float(dt) if dt is not None else first_step(model, integrator, T, t, rtol, atol), self.h_max)
         self.controller = StepController(error_order(integrator), rtol, atol, ladder=self.h0 if linear else None)
 
     def advance(self, run: AdaptiveRun, t_end: float, step_hooks: Sequence[StepHook] = ()) -> None:
@@ -152,7 +154,7 @@ class AdaptiveSteps:
             return
         while run.t < t_end:
             remaining = t_end - run.t
-            h = run.dt
+            h = run.dt = min(run.dt, self.h_max)
             landing = h >= remaining * (1 - 1e-12)
             if landing:
                 h = remaining
