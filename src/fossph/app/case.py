@@ -9,7 +9,7 @@ The schema is documented key by key in ``docs/case-format.md``.  In short::
     [material]    rho, cp, k
     [materials.<name>]  rho, cp, k, region       (several materials, instead of [material])
     [interfaces.<name>] h_c | resistance
-    [source]      G
+    [source]      G, or type = gaussian | goldak | gaussian-flux with power, path, ... (app/sources.py)
     [initial]     T
     [boundary.<wall>]  type = dirichlet | flux | robin | convection, value / b / h / t_inf
     [time]        end, dt, integrator, safety, output | every
@@ -62,6 +62,8 @@ from ..operators.auto import AUTO
 from ..operators.registry import default_integrator, get_scheme, option_owner, scheme_names
 from ..particles import Particles
 from ..runner import MAX_STEPS, Simulation
+from ..sources import GaussianFlux
+from ..sources.heat import MovingSource
 from ..stepping import EXPLICIT
 from .budget import estimate_bytes, estimate_generated, require_fits
 from .exact_solutions import (
@@ -70,7 +72,7 @@ from .exact_solutions import (
     ExactSolution,
     exact_solution,
 )
-from .examples import example_path, list_examples
+from .examples import example_path, examples_dir, list_examples
 from .expressions import Expression, suggest
 from .material_regions import (
     MaterialEntry,
@@ -114,6 +116,7 @@ from .schema import (
     string,
     table,
 )
+from .sources import moving_source
 
 __all__ = ["CaseFile", "OutputOptions", "Reference", "ExactSolution", "EXACT_SOLUTIONS", "list_examples",
            "example_path", "dump_toml", "apply_overrides", "parse_override"]
@@ -650,7 +653,22 @@ class CaseFile:
         return Conductivity.function([lambda T, v=v: interpolate(T, v) for v in tables])
 
     def _source(self, s: dict) -> None:
-        check_keys(s, "source", ("G",))
+        #: a moving heat source (:mod:`fossph.sources`; ``[source] type``), or None
+        self.moving: MovingSource | None = None
+        #: ``(name as written, path)`` of the files the case reads (a scan path)
+        self.data_files: list[tuple[str, Path]] = []
+        #: ``source.G``
+        self.source: float | Expression
+        if s.get("type", "expression") != "expression":
+            origin = Path(self.origin)
+            base = origin.parent if origin.is_file() else (
+                Path(str(examples_dir())) if self.origin.startswith("example ") else Path.cwd())
+            self.moving = moving_source(s, self.axes, base, self.walls)
+            if isinstance(s["path"], str):  # a scan-path file: copied beside a run's case.toml
+                self.data_files = [(s["path"], base / s["path"])]
+            self.source = 0.0
+            return
+        check_keys(s, "source", ("type", "G"))
         self.source = expression(s.get("G", 0.0), "source.G", (*self.axes, "t", "T"))
 
     def _boundary(self, b: dict) -> None:
@@ -874,7 +892,7 @@ class CaseFile:
         else:
             material = Material(k=self.conductivity, rho=self._per_particle(self.rho, p.x, "material.rho", True),
                                 cp=self._per_particle(self.cp, p.x, "material.cp", True))
-        source: float | np.ndarray | Callable[..., np.ndarray] | None
+        source: float | np.ndarray | Callable[..., np.ndarray] | MovingSource | None
         expr = self.source
         if isinstance(expr, Expression):
             if expr.names & {"t", "T"}:
@@ -885,14 +903,28 @@ class CaseFile:
                 source = self._per_particle(expr, p.x, "source.G")
         else:
             source = None if expr == 0.0 else expr
+        if self.moving is not None and not isinstance(self.moving, GaussianFlux):
+            source = self.moving  # the model binds it to the particles
         return material, source
+
+    def conditions_on(self, p: Particles) -> dict:
+        """The wall conditions on particles ``p``: :attr:`conditions`, with a moving flux
+        (``[source] type = "gaussian-flux"``) added to its wall's flux."""
+        if not isinstance(self.moving, GaussianFlux):
+            return self.conditions
+        wall = self.moving.wall
+        base = self.conditions[wall]
+        if not isinstance(base, bc.Flux):
+            raise fail("source.wall", f"boundary.{wall} must be a flux wall (type = \"flux\") to take the "
+                                      f"moving flux, not {base.type_name!r}")
+        return {**self.conditions, wall: self.moving.condition(p, base.value)}
 
     def model(self, particles: Particles | None = None) -> HeatModel:
         """The assembled :class:`~fossph.model.HeatModel`."""
         p = self.particles() if particles is None else particles
         material, source = self.material_and_source(p)
         try:
-            return HeatModel(p, material, self.conditions, source=source, scheme=self.scheme, kernel=self.kernel,
+            return HeatModel(p, material, self.conditions_on(p), source=source, scheme=self.scheme, kernel=self.kernel,
                              options=self.options or None)
         except ParticleError as err:
             # kernel schemes: the support; direct stencils: the neighbours (the particle set)

@@ -75,6 +75,18 @@ INTERIOR_MARGIN = 0.1
 MAX_ERROR_POINTS = 200_000
 
 
+def copy_data_files(case: CaseFile, outdir: Path) -> None:
+    """Copy the files a case reads by a relative name (a scan path) next to its ``case.toml``, so
+    that ``--restart DIR`` finds them (:attr:`CaseFile.data_files`)."""
+    for rel, src in getattr(case, "data_files", ()):
+        dest = outdir / rel
+        if Path(rel).is_absolute() or ".." in Path(rel).parts or dest.resolve() == Path(src).resolve():
+            continue
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(dest) as fh:
+            fh.write(Path(src).read_text(encoding="utf-8"))
+
+
 def _silent(message: str) -> None:
     pass
 
@@ -236,6 +248,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             if root:
                 with atomic_write(outdir / "case.toml") as fh:
                     fh.write(case.text)
+                copy_data_files(case, outdir)
             log(f"fossph {__version__}: case {case.name} from {case.origin}{ranks.where()}")
             for note in getattr(case, "notes", ()):
                 log(f"note: {note}")

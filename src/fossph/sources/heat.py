@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..boundary import Flux
+from ..conditions.base import evaluate
 from ..errors import InputError
 from ..particles import Particles
 
@@ -254,22 +255,25 @@ class GaussianFlux(GaussianSource):
         super().__init__(path, radius, power, **kw)
         self.wall = wall
 
-    def condition(self, particles: Particles) -> Flux:
-        """The wall condition on ``particles``' wall :attr:`wall` (checked as :meth:`check_on`)."""
+    def condition(self, particles: Particles, base=0.0) -> Flux:
+        """The wall condition on ``particles``' wall :attr:`wall` (checked as :meth:`check_on`): the
+        moving flux plus ``base``, a flux into the wall that is there anyway (a number or ``q(x, t)``)."""
         if self.wall not in particles.walls:
             raise InputError(f"{self.field}.wall: no wall {self.wall!r}; walls are {', '.join(particles.walls)}")
         self.check_on(particles)
         idx = particles.walls[self.wall].index
-        return Flux(WallFlux(self, particles.x[idx], 2.0 * quadrature_weights(particles)[idx] / particles.spacing[idx]))
+        area = 2.0 * quadrature_weights(particles)[idx] / particles.spacing[idx]
+        return Flux(WallFlux(self, particles.x[idx], area, base))
 
 
 class WallFlux:
-    """A Gaussian flux on a wall's particles ``xw`` (m, dim) of areas ``area`` (m,): ``q(x, t)`` with
-    ``sum_j A_j q(xw_j, t) = eta P(t)`` (the normalisation computed once per t on the whole wall, as
-    :class:`fossph.boundary.BoundarySet` evaluates a wall in parts); :attr:`max_dt` the step hint."""
+    """A Gaussian flux on a wall's particles ``xw`` (m, dim) of areas ``area`` (m,), added to ``base``
+    (a number or ``q(x, t)``): ``q(x, t)`` whose moving part has ``sum_j A_j q(xw_j, t) = eta P(t)``
+    (the normalisation computed once per t on the whole wall, as :class:`fossph.boundary.BoundarySet`
+    evaluates a wall in parts); :attr:`max_dt` the step hint."""
 
-    def __init__(self, source: GaussianFlux, xw: np.ndarray, area: np.ndarray):
-        self.source, self.xw, self.area = source, xw, area
+    def __init__(self, source: GaussianFlux, xw: np.ndarray, area: np.ndarray, base=0.0):
+        self.source, self.xw, self.area, self.base = source, xw, area, base
         self.max_dt = source.max_dt()
         self._cache: tuple[float, float] | None = None
 
@@ -282,11 +286,13 @@ class WallFlux:
         return self._cache[1]
 
     def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        base = evaluate(self.base, x, t)
         scale = self._scale(float(t))
         if scale == 0:
-            return np.zeros(np.asarray(x).shape[0])
+            return np.array(base, dtype=float)
         src = self.source
-        return scale * src.shape(np.asarray(x, dtype=float), src.path.centre(t), src.direction(t))
+        return base + scale * src.shape(x, src.path.centre(t), src.direction(t))
 
     def power(self, t: float) -> float:
         return self.source.rate(t)
