@@ -20,6 +20,7 @@ from typing import Any
 from ._version import __version__
 from .app import session
 from .app.case import UNSET, CaseFile, example_path, list_examples
+from .app.examples import example_data_files
 from .app.exits import exit_for, is_bug
 from .app.figures import draw_plots
 from .app.observers import SetupPhases
@@ -199,6 +200,10 @@ def cmd_examples(args) -> int:
         raise InputError(f"{target} exists; use --force to replace it")
     with atomic_write(target) as fh:
         fh.write(text)
+    for data in example_data_files(args.name):  # a scan path beside it (laser-track.csv)
+        with atomic_write(target.parent / data.name) as fh:
+            fh.write(data.read_text(encoding="utf-8"))
+        print(f"wrote {target.parent / data.name}")
     print(f"wrote {target}; run it with: fossph run {target}")
     return 0
 

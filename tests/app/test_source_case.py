@@ -115,3 +115,12 @@ def test_sources_checked_on_the_particles(source, top, message):
     with pytest.raises(fs.InputError) as err:
         cf.model()
     assert str(err.value) == message
+
+
+def test_copied_example_takes_its_scan_path(tmp_path, capsys):
+    from fossph import cli
+
+    assert cli.main(["examples", "laser-track", str(tmp_path)]) == 0
+    assert (tmp_path / "laser-track.csv").is_file()
+    cf = CaseFile.load(tmp_path / "laser-track.toml")
+    assert cf.moving.path.t.size == 5

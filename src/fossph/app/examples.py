@@ -13,7 +13,7 @@ from importlib.resources.abc import Traversable
 from ..errors import InputError
 from .expressions import suggest
 
-__all__ = ["examples_dir", "list_examples", "example_path"]
+__all__ = ["examples_dir", "list_examples", "example_path", "example_data_files"]
 
 
 def examples_dir() -> Traversable:
@@ -32,6 +32,12 @@ def list_examples() -> dict[str, str]:
                 data = {}
             out[entry.name[:-5]] = str(data.get("description", ""))
     return out
+
+
+def example_data_files(name: str) -> list[Traversable]:
+    """The files example ``name`` reads beside it (``NAME.csv``, a scan path), to copy out with it."""
+    return sorted((e for e in examples_dir().iterdir() if e.name.startswith(f"{name}.") and e.name != f"{name}.toml"),
+                  key=lambda e: e.name)
 
 
 def example_path(name: str) -> Traversable:

@@ -329,6 +329,8 @@ class DistributedModel:
         self.operator = op
 
     def _check_source(self, source):
+        if hasattr(source, "bind"):  # its power is rescaled over every particle: not split over ranks yet
+            raise InputError("source: moving heat sources (fossph.sources) run on one process only; run without MPI")
         if self._owned_arrays:
             return checked_source(source, self.n, "the owned shape")
         if source is not None and not callable(source) and np.ndim(source) > 0:

@@ -1,6 +1,20 @@
 """Moving heat sources (laser and electron-beam welding, additive manufacturing): the paths of
 :mod:`~fossph.sources.paths` and the sources of :mod:`~fossph.sources.heat`; Rosenthal's
-quasi-steady solutions to judge them by are :mod:`fossph.reference.rosenthal`."""
+quasi-steady solutions to judge them by are :mod:`fossph.reference.rosenthal`.
+
+Typical use (a 2D plate seen from above; ``power`` per metre of thickness)::
+
+    import fossph as fs
+    p = fs.rectangle((81, 41), upper=(0.02, 0.01))
+    path = fs.polyline([[0.003, 0.005], [0.017, 0.005]], speed=0.01)
+    laser = fs.GaussianSource(path, radius=7.5e-4, power=1e5, eta=0.4)
+    model = fs.HeatModel(p, fs.Material(k=30.0, rho=7800.0, cp=500.0),
+                         {w: fs.Convection(20.0, 20.0) for w in p.walls}, source=laser)
+    result = fs.Simulation(model, initial=20.0).run([0.5, 1.0])
+
+A flux into a wall: ``walls["zmax"] = fs.GaussianFlux(path, r0, P, wall="zmax").condition(p)``.
+Serial runs only (a distributed model refuses them).
+"""
 
 from .heat import MIN_SIGMA, STEP_FRACTION, BoundSource, GaussianFlux, GaussianSource, GoldakSource, step_limit
 from .paths import ExpressionPath, ScanPath, polyline
