@@ -124,3 +124,19 @@ def test_copied_example_takes_its_scan_path(tmp_path, capsys):
     assert (tmp_path / "laser-track.csv").is_file()
     cf = CaseFile.load(tmp_path / "laser-track.toml")
     assert cf.moving.path.t.size == 5
+
+
+def test_run_summary_and_output_hold_the_scan_path(tmp_path):
+    import json
+
+    from fossph import cli
+
+    out = tmp_path / "run"
+    code = cli.main(["run", "laser-track", "-o", str(out), "--set", "time.end=0.2", "--set", "time.every=0.1",
+                     "--set", "output.vtk=false", "--set", "output.plots=false"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["dt_source"] == pytest.approx(0.01875) and summary["dt"] <= summary["dt_source"]
+    from fossph.app.examples import example_data_files
+
+    assert (out / "laser-track.csv").read_text() == example_data_files("laser-track")[0].read_text()

@@ -69,6 +69,14 @@ def test_surface_flux_power_is_prescribed():
     np.testing.assert_allclose(quadrature_weights(p) @ model.rate(0.3, np.zeros(p.n)), 3.0, rtol=1e-5)
 
 
+def test_surface_flux_on_an_edge():
+    p = fs.rectangle(21)  # 2D: a flux per unit thickness along the edge ymax
+    path = polyline([[0.2, 1.0], [0.8, 1.0]], speed=1.0)
+    walls = insulated(p) | {"ymax": GaussianFlux(path, radius=0.1, power=2.0, wall="ymax").condition(p)}
+    model = fs.HeatModel(p, MAT, walls, scheme="fo-ssph")
+    np.testing.assert_allclose(quadrature_weights(p) @ model.rate(0.25, np.zeros(p.n)), 2.0, rtol=1e-10)
+
+
 def test_goldak_front_and_rear():
     path = polyline([[0.2, 0.5], [0.8, 0.5]], speed=1.0)
     src = GoldakSource(path, a_f=0.1, a_r=0.3, b=0.1, f_f=0.5, f_r=1.5)

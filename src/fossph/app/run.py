@@ -170,7 +170,9 @@ def summary_head(case: CaseFile, status: str, message: str | None = None, **extr
 
 def summary_steps(case: CaseFile, sim) -> dict:
     """The time-stepping entries of a summary from a :class:`fossph.Simulation` (serial or parallel)."""
+    source_dt = getattr(sim, "source_dt", math.inf)  # a moving source's step limit (fossph.sources)
     return {"dt": sim.dt, "dt_limit": sim.dt_limit if math.isfinite(sim.dt_limit) else None,
+            "dt_source": source_dt if math.isfinite(source_dt) else None,
             "dt_auto": sim.auto_dt, "t": sim.t, "t_end": case.end, "steps": sim.steps}
 
 

@@ -391,6 +391,8 @@ def _report(run: _Run, plots: list[str]) -> None:
     """The closing lines on stdout: the run, the probe table, the field error, the files."""
     case, sim, model, ranks = run.case, run.sim, run.model, run.ranks
     limit = f"stable limit {sim.dt_limit:.3g}" if math.isfinite(sim.dt_limit) else f"implicit {case.integrator}"
+    if math.isfinite(getattr(sim, "source_dt", math.inf)):
+        limit += f", moving-source limit {sim.source_dt:.3g}"
     step = "last dt" if getattr(sim, "adaptive", False) else "dt"
     scheme = scheme_text(case.scheme, model)
     print(f"fossph {__version__}: {case.name}: {ranks.n_particles(model)} particles ({model.dim}D, {scheme})"
