@@ -104,7 +104,8 @@ def test_bad_sources_name_the_field(source, message):
 
 @pytest.mark.parametrize("source, top, message", [
     ('type = "gaussian"\nradius = 0.02\n' + POLY, "flux",
-     "source.radius: 0.02 is narrower than the particle spacing 0.05 near the path; it must be >= 0.05"),
+     "source.radius: 0.02 is too narrow for the particle spacing 0.05 near the path: it must be >= 0.05 "
+     "(or the spacing <= 0.02)"),
     ('type = "gaussian"\nradius = 0.1\npath = {points = [[0.2, 0.25], [1.5, 0.25]], speed = 1.0}\n', "flux",
      "source.path leaves the domain at (1.5, 0.25); set leaves = true if it may"),
     ('type = "gaussian-flux"\nwall = "ymax"\nradius = 0.1\n' + POLY, "dirichlet",

@@ -94,10 +94,10 @@ def test_refusals_name_the_field():
         GaussianSource(path, radius=0.0)
     with pytest.raises(fs.InputError, match="source.power must be >= 0"):
         GaussianSource(path, radius=0.1, power=-1.0)
-    with pytest.raises(fs.InputError, match=r"source.radius: 0.03 is narrower than the particle spacing 0.05 "
-                                            r"near the path; it must be >= 0.05$"):
+    with pytest.raises(fs.InputError, match=r"source.radius: 0.03 is too narrow for the particle spacing 0.05 "
+                                            r"near the path: it must be >= 0.05 \(or the spacing <= 0.03\)$"):
         fs.HeatModel(p, MAT, insulated(p), source=GaussianSource(path, radius=0.03))
-    with pytest.raises(fs.InputError, match=r"source.a_r: .* it must be >= 0.0612"):
+    with pytest.raises(fs.InputError, match=r"source.a_r: 0.05 is too narrow .* it must be >= 0.0612 \(or the spacing <= 0.0408\)"):
         GoldakSource(path, a_f=0.1, a_r=0.05, b=0.1).bind(p)
     out = polyline([[0.2, 0.5], [1.4, 0.5]], speed=1.0)
     with pytest.raises(fs.InputError, match=r"source.path leaves the domain at \(.*\); set leaves = true"):
@@ -137,3 +137,11 @@ def test_expression_path_speed():
     assert path.max_speed == pytest.approx(0.3)
     assert GaussianSource(path, radius=0.1).max_dt() == pytest.approx(0.25 * 0.1 / 0.3)
     assert path.power(2.5) == 0.0
+
+
+def test_a_dwell_keeps_its_heading():
+    path = ScanPath([0.0, 1.0, 2.0, 3.0], [[0.2, 0.5], [0.6, 0.5], [0.6, 0.5], [0.6, 0.9]])
+    src = GoldakSource(path, a_f=0.1, a_r=0.3, b=0.1)
+    np.testing.assert_allclose(src.direction(1.5), [1.0, 0.0])  # dwelling at (0.6, 0.5): still heading +x
+    np.testing.assert_allclose(src.direction(2.5), [0.0, 1.0])
+    assert not np.any(path.velocity(1.5))

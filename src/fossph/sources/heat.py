@@ -104,13 +104,15 @@ class MovingSource:
         return min(getattr(self, r) for r in self.radii if np.isfinite(getattr(self, r)))
 
     def max_dt(self) -> float:
-        """The longest step on which the source moves at most ``fraction`` of :attr:`radius`."""
+        """The longest step on which the source moves at most ``fraction`` of :meth:`length`."""
         v = self.path.max_speed
         return math.inf if v == 0 else self.fraction * self.length() / v
 
     def direction(self, t: float) -> np.ndarray:
-        """The unit direction of motion at ``t`` (``+x`` when at rest)."""
-        vel = np.asarray(self.path.velocity(t), dtype=float)
+        """The unit direction of motion at ``t``: the path's heading (a scan path dwelling at a point
+        keeps the direction it came in on), ``+x`` for a path that never moves."""
+        heading = getattr(self.path, "heading", self.path.velocity)
+        vel = np.asarray(heading(t), dtype=float)
         speed = float(np.linalg.norm(vel))
         if speed == 0:
             u = np.zeros(vel.size)
@@ -140,9 +142,10 @@ class MovingSource:
         dmax = float(d.max())
         for name, s in self.sigmas().items():
             if s < MIN_SIGMA * dmax * (1 - 1e-12):
-                need = getattr(self, name) * MIN_SIGMA * dmax / s
-                raise InputError(f"{self.field}.{name}: {getattr(self, name):g} is narrower than the particle spacing "
-                                 f"{dmax:g} near the path; it must be >= {need:.3g}")
+                value = getattr(self, name)
+                need, spacing = value * MIN_SIGMA * dmax / s, s / MIN_SIGMA
+                raise InputError(f"{self.field}.{name}: {value:g} is too narrow for the particle spacing {dmax:g} near "
+                                 f"the path: it must be >= {need:.3g} (or the spacing <= {spacing:.3g})")
 
     def bind(self, particles: Particles) -> "BoundSource":
         """The source on ``particles`` (checked with :meth:`check_on`): the callable ``G(x, t, T)``

@@ -96,6 +96,16 @@ class ScanPath:
         """The velocity of the centre at ``t`` (dim,) (that of the segment holding ``t``)."""
         return self._velocities[self._segment(t)].copy()
 
+    def heading(self, t: float) -> np.ndarray:
+        """The velocity of the segment holding ``t``, or where it does not move (a dwell) of the last
+        moving segment before it (the first one after it at the start); zero if none moves."""
+        i = self._segment(t)
+        moving = np.flatnonzero(self._speeds > 0)
+        if moving.size == 0 or self._speeds[i] > 0:
+            return self._velocities[i].copy()
+        before = moving[moving < i]
+        return self._velocities[before[-1] if before.size else moving[0]].copy()
+
     def samples(self) -> np.ndarray:
         """Points of the path (k, dim) to check it against the particles: the rows and the segments'
         midpoints where it is on."""
