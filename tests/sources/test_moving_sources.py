@@ -97,7 +97,8 @@ def test_refusals_name_the_field():
     with pytest.raises(fs.InputError, match=r"source.radius: 0.03 is too narrow for the particle spacing 0.05 "
                                             r"near the path: it must be >= 0.05 \(or the spacing <= 0.03\)$"):
         fs.HeatModel(p, MAT, insulated(p), source=GaussianSource(path, radius=0.03))
-    with pytest.raises(fs.InputError, match=r"source.a_r: 0.05 is too narrow .* it must be >= 0.0612 \(or the spacing <= 0.0408\)"):
+    with pytest.raises(fs.InputError, match=r"source.a_r: 0.05 is too narrow .* it must be >= 0.0612 "
+                                            r"\(or the spacing <= 0.0408\)"):
         GoldakSource(path, a_f=0.1, a_r=0.05, b=0.1).bind(p)
     out = polyline([[0.2, 0.5], [1.4, 0.5]], speed=1.0)
     with pytest.raises(fs.InputError, match=r"source.path leaves the domain at \(.*\); set leaves = true"):
