@@ -146,3 +146,15 @@ def test_a_dwell_keeps_its_heading():
     np.testing.assert_allclose(src.direction(1.5), [1.0, 0.0])  # dwelling at (0.6, 0.5): still heading +x
     np.testing.assert_allclose(src.direction(2.5), [0.0, 1.0])
     assert not np.any(path.velocity(1.5))
+
+
+def test_distributed_models_refuse_moving_sources():
+    pytest.importorskip("mpi4py")
+    from mpi4py import MPI
+
+    from fossph.parallel.model import DistributedModel
+
+    p = fs.rectangle(11)
+    src = GaussianSource(polyline([[0.2, 0.5], [0.8, 0.5]], speed=1.0), radius=0.2)
+    with pytest.raises(fs.InputError, match="^source: moving heat sources .* run on one process only"):
+        DistributedModel(MPI.COMM_SELF, p, MAT, insulated(p), source=src, scheme="positive")
