@@ -18,6 +18,7 @@ CASES = [  # (label, dim, d, r0, travel, cold, surface)
     ("2D thin plate, cold", 2, 0.04, 0.12, 3.0, True, False),
     ("3D thick plate, exact start", 3, 0.05, 0.15, 0.6, False, False),
     ("3D thick plate, exact start, finer", 3, 0.0375, 0.15, 0.6, False, False),
+    ("3D thick plate, cold", 3, 0.05, 0.15, 3.0, True, False),
     ("3D thick plate, surface flux", 3, 0.05, 0.15, 0.6, False, True),
 ]
 
