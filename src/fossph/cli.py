@@ -20,7 +20,7 @@ from typing import Any
 from ._version import __version__
 from .app import session
 from .app.case import UNSET, CaseFile, example_path, list_examples
-from .app.examples import example_data_files
+from .app.examples import example_files
 from .app.exits import exit_for, is_bug
 from .app.figures import draw_plots
 from .app.observers import SetupPhases
@@ -81,6 +81,10 @@ def cmd_check(args) -> int:
 
     case = CaseFile.load(args.case, args.set)
     _print_notes(case, False)
+    if getattr(args, "plot", False):  # first: the picture is wanted most when the check then fails
+        from .app.figures import draw_particles
+
+        print(f"wrote {draw_particles(case)}")
     est = getattr(case, "size_estimate", None)
     if est is not None and est.particles > CHECK_BUILD_LIMIT and not getattr(args, "build", False):
         # assembling millions of particles takes minutes: answer from the estimate
@@ -175,7 +179,7 @@ def cmd_check(args) -> int:
 def cmd_plot(args) -> int:
     d = Path(args.dir)
     case = session.read_run_case(d)
-    files = draw_plots(d, case)
+    files = draw_plots(d, case, planes=args.slice, pyvista=args.pyvista)
     if not files:
         raise InputError(f"{d} has no fields.pvd, profiles.csv or probes.csv to plot")
     print(f"wrote {', '.join(str(d / f) for f in files)}")
@@ -200,10 +204,10 @@ def cmd_examples(args) -> int:
         raise InputError(f"{target} exists; use --force to replace it")
     with atomic_write(target) as fh:
         fh.write(text)
-    for data in example_data_files(args.name):  # a scan path beside it (laser-track.csv)
-        with atomic_write(target.parent / data.name) as fh:
-            fh.write(data.read_text(encoding="utf-8"))
-        print(f"wrote {target.parent / data.name}")
+    for extra in example_files(args.name):  # the mesh file a gmsh example reads
+        with atomic_write(target.parent / extra.name, "wb") as fh:
+            fh.write(extra.read_bytes())
+        print(f"wrote {target.parent / extra.name}")
     print(f"wrote {target}; run it with: fossph run {target}")
     return 0
 
@@ -280,10 +284,22 @@ def _parser() -> _Parser:
     check.add_argument("--skip-mode-check", action="store_true", help=f"skip the growing-mode check ({SKIP_RISK})")
     check.add_argument("--build", action="store_true",
                        help=f"assemble the model even above {CHECK_BUILD_LIMIT:.0e} particles (slow)")
+    check.add_argument("--plot", action="store_true",
+                       help="also draw the particles coloured by wall (and by material) to "
+                            "results/NAME-particles.png (2D and 3D cases; needs matplotlib)")
     check.set_defaults(func=cmd_check)
 
-    plot = sub.add_parser("plot", help="redraw the plots of a run directory")
+    plot = sub.add_parser("plot", help="redraw the plots of a run directory",
+                          description="Redraw the plots of a run: 1D profiles, 2D contours, 3D slices "
+                                      "(slices_NNNNNN.png, one per output time, the three planes through "
+                                      "the centre unless --slice names others), probes.")
     plot.add_argument("dir", help="a directory written by fossph run")
+    plot.add_argument("--slice", action="append", default=[], metavar="AXIS=VALUE",
+                      help="3D runs: a plane to draw, e.g. --slice x=0.5 --slice z=0.1 (repeatable; "
+                           "default the three orthogonal planes through the centre of the domain)")
+    plot.add_argument("--pyvista", action="store_true",
+                      help="3D runs: also render the planes in 3D with pyvista, off-screen, to "
+                           "view_NNNNNN.png (needs pyvista: pip install 'fossph[plot]')")
     plot.set_defaults(func=cmd_plot)
 
     ex = sub.add_parser("examples", help="list the shipped examples, print one, or copy one out")

@@ -106,6 +106,16 @@ class Result:
             return self.model.interpolate(fields[self.index(time)], points)
         return np.array([self.model.interpolate(T, points) for T in fields])
 
+    def __repr__(self) -> str:
+        from .io.notebook import describe, result_rows
+
+        return describe(self, "Result", result_rows)
+
+    def _repr_html_(self) -> str:
+        from .io.notebook import describe, result_rows
+
+        return describe(self, "Result", result_rows, as_html=True)
+
 
 class Simulation:
     """Advance a :class:`HeatModel` in time.
@@ -202,6 +212,16 @@ class Simulation:
             self.dt = float(dt)
             self.stable_step.require(self.dt)
         self.dt = min(self.dt, self.source_dt)
+
+    def __repr__(self) -> str:
+        from .io.notebook import describe, simulation_rows
+
+        return describe(self, type(self).__name__, simulation_rows)
+
+    def _repr_html_(self) -> str:
+        from .io.notebook import describe, simulation_rows
+
+        return describe(self, type(self).__name__, simulation_rows, as_html=True)
 
     @property
     def lam(self) -> complex:

@@ -138,6 +138,6 @@ def test_run_summary_and_output_hold_the_scan_path(tmp_path):
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["dt_source"] == pytest.approx(0.01875) and summary["dt"] <= summary["dt_source"]
-    from fossph.app.examples import example_data_files
+    from fossph.app.examples import example_files
 
-    assert (out / "laser-track.csv").read_text() == example_data_files("laser-track")[0].read_text()
+    assert (out / "laser-track.csv").read_text() == example_files("laser-track")[0].read_text()

@@ -72,7 +72,7 @@ from .exact_solutions import (
     ExactSolution,
     exact_solution,
 )
-from .examples import example_path, examples_dir, list_examples
+from .examples import example_base, example_path, list_examples
 from .expressions import Expression, suggest
 from .material_regions import (
     MaterialEntry,
@@ -252,6 +252,8 @@ class CaseFile:
         self.origin = origin
         #: what an edit (``--set`` / ``--unset``) changed beyond the keys it named, one line each
         self.notes: list[str] = []
+        #: the files the case reads, ``(domain.file or source.path as written, the file read)`` (a run copies them)
+        self.input_files: tuple[tuple[str, Path], ...] = ()
         self._lenient_exact = lenient_exact
         self._validate(data, default_name)
 
@@ -447,18 +449,33 @@ class CaseFile:
         from .shapes import GEOMETRY_KEYS, domain_from_spec
 
         kind = d["type"]
+        nodes = kind == "gmsh" and d.get("particles") == "nodes"
         check_keys(d, "domain", ("type", "spacing", "lattice", "clearance", *sorted(GEOMETRY_KEYS[kind])),
-                   required=("type", "spacing"))
+                   required=("type",) if nodes else ("type", "spacing"))
         origin = Path(self.origin)
-        base = origin.parent if origin.is_file() else None
+        base = origin.parent if origin.is_file() else example_base(self.origin)
         geometry_keys = {k: v for k, v in d.items() if k not in ("spacing", "lattice", "clearance")}
+        if nodes:
+            extra = [k for k in ("spacing", "lattice", "clearance") if k in d]
+            if extra:
+                raise fail(f"domain.{extra[0]}", 'the mesh nodes are the particles (particles = "nodes"); leave it out')
         self.shape_domain = dom = domain_from_spec(geometry_keys, base, "domain")
+        file = d.get("file")
+        if isinstance(file, str) and not Path(file).is_absolute():
+            self.input_files = ((file, Path(base) / file if base is not None else Path(file)),)
         self.domain_type = kind
         self.dim = dom.dim
         self.axes = tuple(AXES[:dom.dim])
         self.walls = tuple(dom.wall_names)
         lo, hi = dom.bounds
         self.lower, self.upper = [float(v) for v in lo], [float(v) for v in hi]
+        self._spacing_samples: np.ndarray | None = None
+        self.shape_spacing: float | Expression
+        if nodes:  # the mesh's own spacing: nodes per measure, for display and 3D slices only
+            self.shape_spacing = nominal = float((dom.measure / max(dom.n_nodes, 1)) ** (1.0 / dom.dim))
+            self.shape_options = {"lattice": "hexagonal", "clearance": 0.0}
+            self.n = [max(2, int(round((b - a) / nominal)) + 1) for a, b in zip(self.lower, self.upper)]
+            return
         self.shape_spacing = expression(d["spacing"], "domain.spacing", self.axes)
         if isinstance(self.shape_spacing, float) and not self.shape_spacing > 0:
             raise fail("domain.spacing", f"must be positive, got {self.shape_spacing:g}")
@@ -466,11 +483,17 @@ class CaseFile:
                                                 "domain.lattice", ("square", "hexagonal") if dom.dim == 2
                                                 else ("cubic", "hexagonal")),
                               "clearance": number(d.get("clearance", 0.5), "domain.clearance", nonnegative=True)}
-        self._spacing_samples: np.ndarray | None = None
         if isinstance(self.shape_spacing, float):
             nominal = self.shape_spacing
         else:
             nominal = self._check_spacing_expression(self.shape_spacing, dom, lo, hi)
+        if kind == "gmsh":  # a units mistake between the mesh and the spacing
+            from ..shapes.meshfile import check_spacing
+
+            try:
+                check_spacing(dom, nominal, str(d["file"]))
+            except InputError as err:
+                raise fail("domain.spacing", str(err)) from None
         # bounding-box lattice counts at the nominal spacing: only for display and 3D slices
         self.n = [max(2, int(round((b - a) / nominal)) + 1) for a, b in zip(self.lower, self.upper)]
 
@@ -498,7 +521,11 @@ class CaseFile:
         return float(np.median(d))
 
     def domain_text(self) -> str:
-        return " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lower, self.upper))
+        box = " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(self.lower, self.upper))
+        if self.domain_type != "gmsh":
+            return box
+        what = "its nodes" if self._mesh_nodes() else "generated"
+        return f"{box} (mesh {Path(str(self.data['domain']['file'])).name}, {what}; walls {', '.join(self.walls)})"
 
     def _particles(self, p: dict) -> None:
         check_keys(p, "particles", ("smoothing", "kernel", "grading", "jitter", "seed", "volume"))
@@ -515,6 +542,9 @@ class CaseFile:
         self.volume = string(p.get("volume", "spacing"), "particles.volume", VOLUMES)
         grading = p.get("grading", {"type": "uniform"})
         self.gradings = per_axis(grading, "particles.grading", self.dim, self._grading)
+        if self.jitter > 0 and self._mesh_nodes():
+            raise fail("particles.jitter", 'the mesh nodes are the particles (domain.particles = "nodes"); '
+                                           "they do not move")
         if self.shape_domain is not None and any(g is not None for g in self.gradings):
             raise fail("particles.grading", f"applies to interval, rectangle and box domains; a {self.domain_type} "
                                             "domain is graded by a domain.spacing expression")
@@ -655,17 +685,15 @@ class CaseFile:
     def _source(self, s: dict) -> None:
         #: a moving heat source (:mod:`fossph.sources`; ``[source] type``), or None
         self.moving: MovingSource | None = None
-        #: ``(name as written, path)`` of the files the case reads (a scan path)
-        self.data_files: list[tuple[str, Path]] = []
         #: ``source.G``
         self.source: float | Expression
         if s.get("type", "expression") != "expression":
             origin = Path(self.origin)
-            base = origin.parent if origin.is_file() else (
-                Path(str(examples_dir())) if self.origin.startswith("example ") else Path.cwd())
+            base = origin.parent if origin.is_file() else (example_base(self.origin) or Path.cwd())
             self.moving = moving_source(s, self.axes, base, self.walls)
-            if isinstance(s["path"], str):  # a scan-path file: copied beside a run's case.toml
-                self.data_files = [(s["path"], base / s["path"])]
+            file = s["path"]
+            if isinstance(file, str) and not Path(file).is_absolute():  # a scan path: a run copies it
+                self.input_files = (*self.input_files, (file, base / file))
             self.source = 0.0
             return
         check_keys(s, "source", ("type", "G"))
@@ -843,7 +871,23 @@ class CaseFile:
         p = lay_regions(p, self.material_entries, self.shape_domain is None)
         return split_contacts(p, self.contact)
 
+    def _mesh_nodes(self) -> bool:
+        """Whether the particles are the nodes of a gmsh mesh (``domain.particles = "nodes"``)."""
+        if self.domain_type != "gmsh":
+            return False
+        from ..shapes.meshfile import GmshMesh
+
+        return isinstance(self.shape_domain, GmshMesh)
+
     def _domain_particles(self) -> Particles:
+        if self._mesh_nodes():  # the mesh nodes
+            try:
+                p = self.shape_domain.nodes(self.smoothing)  # type: ignore[attr-defined]
+            except InputError as err:
+                raise fail("domain", str(err)) from None
+            if self.volume == "number_density":
+                p = p.with_volume(geometry.number_density_volume(p, self.kernel))
+            return p
         if self.shape_domain is not None:
             from ..shapes.generate import generate
 

@@ -27,7 +27,8 @@ RUN_FORMAT = "fossph-run"
 RUN_FILES = ("case.toml", "summary.json", "probes.csv", "profiles.csv", "checkpoint.npz", "fossph.log", "fields.pvd",
              "fields.xdmf", "fields.h5",
              "profiles.png", "contours.png", "slice.png", "probes.png", "animation.gif")
-RUN_GLOBS = ("fields_*.vtu", "fields_*.pvtu", "checkpoint.r*.npz")
+#: (slice.png: the 3D mid-plane picture of earlier versions, removed with their runs)
+RUN_GLOBS = ("fields_*.vtu", "fields_*.pvtu", "checkpoint.r*.npz", "slices_*.png", "view_*.png")
 
 
 # --------------------------------------------------------------------------- output directory
@@ -45,6 +46,20 @@ def remove_run_files(d: Path) -> None:
     for pattern in RUN_GLOBS:
         for f in d.glob(pattern):
             f.unlink(missing_ok=True)
+
+
+def copy_input_files(case: CaseFile, d: Path) -> None:
+    """Copy the files the case reads (a mesh, an outline, a scan path) into its run directory ``d``
+    under the relative path ``case.toml`` names them by, so that ``--restart`` and ``fossph plot``
+    read the run directory alone. A path leaving ``d`` (``..``) is not copied."""
+    for written, source in case.input_files:
+        target = d / written
+        if ".." in Path(written).parts or not source.is_file():
+            continue
+        if target.exists() and target.samefile(source):
+            continue
+        ensure_directory(target.parent)
+        target.write_bytes(source.read_bytes())
 
 
 def output_path(text: str | Path, option: str = "-o") -> Path:

@@ -47,6 +47,7 @@ from .observers import (
 from .ranks import SERIAL, Ranks
 from .run import (
     clean_stale_temporaries,
+    copy_input_files,
     json_list,
     materials_summary,
     output_path,
@@ -73,18 +74,6 @@ INTERIOR_MARGIN = 0.1
 #: the field error against an exact solution is evaluated on an evenly spread subset of at most
 #: about this many free particles (an exact series over 1e6 particles took ~7 s per output time)
 MAX_ERROR_POINTS = 200_000
-
-
-def copy_data_files(case: CaseFile, outdir: Path) -> None:
-    """Copy the files a case reads by a relative name (a scan path) next to its ``case.toml``, so
-    that ``--restart DIR`` finds them (:attr:`CaseFile.data_files`)."""
-    for rel, src in getattr(case, "data_files", ()):
-        dest = outdir / rel
-        if Path(rel).is_absolute() or ".." in Path(rel).parts or dest.resolve() == Path(src).resolve():
-            continue
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_write(dest) as fh:
-            fh.write(Path(src).read_text(encoding="utf-8"))
 
 
 def _silent(message: str) -> None:
@@ -248,7 +237,7 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
             if root:
                 with atomic_write(outdir / "case.toml") as fh:
                     fh.write(case.text)
-                copy_data_files(case, outdir)
+                copy_input_files(case, outdir)
             log(f"fossph {__version__}: case {case.name} from {case.origin}{ranks.where()}")
             for note in getattr(case, "notes", ()):
                 log(f"note: {note}")
