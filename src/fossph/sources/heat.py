@@ -25,7 +25,7 @@ A source must be resolved: its standard deviation across every axis (``r0 / 2`` 
 Gaussians, ``a / sqrt(6)`` for a Goldak semi-axis ``a``) at least half the particle spacing near
 its path (:data:`MIN_SIGMA`), where the lattice sums of a Gaussian and of its first moment are
 exact to ~1 % (Poisson summation: ``exp(-2 pi^2 sigma^2 / d^2)`` = 0.7 %), so the heat goes where
-the path says. The time-step hint :attr:`BoundSource.max_dt` lets the source move at most
+the path says. The time-step hint ``BoundSource.max_dt`` lets the source move at most
 ``fraction`` (default :data:`STEP_FRACTION`) of its smallest radius per step;
 :class:`fossph.Simulation` honours it.
 """

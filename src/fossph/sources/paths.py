@@ -7,8 +7,8 @@
   made into a :class:`ScanPath`;
 * :class:`ExpressionPath` -- the centre and the power as functions of t.
 
-Every path gives :meth:`centre`, :meth:`power` (a multiplier of the source's power, 1 when on),
-:meth:`velocity` and :attr:`max_speed` (the time-step limit of :mod:`fossph.sources.heat`).
+Every path gives ``centre(t)``, ``power(t)`` (a multiplier of the source's power, 1 when on),
+``velocity(t)`` and ``max_speed`` (the time-step limit of :mod:`fossph.sources.heat`).
 """
 
 from __future__ import annotations

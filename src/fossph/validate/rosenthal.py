@@ -1,5 +1,5 @@
 """Moving Gaussian sources against Rosenthal's quasi-steady solutions (:mod:`fossph.reference.rosenthal`):
-:func:`run` is one case (used by tests/sources/test_rosenthal.py and benchmarks/bench_rosenthal.py).
+:func:`~fossph.validate.rosenthal.run` is one case (used by tests/sources/test_rosenthal.py and benchmarks/bench_rosenthal.py).
 
 The source moves along +x at v = 2 (k = rho = c_p = 1, so alpha = 1 and v / (2 alpha) = 1); the
 walls hold the exact field (moving with the source) and the heated surface of the 3D case is
