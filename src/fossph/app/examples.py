@@ -57,10 +57,11 @@ def example_base(origin: str) -> Path | None:
 
 
 def example_files(name: str) -> list[Traversable]:
-    """The shipped files example ``name`` reads besides its case file (its ``[domain] file``)."""
+    """The shipped files example ``name`` reads besides its case file (its ``[domain] file``, its
+    scan path ``[source] path``)."""
     data = tomllib.loads(example_path(name).read_text(encoding="utf-8"))
-    file = data.get("domain", {}).get("file")
-    if not isinstance(file, str) or Path(file).is_absolute():
-        return []
-    entry = examples_dir() / file
-    return [entry] if entry.is_file() else []
+    out = []
+    for file in (data.get("domain", {}).get("file"), data.get("source", {}).get("path")):
+        if isinstance(file, str) and not Path(file).is_absolute() and (examples_dir() / file).is_file():
+            out.append(examples_dir() / file)
+    return out

@@ -49,7 +49,7 @@ def remove_run_files(d: Path) -> None:
 
 
 def copy_input_files(case: CaseFile, d: Path) -> None:
-    """Copy the files the case's domain reads (a mesh, an outline) into its run directory ``d``
+    """Copy the files the case reads (a mesh, an outline, a scan path) into its run directory ``d``
     under the relative path ``case.toml`` names them by, so that ``--restart`` and ``fossph plot``
     read the run directory alone. A path leaving ``d`` (``..``) is not copied."""
     for written, source in case.input_files:
@@ -185,7 +185,9 @@ def summary_head(case: CaseFile, status: str, message: str | None = None, **extr
 
 def summary_steps(case: CaseFile, sim) -> dict:
     """The time-stepping entries of a summary from a :class:`fossph.Simulation` (serial or parallel)."""
+    source_dt = getattr(sim, "source_dt", math.inf)  # a moving source's step limit (fossph.sources)
     return {"dt": sim.dt, "dt_limit": sim.dt_limit if math.isfinite(sim.dt_limit) else None,
+            "dt_source": source_dt if math.isfinite(source_dt) else None,
             "dt_auto": sim.auto_dt, "t": sim.t, "t_end": case.end, "steps": sim.steps}
 
 
