@@ -23,6 +23,7 @@ from .materials import Materials
 from .model import HeatModel
 from .operators import GradientOperator, gradient_operator
 from .particles import Interface, Particles, Wall
+from .phase import PhaseChangeModel
 from .reference import exact
 from .runner import Observer, Result, Simulation
 from .sources import ExpressionPath, GaussianFlux, GaussianSource, GoldakSource, ScanPath, polyline
@@ -37,4 +38,5 @@ __all__ = [
     "QuinticSpline", "WendlandC2", "get_kernel", "Conductivity", "Material", "Materials", "HeatModel",
     "GradientOperator", "gradient_operator", "Particles", "Wall", "Interface", "Observer", "Result", "Simulation",
     "load", "RunResults", "GaussianSource", "GoldakSource", "GaussianFlux", "ScanPath", "ExpressionPath", "polyline",
+    "PhaseChangeModel",
 ]

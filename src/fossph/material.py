@@ -119,12 +119,49 @@ def as_conductivity(k) -> Conductivity:
 
 
 class Material:
-    """``rho`` [kg/m^3], ``cp`` [J/(kg K)] (scalars or per-particle arrays) and conductivity ``k``."""
+    """``rho`` [kg/m^3], ``cp`` [J/(kg K)] (scalars or per-particle arrays) and conductivity ``k``.
 
-    def __init__(self, k=1.0, rho=1.0, cp=1.0):
+    For the enthalpy model (:class:`fossph.PhaseChangeModel`, :mod:`fossph.enthalpy`) ``cp`` may also
+    be a table ``(T values, cp values)`` (piecewise linear) or a callable ``cp(T)`` sampled over
+    ``cp_range``, and the material may have a latent heat ``latent_heat`` [J/kg] released at
+    ``melting_temperature`` (pure substance) or linearly between ``solidus`` and ``liquidus`` (alloy).
+    """
+
+    def __init__(self, k=1.0, rho=1.0, cp=1.0, latent_heat: float = 0.0, melting_temperature: float | None = None,
+                 solidus: float | None = None, liquidus: float | None = None, cp_range=None,
+                 k_liquid: float | None = None):
         self.k = as_conductivity(k)
+        #: the liquid's conductivity of a phase-change material (isotropic; ``k`` is then the solid's),
+        #: mixed by the liquid fraction ``k_s + f_l (k_l - k_s)`` (:class:`fossph.PhaseChangeModel`)
+        self.k_liquid = None if k_liquid is None else float(self._positive("k_liquid", k_liquid))
+        if self.k_liquid is not None and not (self.k.constant is not None and np.ptp(self.k.constant) == 0):
+            raise InputError("material k_liquid needs a constant isotropic solid conductivity k")
         self.rho = self._positive("rho", rho)
-        self.cp = self._positive("cp", cp)
+        #: cp as given (a number, an array, a table or a callable), for :mod:`fossph.enthalpy`
+        self.cp_spec = cp
+        self.cp_range = cp_range
+        self.latent_heat = float(latent_heat)
+        self.melting_temperature = melting_temperature
+        self.solidus, self.liquidus = solidus, liquidus
+        if callable(cp) or (isinstance(cp, (tuple, list)) and len(cp) == 2 and np.ndim(cp[0]) == 1):
+            from .enthalpy import capacity_table
+
+            T, c = capacity_table(cp, cp_range)
+            self.cp = self._positive("cp", float(np.interp(0.0, T, c)))  # for descriptions only
+        else:
+            self.cp = self._positive("cp", cp)
+        if self.phase_change:  # check the enthalpy data now: one-line errors naming the field
+            from .enthalpy import curve_of
+
+            curve_of(self)
+
+    @property
+    def phase_change(self) -> bool:
+        """Whether this material needs the enthalpy model: latent heat, a phase change temperature or cp(T)."""
+        cp = self.cp_spec
+        table = callable(cp) or (isinstance(cp, (tuple, list)) and len(cp) == 2 and np.ndim(cp[0]) == 1)
+        return (self.latent_heat != 0.0 or self.k_liquid is not None or self.melting_temperature is not None
+                or self.solidus is not None or self.liquidus is not None or table)
 
     @staticmethod
     def _positive(name: str, value) -> np.ndarray:

@@ -26,6 +26,8 @@ all cells at once (numpy) and summed into a CSR matrix.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -146,7 +148,7 @@ class EFGProblem:
         #: several materials: the :class:`fossph.materials.MaterialMap`, else None
         self.materials = material if isinstance(material, MaterialMap) else None
         if isinstance(material, MaterialMap):
-            self.k = material.conductivity
+            self.k: Any = material.conductivity
             #: per cell (and wall segment): the material and the particle whose k stands for the cell's
             self.cell_material, self.cell_particle = cell_materials(
                 particles.x, material.material_id, shared_interface_mask(material), domain)

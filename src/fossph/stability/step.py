@@ -89,7 +89,7 @@ class DataRange:
     def of(cls, model, T: np.ndarray, t: float) -> "DataRange | None":
         """The range of ``model``'s data with initial field ``T`` at ``t``; None where no maximum
         principle bounds the solution (a source, or a flux wall that heats or cools)."""
-        if model.source is not None:
+        if model.source is not None or not getattr(model, "bounded_state", True):
             return None
         if model.boundaries.adds_heat(t):
             return None
