@@ -233,6 +233,10 @@ class HeatModel:
             raise InputError("material: the MaterialMap was resolved on another particle set")
         if not isinstance(material, (Material, MaterialMap)):
             raise InputError("material must be a fossph Material or Materials")
+        parts = material.parts if isinstance(material, MaterialMap) else [material]
+        if any(p.phase_change for p in parts):
+            raise InputError("material: a cp table or expression, latent heat or k_liquid needs the enthalpy model "
+                             "(fossph.PhaseChangeModel)")
         self.particles = particles
         self.n, self.dim = particles.n, particles.dim
         #: the materials resolved on the particles (:class:`fossph.materials.MaterialMap`), or None (one)

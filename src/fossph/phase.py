@@ -219,6 +219,12 @@ class PhaseChangeModel(HeatModel):
     def diagonal_bound(self, k, t: float = 0.0) -> float:
         return HeatModel.diagonal_bound(self, k, t) / float(np.min(self.min_capacity[self.free]))
 
+    def flux(self, t: float, state: np.ndarray, k: np.ndarray | None = None, homogeneous: bool = False) -> np.ndarray:
+        """Heat flux ``q = -k grad T(H)`` (n, dim) with the wall conditions imposed."""
+        T = self.temperatures(state)
+        self._set_fraction(state)
+        return self.conduction.flux(T, self.k.values(T) if k is None else k, t, homogeneous)
+
     def interpolate(self, state: np.ndarray, points) -> np.ndarray:
         """Temperatures at points (m, dim): the particle scheme's interpolation of ``T(H)``."""
         self._in_rate = True

@@ -88,14 +88,34 @@ class ProbeSampler:
 
     def __init__(self, model: HeatModel, points: Any):
         self.interpolate = ProbeInterpolator(model, points)
+        self.model = model
+        #: an enthalpy state (:class:`fossph.PhaseChangeModel`): the probes read its temperatures
+        self.phase = hasattr(model, "liquid_fraction")
+        #: a 1D phase-change model's rows end with the front position (:func:`fossph.phase.front_position`)
+        self.front = self.phase and model.dim == 1
 
     def keep(self, T: np.ndarray) -> np.ndarray:
-        """What a row keeps of the field ``T``."""
-        return self.interpolate(T)
+        """What a row keeps of the field ``T`` (a phase-change model's state: of its temperatures, and
+        in 1D the front position after the probes)."""
+        if not self.phase:
+            return self.interpolate(T)
+        values = self.interpolate(self.model.temperatures(T))
+        if not self.front:
+            return values
+        from ..phase import front_position
+
+        return np.append(values, front_position(self.model, T))  # type: ignore[arg-type]
 
     def values(self, kept: Sequence[np.ndarray]) -> np.ndarray | None:
         """The rows (len(kept), m) of probe values (on rank 0; None elsewhere)."""
         return np.array(kept).reshape(len(kept), -1)
+
+
+def phase_fields(model, state: np.ndarray) -> dict[str, np.ndarray]:
+    """``{"liquid_fraction": (n,)}`` of a phase-change model's state (:class:`fossph.PhaseChangeModel`);
+    empty for other models."""
+    fraction = getattr(model, "liquid_fraction", None)
+    return {} if fraction is None else {"liquid_fraction": np.asarray(fraction(state), dtype=float)}
 
 
 def material_fields(model) -> dict[str, np.ndarray]:
@@ -110,9 +130,9 @@ def material_fields(model) -> dict[str, np.ndarray]:
 class VTKWriter(Observer):
     """Fields at every output time as ``fields_NNNNNN.vtu`` + ``fields.pvd`` (ParaView time series).
 
-    Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed),
-    ``wall_tag`` (bit k set on the k-th wall), ``normal`` (outward, 0 inside) and, with several
-    materials, ``material`` (the material id of each particle, counted from 0 in the order of
+    Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed), for a
+    phase-change model ``liquid_fraction`` (:func:`phase_fields`), ``wall_tag`` (bit k set on the
+    k-th wall), ``normal`` (outward, 0 inside) and, with several materials, ``material`` (the material id of each particle, counted from 0 in the order of
     :attr:`fossph.materials.MaterialMap.names`; see :func:`material_fields`).
     ``resume_time`` continues an existing series after a restart.
 
@@ -135,7 +155,8 @@ class VTKWriter(Observer):
         q = self.model.flux(sim.t, sim.T)
         with self.ranks.collective():
             self.series.write_piece(sim.t, self.model.particles.x,
-                                    {"temperature": temperatures(self.model, sim.T), "heat_flux": q, **self._static})
+                                    {"temperature": temperatures(self.model, sim.T), "heat_flux": q,
+                                     **phase_fields(self.model, sim.T), **self._static})
         with self.ranks.collective():
             self.series.commit()
 
@@ -198,6 +219,8 @@ class ProbeRecorder(Observer):
         points = [probes[k] for k in names]
         self.ranks = ranks
         self.sampler = ranks.probe_sampler(model, points) or ProbeSampler(model, points)
+        if getattr(self.sampler, "front", False):
+            names = names + ["front"]  # a 1D phase-change model's front position
         self.every = None if every is None else int(every)
         self.end = end
         self._spacing = 0.0
