@@ -146,7 +146,7 @@ class Material:
         if callable(cp) or (isinstance(cp, (tuple, list)) and len(cp) == 2 and np.ndim(cp[0]) == 1):
             from .enthalpy import capacity_table
 
-            T, c = capacity_table(cp, cp_range)
+            T, c = capacity_table(cp, cp_range, "material.cp")
             self.cp = self._positive("cp", float(np.interp(0.0, T, c)))  # for descriptions only
         else:
             self.cp = self._positive("cp", cp)

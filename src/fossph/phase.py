@@ -49,7 +49,9 @@ class PhaseConductivity:
     def __init__(self, solid: np.ndarray, liquid: np.ndarray, dim: int):
         self.solid, self.liquid, self.dim = solid, liquid, dim
         self.fraction = np.zeros(solid.size)
-        self.funcs = [None] * dim
+        low = float(min(np.min(solid), np.min(liquid)))
+        #: per axis, the smallest conductivity at any T (what range checks of k(T) > 0 see)
+        self.funcs = [lambda T: np.full(np.shape(T), low)] * dim
         self.description = "solid k_s, liquid k_l, mixed by the liquid fraction"
 
     def for_dim(self, dim: int) -> "PhaseConductivity":

@@ -192,7 +192,9 @@ def test_k_of_T_is_checked_per_material_over_the_temperatures():
     (('rho = "1 + x"', 'rho = "1 - 2 * x"'), "materials.steel.rho: must be positive; expression '1 - 2 * x' gives"),
     (("[materials.steel]", "[material]\nk = 1.0\nrho = 1.0\ncp = 1.0\n[materials.steel]"),
      "materials: give either [material] (one material) or [materials.NAME] tables (several), not both"),
-    (("k = 10.0\n", "k = 10.0\nkk = 1\n"), "materials.steel.kk: unknown key (did you mean 'k'?); allowed: rho, cp, k, region"),
+    (("k = 10.0\n", "k = 10.0\nkk = 1\n"),
+     "materials.steel.kk: unknown key (did you mean 'k'?); allowed: rho, cp, k, region, latent_heat, "
+     "melting_temperature, solidus, liquidus, k_liquid"),
     (('region = "rest"', ""), "materials.steel.region: missing (this key is required)"),
     ((BOX, 'region = "rest"'), "materials.steel.region: 'rest' is the region of material 'copper' already"),
     ((BOX, "region = 3"), "materials.copper.region: expected \"rest\", a region name, {box = [[...], [...]]} or an "

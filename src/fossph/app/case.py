@@ -61,6 +61,7 @@ from ..model import HeatModel, SpaceSource
 from ..operators.auto import AUTO
 from ..operators.registry import default_integrator, get_scheme, option_owner, scheme_names
 from ..particles import Particles
+from ..phase import PhaseChangeModel
 from ..runner import MAX_STEPS, Simulation
 from ..sources import GaussianFlux
 from ..sources.heat import MovingSource
@@ -86,6 +87,7 @@ from .material_regions import (
     split_contacts,
 )
 from .overrides import UNSET, apply_overrides, dump_toml, override_text, parse_override, reconcile
+from .phase_data import PHASE_KEYS, phase_keywords
 from .plugins import load_plugins
 from .schema import (
     AXES,
@@ -566,6 +568,7 @@ class CaseFile:
         """``[material]`` (one material) or ``[materials.NAME]`` (several) with ``[interfaces.NAME]``."""
         #: the ``[materials.NAME]`` tables (None: one ``[material]``) and ``{interface: h_c}``
         self.material_entries: list[MaterialEntry] | None = None
+        self.phase: dict = {}
         self.contact: dict[str, float] = {}
         self.k_polynomial: list[list[float]] | None = None
         self.k_table: tuple[float, float] | None = None
@@ -594,25 +597,35 @@ class CaseFile:
             if not KEY_RE.fullmatch(name) or "." in name or name == "rest":
                 raise fail(field, "a material name must be letters, digits, '_', '-' (and not 'rest')")
             spec = table(spec, field)
-            check_keys(spec, field, ("rho", "cp", "k", "region"), required=("rho", "cp", "k", "region"))
+            check_keys(spec, field, ("rho", "cp", "k", "region", *PHASE_KEYS), required=("rho", "cp", "k", "region"))
             self.k_table = None
             conductivity = self._conductivity(spec["k"], f"{field}.k")
+            phase = phase_keywords(spec, field, self._base())
+            cp = 1.0 if isinstance(spec["cp"], dict) else self._positive_field(spec["cp"], f"{field}.cp")
             entries.append(MaterialEntry(name, self._positive_field(spec["rho"], f"{field}.rho"),
-                                         self._positive_field(spec["cp"], f"{field}.cp"), conductivity,
-                                         parse_region(spec["region"], f"{field}.region", self.axes), self.k_table))
+                                         cp, conductivity,
+                                         parse_region(spec["region"], f"{field}.region", self.axes), self.k_table,
+                                         phase))
         check_regions(entries, self.shape_domain is None, self.domain_type, domain_regions(self.shape_domain))
         self.material_entries = entries
         self.contact = {name: parse_contact(spec, f"interfaces.{name}") for name, spec in interfaces.items()}
         self.k_polynomial, self.k_table, self.diffusivity = None, None, None
 
+    def _base(self) -> Path | None:
+        """The folder relative file names of the case are read from (a cp CSV file)."""
+        origin = Path(self.origin)
+        return origin.parent if origin.is_file() else example_base(self.origin)
+
     def _material(self, m: dict) -> None:
-        check_keys(m, "material", ("rho", "cp", "k"), required=("rho", "cp", "k"))
+        check_keys(m, "material", ("rho", "cp", "k", *PHASE_KEYS), required=("rho", "cp", "k"))
         self.rho = self._positive_field(m["rho"], "material.rho")
-        self.cp = self._positive_field(m["cp"], "material.cp")
+        #: the phase-change keywords of :class:`fossph.Material` (empty: none; fossph.app.phase_data)
+        self.phase = phase_keywords(m, "material", self._base())
+        self.cp = 1.0 if isinstance(m["cp"], dict) else self._positive_field(m["cp"], "material.cp")
         self.conductivity = self._conductivity(m["k"], "material.k")
         k_const = self.conductivity.constant
         if (k_const is not None and np.all(k_const == k_const[0]) and isinstance(self.rho, float)
-                and isinstance(self.cp, float)):
+                and isinstance(self.cp, float) and not self.phase):
             self.diffusivity = float(k_const[0]) / (self.rho * self.cp)
         else:
             self.diffusivity = None
@@ -935,7 +948,7 @@ class CaseFile:
                            self._per_particle(e.cp, p.x, f"materials.{e.name}.cp", True)))
         else:
             material = Material(k=self.conductivity, rho=self._per_particle(self.rho, p.x, "material.rho", True),
-                                cp=self._per_particle(self.cp, p.x, "material.cp", True))
+                                **{"cp": self._per_particle(self.cp, p.x, "material.cp", True), **self.phase})
         source: float | np.ndarray | Callable[..., np.ndarray] | MovingSource | None
         expr = self.source
         if isinstance(expr, Expression):
@@ -968,13 +981,21 @@ class CaseFile:
         p = self.particles() if particles is None else particles
         material, source = self.material_and_source(p)
         try:
-            return HeatModel(p, material, self.conditions_on(p), source=source, scheme=self.scheme, kernel=self.kernel,
-                             options=self.options or None)
+            kind = PhaseChangeModel if self.phase_change else HeatModel
+            return kind(p, material, self.conditions_on(p), source=source, scheme=self.scheme, kernel=self.kernel,
+                        options=self.options or None)
         except ParticleError as err:
             # kernel schemes: the support; direct stencils: the neighbours (the particle set)
             kernel = self.scheme != AUTO and get_scheme(self.scheme).capabilities.kernel_support
             field = "particles.smoothing" if kernel else "particles"
             raise InputError(f"{field}: {err}") from None
+
+    @property
+    def phase_change(self) -> bool:
+        """Whether a material has phase-change data (the case runs :class:`fossph.PhaseChangeModel`)."""
+        if self.material_entries is not None:
+            return any(e.phase for e in self.material_entries)
+        return bool(getattr(self, "phase", None))
 
     def initial_value(self):
         """``initial.T`` as the core expects it: a number or ``T0(x)`` (n, dim) -> (n,)."""

@@ -76,6 +76,8 @@ class MaterialEntry:
     region: Region
     #: the temperature range of a tabulated k(T) (None: not a table)
     k_table: tuple[float, float] | None = field(default=None)
+    #: the phase-change keywords of :class:`fossph.Material` (:func:`fossph.app.phase_data.phase_keywords`)
+    phase: dict = field(default_factory=dict)
 
 
 def parse_region(v, fld: str, axes: Sequence[str]) -> Region:
@@ -252,7 +254,7 @@ def build_materials(p: Particles, entries: Sequence[MaterialEntry], contact: Map
     regions: dict[str, Any] = {}
     for e in entries:
         rho, cp = properties(e)
-        materials[e.name] = Material(k=e.conductivity, rho=rho, cp=cp)
+        materials[e.name] = Material(k=e.conductivity, rho=rho, **{"cp": cp, **e.phase})
         r = e.region
         if r.kind == "rest":
             regions[e.name] = REST

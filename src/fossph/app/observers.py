@@ -131,8 +131,9 @@ class VTKWriter(Observer):
     """Fields at every output time as ``fields_NNNNNN.vtu`` + ``fields.pvd`` (ParaView time series).
 
     Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed), for a
-    phase-change model ``liquid_fraction`` (:func:`phase_fields`), ``wall_tag`` (bit k set on the
-    k-th wall), ``normal`` (outward, 0 inside) and, with several materials, ``material`` (the material id of each particle, counted from 0 in the order of
+    phase-change model ``liquid_fraction`` (:func:`phase_fields`), ``wall_tag`` (bit k set on
+    the k-th wall), ``normal`` (outward, 0 inside) and, with several materials, ``material``
+    (the material id of each particle, counted from 0 in the order of
     :attr:`fossph.materials.MaterialMap.names`; see :func:`material_fields`).
     ``resume_time`` continues an existing series after a restart.
 

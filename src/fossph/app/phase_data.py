@@ -1,0 +1,106 @@
+"""The phase-change keys of a case's ``[material]`` / ``[materials.NAME]`` tables (:mod:`fossph.enthalpy`).
+
+* ``cp`` besides a number or an expression of x: a table ``{ T = [...], cp = [...] }`` (piecewise
+  linear), a two-column CSV file ``{ csv = "cp.csv" }`` (T, cp; a header line allowed), or an
+  expression of T ``{ expression = "...", range = [lo, hi] }`` (sampled over the range);
+* ``latent_heat`` [J/kg], with ``melting_temperature`` (pure substance) or ``solidus`` and ``liquidus``
+  (alloy, linear release); ``k_liquid``, the liquid's conductivity (``k`` is then the solid's).
+
+:func:`phase_keywords` checks them (one-line errors naming the field, the enthalpy checked whole by
+building it) and gives the :class:`fossph.Material` keywords; a case with any of them runs
+:class:`fossph.PhaseChangeModel`.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .schema import expression
+
+__all__ = ["PHASE_KEYS", "phase_keywords"]
+
+#: the keys a material table may add for phase change
+PHASE_KEYS = ("latent_heat", "melting_temperature", "solidus", "liquidus", "k_liquid")
+
+
+def _fail(field: str, text: str) -> InputError:
+    return InputError(f"{field}: {text}")
+
+
+def _number(v: Any, field: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise _fail(field, f"expected a number, got {v!r}")
+    return float(v)
+
+
+def _cp(v: dict, field: str, base: Path | None) -> Any:
+    keys = set(v)
+    if keys == {"T", "cp"}:
+        T, c = v["T"], v["cp"]
+        if not (isinstance(T, list) and isinstance(c, list)) or len(T) != len(c) or len(T) < 2:
+            raise _fail(field, "a table needs arrays T and cp of one length (2 or more)")
+        return ([_number(x, f"{field}.T") for x in T], [_number(x, f"{field}.cp") for x in c])
+    if keys == {"csv"}:
+        path = Path(v["csv"])
+        path = path if path.is_absolute() or base is None else base / path
+        try:
+            rows = [r for r in csv.reader(path.read_text().splitlines()) if r and r[0].strip()]
+        except OSError as err:
+            raise _fail(f"{field}.csv", f"cannot read {str(path)!r}: {err.strerror}") from None
+        try:
+            data = [(float(r[0]), float(r[1])) for r in rows[1:]] if rows and not _is_number(rows[0][0]) else \
+                [(float(r[0]), float(r[1])) for r in rows]
+        except (ValueError, IndexError):
+            raise _fail(f"{field}.csv", f"{path.name}: expected two numeric columns T, cp") from None
+        if len(data) < 2:
+            raise _fail(f"{field}.csv", f"{path.name}: expected at least 2 rows")
+        return ([d[0] for d in data], [d[1] for d in data])
+    if keys == {"expression", "range"}:
+        e = expression(v["expression"], f"{field}.expression", ("T",))
+        r = v["range"]
+        if not (isinstance(r, list) and len(r) == 2):
+            raise _fail(f"{field}.range", f"expected [lo, hi], got {r!r}")
+        if isinstance(e, float):
+            return e
+        return (lambda T: e.finite(T=T)), [_number(r[0], f"{field}.range"), _number(r[1], f"{field}.range")]
+    raise _fail(field, "a cp table is { T = [...], cp = [...] }, { csv = \"file\" } or "
+                       "{ expression = \"...\", range = [lo, hi] }")
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def phase_keywords(spec: dict, field: str, base: Path | None) -> dict:
+    """The :class:`fossph.Material` keywords of the phase-change keys (and a tabulated ``cp``) of
+    the material table ``spec`` at ``field``; empty where it has none."""
+    out: dict = {}
+    cp = spec.get("cp")
+    if isinstance(cp, dict):
+        parsed = _cp(cp, f"{field}.cp", base)
+        if isinstance(parsed, tuple) and callable(parsed[0]):
+            out["cp"], out["cp_range"] = parsed
+        else:
+            out["cp"] = parsed
+    for key in PHASE_KEYS:
+        if key in spec:
+            out["latent_heat" if key == "latent_heat" else key] = _number(spec[key], f"{field}.{key}")
+    if out:
+        from ..material import Material
+
+        try:  # the enthalpy checked whole: a one-line error naming the field
+            Material(k=1.0, rho=1.0, **{"cp": 1.0, **out})
+        except InputError as err:
+            text = str(err)
+            raise InputError(field + text[len("material"):] if text.startswith("material")
+                             else f"{field}: {text}") from None
+    return out
