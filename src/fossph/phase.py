@@ -18,6 +18,7 @@ from collections.abc import Mapping
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from .boundary import Condition
 from .enthalpy import curve_of
@@ -95,6 +96,7 @@ class PhaseChangeModel(HeatModel):
                                material.material_id, material.interfaces)
         else:
             raise InputError("material must be a fossph Material or Materials")
+        self._weights: np.ndarray | None = None
         self._in_rate = True  # HeatModel's construction evaluates rates of temperatures
         super().__init__(particles, unit, boundaries, source, scheme, kernel, options)
         # the rate of dH/dt as a function of T (pre-composed when linear); the integrators see a
@@ -144,12 +146,49 @@ class PhaseChangeModel(HeatModel):
 
     def stored_energy(self, state: np.ndarray) -> float:
         """``sum_i w_i H_i`` [J] (per unit area / length in 1D / 2D): the energy stored, from ``T = t_ref``,
-        with the particles' quadrature weights ``w_i`` (:func:`fossph.sources.heat.quadrature_weights`:
-        ``V_i / 2^m`` on a particle on ``m`` walls), under which FO-SSPH's walls conserve energy to
-        round-off (docs/method.md: other schemes conserve with weights that differ near walls)."""
-        from .sources.heat import quadrature_weights
+        with the scheme's conservation weights (:meth:`conservation_weights`)."""
+        return float(np.dot(self.conservation_weights(), state))
 
-        return float(np.dot(quadrature_weights(self.particles), state))
+    def conservation_weights(self) -> np.ndarray:
+        """(n,) the weights ``w`` under which the scheme conserves energy: ``w^T M A_0 = 0`` for the
+        operator ``A_0`` with every wall insulated (``M`` a scheme's mass operator, else I), scaled to
+        the particles' quadrature weights' sum (:func:`fossph.sources.heat.quadrature_weights`:
+        ``V_i / 2^m`` on a particle on ``m`` walls); then ``sum_i w_i dH_i/dt`` is the flux the walls
+        put in plus ``sum_i w_i G_i``, to round-off (docs/method.md). The quadrature weights themselves
+        (exact for FO-SSPH) where ``k`` is not constant or the solve fails. Computed once."""
+        if self._weights is None:
+            from .sources.heat import quadrature_weights
+
+            q = quadrature_weights(self.particles)
+            self._weights = q
+            k = getattr(self.k, "constant", None)
+            if isinstance(self.k, PhaseConductivity):  # the weights are the stencils' (measured k-independent)
+                k = np.full(self.dim, float(np.max(self.k.solid)))
+            if k is not None:
+                try:
+                    self._weights = self._null_weights(np.asarray(k, dtype=float), float(q.sum()))
+                except (RuntimeError, ValueError, InputError, np.linalg.LinAlgError):
+                    self._weights = q
+        return self._weights
+
+    def _null_weights(self, k: np.ndarray, total: float) -> np.ndarray:
+        from .boundary import BoundarySet, Flux
+
+        walls = BoundarySet(self.particles, {w: Flux(0.0) for w in self.particles.walls})
+        free = np.ones(self.n, dtype=bool)
+        op = self.spec.factory(self.particles, walls, self.k, free, self._kernel, self.options)
+        A = sp.csr_matrix(op.matrix(k if k.ndim == 2 else np.broadcast_to(k, (self.dim,)), 0.0, None))
+        At = sp.lil_matrix(A.T)
+        At[self.n - 1, :] = np.ones(self.n)  # A_0^T has rank n - 1: the normalisation replaces a row
+        rhs = np.zeros(self.n)
+        rhs[-1] = total
+        w = spla.spsolve(sp.csc_matrix(At), rhs)
+        if op.mass is not None:
+            w = sp.csr_matrix(op.mass).T @ w
+            w *= total / w.sum()
+        if not np.all(np.isfinite(w)):
+            raise ValueError("no conservation weights")
+        return np.asarray(w, dtype=float)
 
     def initial(self, value) -> np.ndarray:
         """The enthalpy state of initial temperatures (a number, an (n,) array or ``T0(x)``)."""
