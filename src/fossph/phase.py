@@ -166,29 +166,35 @@ class PhaseChangeModel(HeatModel):
                 k = np.full(self.dim, float(np.max(self.k.solid)))
             if k is not None:
                 try:
-                    self._weights = self._null_weights(np.asarray(k, dtype=float), float(q.sum()))
+                    self._weights = self._null_weights(np.asarray(k, dtype=float), q)
                 except (RuntimeError, ValueError, InputError, np.linalg.LinAlgError):
                     self._weights = q
         return self._weights
 
-    def _null_weights(self, k: np.ndarray, total: float) -> np.ndarray:
+    def _null_weights(self, k: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The conservation weights (see :meth:`conservation_weights`): ``q`` itself where it already
+        is one, else the null vector of ``(M A_0)^T`` (refused unless positive)."""
         from .boundary import BoundarySet, Flux
 
         walls = BoundarySet(self.particles, {w: Flux(0.0) for w in self.particles.walls})
-        free = np.ones(self.n, dtype=bool)
-        op = self.spec.factory(self.particles, walls, self.k, free, self._kernel, self.options)
+        op = self.spec.factory(self.particles, walls, self.k, np.ones(self.n, dtype=bool), self._kernel, self.options)
         A = sp.csr_matrix(op.matrix(k if k.ndim == 2 else np.broadcast_to(k, (self.dim,)), 0.0, None))
+        mass = None if op.mass is None else sp.csr_matrix(op.mass)
+        scale = float(abs(A).sum(axis=1).max()) * float(np.abs(q).max())
+        if np.abs(A.T @ q).max() <= 1e-12 * scale and mass is None:
+            return q
         At = sp.lil_matrix(A.T)
         At[self.n - 1, :] = np.ones(self.n)  # A_0^T has rank n - 1: the normalisation replaces a row
         rhs = np.zeros(self.n)
-        rhs[-1] = total
-        w = spla.spsolve(sp.csc_matrix(At), rhs)
-        if op.mass is not None:
-            w = sp.csr_matrix(op.mass).T @ w
-            w *= total / w.sum()
-        if not np.all(np.isfinite(w)):
-            raise ValueError("no conservation weights")
-        return np.asarray(w, dtype=float)
+        rhs[-1] = 1.0
+        w = np.asarray(spla.spsolve(sp.csc_matrix(At), rhs), dtype=float)
+        if mass is not None:
+            w = mass.T @ w
+        if not (np.all(np.isfinite(w)) and np.all(w > 0) and np.abs(A.T @ (w if mass is None else
+                                                                          spla.spsolve(sp.csc_matrix(mass.T), w))).max()
+                <= 1e-9 * scale * float(w.max()) / float(np.abs(q).max())):
+            raise ValueError("no positive conservation weights")
+        return w * (float(q.sum()) / float(w.sum()))
 
     def initial(self, value) -> np.ndarray:
         """The enthalpy state of initial temperatures (a number, an (n,) array or ``T0(x)``)."""
