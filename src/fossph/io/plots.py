@@ -146,13 +146,14 @@ def _fields(temperatures: Any, n: int) -> list[np.ndarray]:
     return out
 
 
-def _points_2d(points: Any) -> np.ndarray:
+def _points(points: Any, dim: int) -> np.ndarray:
+    """``points`` as a finite (n, dim) array with n > dim (a one-line error otherwise)."""
     try:
         p = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError("points must be a numeric (n, 2) array") from None
-    if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] < 3:
-        raise InputError(f"points must have shape (n, 2) with n >= 3, got {p.shape}")
+        raise InputError(f"points must be a numeric (n, {dim}) array") from None
+    if p.ndim != 2 or p.shape[1] != dim or p.shape[0] <= dim:
+        raise InputError(f"points must have shape (n, {dim}) with n >= {dim + 1}, got {p.shape}")
     if not np.all(np.isfinite(p)):
         raise InputError("points contain non-finite coordinates")
     return p
@@ -343,7 +344,7 @@ def contours_2d_figure(
     (``None`` keeps the whole convex hull).  Non-finite values leave holes.
     Returns the (Agg) figure.
     """
-    p = _points_2d(points)
+    p = _points(points, 2)
     fields = _fields(temperatures, p.shape[0])
     p, fields = _thinned(p, fields)
     tv = _times(times, len(fields))
@@ -384,18 +385,6 @@ def contours_2d_figure(
 
 
 # -- 3D slices -------------------------------------------------------------------------------
-
-
-def _points_3d(points: Any) -> np.ndarray:
-    try:
-        p = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError("points must be a numeric (n, 3) array") from None
-    if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 4:
-        raise InputError(f"points must have shape (n, 3) with n >= 4, got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise InputError("points contain non-finite coordinates")
-    return p
 
 
 def _slice_panel(ax: Any, sl: Any, values: np.ndarray, levels: np.ndarray, cmap: str) -> Any:
@@ -450,7 +439,7 @@ def slice_figures(
 
     from .slices import Plane, Slicer, centre_planes, parse_plane, particle_spacings
 
-    p = _points_3d(points)
+    p = _points(points, 3)
     fields = _fields(temperatures, p.shape[0])
     tv = _times(times, len(fields))
     if planes is None:
@@ -788,7 +777,7 @@ def animate_2d(
         raise FossphError("GIF animations need pillow: pip install pillow") from None
     if Path(path).suffix.lower() != ".gif":
         raise InputError(f"animation {path} must have the .gif extension")
-    p = _points_2d(points)
+    p = _points(points, 2)
     fields = _fields(temperatures, p.shape[0])
     p, fields = _thinned(p, fields)
     tv = _times(times, len(fields))

@@ -110,6 +110,24 @@ def pvtu_text(pieces: Sequence[str], fields: Mapping[str, np.ndarray]) -> str:
     return "\n".join(lines)
 
 
+def padded_points(points: Any, writer: str) -> np.ndarray:
+    """Particle positions (n, dim), dim 1 to 3, as the contiguous (n, 3) array the VTK and XDMF
+    writers store (zero-padded); ``writer`` names the writer in the one-line errors."""
+    try:
+        p = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{writer} points must be a numeric (n, dim) array") from None
+    if p.ndim == 1:
+        p = p[:, None]
+    if p.ndim != 2 or not 1 <= p.shape[1] <= 3 or p.shape[0] == 0:
+        raise InputError(f"{writer} points must have shape (n, dim) with n >= 1 and dim 1..3, got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise InputError(f"{writer} points contain non-finite coordinates")
+    if p.shape[1] < 3:
+        p = np.hstack([p, np.zeros((p.shape[0], 3 - p.shape[1]))])
+    return np.ascontiguousarray(p)
+
+
 class VTKSeries:
     """A growing series of particle snapshots with its ParaView collection.
 
@@ -262,7 +280,7 @@ class VTKSeries:
         t = float(time)
         if not math.isfinite(t):
             raise InputError(f"VTK output time must be finite, got {time!r}")
-        pts = self._points(points)
+        pts = padded_points(points, "VTK")
         n = pts.shape[0]
         data = {name: self._field(name, arr, n) for name, arr in (point_data or {}).items()}
 
@@ -310,22 +328,6 @@ class VTKSeries:
             with atomic_write(self.directory / f"{stem}.pvtu", "w") as fh:
                 fh.write(pvtu_text([f"{stem}_{r:04d}.vtu" for r in range(self.pieces)], self._fields))
         self._write_pvd()
-
-    @staticmethod
-    def _points(points: Any) -> np.ndarray:
-        try:
-            p = np.asarray(points, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError("VTK points must be a numeric (n, dim) array") from None
-        if p.ndim == 1:
-            p = p[:, None]
-        if p.ndim != 2 or not 1 <= p.shape[1] <= 3 or p.shape[0] == 0:
-            raise InputError(f"VTK points must have shape (n, dim) with n >= 1 and dim 1..3, got {p.shape}")
-        if not np.all(np.isfinite(p)):
-            raise InputError("VTK points contain non-finite coordinates")
-        if p.shape[1] < 3:
-            p = np.hstack([p, np.zeros((p.shape[0], 3 - p.shape[1]))])
-        return np.ascontiguousarray(p)
 
     @staticmethod
     def _field(name: str, arr: Any, n: int) -> np.ndarray:

@@ -64,6 +64,7 @@ import numpy as np
 from fossph.errors import FossphError, InputError
 from fossph.io.atomic import _fsync_path, atomic_write, ensure_directory
 from fossph.io.tables import same_time
+from fossph.io.vtk import padded_points
 
 __all__ = ["XDMFSeries", "Snapshot", "read_xdmf", "read_xdmf_index", "h5py_module"]
 
@@ -96,22 +97,6 @@ def _check_basename(basename: str) -> str:
     if not isinstance(basename, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", basename):
         raise InputError(f"XDMF basename {basename!r} must be a plain file name (letters, digits, '_', '-', '.')")
     return basename
-
-
-def _points(points: Any) -> np.ndarray:
-    try:
-        p = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError("XDMF points must be a numeric (n, dim) array") from None
-    if p.ndim == 1:
-        p = p[:, None]
-    if p.ndim != 2 or not 1 <= p.shape[1] <= 3 or p.shape[0] == 0:
-        raise InputError(f"XDMF points must have shape (n, dim) with n >= 1 and dim 1..3, got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise InputError("XDMF points contain non-finite coordinates")
-    if p.shape[1] < 3:
-        p = np.hstack([p, np.zeros((p.shape[0], 3 - p.shape[1]))])
-    return np.ascontiguousarray(p)
 
 
 def _field(name: str, arr: Any, n: int) -> np.ndarray:
@@ -186,7 +171,7 @@ class XDMFSeries:
         self.basename = _check_basename(basename)
         self.h5_path = self.directory / f"{self.basename}.h5"
         self.xdmf_path = self.directory / f"{self.basename}.xdmf"
-        self.points = _points(points)
+        self.points = padded_points(points, "XDMF")
         self.n = self.points.shape[0]
         self.static = {name: _field(name, a, self.n) for name, a in (static or {}).items()}
         if isinstance(slots, bool) or not isinstance(slots, int | np.integer) or slots < 1:
