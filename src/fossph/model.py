@@ -696,3 +696,50 @@ class HeatModel:
         if rng is not None:
             lo, hi = min(lo, rng[0]), max(hi, rng[1])
         return lo, hi
+
+    # -- the energy balance (fossph.energy) ------------------------------------------------------
+    @property
+    def energy_weights(self) -> np.ndarray:
+        """The quadrature weights ``w_i`` (n,) of the stored energy and of the wall and source powers:
+        :func:`fossph.sources.quadrature_weights` (``V_i / 2^m`` on a particle on ``m`` walls), under
+        which FO-SSPH's walls conserve energy (docs/method.md, "Energy balance")."""
+        if getattr(self, "_energy_weights", None) is None:
+            from .sources.heat import quadrature_weights
+
+            self._energy_weights = quadrature_weights(self.particles)
+        return self._energy_weights
+
+    def stored_energy(self, T: np.ndarray) -> float:
+        """The heat stored in the state ``T`` above 0 K of the scale: ``sum_i w_i rho_i c_p,i T_i``
+        (:attr:`energy_weights`) [J; J/m per unit thickness in 2D, J/m^2 per unit area in 1D]. A model
+        with a temperature-dependent heat capacity or latent heat overrides it with the enthalpy."""
+        return float(self.energy_weights @ (np.asarray(self.capacity, dtype=float) * self.temperatures(T)))
+
+    def wall_powers(self, t: float, T: np.ndarray) -> dict[str, float]:
+        """The heat flowing in through each flux-type wall at ``(t, T)`` [W; W/m in 2D, W/m^2 in 1D]:
+        ``-sum_j A_j g_j`` over the wall's free particles, ``g`` the outward normal flux its
+        condition imposes and ``A_j = 2 w_j / d_j`` the wall area a particle stands for (the areas of
+        :class:`fossph.sources.GaussianFlux`). Dirichlet walls are not in it: what they give is the
+        residual of the balance."""
+        Tp = self.temperatures(T)
+        p, w, out = self.particles, self.energy_weights, {}
+        for name, wall in p.walls.items():
+            cond = self.boundaries.conditions[name]
+            if cond.held:
+                continue
+            idx = wall.index[self.free[wall.index]]
+            if idx.size == 0:
+                out[name] = 0.0
+                continue
+            g, _ = cond.flux(p.x[idx], t, Tp[idx])
+            area = 2.0 * w[idx] / p.spacing[idx]
+            out[name] = -float(area @ np.broadcast_to(np.asarray(g, dtype=float), idx.shape))
+        return out
+
+    def source_power(self, t: float, T: np.ndarray) -> float:
+        """The heat the volumetric source puts into the free particles at ``(t, T)``: ``sum_i w_i G_i``
+        over the free particles [W; W/m in 2D, W/m^2 in 1D] (a moving source's rescaled power)."""
+        if self.source is None:
+            return 0.0
+        g = np.broadcast_to(np.asarray(self.source_values(t, T), dtype=float), (self.n,))
+        return float(self.energy_weights[self.free] @ g[self.free])

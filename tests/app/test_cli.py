@@ -237,8 +237,12 @@ def test_restart_after_interrupt_is_bit_identical(tmp_path, run_cli, name):
     for (_, ma), (_, mb) in zip(a, b):
         assert np.array_equal(ma.point_data["temperature"], mb.point_data["temperature"])
         assert np.array_equal(ma.point_data["heat_flux"], mb.point_data["heat_flux"])
+        assert np.array_equal(ma.point_data["max_temperature"], mb.point_data["max_temperature"])
     assert (whole / "probes.csv").read_text() == (parts / "probes.csv").read_text()
     final = json.loads((parts / "summary.json").read_text())
+    balance = json.loads((whole / "summary.json").read_text())["energy_balance"]
+    assert final["energy_balance"]["walls"] == pytest.approx(balance["walls"], rel=1e-12, abs=1e-300)
+    assert final["energy_balance"]["stored_change"] == balance["stored_change"]
     assert final["status"] == "completed" and final["steps"] == steps and final["restarts"] == 1
     assert "restart 1 of case rod" in (parts / "fossph.log").read_text()
     code, out, _ = run_cli("run", "--restart", parts)  # a complete run: nothing to do

@@ -34,7 +34,7 @@ from ..model import HeatModel
 from ..runner import Observer, Simulation
 from .ranks import SERIAL, Ranks
 
-__all__ = ["ProbeInterpolator", "ProbeSampler", "VTKWriter", "XDMFWriter", "ProbeRecorder",
+__all__ = ["ProbeInterpolator", "ProbeSampler", "PeakTemperature", "VTKWriter", "XDMFWriter", "ProbeRecorder",
            "RunLog", "LogObserver", "ProgressBar",
            "Checkpointer", "InterruptGuard", "StopRequested", "SetupPhases", "ProfileWriter", "material_fields"]
 
@@ -107,13 +107,61 @@ def material_fields(model) -> dict[str, np.ndarray]:
     return {"material": np.asarray(materials.material_id, dtype=np.int32)}
 
 
+class PeakTemperature(Observer):
+    """The highest temperature each particle has reached over the run, :attr:`values` (n,): the
+    ``max_temperature`` field of the VTK and XDMF output (the peak-temperature map of welding and
+    additive manufacturing). Updated after every step (one ``np.maximum`` in place: on the compiled
+    fast paths a step costs a sparse product of ~10-30 entries a row, this one pass over the field),
+    not only at the outputs; :meth:`state` / :meth:`restore` carry it over a checkpoint."""
+
+    #: its checkpoint entry
+    ENTRY = "max_temperature"
+
+    def __init__(self, model: HeatModel):
+        self.model = model
+        self.values: np.ndarray | None = None
+
+    def _update(self, sim: Simulation) -> None:
+        T = np.asarray(temperatures(self.model, sim.T), dtype=float)
+        if self.values is None or self.values.shape != T.shape:
+            self.values = T.copy()
+        else:
+            np.maximum(self.values, T, out=self.values)
+
+    def on_start(self, sim: Simulation) -> None:
+        self._update(sim)
+
+    def on_step(self, sim: Simulation) -> None:
+        self._update(sim)
+
+    def on_output(self, sim: Simulation) -> None:
+        self._update(sim)
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The checkpoint entry (none before the run starts)."""
+        return {} if self.values is None else {self.ENTRY: self.values.copy()}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from a checkpoint's entry (one without it, or of another size, starts anew)."""
+        v = state.get(self.ENTRY)
+        if v is not None and np.shape(v) == (self.model.n,) and np.all(np.isfinite(v)):
+            self.values = np.array(v, dtype=float)
+
+    def field(self, sim: Simulation) -> np.ndarray:
+        """The field to write at an output."""
+        self._update(sim)
+        assert self.values is not None
+        return self.values
+
+
 class VTKWriter(Observer):
     """Fields at every output time as ``fields_NNNNNN.vtu`` + ``fields.pvd`` (ParaView time series).
 
     Point data: ``temperature``, ``heat_flux`` (vector, ``model.flux``, walls imposed),
     ``wall_tag`` (bit k set on the k-th wall), ``normal`` (outward, 0 inside) and, with several
     materials, ``material`` (the material id of each particle, counted from 0 in the order of
-    :attr:`fossph.materials.MaterialMap.names`; see :func:`material_fields`).
+    :attr:`fossph.materials.MaterialMap.names`; see :func:`material_fields`); with ``peak`` (a
+    :class:`PeakTemperature`) ``max_temperature``, the highest temperature reached so far.
     ``resume_time`` continues an existing series after a restart.
 
     On MPI ranks (``ranks`` a :class:`fossph.parallel.ranks.MPIRanks`) each rank writes its piece
@@ -122,8 +170,8 @@ class VTKWriter(Observer):
     """
 
     def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None, *,
-                 ranks: Ranks = SERIAL):
-        self.model, self.ranks = model, ranks
+                 ranks: Ranks = SERIAL, peak: PeakTemperature | None = None):
+        self.model, self.ranks, self.peak = model, ranks, peak
         with ranks.collective():
             self.series = VTKSeries(directory, "fields", resume_time=resume_time, piece=ranks.rank,
                                     pieces=ranks.size)
@@ -133,9 +181,11 @@ class VTKWriter(Observer):
 
     def on_output(self, sim: Simulation) -> None:
         q = self.model.flux(sim.t, sim.T)
+        fields = {"temperature": temperatures(self.model, sim.T), "heat_flux": q}
+        if self.peak is not None:
+            fields["max_temperature"] = self.peak.field(sim)
         with self.ranks.collective():
-            self.series.write_piece(sim.t, self.model.particles.x,
-                                    {"temperature": temperatures(self.model, sim.T), "heat_flux": q, **self._static})
+            self.series.write_piece(sim.t, self.model.particles.x, {**fields, **self._static})
         with self.ranks.collective():
             self.series.commit()
 
@@ -150,12 +200,13 @@ class XDMFWriter(Observer):
     the pieces' ``rank`` and ``global_index`` are static fields there. ``outputs`` (the number of
     output times still to write) is how many slots the file is laid out for. Gathering was measured against
     each rank writing its slab of the one file in turn (``benchmarks/bench_output.py --mpi``; the
-    h5py wheels have no parallel HDF5): see benchmarks/README.md.
+    h5py wheels have no parallel HDF5): see benchmarks/README.md. With ``peak`` (a
+    :class:`PeakTemperature`) each output also holds ``max_temperature``.
     """
 
     def __init__(self, directory: str | Path, model: HeatModel, resume_time: float | None = None, *,
-                 outputs: int = 16, ranks: Ranks = SERIAL):
-        self.model, self.ranks = model, ranks
+                 outputs: int = 16, ranks: Ranks = SERIAL, peak: PeakTemperature | None = None):
+        self.model, self.ranks, self.peak = model, ranks, peak
         p = model.particles
         static = {"wall_tag": p.wall_tags(), "normal": p.normals(), **material_fields(model),
                   **ranks.vtk_fields(model)}
@@ -169,10 +220,14 @@ class XDMFWriter(Observer):
     def on_output(self, sim: Simulation) -> None:
         T = np.asarray(temperatures(self.model, sim.T), dtype=float)
         q = np.asarray(self.model.flux(sim.t, sim.T), dtype=float).reshape(T.size, -1)
-        both = self.ranks.gather(self.model, np.column_stack([T, q]))
+        columns = [T, q] if self.peak is None else [T, self.peak.field(sim), q]
+        both = self.ranks.gather(self.model, np.column_stack(columns))
         with self.ranks.collective():
             if self.series is not None and both is not None:
-                self.series.write(sim.t, {"temperature": both[:, 0], "heat_flux": both[:, 1:]})
+                fields = {"temperature": both[:, 0], "heat_flux": both[:, len(columns) - 1:]}
+                if self.peak is not None:
+                    fields["max_temperature"] = both[:, 1]
+                self.series.write(sim.t, fields)
 
 
 class ProbeRecorder(Observer):
@@ -409,6 +464,9 @@ class Checkpointer(Observer):
         self.ranks = ranks
         #: called before every save (collectively on MPI ranks)
         self.before_save: list[Callable[[], None]] = []
+        #: each returns more checkpoint entries (arrays, numbers) saved with ``sim.state()``: the
+        #: :meth:`PeakTemperature.state` and :meth:`fossph.energy.EnergyBalance.state`
+        self.extra: list[Callable[[], dict]] = []
         self._clock = ranks.lagged_max()
         self._last = time.monotonic()
 
@@ -433,7 +491,8 @@ class Checkpointer(Observer):
         with self.ranks.collective():
             meta = dict(self.meta())
             meta.update(status=status, last_output=self.last_output)
-            save_checkpoint(self.path, meta=meta, **sim.state())
+            entries = {k: v for f in self.extra for k, v in f().items()}
+            save_checkpoint(self.path, meta=meta, **entries, **sim.state())
         self._last = time.monotonic()
         if self.log is not None:
             self.log(f"checkpoint at t = {sim.t:.9g}, step {sim.steps} ({status}){self.ranks.where()}")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
+from ..energy import EnergyBalance
 from ..errors import FossphError, InputError
 from ..geometry import spread_subset
 from ..io.atomic import DirectoryLock, atomic_write
@@ -31,6 +32,7 @@ from .case import CaseFile
 from .check import material_lines
 from .figures import draw_plots
 from .observers import (
+    PeakTemperature,
     Checkpointer,
     InterruptGuard,
     LogObserver,
@@ -144,6 +146,8 @@ class _Run:
         self.model: Any = None
         self.info: dict = {}
         self.error: dict | None = None
+        #: the run's energy balance (:class:`fossph.energy.EnergyBalance`), once the model is built
+        self.energy: EnergyBalance | None = None
 
     def wall(self) -> float:
         return self.prior_wall + time.perf_counter() - self.t0
@@ -172,6 +176,9 @@ class _Run:
                        integrator=case.integrator, **materials_summary(model))
         if sim is not None:
             out.update(summary_steps(case, sim))
+            balance = None if self.energy is None else self.energy.summary(sim.T)
+            if balance is not None:
+                out["energy_balance"] = _finite(balance)
         if self.info:
             out["run_info"] = run_info(self.info)
         out.update(wall_time_s=self.wall(), wall_time_session_s=time.perf_counter() - self.t0,
@@ -197,6 +204,17 @@ class _Run:
             self.write_summary(status, message)
         except (OSError, FossphError):  # the disk that failed the run may fail this too
             pass
+
+
+def _finite(value):
+    """``value`` (nested dicts, lists, numbers) with non-finite numbers as None (JSON null)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def _is_piece(name: str) -> bool:
@@ -307,11 +325,17 @@ def run_case(case: CaseFile, outdir: Path, *, quiet: bool = False, resume: tuple
                 times = [0.0, *times]
         checkpointer = Checkpointer(ranks.checkpoint_path(outdir), run.checkpoint_meta, case.output.checkpoint_seconds,
                                     case.output.checkpoint_steps, last_output, log, ranks=ranks)
-        attached: list = []
+        # the peak temperature and the energy balance: updated after every step, kept in the checkpoint
+        peak, run.energy = PeakTemperature(model), EnergyBalance(model)
+        if run.state is not None:
+            peak.restore(run.state)
+            run.energy.restore(run.state)
+        checkpointer.extra += [peak.state, run.energy.state]
+        attached: list = [peak, run.energy]
         if case.output.vtk and "vtk" in case.output.formats:
-            attached.append(VTKWriter(outdir, model, resume_time, ranks=ranks))
+            attached.append(VTKWriter(outdir, model, resume_time, ranks=ranks, peak=peak))
         if case.output.vtk and "xdmf" in case.output.formats:
-            attached.append(XDMFWriter(outdir, model, resume_time, outputs=len(times), ranks=ranks))
+            attached.append(XDMFWriter(outdir, model, resume_time, outputs=len(times), ranks=ranks, peak=peak))
         if not case.output.vtk and case.dim == 1 and case.output.plots:  # no VTK: keep the 1D profiles for the plot
             attached.append(ProfileWriter(outdir / "profiles.csv", model, resume_time, ranks=ranks))
         if case.probes:
@@ -423,6 +447,9 @@ def _report(run: _Run, plots: list[str]) -> None:
             inner = ", ".join(f"{c:.4g}" for c in err["interior_max_at"])
             print(f"  (largest next to the walls, where the boundary data may jump, e.g. at a corner; "
                   f"{INTERIOR_MARGIN:.0%} of the width or more inside: max {err['interior_max_abs']:.3e} at ({inner}))")
+    balance = None if run.energy is None else run.energy.text(sim.T)
+    if balance is not None:
+        print(balance)
     extra = f"; plots {', '.join(plots)}" if plots else ""
     views = [{"vtk": "fields.pvd", "xdmf": "fields.xdmf"}[f] for f in case.output.formats]
     pvd = f"; ParaView: {', '.join(views)}" if case.output.vtk else ""

@@ -1,0 +1,214 @@
+"""The energy balance of a run: the heat in through each wall and from the source against the change of
+the stored energy (docs/method.md, "Energy balance").
+
+:class:`EnergyBalance` is a :class:`fossph.runner.Observer`. After every step it integrates the power
+through each flux-type wall and from the source (:meth:`fossph.HeatModel.wall_powers`,
+:meth:`fossph.HeatModel.source_power`) with the quadrature rule of the step itself
+(:data:`RULES`): the left point for ``euler``, the midpoint for ``pc`` (the explicit midpoint rule),
+Simpson's rule for ``rk4``, the right point for ``backward-euler``, the trapezoid for
+``crank-nicolson`` and BDF2's own recursion for ``bdf2``; other integrators take the trapezoid. For a
+scheme whose discrete operator conserves energy under the weights of
+:meth:`fossph.HeatModel.stored_energy` (``sum_i w_i C_i (L T)_i`` is the sum of the wall powers), the
+balance then closes to round-off whenever the powers do not depend on the temperature (prescribed
+fluxes, a source ``G(x, t)``) and, for the implicit rules, also when they do (Robin and convection
+walls). A scheme that does not conserve energy shows its defect as the imbalance; it is reported, not
+forced to zero. Dirichlet walls put in what the balance lacks: their energy is the residual, and there
+is no imbalance to report then.
+
+For a linear autonomous problem (time-independent affine walls and a constant source: the compiled
+fast paths) the powers are ``a + B T`` with a sparse ``B`` of the Robin walls' rows, assembled once,
+so that a step costs a sparse product over the wall particles; otherwise the model's powers are
+evaluated at every step (one source evaluation, and the walls' conditions).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from .runner import Observer
+
+__all__ = ["EnergyBalance", "RULES"]
+
+#: the quadrature rule of each integrator's step (the module docstring); others take the trapezoid
+RULES = {"euler": "left", "pc": "midpoint", "rk4": "simpson", "backward-euler": "right",
+         "crank-nicolson": "trapezoid", "bdf2": "bdf2"}
+
+
+class _AffinePowers:
+    """The wall and source powers of a model whose flux walls are affine and time-independent and
+    whose source is constant: ``P(T) = a + B T`` ((k + 1,), the source last)."""
+
+    def __init__(self, model, names: list[str]):
+        p, w = model.particles, model.energy_weights
+        rows, cols, vals = [], [], []
+        self.a = np.zeros(len(names) + 1)
+        for r, name in enumerate(names):
+            wall = p.walls[name]
+            idx = wall.index[model.free[wall.index]]
+            alpha, beta = model.boundaries.conditions[name].coefficients(p.x[idx], 0.0, np.zeros(idx.size))
+            area = 2.0 * w[idx] / p.spacing[idx]
+            self.a[r] = -float(area @ np.broadcast_to(np.asarray(alpha, dtype=float), idx.shape))
+            b = -area * np.broadcast_to(np.asarray(beta, dtype=float), idx.shape)
+            rows.append(np.full(idx.size, r))
+            cols.append(idx)
+            vals.append(b)
+        self.a[-1] = model.source_power(0.0, np.zeros(model.n))
+        self.B = sp.csr_matrix((np.concatenate(vals or [np.zeros(0)]),
+                                (np.concatenate(rows or [np.zeros(0, int)]), np.concatenate(cols or [np.zeros(0, int)]))),
+                               shape=(len(names) + 1, model.n))
+        self.B.eliminate_zeros()
+
+    def __call__(self, t: float, T: np.ndarray) -> np.ndarray:
+        return self.a + self.B @ T if self.B.nnz else self.a.copy()
+
+
+def _affine(model, names: list[str]) -> bool:
+    """Whether the powers of ``model`` are ``a + B T`` (:class:`_AffinePowers`)."""
+    conds = [model.boundaries.conditions[n] for n in names]
+    return (not callable(model.source) and all(c.linear and not any(c.time_dependent()) for c in conds)
+            and getattr(model, "materials", None) is None)
+
+
+class EnergyBalance(Observer):
+    """The energy balance of a run on a :class:`fossph.HeatModel` (the module docstring).
+
+    :attr:`walls` (the energy in through each flux-type wall, in the order of :attr:`names`) and
+    :attr:`source` accumulate over the run [J; J/m per unit thickness in 2D, J/m^2 in 1D];
+    :attr:`initial` is the stored energy at the start. :meth:`state` / :meth:`restore` carry them
+    over a checkpoint, :meth:`summary` is the ``energy_balance`` entry of ``summary.json`` and
+    :meth:`text` its line. A model without :meth:`~fossph.HeatModel.stored_energy` (a distributed
+    one) has no balance: :attr:`enabled` is False.
+    """
+
+    def __init__(self, model: Any):
+        self.model = model
+        self.enabled = all(hasattr(model, m) for m in ("stored_energy", "wall_powers", "source_power"))
+        conds = getattr(getattr(model, "boundaries", None), "conditions", {})
+        #: the flux-type walls, in the order of :attr:`walls`; and the Dirichlet walls
+        self.names = [n for n, c in conds.items() if not c.held]
+        self.dirichlet = [n for n, c in conds.items() if c.held]
+        self.walls = np.zeros(len(self.names))
+        self.source = 0.0
+        self.initial: float | None = None
+        self.rule = "trapezoid"
+        self._powers: Any = None
+        self._last: tuple[float, np.ndarray | None, np.ndarray] | None = None
+        self._h_prev = 0.0
+        self._increment = np.zeros(len(self.names) + 1)
+
+    def powers(self, t: float, T: np.ndarray) -> np.ndarray:
+        """The powers in at ``(t, T)``: each flux-type wall's, then the source's ((k + 1,))."""
+        if self._powers is None:
+            model = self.model
+            if _affine(model, self.names):
+                self._powers = _AffinePowers(model, self.names)
+            else:
+                def powers(t, T):
+                    walls = model.wall_powers(t, T)
+                    return np.array([*(walls[n] for n in self.names), model.source_power(t, T)])
+                self._powers = powers
+        return self._powers(t, T)
+
+    # -- the observer ---------------------------------------------------------------------------
+    def on_start(self, sim) -> None:
+        if not self.enabled:
+            return
+        self.rule = RULES.get(sim.integrator.name, "trapezoid")
+        if self.initial is None:
+            self.initial = self.model.stored_energy(sim.T)
+        self._remember(sim.t, sim.T, self.powers(sim.t, sim.T))
+
+    def _remember(self, t: float, T: np.ndarray, P: np.ndarray) -> None:
+        # the midpoint rules need the field; affine powers (a + B T) are their mean at the midpoint
+        keep = T.copy() if self.rule in ("midpoint", "simpson") and not isinstance(self._powers, _AffinePowers) else None
+        self._last = (t, keep, P)
+
+    def on_step(self, sim) -> None:
+        if not self.enabled or self._last is None:
+            return
+        t0, T0, P0 = self._last
+        h = sim.t - t0
+        if h <= 0:
+            return
+        P1 = self.powers(sim.t, sim.T)
+        rule = self.rule
+        if rule == "left":
+            inc = h * P0
+        elif rule == "right":
+            inc = h * P1
+        elif rule in ("midpoint", "simpson"):
+            Pm = 0.5 * (P0 + P1) if T0 is None else self.powers(t0 + 0.5 * h, 0.5 * (T0 + sim.T))
+            inc = h * Pm if rule == "midpoint" else h / 6.0 * (P0 + 4.0 * Pm + P1)
+        elif rule == "bdf2" and getattr(sim.integrator, "order_used", 1) == 2 and self._h_prev > 0:
+            w = h / self._h_prev  # a2 (T1 - T0) - a0 (T0 - T-1) = h F1
+            a2, a0 = (1 + 2 * w) / (1 + w), w * w / (1 + w)
+            inc = (h * P1 + a0 * self._increment) / a2
+        elif rule == "bdf2":
+            inc = h * P1  # its backward-Euler step
+        else:
+            inc = 0.5 * h * (P0 + P1)
+        self.walls += inc[:-1]
+        self.source += float(inc[-1])
+        self._increment, self._h_prev = inc, h
+        self._remember(sim.t, sim.T, P1)
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """The checkpoint entries that continue the balance exactly."""
+        if not self.enabled or self.initial is None:
+            return {}
+        return {"energy_walls": self.walls.copy(), "energy_source": float(self.source),
+                "energy_initial": float(self.initial), "energy_h_prev": float(self._h_prev),
+                "energy_increment": self._increment.copy()}
+
+    def restore(self, state: dict) -> None:
+        """Continue from :meth:`state`'s entries (a checkpoint without them starts the balance anew;
+        one of another shape is ignored, as an older checkpoint)."""
+        try:
+            walls = np.asarray(state["energy_walls"], dtype=float)
+            inc = np.asarray(state["energy_increment"], dtype=float)
+            values = [float(state[k]) for k in ("energy_source", "energy_initial", "energy_h_prev")]
+        except (KeyError, TypeError, ValueError):
+            return
+        if walls.shape != self.walls.shape or inc.shape != self._increment.shape or not all(map(math.isfinite, values)):
+            return
+        self.walls, self._increment = walls.copy(), inc.copy()
+        self.source, self.initial, self._h_prev = values
+
+    # -- the report -------------------------------------------------------------------------------
+    def summary(self, T: np.ndarray) -> dict | None:
+        """The ``energy_balance`` entry of ``summary.json`` for the final state ``T``, or None."""
+        if not self.enabled or self.initial is None:
+            return None
+        final = self.model.stored_energy(T)
+        change = final - self.initial
+        walls = {n: float(v) for n, v in zip(self.names, self.walls)}
+        total = float(sum(walls.values()) + self.source)
+        scale = max(abs(change), abs(self.source), *(abs(v) for v in walls.values()), 1e-300)
+        out: dict[str, Any] = {"rule": self.rule, "stored_initial": self.initial, "stored_final": final,
+                               "stored_change": change, "walls": walls, "source": float(self.source),
+                               "total_in": total}
+        if self.dirichlet:
+            out["dirichlet"] = {"walls": list(self.dirichlet), "energy_in": change - total}
+            out["imbalance"] = out["relative_imbalance"] = None
+        else:
+            out["imbalance"] = change - total
+            out["relative_imbalance"] = (change - total) / scale
+        return out
+
+    def text(self, T: np.ndarray) -> str | None:
+        """The summary's line for the terminal, or None."""
+        s = self.summary(T)
+        if s is None:
+            return None
+        parts = [f"{n} {v:+.6g}" for n, v in s["walls"].items()]
+        if s["source"] or not parts:
+            parts.append(f"source {s['source']:+.6g}")
+        line = f"energy: in {', '.join(parts)}; stored change {s['stored_change']:+.6g}"
+        if s["imbalance"] is None:
+            return line + f"; Dirichlet walls ({', '.join(s['dirichlet']['walls'])}) {s['dirichlet']['energy_in']:+.6g}"
+        return line + f"; imbalance {s['imbalance']:+.3g} ({s['relative_imbalance']:.2e} relative)"
