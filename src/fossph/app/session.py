@@ -32,10 +32,10 @@ from .case import CaseFile
 from .check import material_lines
 from .figures import draw_plots
 from .observers import (
-    PeakTemperature,
     Checkpointer,
     InterruptGuard,
     LogObserver,
+    PeakTemperature,
     ProbeRecorder,
     ProfileWriter,
     ProgressBar,
