@@ -107,7 +107,8 @@ def test_xdmf_opens_with_meshio_and_equals_the_vtk_series(runs):
     assert cells[0].type == "vertex" and len(cells[0].data) == points.shape[0] == 66
     for (_, mesh), (_, point_data, _) in zip(vtk, steps):
         np.testing.assert_array_equal(points, mesh.points)
-        assert set(point_data) == set(mesh.point_data) == {"temperature", "heat_flux", "wall_tag", "normal", "material"}
+        assert set(point_data) == set(mesh.point_data) == {"temperature", "heat_flux", "max_temperature", "wall_tag",
+                                                              "normal", "material"}
         for name, a in mesh.point_data.items():
             assert point_data[name].dtype == a.dtype and np.array_equal(point_data[name], a), name
     assert np.ptp(steps[-1][1]["temperature"]) > 10  # the run did something

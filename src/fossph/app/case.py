@@ -15,7 +15,7 @@ The schema is documented key by key in ``docs/case-format.md``.  In short::
     [time]        end, dt, integrator, safety, output | every
     [probes]      <name> = [x, y, z]
     [reference.<probe>]  label, times, values
-    [output]      vtk, plots, animation, checkpoint_every, probe_every
+    [output]      vtk, plots, animation, checkpoint_every, probe_every, melt_temperature
 
 :class:`CaseFile` validates everything that needs no particles when it is built (so a bad
 file fails in milliseconds, before any assembly) and raises :class:`~fossph.errors.InputError`
@@ -153,6 +153,8 @@ class OutputOptions:
     checkpoint_seconds: float | None = 300.0
     checkpoint_steps: int | None = None
     probe_every: int | None = None  # None: dense (about 2000 rows over the run)
+    #: the melt-pool outline of the peak-temperature plot: a contour of ``max_temperature`` at this value
+    melt_temperature: float | None = None
 
 
 @dataclass(frozen=True)
@@ -838,7 +840,8 @@ class CaseFile:
             self.references[probe] = Reference(label, lists[0], lists[1])
 
     def _output(self, o: dict) -> None:
-        check_keys(o, "output", ("vtk", "format", "plots", "animation", "checkpoint_every", "probe_every"))
+        check_keys(o, "output", ("vtk", "format", "plots", "animation", "checkpoint_every", "probe_every",
+                                 "melt_temperature"))
         seconds, steps = _checkpoint_every(o.get("checkpoint_every", 300.0), "output.checkpoint_every")
         animation = boolean(o.get("animation", False), "output.animation")
         if animation and self.dim != 2:
@@ -856,6 +859,8 @@ class CaseFile:
             checkpoint_steps=steps,
             probe_every=(None if o.get("probe_every", "auto") == "auto"
                          else integer(o["probe_every"], "output.probe_every", minimum=0)),
+            melt_temperature=None if "melt_temperature" not in o else number(o["melt_temperature"],
+                                                                              "output.melt_temperature"),
         )
 
     def _exact(self, spec: Any) -> None:

@@ -1,5 +1,5 @@
 """The plots of a run directory (``profiles.png``, ``contours.png``, ``slices_NNNNNN.png``, ``probes.png``,
-``animation.gif``), drawn from its files (VTK series or XDMF file, ``profiles.csv``, ``probes.csv``) by
+``peak.png``, ``animation.gif``), drawn from its files (VTK series or XDMF file, ``profiles.csv``, ``probes.csv``) by
 :func:`draw_plots`: at the end of a run and by ``fossph plot DIR``. The drawing itself is
 :mod:`fossph.io.plots` (matplotlib) and, for ``fossph plot --pyvista``, :mod:`fossph.io.render3d`."""
 
@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +18,7 @@ from ..io.tables import read_probes
 from ..io.vtk import read_pvd
 from .case import CaseFile
 
-__all__ = ["draw_plots", "run_figures", "draw_particles", "particles_path", "slice_files", "MAX_SLICE_TIMES"]
+__all__ = ["draw_plots", "run_figures", "peak_figures", "draw_particles", "particles_path", "slice_files", "MAX_SLICE_TIMES"]
 
 #: a 3D run gets slice pictures at this many of its output times at most (evenly spread, the last included)
 MAX_SLICE_TIMES = 12
@@ -75,17 +76,46 @@ def _planes(case: CaseFile, planes: Sequence[str] | None) -> list:
     return [parse_plane(text) for text in planes]
 
 
-def _series(outdir: Path, case: CaseFile) -> tuple[list[float], np.ndarray | None, list[np.ndarray]]:
-    """Output times, particle positions (n, dim) and temperature fields of a run, from its VTK series or
-    XDMF file (a 1D run without either: from ``profiles.csv``); empty where it has none."""
+def _series(outdir: Path, case: CaseFile) -> tuple[list[float], np.ndarray | None, list[np.ndarray], np.ndarray | None]:
+    """Output times, particle positions (n, dim), temperature fields of a run and the peak temperature
+    at its last output (``max_temperature``; None without), from its VTK series or XDMF file (a 1D run
+    without either: from ``profiles.csv``); empty where it has none."""
     series = read_fields(outdir)
     if series:
+        peak = series[-1][1].point_data.get("max_temperature")
         return ([t for t, _ in series], np.asarray(series[0][1].points)[:, :case.dim],
-                [np.asarray(m.point_data["temperature"], dtype=float) for _, m in series])
+                [np.asarray(m.point_data["temperature"], dtype=float) for _, m in series],
+                None if peak is None else np.asarray(peak, dtype=float))
     if case.dim == 1 and (profiles := _profiles_1d(outdir)) is not None:
         times, x1, fields = profiles
-        return times, x1[:, None], fields
-    return [], None, []
+        return times, x1[:, None], fields, None
+    return [], None, [], None
+
+
+def peak_figures(outdir: Path, case: CaseFile, time: float, x: np.ndarray, peak: np.ndarray | None,
+                 planes: Sequence = ()) -> dict[str, object]:
+    """``peak.png``: the highest temperature each particle reached up to ``time`` (the run's
+    ``max_temperature``), for a 2D or 3D case with a moving source or ``output.melt_temperature``
+    (2D: a map, with the melt pool's outline, the contour ``max_temperature = melt_temperature``,
+    where one is given and reached; 3D: slices on ``planes``); none otherwise."""
+    melt = case.output.melt_temperature
+    if peak is None or case.dim == 1 or (getattr(case, "moving", None) is None and melt is None):
+        return {}
+    label = _label(case, "temperature", "peak temperature max T")
+    title = f"{case.name}: peak temperature"
+    if case.dim == 3:
+        figs = plots.slice_figures(x, [peak], [time], planes or _planes(case, None), title=title, label=label,
+                                   axis_labels=tuple(_label(case, "length", a) for a in "xyz"))
+        return {"peak.png": figs[0]} if figs else {}
+    if melt is not None and peak.max() > melt:
+        title += f"\nmelt pool outlined: max T = {melt:g}"
+    fig: Any = plots.contours_2d_figure(x, [peak], [time], title=title, label=label)
+    if melt is not None and peak.min() < melt < peak.max():
+        import matplotlib.tri as mtri
+
+        fig.axes[0].tricontour(mtri.Triangulation(x[:, 0], x[:, 1]), peak, levels=[melt], colors="cyan",
+                               linewidths=1.2)
+    return {"peak.png": fig}
 
 
 def _field_figures(outdir: Path, case: CaseFile, times: list[float], x: np.ndarray, fields: list[np.ndarray],
@@ -145,10 +175,12 @@ def run_figures(outdir: Path, case: CaseFile, planes: Sequence[str] | None = Non
     :func:`draw_plots` gives each): ``profiles.png`` (1D), ``contours.png`` (2D) or
     ``slices_NNNNNN.png`` (3D: at most ``most_slices`` output times, the planes ``planes``,
     ``"x=0.5"`` texts, by default the three orthogonal ones through the centre of the domain), and
-    ``probes.png``."""
+    ``probes.png`` and, for a case with a moving source, ``peak.png`` (:func:`peak_figures`)."""
     chosen = _check_planes(case, planes)
-    times, x, fields = _series(outdir, case)
+    times, x, fields, peak = _series(outdir, case)
     figs = _field_figures(outdir, case, times, x, fields, chosen, most_slices) if fields and x is not None else {}
+    if x is not None and times:
+        figs.update(peak_figures(outdir, case, times[-1], x, peak, chosen))
     return {**figs, **_probe_figure(outdir, case)}
 
 
@@ -164,8 +196,10 @@ def draw_plots(outdir: Path, case: CaseFile, planes: Sequence[str] | None = None
         from ..io.render3d import require_pyvista
 
         require_pyvista()
-    times, x, fields = _series(outdir, case)
+    times, x, fields, peak = _series(outdir, case)
     figs = _field_figures(outdir, case, times, x, fields, chosen, MAX_SLICE_TIMES) if fields and x is not None else {}
+    if x is not None and times:
+        figs.update(peak_figures(outdir, case, times[-1], x, peak, chosen))
     figs.update(_probe_figure(outdir, case))
     written = [plots.save_figure(fig, outdir / name) for name, fig in figs.items()]
     if x is not None and fields and case.dim == 2 and case.output.animation:
