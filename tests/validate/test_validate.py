@@ -271,3 +271,13 @@ def test_materials_section(run):
     assert "## Materials and radiation" in md and "(fig_materials.png)" in md
     data = (out / "fig_materials.png").read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_phase_change_and_moving_sources_section(run):
+    out, r, md = run
+    cases = r["moving"]["cases"]
+    for name in ("rosenthal_thin", "rosenthal_thick"):
+        (row,) = cases[name]["rows"]  # one spacing in the quick run
+        assert row["error_max"] < 0.02 and row["error_mean"] < 0.01, name  # the 2 %
+    assert "## Phase change and moving sources" in md and "Rosenthal, thick plate" in md
+    assert (out / "fig_moving.png").is_file()

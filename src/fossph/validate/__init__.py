@@ -1,7 +1,8 @@
 """Reproduce every table and figure of the paper: ``fossph validate [-o DIR] [--quick]``.
 
-:func:`run_validation` runs the experiments of :mod:`fossph.validate.experiments` (and the section
-on several materials and radiation walls, :mod:`fossph.validate.materials`), draws the figures,
+:func:`run_validation` runs the experiments of :mod:`fossph.validate.experiments` (and the sections
+on several materials and radiation walls, :mod:`fossph.validate.materials`, and on phase change and
+moving sources, :mod:`fossph.validate.moving`), draws the figures,
 and writes ``report.md``, ``report.json`` and the PNGs into one directory. The FEM reference needs
 scikit-fem (``pip install 'fossph[validate]'``); without it the FEM columns are left out and the
 report says so.
@@ -97,5 +98,6 @@ def _figures(out: Path, data: dict) -> list[Path]:
     paths.append(figures.fig5(out, data["table2"]))
     paths += figures.fig6_7(out, data["nonlinear"])
     paths.append(figures.fig_materials(out, data["materials"]))
+    paths.append(figures.fig_moving(out, data["moving"]))
     return paths
 

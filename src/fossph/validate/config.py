@@ -60,6 +60,10 @@ class Config:
     radiation_sizes: tuple[int, ...] = (11, 21, 41)
     #: particles of the lumped radiative cooling (nearly uniform T: few particles)
     lumped_size: int = 6
+    #: phase change and moving sources (:mod:`fossph.validate.moving`): the spacings of Rosenthal's
+    #: thin plate (2D) and thick plate (3D); the Gaussian's radius is 3 spacings
+    rosenthal_2d: tuple[float, ...] = (0.04, 0.02)
+    rosenthal_3d: tuple[float, ...] = (0.05, 0.04)
 
 
 FULL = Config(quick=False, table1_sizes=(21, 41, 81, 121))
@@ -82,4 +86,6 @@ QUICK = Config(
     wire_per_radius=(6, 10),
     contact_sizes=(101, 201),
     radiation_sizes=(11, 21),
+    rosenthal_2d=(0.04,),
+    rosenthal_3d=(0.05,),
 )

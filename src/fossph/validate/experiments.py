@@ -485,7 +485,14 @@ def run_materials(cfg: Config):
     return run(cfg)
 
 
+def run_moving(cfg: Config):
+    """Phase change and moving sources against exact solutions (:mod:`fossph.validate.moving`)."""
+    from .moving import run_moving as run
+
+    return run(cfg)
+
+
 EXPERIMENTS: dict[str, Callable] = {
     "table1": run_case1, "square": run_square, "table2": run_plate, "nonlinear": run_nonlinear,
-    "table3": run_table3, "schemes": run_schemes, "materials": run_materials,
+    "table3": run_table3, "schemes": run_schemes, "materials": run_materials, "moving": run_moving,
 }

@@ -202,3 +202,22 @@ def fig_materials(outdir: Path, data: dict) -> Path:
         a.grid(True, alpha=0.3)
         a.legend(fontsize="x-small")
     return _save(fig, outdir / "fig_materials.png")
+
+
+def fig_moving(outdir: Path, data: dict) -> Path:
+    """The temperature along the track's line (y = 0, and z = 0 in 3D) in the frame of the source,
+    against Rosenthal's closed forms: the thin plate (2D) and the thick plate (3D), the finest runs."""
+    panels = [(k, v) for k, v in data.items() if k.startswith("rosenthal") and v]
+    fig, ax = _figure(5.5 * max(len(panels), 1), 4.0, ncols=max(len(panels), 1))
+    titles = {"rosenthal_thin": "thin plate (2D line source)", "rosenthal_thick": "thick plate (3D point source)"}
+    for a, (name, d) in zip(ax[0], panels):
+        near = np.abs(d["xi"]) < 3 * d["spacing"]  # inside one source radius: the closed form's singularity
+        a.semilogy(d["xi"], np.where(near, np.nan, d["exact"]), color="k", lw=1.0, label="Rosenthal")
+        a.semilogy(d["xi"], d["T"], ls="none", marker="o", ms=3, mfc="none", label="fossph (positive)")
+        a.axvspan(-3 * 3 * d["spacing"], 3 * 3 * d["spacing"], color="0.9", label="r < 3 source radii")
+        a.set_xlabel("xi = x - v t (ahead of the source)")
+        a.set_ylabel("T - T_0")
+        a.set_title(f"{titles.get(name, name)}, d = {d['spacing']:g}")
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=8)
+    return _save(fig, outdir / "fig_moving.png")

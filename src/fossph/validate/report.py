@@ -90,6 +90,7 @@ def build(results: dict) -> str:
     _table3(L, results.get("table3"), meta)
     _schemes(L, results.get("schemes"), results.get("schemes_meta"))
     _materials(L, results.get("materials"))
+    _moving(L, results.get("moving"))
     return "\n".join(L) + "\n"
 
 
@@ -401,3 +402,21 @@ def _materials(L, r):
     L += ["Sizes: particles (wall, contact, radiation) or rings per wire radius m (spacing a / m). Seconds per case: "
           + ", ".join(f"{k} {v:.1f}" for k, v in r["seconds"].items()) + ".", ""]
     L += [_img("fig_materials.png", "Materials: the wire's radial profile and the contact problem's profiles"), ""]
+
+
+def _moving(L, r):
+    if r is None:
+        return
+    L += ["## Phase change and moving sources", ""]
+    L += ["Moving Gaussian sources against Rosenthal's quasi-steady solutions (`fossph.reference.rosenthal`; "
+          "docs/method.md, \"Moving heat sources\"): the source moves along +x at v = 2 with k = rho c_p = 1, the "
+          "walls hold the exact field moving with it, the run starts from the exact field and the source radius is "
+          "3 spacings (positive stencils). The error is the relative one, largest and mean, over the free particles "
+          "with 3 source radii < r < 0.6.", ""]
+    rows = []
+    for case, label in r["labels"].items():
+        for row in r["cases"][case].get("rows", []):
+            rows.append([label, _g(row["spacing"]), str(row["particles"]), _e(row["error_max"]),
+                         _e(row["error_mean"]), f"{row['seconds']:.1f}"])
+    L += _table(["case", "spacing", "particles", "max rel. error", "mean rel. error", "s"], rows)
+    L += [_img("fig_moving.png", "The temperature along the track's line against Rosenthal's closed forms"), ""]

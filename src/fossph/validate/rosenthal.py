@@ -12,6 +12,7 @@ relative error over the free particles with 3 r0 < r < L, L = 0.6 (the moving fr
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from ..reference.rosenthal import thick_plate, thin_plate
 from ..runner import Simulation
 from ..sources import GaussianFlux, GaussianSource, polyline
 
-__all__ = ["run", "V", "K"]
+__all__ = ["run", "simulate", "Outcome", "V", "K"]
 
 #: the speed of the source and the conductivity (rho c_p = 1)
 V, K = 2.0, 1.0
@@ -38,12 +39,46 @@ def regularised(f, r, r0):
     return f(r)
 
 
+@dataclass
+class Outcome:
+    """One run of :func:`simulate`: the particles' positions relative to the source at the end ``r``
+    (n, dim), the temperatures ``T`` and Rosenthal's ``exact`` there (n,), the ``free`` particles,
+    the errors measured (``mask``: 3 r0 < r < 0.6 on the free particles), the seconds stepping."""
+
+    r: np.ndarray
+    T: np.ndarray
+    exact: np.ndarray
+    free: np.ndarray
+    mask: np.ndarray
+    seconds: float
+
+    @property
+    def errors(self) -> tuple[float, float]:
+        """The largest and mean relative error where it is measured."""
+        e = np.abs(self.T[self.mask] / self.exact[self.mask] - 1.0)
+        return float(e.max()), float(e.mean())
+
+    def track(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(xi, T, exact)`` on the free particles of the track's line (y = 0, and z = 0 in 3D), ordered
+        by ``xi``, the distance ahead of the source (the exact field is singular at ``xi = 0``)."""
+        on = np.all(np.abs(self.r[:, 1:]) < 1e-9, axis=1) & self.free
+        order = np.argsort(self.r[on, 0])
+        return self.r[on, 0][order], self.T[on][order], self.exact[on][order]
+
+
 def run(dim: int, d: float, r0: float, travel: float, cold: bool = False, surface: bool = False,
         scheme: str = "positive") -> tuple[float, float, float, int]:
     """One case: ``dim`` 2 (thin plate) or 3 (thick plate), spacing ``d``, Gaussian radius ``r0``,
     the source moved ``travel`` from a ``cold`` (T = 0) or exact start, a volume source or a
     ``surface`` flux (3D); returns the largest and mean relative error at 3 r0 < r < 0.6 on the free
     particles, the run's seconds and the particle count."""
+    out = simulate(dim, d, r0, travel, cold, surface, scheme)
+    return (*out.errors, out.seconds, out.T.size)
+
+
+def simulate(dim: int, d: float, r0: float, travel: float, cold: bool = False, surface: bool = False,
+             scheme: str = "positive") -> Outcome:
+    """The run of :func:`run` (same arguments), its fields kept (:class:`Outcome`)."""
     L = 0.6
     lo: tuple[float, ...]
     hi: tuple[float, ...]
@@ -86,5 +121,4 @@ def run(dim: int, d: float, r0: float, travel: float, cold: bool = False, surfac
     r = p.x - path.centre(travel / V)
     R = np.linalg.norm(r, axis=1)
     sel = (R > 3 * r0) & (R < L) & model.free
-    e = np.abs(res.temperatures[-1][sel] / f(r[sel]) - 1.0)
-    return float(e.max()), float(e.mean()), elapsed, p.n
+    return Outcome(r, res.temperatures[-1], f(r), model.free, sel, elapsed)
