@@ -701,7 +701,7 @@ class HeatModel:
     @property
     def energy_weights(self) -> np.ndarray:
         """The quadrature weights ``w_i`` (n,) of the stored energy and of the wall and source powers:
-        :func:`fossph.sources.quadrature_weights` (``V_i / 2^m`` on a particle on ``m`` walls), under
+        :func:`fossph.sources.heat.quadrature_weights` (``V_i / 2^m`` on a particle on ``m`` walls), under
         which FO-SSPH's walls conserve energy (docs/method.md, "Energy balance")."""
         if getattr(self, "_energy_weights", None) is None:
             from .sources.heat import quadrature_weights
