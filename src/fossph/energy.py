@@ -76,19 +76,19 @@ def _affine(model, names: list[str]) -> bool:
 class EnergyBalance(Observer):
     """The energy balance of a run on a :class:`fossph.HeatModel` (the module docstring).
 
-    :attr:`walls` (the energy in through each flux-type wall, in the order of :attr:`names`) and
-    :attr:`source` accumulate over the run [J; J/m per unit thickness in 2D, J/m^2 in 1D];
-    :attr:`initial` is the stored energy at the start. :meth:`state` / :meth:`restore` carry them
+    ``walls`` (the energy in through each flux-type wall, in the order of ``names``) and
+    ``source`` accumulate over the run [J; J/m per unit thickness in 2D, J/m^2 in 1D];
+    ``initial`` is the stored energy at the start. :meth:`state` / :meth:`restore` carry them
     over a checkpoint, :meth:`summary` is the ``energy_balance`` entry of ``summary.json`` and
     :meth:`text` its line. A model without :meth:`~fossph.HeatModel.stored_energy` (a distributed
-    one) has no balance: :attr:`enabled` is False.
+    one) has no balance: ``enabled`` is False.
     """
 
     def __init__(self, model: Any):
         self.model = model
         self.enabled = all(hasattr(model, m) for m in ("stored_energy", "wall_powers", "source_power"))
         conds = getattr(getattr(model, "boundaries", None), "conditions", {})
-        #: the flux-type walls, in the order of :attr:`walls`; and the Dirichlet walls
+        #: the flux-type walls, in the order of ``walls``; and the Dirichlet walls
         self.names = [n for n, c in conds.items() if not c.held]
         self.dirichlet = [n for n, c in conds.items() if c.held]
         self.walls = np.zeros(len(self.names))

@@ -1,5 +1,7 @@
-"""The "phase change and moving sources" section of ``fossph validate``: each case is one function of
-:data:`CASES` returning its rows (the phase-change cases, Neumann's and the alloy's, join it there).
+"""The "phase change and moving sources" section of ``fossph validate``, one function per case.
+
+Each case is an entry of :data:`CASES` returning its rows (the phase-change cases, Neumann's and the
+alloy's, join it there):
 
 * ``rosenthal_thin``: a moving Gaussian line source through a thin plate (2D) against Rosenthal's
   quasi-steady field ``T - T_0 = P / (2 pi k delta) exp(-v xi / (2 alpha)) K_0(v r / (2 alpha))``;
