@@ -113,3 +113,15 @@ def test_peak_temperature_follows_every_step():
     assert np.array_equal(restored.values, peak.values)
     restored.restore({"max_temperature": np.zeros(3)})  # of another size: ignored
     assert np.array_equal(restored.values, peak.values)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "pc", "rk4"])
+def test_linear_autonomous_convection_is_exact_on_the_compiled_path(integrator):
+    # constant data: the powers are a + B T and the inner stages' powers come from B L^j (pc, rk4)
+    model = fs.HeatModel(ROD, MAT, {"xmin": fs.Flux(-2.0), "xmax": fs.Convection(h=3.0, t_inf=2.0)}, source=5.0,
+                         scheme="fo-ssph")
+    sim = fs.Simulation(model, initial=lambda x: np.cos(x[:, 0]), integrator=integrator)
+    e = EnergyBalance(model)
+    sim.run([0.1, 0.3], [e])
+    assert abs(e.summary(sim.T)["relative_imbalance"]) < 1e-10
+    assert e.summary(sim.T)["source"] == pytest.approx(5.0 * 0.3, rel=1e-12)

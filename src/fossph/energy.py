@@ -17,8 +17,11 @@ is no imbalance to report then.
 
 For a linear autonomous problem (time-independent affine walls and a constant source: the compiled
 fast paths) the powers are ``a + B T`` with a sparse ``B`` of the Robin walls' rows, assembled once,
-so that a step costs a sparse product over the wall particles; otherwise the model's powers are
-evaluated at every step (one source evaluation, and the walls' conditions).
+so that a step costs a sparse product over the wall particles; with the rate ``F = L T + c`` the
+products ``B L^j`` (j <= 3) give the powers at the inner stages of ``pc`` and ``rk4`` exactly, so
+that their balance closes on Robin walls too. Otherwise the model's powers are evaluated at every
+step (one source evaluation, and the walls' conditions), the midpoint state taken as the mean of the
+step's ends (exact for powers that do not depend on T).
 """
 
 from __future__ import annotations
@@ -61,6 +64,21 @@ class _AffinePowers:
                                 (np.concatenate(rows or [np.zeros(0, int)]), np.concatenate(cols or [np.zeros(0, int)]))),
                                shape=(len(names) + 1, model.n))
         self.B.eliminate_zeros()
+        #: ``(B L^j, B L^(j-1) c)`` for j = 1, 2, 3 of a pre-composed autonomous linear rate ``F = L T + c``:
+        #: the derivatives of the powers along the solution, ``B F``, ``B L F``, ``B L^2 F``, which give
+        #: the powers at the inner stages of ``pc`` and ``rk4`` exactly (:meth:`derivatives`); empty without
+        self.slopes: list[tuple[sp.csr_matrix, np.ndarray]] = []
+        rate = getattr(model, "linear_rate", None)
+        if self.B.nnz and rate is not None and rate.autonomous:
+            M, c = sp.csr_matrix(self.B), rate.c(0.0)
+            for _ in range(3):  # M = B L^(j-1) before the product
+                v = M @ c
+                M = sp.csr_matrix(M @ rate.L)
+                self.slopes.append((M, v))
+
+    def derivatives(self, T: np.ndarray, count: int) -> list[np.ndarray]:
+        """``B L^(j-1) F(T)`` for j = 1 .. ``count`` (empty without :attr:`slopes`)."""
+        return [M @ T + v for M, v in self.slopes[:count]]
 
     def __call__(self, t: float, T: np.ndarray) -> np.ndarray:
         return self.a + self.B @ T if self.B.nnz else self.a.copy()
@@ -99,6 +117,7 @@ class EnergyBalance(Observer):
         self._last: tuple[float, np.ndarray | None, np.ndarray] | None = None
         self._h_prev = 0.0
         self._increment = np.zeros(len(self.names) + 1)
+        self._slope: list[np.ndarray] = []
 
     def powers(self, t: float, T: np.ndarray) -> np.ndarray:
         """The powers in at ``(t, T)``: each flux-type wall's, then the source's ((k + 1,))."""
@@ -123,8 +142,12 @@ class EnergyBalance(Observer):
         self._remember(sim.t, sim.T, self.powers(sim.t, sim.T))
 
     def _remember(self, t: float, T: np.ndarray, P: np.ndarray) -> None:
-        # the midpoint rules need the field; affine powers (a + B T) are their mean at the midpoint
-        keep = T.copy() if self.rule in ("midpoint", "simpson") and not isinstance(self._powers, _AffinePowers) else None
+        # the midpoint rules need the field; affine powers (a + B T) are their mean at the midpoint,
+        # or for pc on a linear rate exactly P + h/2 B F (pc's midpoint state T + h/2 F)
+        affine = isinstance(self._powers, _AffinePowers)
+        keep = T.copy() if self.rule in ("midpoint", "simpson") and not affine else None
+        count = {"midpoint": 1, "simpson": 3}.get(self.rule, 0)
+        self._slope = self._powers.derivatives(T, count) if affine and count else []
         self._last = (t, keep, P)
 
     def on_step(self, sim) -> None:
@@ -140,6 +163,11 @@ class EnergyBalance(Observer):
             inc = h * P0
         elif rule == "right":
             inc = h * P1
+        elif rule == "midpoint" and self._slope:
+            inc = h * (P0 + 0.5 * h * self._slope[0])  # P at pc's midpoint state T + h/2 F
+        elif rule == "simpson" and self._slope:
+            s1, s2, s3 = self._slope  # h (P + h/6 B (k1 + k2 + k3)) of rk4's stages
+            inc = h * (P0 + h / 6.0 * (3.0 * s1 + h * s2 + 0.25 * h * h * s3))
         elif rule in ("midpoint", "simpson"):
             Pm = 0.5 * (P0 + P1) if T0 is None else self.powers(t0 + 0.5 * h, 0.5 * (T0 + sim.T))
             inc = h * Pm if rule == "midpoint" else h / 6.0 * (P0 + 4.0 * Pm + P1)
