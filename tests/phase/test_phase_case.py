@@ -80,3 +80,17 @@ def test_solidifying_block_example_checks_and_runs():
     f0 = built.model.liquid_fraction(built.model.initial(cf.initial_value()))
     f = built.model.liquid_fraction(res.states[-1])
     assert f0.sum() > 100 and f.sum() < 0.05 * f0.sum()  # it solidified (measured 117 -> 0.58 at 20 s)
+
+
+def test_solidifying_block_conserves_the_heat_crossing_the_mould_wall(tmp_path):
+    """The example's summary balances its energy (FO-SSPH's harmonic-mean pairs conserve across the
+    interface: measured 1.5e-4 relative over the whole run, the step rule's error on convection walls)."""
+    import json
+
+    from fossph.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "solidifying-block", "-q", "-o", str(out), "--set", "time.end=20.0",
+                 "--set", "time.output=[5.0, 20.0]"]) == 0
+    balance = json.loads((out / "summary.json").read_text())["energy_balance"]
+    assert balance["stored_change"] < 0 and abs(balance["relative_imbalance"]) < 1e-3
