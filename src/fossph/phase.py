@@ -42,7 +42,7 @@ def _unit(material: Material) -> Material:
 
 class PhaseConductivity:
     """``k = k_s + f_l (k_l - k_s)`` per particle (isotropic), read like :class:`fossph.Conductivity`;
-    the liquid fraction :attr:`fraction` (n,) is set by the model before each evaluation of the rate."""
+    the liquid fraction ``fraction`` (n,) is set by the model before each evaluation of the rate."""
 
     is_constant = False
     constant = None
@@ -72,7 +72,7 @@ class PhaseChangeModel(HeatModel):
     Takes the arguments of :class:`fossph.HeatModel`; each material's ``cp`` may be a table or an
     expression and it may have a latent heat (:class:`fossph.Material`). Several materials: each
     particle takes its own material's enthalpy (a shared interface particle that of the material
-    :attr:`fossph.materials.MaterialMap.material_id` gives it).
+    ``MaterialMap.material_id`` gives it).
     """
 
     #: the state is not a temperature: no maximum-principle range check on it (the temperatures obey one)
