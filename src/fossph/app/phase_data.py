@@ -13,13 +13,13 @@ building it) and gives the :class:`fossph.Material` keywords; a case with any of
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
+from ..io.tables import read_number_rows
 from .schema import expression
 
 __all__ = ["PHASE_KEYS", "phase_keywords"]
@@ -48,15 +48,10 @@ def _cp(v: dict, field: str, base: Path | None) -> Any:
     if keys == {"csv"}:
         path = Path(v["csv"])
         path = path if path.is_absolute() or base is None else base / path
-        try:
-            rows = [r for r in csv.reader(path.read_text().splitlines()) if r and r[0].strip()]
-        except OSError as err:
-            raise _fail(f"{field}.csv", f"cannot read {str(path)!r}: {err.strerror}") from None
-        try:
-            data = [(float(r[0]), float(r[1])) for r in rows[1:]] if rows and not _is_number(rows[0][0]) else \
-                [(float(r[0]), float(r[1])) for r in rows]
-        except (ValueError, IndexError):
-            raise _fail(f"{field}.csv", f"{path.name}: expected two numeric columns T, cp") from None
+        rows = read_number_rows(path, f"{field}.csv")
+        if any(len(vals) != 2 for vals, _ in rows):
+            raise _fail(f"{field}.csv", f"{path.name}: expected two numeric columns T, cp")
+        data = [vals for vals, _ in rows]
         if len(data) < 2:
             raise _fail(f"{field}.csv", f"{path.name}: expected at least 2 rows")
         return ([d[0] for d in data], [d[1] for d in data])
@@ -70,14 +65,6 @@ def _cp(v: dict, field: str, base: Path | None) -> Any:
         return (lambda T: e.finite(T=T)), [_number(r[0], f"{field}.range"), _number(r[1], f"{field}.range")]
     raise _fail(field, "a cp table is { T = [...], cp = [...] }, { csv = \"file\" } or "
                        "{ expression = \"...\", range = [lo, hi] }")
-
-
-def _is_number(s: str) -> bool:
-    try:
-        float(s)
-    except ValueError:
-        return False
-    return True
 
 
 def phase_keywords(spec: dict, field: str, base: Path | None) -> dict:

@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -28,7 +29,7 @@ import numpy as np
 from fossph.errors import InputError
 from fossph.io.atomic import atomic_write
 
-__all__ = ["ProbeTable", "read_probes", "write_json", "read_json", "same_time"]
+__all__ = ["ProbeTable", "read_probes", "write_json", "read_json", "same_time", "read_number_rows"]
 
 _TIME_RTOL = 1e-12
 
@@ -348,3 +349,34 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         raise InputError(f"JSON file {p} does not exist") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"cannot read JSON file {p}: {exc}") from None
+
+
+def read_number_rows(path: str | os.PathLike[str], field: str) -> list[tuple[list[float], int]]:
+    """The rows of numbers of a small CSV input file (a scan path, a c_p table), each with its line
+    number: blank lines and lines starting with ``#`` are skipped, and so is a line of names before the
+    first row (a header); any other cell that is not a number is a one-line error naming ``field``,
+    the file and the line."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise InputError(f"{field}: cannot read {str(path)!r}: {err.strerror}") from None
+    rows: list[tuple[list[float], int]] = []
+    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+        cells = [c.strip() for c in row]
+        if not cells or not cells[0] or cells[0].startswith("#"):
+            continue
+        try:
+            rows.append(([float(c) for c in cells], lineno))
+        except ValueError:
+            if not rows and not any(_is_number(c) for c in cells):
+                continue  # a header
+            raise InputError(f"{field}: {str(path)!r} line {lineno}: not a number in {','.join(cells)}") from None
+    return rows
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True

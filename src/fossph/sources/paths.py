@@ -13,13 +13,13 @@ Every path gives ``centre(t)``, ``power(t)`` (a multiplier of the source's power
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..io.tables import read_number_rows
 
 __all__ = ["ScanPath", "ExpressionPath", "polyline", "SPEED_SAMPLES"]
 
@@ -117,37 +117,15 @@ class ScanPath:
     @classmethod
     def from_csv(cls, path: str | Path, dim: int, field: str = "path") -> "ScanPath":
         """Read ``t, x, y[, z], power`` rows (a header line of names is allowed, ``#`` starts a comment)."""
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as err:
-            raise InputError(f"{field}: cannot read scan path {str(path)!r}: {err.strerror}") from None
-        rows: list[list[float]] = []
-        for lineno, row in enumerate(csv.reader(line for line in text.splitlines())):
-            cells = [c.strip() for c in row]
-            if not cells or not cells[0] or cells[0].startswith("#"):
-                continue
-            try:
-                vals = [float(c) for c in cells]
-            except ValueError:
-                if not rows and lineno == 0 or all(not _numeric(c) for c in cells):
-                    continue  # a header
-                raise InputError(f"{field}: {str(path)!r} line {lineno + 1}: not a number in {','.join(cells)}") from None
+        rows = read_number_rows(path, field)
+        for vals, lineno in rows:
             if len(vals) != dim + 2:
-                raise InputError(f"{field}: {str(path)!r} line {lineno + 1}: need {dim + 2} columns "
+                raise InputError(f"{field}: {str(path)!r} line {lineno}: need {dim + 2} columns "
                                  f"(t, {', '.join('xyz'[:dim])}, power), got {len(vals)}")
-            rows.append(vals)
         if not rows:
             raise InputError(f"{field}: {str(path)!r} holds no rows")
-        a = np.array(rows)
+        a = np.array([vals for vals, _ in rows])
         return cls(a[:, 0], a[:, 1:1 + dim], a[:, -1], field=f"{field} ({Path(path).name})")
-
-
-def _numeric(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
 
 
 def polyline(points, speed, power=1.0, start: float = 0.0, field: str = "path") -> ScanPath:
