@@ -30,6 +30,12 @@ from .particles import Particles
 
 __all__ = ["PhaseChangeModel", "front_position"]
 
+#: above this many particles :meth:`PhaseChangeModel.conservation_weights` are the quadrature weights:
+#: the null vector takes a second operator and a sparse LU of it (1 s at 2.3e4 particles in 2D, growing
+#: faster than the run's own set-up), for an energy balance exact to round-off instead of to the
+#: scheme's conservation defect
+WEIGHTS_SOLVE_MAX = 50_000
+
 
 def _unit(material: Material) -> Material:
     """``material`` with ``rho = c_p = 1`` (its conductivity kept, made T-dependent where the liquid's
@@ -155,7 +161,8 @@ class PhaseChangeModel(HeatModel):
         the particles' quadrature weights' sum (:func:`fossph.sources.heat.quadrature_weights`:
         ``V_i / 2^m`` on a particle on ``m`` walls); then ``sum_i w_i dH_i/dt`` is the flux the walls
         put in plus ``sum_i w_i G_i``, to round-off (docs/method.md). The quadrature weights themselves
-        (exact for FO-SSPH) where ``k`` is not constant or the solve fails. Computed once."""
+        (exact for FO-SSPH) where ``k`` is not constant, the solve fails or the set has more than
+        :data:`WEIGHTS_SOLVE_MAX` particles. Computed once."""
         if self._weights is None:
             from .sources.heat import quadrature_weights
 
@@ -164,7 +171,7 @@ class PhaseChangeModel(HeatModel):
             k = getattr(self.k, "constant", None)
             if isinstance(self.k, PhaseConductivity):  # the weights are the stencils' (measured k-independent)
                 k = np.full(self.dim, float(np.max(self.k.solid)))
-            if k is not None:
+            if k is not None and self.n <= WEIGHTS_SOLVE_MAX:
                 try:
                     self._weights = self._null_weights(np.asarray(k, dtype=float), q)
                 except (RuntimeError, ValueError, InputError, np.linalg.LinAlgError):
