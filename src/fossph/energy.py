@@ -33,6 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .runner import Observer
+from .sources.heat import wall_areas
 
 __all__ = ["EnergyBalance", "RULES"]
 
@@ -53,7 +54,7 @@ class _AffinePowers:
             wall = p.walls[name]
             idx = wall.index[model.free[wall.index]]
             alpha, beta = model.boundaries.conditions[name].coefficients(p.x[idx], 0.0, np.zeros(idx.size))
-            area = 2.0 * w[idx] / p.spacing[idx]
+            area = wall_areas(p, idx, w)
             self.a[r] = -float(area @ np.broadcast_to(np.asarray(alpha, dtype=float), idx.shape))
             b = -area * np.broadcast_to(np.asarray(beta, dtype=float), idx.shape)
             rows.append(np.full(idx.size, r))

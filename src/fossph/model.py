@@ -725,6 +725,8 @@ class HeatModel:
         condition imposes and ``A_j = 2 w_j / d_j`` the wall area a particle stands for (the areas of
         :class:`fossph.sources.GaussianFlux`). Dirichlet walls are not in it: what they give is the
         residual of the balance."""
+        from .sources.heat import wall_areas
+
         Tp = self.temperatures(T)
         p, w, out = self.particles, self.energy_weights, {}
         for name, wall in p.walls.items():
@@ -736,7 +738,7 @@ class HeatModel:
                 out[name] = 0.0
                 continue
             g, _ = cond.flux(p.x[idx], t, Tp[idx])
-            area = 2.0 * w[idx] / p.spacing[idx]
+            area = wall_areas(p, idx, w)
             out[name] = -float(area @ np.broadcast_to(np.asarray(g, dtype=float), idx.shape))
         return out
 

@@ -59,6 +59,14 @@ def quadrature_weights(particles: Particles) -> np.ndarray:
     return particles.volume * 0.5 ** count
 
 
+def wall_areas(particles: Particles, idx: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """The wall area ``A_i = 2 w_i / d_i`` each wall particle ``idx`` stands for, ``w`` the quadrature
+    weights (:func:`quadrature_weights` unless given): the areas of a surface flux's power and of the
+    energy balance's wall powers."""
+    w = quadrature_weights(particles) if weights is None else weights
+    return 2.0 * w[idx] / particles.spacing[idx]
+
+
 def _positive(name: str, value) -> float:
     try:
         v = float(value)
@@ -265,7 +273,7 @@ class GaussianFlux(GaussianSource):
             raise InputError(f"{self.field}.wall: no wall {self.wall!r}; walls are {', '.join(particles.walls)}")
         self.check_on(particles)
         idx = particles.walls[self.wall].index
-        area = 2.0 * quadrature_weights(particles)[idx] / particles.spacing[idx]
+        area = wall_areas(particles, idx)
         return Flux(WallFlux(self, particles.x[idx], area, base))
 
 
