@@ -148,13 +148,20 @@ def test_a_dwell_keeps_its_heading():
     assert not np.any(path.velocity(1.5))
 
 
-def test_distributed_models_refuse_moving_sources():
+def test_a_distributed_model_of_one_rank_takes_a_moving_source_as_serial():
     pytest.importorskip("mpi4py")
     from mpi4py import MPI
 
     from fossph.parallel.model import DistributedModel
 
     p = fs.rectangle(11)
-    src = GaussianSource(polyline([[0.2, 0.5], [0.8, 0.5]], speed=1.0), radius=0.2)
-    with pytest.raises(fs.InputError, match="^source: moving heat sources .* run on one process only"):
-        DistributedModel(MPI.COMM_SELF, p, MAT, insulated(p), source=src, scheme="positive")
+    src = GaussianSource(polyline([[0.2, 0.5], [0.8, 0.5]], speed=1.0), radius=0.2, power=3.0)
+    serial = fs.HeatModel(p, MAT, insulated(p), source=src, scheme="positive")
+    par = DistributedModel(MPI.COMM_SELF, p, MAT, insulated(p), source=src, scheme="positive")
+    T = np.linspace(0.0, 1.0, p.n)
+    for t in (0.1, 0.35):
+        assert np.max(np.abs(par.rate(t, T[par.gid]) - serial.rate(t, T)[par.gid])) <= 1e-12 * np.max(np.abs(serial.rate(t, T)))
+    assert par.source.max_dt == serial.source.max_dt
+    off = GaussianSource(polyline([[0.2, 0.5], [1.8, 0.5]], speed=1.0), radius=0.2)
+    with pytest.raises(fs.InputError, match="^source.path leaves the domain at"):
+        DistributedModel(MPI.COMM_SELF, p, MAT, insulated(p), source=off, scheme="positive")

@@ -63,7 +63,7 @@ from ..operators.registry import default_integrator, get_scheme, option_owner, s
 from ..particles import Particles
 from ..phase import PhaseChangeModel
 from ..runner import MAX_STEPS, Simulation
-from ..sources import GaussianFlux
+from ..sources import GaussianFlux, MovingFluxWall
 from ..sources.heat import MovingSource
 from ..stepping import EXPLICIT
 from .budget import estimate_bytes, estimate_generated, require_fits
@@ -971,9 +971,11 @@ class CaseFile:
             source = self.moving  # the model binds it to the particles
         return material, source
 
-    def conditions_on(self, p: Particles) -> dict:
+    def conditions_on(self, p: Particles | None) -> dict:
         """The wall conditions on particles ``p``: :attr:`conditions`, with a moving flux
-        (``[source] type = "gaussian-flux"``) added to its wall's flux."""
+        (``[source] type = "gaussian-flux"``) added to its wall's flux; ``p`` None (a parallel run,
+        each rank binding it to its own particles): that wall's condition a
+        :class:`fossph.sources.MovingFluxWall`."""
         if not isinstance(self.moving, GaussianFlux):
             return self.conditions
         wall = self.moving.wall
@@ -981,7 +983,8 @@ class CaseFile:
         if not isinstance(base, bc.Flux):
             raise fail("source.wall", f"boundary.{wall} must be a flux wall (type = \"flux\") to take the "
                                       f"moving flux, not {base.type_name!r}")
-        return {**self.conditions, wall: self.moving.condition(p, base.value)}
+        pending = MovingFluxWall(self.moving, base.value)
+        return {**self.conditions, wall: pending if p is None else pending.bind(p)}
 
     def model(self, particles: Particles | None = None) -> HeatModel:
         """The assembled :class:`~fossph.model.HeatModel`."""

@@ -192,6 +192,8 @@ def rank_lines(case: CaseFile, report: CheckReport, ranks: int) -> list[str]:
         return [f"refused on ranks: the scheme {model.scheme!r} runs serially"]
     if getattr(case, "material_entries", None) is not None:
         return ["refused on ranks: several materials run serially"]
+    if getattr(case, "phase_change", False):
+        return ["refused on ranks: phase change and cp(T) (the enthalpy model) run serially"]
     from ..stepping import get_integrator
 
     serial_only = getattr(get_integrator(case.integrator), "serial_only", None)

@@ -392,7 +392,7 @@ class DistributedImplicitProblem:
 
         def rows():
             J = sp.csr_matrix(m.jacobian_conduction.jacobian(x, *_k_slope(m.k, x), t)[op.own])
-            if callable(m.source):
+            if callable(m.source) and getattr(m.source, "depends_on_temperature", True):
                 d = 1e-6 * (1.0 + np.abs(T))  # the step of _k_slope at the owned particles
                 g = (np.asarray(m.source(m.particles.x, t, T + d), dtype=float)
                      - np.asarray(m.source(m.particles.x, t, T - d), dtype=float)) / (2.0 * d)
@@ -529,7 +529,7 @@ class DistributedMassProblem(DistributedImplicitProblem):
         x[op.own] = T
         op.exchange(x)
         gl = None
-        if callable(m.source):  # the same on every rank: the exchange is collective
+        if callable(m.source) and getattr(m.source, "depends_on_temperature", True):  # the same on every rank
             d = 1e-6 * (1.0 + np.abs(T))
             gl = np.zeros(op.n_loc)
             gl[op.own] = (np.asarray(m.source(m.particles.x, t, T + d), dtype=float)

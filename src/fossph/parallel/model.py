@@ -48,6 +48,7 @@ from ..operators.auto import chosen_scheme
 from ..operators.corners import reentrant_flux_corners
 from ..operators.registry import check_options, get_scheme, scheme_names
 from ..particles import Particles, Wall
+from ..sources.heat import MovingFluxWall
 from ..stepping import compiled as fast
 from .comm import agree, collective, mpi, share_cores
 from .eigen import dominant_eigenvalue, largest_eigenvalue
@@ -56,6 +57,7 @@ from .lattice import LatticePartition
 from .operator import RATE_ROWS, LocalOperator, _two_supports, global_lattice, rate_rows, stencil_rtol
 from .output import ParallelProbes
 from .partition import rcb_partition
+from .sources import RankSource, flux_on_ranks
 
 if TYPE_CHECKING:
     from .operator import LocalOperator
@@ -238,7 +240,8 @@ class DistributedModel:
         parallel runs do not, so the answers would differ."""
         if self.direct:
             return
-        marked = reentrant_flux_corners(particles, BoundarySet(particles, boundaries))
+        plain = {n: c.plain() if isinstance(c, MovingFluxWall) else c for n, c in boundaries.items()}
+        marked = reentrant_flux_corners(particles, BoundarySet(particles, plain))
         if marked.size:
             pos = ", ".join(f"{c:.6g}" for c in particles.x[marked[0]])
             raise InputError(f"scheme: parallel runs of {self.scheme!r} do not apply the re-entrant flux-corner rows of "
@@ -267,6 +270,9 @@ class DistributedModel:
         self.capacity = np.ascontiguousarray(material.heat_capacity(self.n) if owned_arrays
                                              else material.heat_capacity(self.n_global)[self.gid])
         self.inv_capacity = 1.0 / self.capacity
+        # a moving flux (fossph.sources.MovingFluxWall) on this rank's part of its wall (collective)
+        boundaries = {n: flux_on_ranks(c, owned, self.comm) if isinstance(c, MovingFluxWall) else c
+                      for n, c in boundaries.items()}
         self.conditions = boundaries
         self.boundaries = BoundarySet(self.particles, boundaries)
         self.free = ~self.boundaries.dirichlet_mask
@@ -422,6 +428,7 @@ class DistributedModel:
         x = np.zeros(op.n_loc)
         x[op.own] = T
         op.exchange(x)
+        self.prepare_source(t)
         s = self.source_values(t, T)
         sl = None
         if np.ndim(s):
@@ -464,8 +471,8 @@ class DistributedModel:
         T[self.free] -= mass.solve(mass.apply(jump)[self.free])
 
     def _check_source(self, source):
-        if hasattr(source, "bind"):  # its power is rescaled over every particle: not split over ranks yet
-            raise InputError("source: moving heat sources (fossph.sources) run on one process only; run without MPI")
+        if hasattr(source, "bind"):  # a moving source: its power normalised over every rank's particles
+            return RankSource(source, self.particles, self.comm)
         if self._owned_arrays:
             return checked_source(source, self.n, "the owned shape")
         if source is not None and not callable(source) and np.ndim(source) > 0:
@@ -727,6 +734,7 @@ class DistributedModel:
             return self._positive_rate(t, T)
         q = self.flux(t, T)
         div = self._divergence(q)
+        self.prepare_source(t)
 
         def finish():
             dT = self.source_values(t, T) - div
@@ -748,6 +756,8 @@ class DistributedModel:
         op.exchange(x)
         if k is None:
             self.agree_ratio_box(x)
+        if source:
+            self.prepare_source(t)
 
         def local():
             kl = self.k.values(x) if k is None else np.broadcast_to(np.asarray(k, dtype=float), (op.n_loc, self.dim))
@@ -778,6 +788,13 @@ class DistributedModel:
         self.comm.Allreduce(rng, out, op=mpi().MAX)
         if np.all(np.isfinite(out)):
             cond.widen_ratio_box(-out[:dim1], out[dim1:])
+
+    def prepare_source(self, t: float) -> None:
+        """A moving source's values at ``t`` (:class:`~fossph.parallel.sources.RankSource`; collective):
+        called where every rank is, before the local work that evaluates the source."""
+        prepare = getattr(self.source, "prepare", None)
+        if prepare is not None:
+            prepare(t)
 
     def source_values(self, t: float, T: np.ndarray):
         if self.source is None:

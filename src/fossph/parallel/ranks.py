@@ -101,7 +101,7 @@ class MPIRanks(Ranks):
         comm, options = self.comm, getattr(case, "options", None)
         with phases("particles, neighbours and operators"):
             if distributed_generation(case):  # lattice domains: each rank generates its own particles and halo only
-                model = DistributedModel.from_lattice(comm, case.lattice_coordinates(), None, case.conditions,
+                model = DistributedModel.from_lattice(comm, case.lattice_coordinates(), None, case.conditions_on(None),
                                                       smoothing=case.smoothing, jitter=case.jitter, seed=case.seed,
                                                       scheme=case.scheme, kernel=case.kernel,
                                                       properties=case.material_and_source, options=options)
@@ -109,7 +109,7 @@ class MPIRanks(Ranks):
                 with collective(comm):
                     p = case.particles()
                     material, source = case.material_and_source(p)
-                model = DistributedModel(comm, p, material, case.conditions, source=source, scheme=case.scheme,
+                model = DistributedModel(comm, p, material, case.conditions_on(None), source=source, scheme=case.scheme,
                                          kernel=case.kernel, options=options)
         initial = case.initial_value()
         with collective(comm):

@@ -13,11 +13,13 @@ Typical use (a 2D plate seen from above; ``power`` per metre of thickness)::
     result = fs.Simulation(model, initial=20.0).run([0.5, 1.0])
 
 A flux into a wall: ``walls["zmax"] = fs.GaussianFlux(path, r0, P, wall="zmax").condition(p)``.
-Serial runs only (a distributed model refuses them).
+On MPI ranks (:class:`fossph.parallel.DistributedModel`) a volume source is given as ``source=`` as
+here and a flux as ``walls["zmax"] = fs.sources.MovingFluxWall(flux)``: each rank binds them to its
+own particles, the power normalised over every rank's (:mod:`fossph.parallel.sources`).
 """
 
-from .heat import MIN_SIGMA, STEP_FRACTION, BoundSource, GaussianFlux, GaussianSource, GoldakSource, step_limit
+from .heat import MIN_SIGMA, STEP_FRACTION, BoundSource, GaussianFlux, GaussianSource, GoldakSource, MovingFluxWall, step_limit
 from .paths import ExpressionPath, ScanPath, polyline
 
-__all__ = ["GaussianSource", "GoldakSource", "GaussianFlux", "BoundSource", "ScanPath", "ExpressionPath", "polyline",
-           "step_limit", "MIN_SIGMA", "STEP_FRACTION"]
+__all__ = ["GaussianSource", "GoldakSource", "GaussianFlux", "BoundSource", "MovingFluxWall", "ScanPath", "ExpressionPath",
+           "polyline", "step_limit", "MIN_SIGMA", "STEP_FRACTION"]

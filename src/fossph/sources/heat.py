@@ -42,7 +42,8 @@ from ..conditions.base import evaluate
 from ..errors import InputError
 from ..particles import Particles
 
-__all__ = ["GaussianSource", "GoldakSource", "GaussianFlux", "BoundSource", "quadrature_weights", "MIN_SIGMA", "STEP_FRACTION"]
+__all__ = ["GaussianSource", "GoldakSource", "GaussianFlux", "BoundSource", "MovingFluxWall", "quadrature_weights",
+           "MIN_SIGMA", "STEP_FRACTION"]
 
 #: a source's standard deviation must be at least this many particle spacings near its path
 MIN_SIGMA = 0.5
@@ -138,11 +139,19 @@ class MovingSource:
         (unless ``leaves``): one-line :class:`InputError` naming the field."""
         if particles.dim != self.path.dim:
             raise InputError(f"{self.field}.path has {self.path.dim} coordinates, the domain {particles.dim}")
-        pts = np.asarray(self.path.samples(), dtype=float)
+        pts = self.path_points()
         near = particles.nearest(pts)
-        d = particles.spacing[near]
+        self.check_nearest(np.linalg.norm(particles.x[near] - pts, axis=1), particles.spacing[near])
+
+    def path_points(self) -> np.ndarray:
+        """(m, dim) the points of the path :meth:`check_on` checks."""
+        return np.asarray(self.path.samples(), dtype=float).reshape(-1, self.path.dim)
+
+    def check_nearest(self, dist: np.ndarray, d: np.ndarray) -> None:
+        """:meth:`check_on` from the distance ``dist`` (m,) of each :meth:`path_points` point to its
+        nearest particle and that particle's spacing ``d`` (m,) (a parallel run finds them over its ranks)."""
+        pts = self.path_points()
         if not self.leaves:
-            dist = np.linalg.norm(particles.x[near] - pts, axis=1)
             out = np.flatnonzero(dist > d)
             if out.size:
                 where = ", ".join(f"{v:g}" for v in pts[out[0]])
@@ -275,6 +284,25 @@ class GaussianFlux(GaussianSource):
         idx = particles.walls[self.wall].index
         area = wall_areas(particles, idx)
         return Flux(WallFlux(self, particles.x[idx], area, base))
+
+
+class MovingFluxWall:
+    """A :class:`GaussianFlux` on its wall, with ``base`` (a flux there anyway: a number or
+    ``q(x, t)``), before the wall's particles are known: a parallel run's wall condition, each rank
+    binding it to its own particles with the power normalised over the whole wall
+    (:func:`fossph.parallel.sources.flux_on_ranks`); :meth:`bind` gives the serial
+    :meth:`GaussianFlux.condition`."""
+
+    def __init__(self, source: GaussianFlux, base=0.0):
+        self.source, self.base = source, base
+
+    def bind(self, particles: Particles) -> Flux:
+        """The :class:`fossph.Flux` of the moving flux on ``particles``' wall."""
+        return self.source.condition(particles, self.base)
+
+    def plain(self) -> Flux:
+        """The base flux alone: the wall's type, for checks that do not evaluate it."""
+        return Flux(self.base)
 
 
 class WallFlux:
