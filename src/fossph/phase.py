@@ -301,10 +301,14 @@ def front_position(model: PhaseChangeModel, state: np.ndarray) -> float:
     smoothly as a particle melts (no staircase; docs/method.md)."""
     if model.dim != 1:
         raise InputError("front_position: a front position is a 1D quantity")
-    x = model.particles.x[:, 0]
+    return front_of(model.particles.x[:, 0], model.liquid_fraction(state))
+
+
+def front_of(x: np.ndarray, fraction: np.ndarray) -> float:
+    """:func:`front_position` of 1D particles at ``x`` (n,) with liquid fractions ``fraction`` (n,)."""
     order = np.argsort(x)
     xs = x[order]
     mid = np.concatenate([[xs[0]], 0.5 * (xs[1:] + xs[:-1]), [xs[-1]]])
-    f = model.liquid_fraction(state)[order]
+    f = np.asarray(fraction, dtype=float)[order]
     melted = float(np.dot(np.diff(mid), f))
     return float(xs[0] + melted) if f[0] >= f[-1] else float(xs[-1] - melted)

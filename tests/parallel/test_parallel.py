@@ -352,22 +352,30 @@ def test_two_pass_schemes_refuse_reentrant_flux_corners_in_parallel():
     DistributedModel(MPI.COMM_SELF, p, fs.Material(), held, scheme="fo-ssph")
 
 
-def test_phase_change_runs_serially_not_silently_without_its_latent_heat():
+def test_phase_change_never_runs_without_its_latent_heat():
     """The distributed model has a constant rho c_p: a phase-change material is refused in one line (it
-    ran with the latent heat ignored, 0.37 off the serial field), and so is a case file with one."""
+    once ran with the latent heat ignored, 0.37 off the serial field) and goes to the enthalpy model on
+    ranks, DistributedPhaseModel, whose rate is the serial PhaseChangeModel's; a case file with one
+    builds that model."""
     pytest.importorskip("mpi4py")
     from mpi4py import MPI
 
     import fossph as fs
     from fossph.app.case import CaseFile
+    from fossph.parallel import DistributedPhaseModel
     from fossph.parallel.model import DistributedModel
     from fossph.parallel.ranks import MPIRanks
 
     p = fs.block([11, 6], [0.0, 0.0], [1.0, 0.5])
     walls = {"xmin": fs.Dirichlet(2.0), "xmax": fs.Flux(0.0), "ymin": fs.Flux(0.0), "ymax": fs.Flux(0.0)}
     melting = fs.Material(latent_heat=1.0, melting_temperature=0.5)
-    with pytest.raises(fs.InputError, match="runs serially"):
+    with pytest.raises(fs.InputError, match="DistributedPhaseModel"):
         DistributedModel(MPI.COMM_SELF, p, melting, walls, scheme="positive")
+    par = DistributedPhaseModel(MPI.COMM_SELF, p, melting, walls, scheme="positive")
+    serial = fs.PhaseChangeModel(p, melting, walls, scheme="positive")
+    H = serial.enthalpy(np.linspace(0.0, 1.0, p.n))  # solid, melting (T_m = 0.5) and liquid particles
+    assert np.max(np.abs(par.rate(0.0, H[par.gid]) - serial.rate(0.0, H)[par.gid])) <= 1e-13
+    assert np.array_equal(par.liquid_fraction(H[par.gid]), serial.liquid_fraction(H)[par.gid])
     case = CaseFile.from_text(MELTING_PLATE + "[time]\nend = 0.1\n")
-    with pytest.raises(fs.InputError, match="phase-change"):
-        MPIRanks(MPI.COMM_SELF).build(case, lambda name: nullcontext())
+    model, _ = MPIRanks(MPI.COMM_SELF).build(case, lambda name: nullcontext())
+    assert isinstance(model, DistributedPhaseModel)

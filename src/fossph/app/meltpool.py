@@ -148,8 +148,10 @@ class MeltPool(Observer):
                               else ProbeTable.resume(self.path, resume_time, self.columns))
                 if resume_time is not None:
                     self.largest = _largest(self.path)
-        if self.table is not None and self.table.last_time is not None:
-            self._last_t = float(self.table.last_time)
+        # every rank takes the same row decisions (a row is collective): the time of the table's last row
+        last = ranks.bcast(self.table.last_time if self.table is not None else None)
+        if last is not None:
+            self._last_t = float(last)
 
     def _record(self, sim: Simulation) -> dict[str, float]:
         row = measure(self.model, sim.T, sim.t, self.melt, self.ranks, self.weights, self.source)

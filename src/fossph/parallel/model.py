@@ -83,8 +83,8 @@ def _one_material(material) -> None:
     if not isinstance(material, Material):
         raise InputError("material must be a fossph Material")
     if material.phase_change:
-        raise InputError("material: a cp table or expression, latent heat or k_liquid (the enthalpy model, "
-                         "fossph.PhaseChangeModel) runs serially; DistributedModel takes a constant rho c_p")
+        raise InputError("material: a cp table or expression, latent heat or k_liquid needs the enthalpy model "
+                         "(fossph.parallel.DistributedPhaseModel); DistributedModel takes a constant rho c_p")
 
 
 def _subset(particles: Particles, gid: np.ndarray) -> Particles:
@@ -130,7 +130,7 @@ class DistributedModel:
             self._check_corners(particles, boundaries)
         self.domain = connect(comm, self._layout)
         with collective(comm):
-            self._setup(particles, material, boundaries, source)
+            self._setup(particles, self.material, boundaries, source)
 
         def wide(radius):
             layout = radius_layout(particles, self.owner, self.rank, radius)
@@ -142,9 +142,8 @@ class DistributedModel:
     def _partition(self, particles, material, scheme, kernel, owner):
         if not isinstance(particles, Particles):
             raise InputError("particles must be a fossph Particles object")
-        _one_material(material)
+        self.material = material = self.model_material(material)
         self._check_scheme(scheme)
-        self.material = material
         self._counts = None
         self.lattice = None  # the global particles are given (replicated on every rank)
         self.n_global, self.dim = particles.n, particles.dim
@@ -200,8 +199,7 @@ class DistributedModel:
             if properties is not None:
                 material, source = properties(owned)
                 owned_arrays = True
-            _one_material(material)
-            self.material = material
+            self.material = material = self.model_material(material)
             self._setup_local(local, owned, material, boundaries, source, owned_arrays)
 
         def wide(radius):
@@ -233,6 +231,12 @@ class DistributedModel:
         #: the gradient rows every rank assembles (heat-flux output, probes, the two-pass rate):
         #: the scheme's own, FO-SSPH for the positive stencils
         self.gscheme = spec.capabilities.gradient
+
+    def model_material(self, material) -> Material:
+        """The material the rows are built with: ``material`` itself, one :class:`fossph.Material`
+        of constant rho c_p (a subclass may take another, :class:`~fossph.parallel.phase.DistributedPhaseModel`)."""
+        _one_material(material)
+        return material
 
     def _check_corners(self, particles: Particles, boundaries: dict[str, Condition]) -> None:
         """Refuse a two-pass scheme on a geometry with re-entrant flux-type corners: serial runs replace

@@ -117,6 +117,38 @@ class ParallelProbeSampler:
         return out if model.rank == 0 else None
 
 
+class ParallelPhaseSampler(ParallelProbeSampler):
+    """The probe rows of an enthalpy state on MPI ranks (:class:`~fossph.parallel.phase.DistributedPhaseModel`):
+    at each probe the temperature and the liquid fraction, as the serial
+    :class:`~fossph.app.observers.ProbeSampler` (the enthalpy interpolated at the probe, then its
+    curve), and in 1D the front position (:func:`fossph.phase.front_of` of the gathered fractions)."""
+
+    phase = True
+
+    def __init__(self, model, points: Any):
+        super().__init__(model, points)
+        self.front = model.dim == 1
+        self._x = model.gather(model.particles.x[:, 0], 0) if self.front else None
+
+    def keep(self, state: np.ndarray):
+        f = self.model.liquid_fraction(state) if self.front else None
+        return super().keep(self.model.temperatures(state)), super().keep(state), f
+
+    def values(self, kept) -> np.ndarray | None:
+        T = super().values([k[0] for k in kept])
+        H = super().values([k[1] for k in kept])
+        fronts = None
+        if self.front:
+            from ..phase import front_of
+
+            rows = [self.model.gather(k[2], 0) for k in kept]
+            fronts = None if self._x is None else np.array([front_of(self._x, f) for f in rows])
+        if T is None or H is None:
+            return None
+        out = np.stack([T, self.model.curve.liquid_fraction(H)], axis=2).reshape(len(kept), -1)
+        return out if fronts is None else np.column_stack([out, fronts])
+
+
 # --------------------------------------------------------------------------- VTK
 def read_pvtu(path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Points (n, 3) and point data of a ``.pvtu`` of a parallel run, in global particle order

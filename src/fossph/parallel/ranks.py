@@ -21,8 +21,9 @@ from ..errors import InputError
 from ..operators.auto import scheme_text
 from .comm import collective, mpi
 from .model import DistributedModel
-from .output import ParallelProbeSampler, checkpoint_path, checkpoint_ranks, partition_digest
+from .output import ParallelPhaseSampler, ParallelProbeSampler, checkpoint_path, checkpoint_ranks, partition_digest
 from .partition import balance
+from .phase import DistributedPhaseModel
 from .simulation import ParallelSimulation
 
 __all__ = ["MPIRanks", "distributed_generation"]
@@ -94,14 +95,16 @@ class MPIRanks(Ranks):
             raise InputError(f"materials: parallel runs support one material ([material]); this case has "
                              f"[materials.NAME] tables ({', '.join(e.name for e in case.material_entries)}): "
                              f"run it serially (fossph run, without mpiexec)")
-        if getattr(case, "phase_change", False):
-            raise InputError("material: parallel runs take a constant heat capacity; this case has phase-change "
-                             "or cp(T) data (latent_heat, a cp or rho table, k_liquid): run it serially (fossph "
-                             "run, without mpiexec)")
+        kind = DistributedModel
+        if getattr(case, "phase_change", False):  # the enthalpy model, explicit steps
+            if case.implicit:
+                raise InputError(f"time.integrator: {DistributedPhaseModel.implicit_reason} (this case: "
+                                 f"{case.integrator!r})")
+            kind = DistributedPhaseModel
         comm, options = self.comm, getattr(case, "options", None)
         with phases("particles, neighbours and operators"):
             if distributed_generation(case):  # lattice domains: each rank generates its own particles and halo only
-                model = DistributedModel.from_lattice(comm, case.lattice_coordinates(), None, case.conditions_on(None),
+                model = kind.from_lattice(comm, case.lattice_coordinates(), None, case.conditions_on(None),
                                                       smoothing=case.smoothing, jitter=case.jitter, seed=case.seed,
                                                       scheme=case.scheme, kernel=case.kernel,
                                                       properties=case.material_and_source, options=options)
@@ -109,7 +112,7 @@ class MPIRanks(Ranks):
                 with collective(comm):
                     p = case.particles()
                     material, source = case.material_and_source(p)
-                model = DistributedModel(comm, p, material, case.conditions_on(None), source=source, scheme=case.scheme,
+                model = kind(comm, p, material, case.conditions_on(None), source=source, scheme=case.scheme,
                                          kernel=case.kernel, options=options)
         initial = case.initial_value()
         with collective(comm):
@@ -152,6 +155,8 @@ class MPIRanks(Ranks):
         return f"mpiexec -n {self.size} fossph run --restart {outdir}"
 
     def probe_sampler(self, model: Any, points: Any) -> ParallelProbeSampler:
+        if hasattr(model, "liquid_fraction"):  # an enthalpy state: temperatures and liquid fractions
+            return ParallelPhaseSampler(model, points)
         return ParallelProbeSampler(model, points)
 
     def vtk_fields(self, model: Any) -> dict[str, np.ndarray]:
