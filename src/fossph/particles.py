@@ -226,8 +226,30 @@ class Particles:
         return nrm
 
     def nearest(self, points) -> np.ndarray:
-        """Index of the particle nearest to each of ``points`` (m, dim)."""
-        from scipy.spatial import cKDTree
+        """Index of the particle nearest to each of ``points`` (m, dim); of equidistant ones (a probe
+        midway between lattice particles) the lowest index (:func:`nearest_particles`)."""
+        return nearest_particles(self.x, points)[1]
 
-        pts = np.asarray(points, dtype=float).reshape(-1, self.dim)
-        return cKDTree(self.x).query(pts)[1]
+
+#: distances within this relative margin of the smallest count as a tie (:func:`nearest_particles`)
+TIE_RTOL = 1e-12
+
+
+def nearest_particles(x: np.ndarray, points, key: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(distance, index)`` (m,) of the point of ``x`` (n, dim) nearest to each of ``points``: of the
+    points within :data:`TIE_RTOL` of the smallest distance the one of lowest ``key`` (n,) (default: the
+    index), so that a probe midway between particles reads the same particle whatever the order of a
+    tree search (a parallel run breaks ties over its ranks the same way, by the global index)."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(x, dtype=float)
+    pts = np.asarray(points, dtype=float).reshape(-1, x.shape[1])
+    k = min(2 ** x.shape[1] + 1, x.shape[0])  # up to 2^dim lattice particles are equidistant
+    dist, idx = cKDTree(x).query(pts, k=k)
+    dist, idx = dist.reshape(pts.shape[0], k), idx.reshape(pts.shape[0], k)
+    tied = dist <= dist[:, :1] * (1.0 + TIE_RTOL)
+    rank = idx if key is None else np.asarray(key, dtype=np.int64)[idx]
+    pick = np.argmin(np.where(tied, rank, np.iinfo(np.int64).max), axis=1)
+    rows = np.arange(pts.shape[0])
+    return dist[rows, pick], idx[rows, pick]
+

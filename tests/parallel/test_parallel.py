@@ -379,3 +379,36 @@ def test_phase_change_never_runs_without_its_latent_heat():
     case = CaseFile.from_text(MELTING_PLATE + "[time]\nend = 0.1\n")
     model, _ = MPIRanks(MPI.COMM_SELF).build(case, lambda name: nullcontext())
     assert isinstance(model, DistributedPhaseModel)
+
+
+def test_nearest_particle_ties_go_to_the_lowest_index():
+    """A probe midway between lattice particles reads the particle of lowest index, whatever the tree
+    search's order (before, the serial tree and each rank's could pick different ones: the shipped
+    square-dirichlet example's probe at (0.25, 0.5) differed by 5e-3 between serial and 2 ranks)."""
+    import fossph as fs
+    from fossph.particles import nearest_particles
+
+    p = fs.rectangle(51)
+    i = p.nearest([[0.25, 0.5], [0.5, 0.5], [0.23, 0.5]])
+    assert np.allclose(p.x[i], [[0.24, 0.5], [0.5, 0.5], [0.22, 0.5]])  # ties: 0.24 and 0.26; 0.22 and 0.24
+    x = np.array([[1.0, 0.0], [0.0, 0.0], [0.5, 0.0]])
+    d, j = nearest_particles(x, [[0.25, 0.0], [0.75, 0.0]], key=np.array([7, 3, 5]))
+    assert list(j) == [1, 2] and np.allclose(d, 0.25)  # keys 3 < 5 and 5 < 7 among the tied
+
+
+def test_example_probes_between_particles_equal_serial_on_2_ranks(tmp_path):
+    from fossph.cli import main
+    from fossph.io.tables import read_probes
+
+    args = ["-q", "--set", "output.vtk=false", "--set", "output.plots=false", "--set", "time.end=0.02",
+            "--set", "time.output=[0.01, 0.02]"]
+    assert main(["run", "square-dirichlet", "-o", str(tmp_path / "serial"), *args]) == 0
+    exe = shutil.which("fossph", path=str(Path(sys.executable).parent)) or shutil.which("fossph")
+    cmd = [exe, "run"] if exe else [sys.executable, "-m", "fossph", "run"]
+    proc = launch(2, [*cmd, "square-dirichlet", "-o", str(tmp_path / "par"), *args])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
+    tp, vp = read_probes(tmp_path / "par" / "probes.csv")
+    assert np.array_equal(ts, tp)
+    for k in vs:  # "mid-left" = (0.25, 0.5) lies midway between two particles
+        assert np.max(np.abs(vs[k] - vp[k])) <= 1e-12 * np.max(np.abs(vs[k])), k

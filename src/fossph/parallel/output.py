@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..io import vtk
+from ..particles import TIE_RTOL, nearest_particles
 from .comm import mpi
 
 __all__ = ["ParallelProbes", "ParallelProbeSampler", "checkpoint_path", "checkpoint_ranks", "partition_digest",
@@ -40,11 +40,13 @@ class ParallelProbes:
         self.model = model
         self.points = np.asarray(points, dtype=float).reshape(-1, model.dim)
         m = self.points.shape[0]
-        dist, idx = cKDTree(model.particles.x).query(self.points)
+        dist, idx = nearest_particles(model.particles.x, self.points, key=model.gid)
         cand = model.comm.allgather((np.asarray(dist, dtype=float), model.gid[idx]))
         dists = np.array([c[0] for c in cand])
         gids = np.array([c[1] for c in cand])
-        best = np.lexsort((gids, dists), axis=0)[0] if m else np.zeros(0, dtype=np.int64)
+        # the serial choice: the smallest distance, of ties (TIE_RTOL) the lowest global index
+        tied = dists <= dists.min(axis=0) * (1.0 + TIE_RTOL) if m else np.zeros((len(cand), 0), dtype=bool)
+        best = np.argmin(np.where(tied, gids, np.iinfo(np.int64).max), axis=0) if m else np.zeros(0, dtype=np.int64)
         self.mine = np.flatnonzero(best == model.rank)
         self._idx = idx[self.mine]
         self.offset = self.points[self.mine] - model.particles.x[self._idx]
