@@ -210,13 +210,13 @@ def test_check_estimates_a_run_on_ranks(capsys):
     assert "explicit pc: a PETSc solve with the mass operator" in capsys.readouterr().out
     assert main(["check", "plate-fourth", "--skip-mode-check", "--ranks", "2"]) == 0
     assert "refused on ranks: the integrator 'exponential' forms a dense matrix exponential" in capsys.readouterr().out
-    # what a run under mpiexec refuses, check refuses too (phase change: explicit only, one k, no mass operator)
+    # what a run under mpiexec refuses, check refuses too (phase change: one k, no mass operator)
     melting = ["check", "linear-1d", "--set", "material.latent_heat=1", "--set", "material.melting_temperature=0.5",
                "--skip-mode-check", "--ranks", "2", "--set", 'scheme.name="positive"']
     assert main(melting) == 0
     assert "explicit pc: no linear solves" in capsys.readouterr().out
     assert main([*melting, "--set", 'time.integrator="bdf2"']) == 0
-    assert "refused on ranks: phase change on ranks takes the explicit integrators" in capsys.readouterr().out
+    assert "solver: Newton's method, PETSc GMRES + PCGAMG" in capsys.readouterr().out  # on the enthalpy
     assert main([*melting, "--set", "material.k_liquid=2.0"]) == 0
     assert "refused on ranks: a phase-dependent conductivity (k_liquid) runs serially" in capsys.readouterr().out
     assert main(["check", "laser-track", "--skip-mode-check", "--ranks", "2"]) == 0

@@ -1,7 +1,7 @@
 """Phase change on MPI ranks (fossph.parallel.phase.DistributedPhaseModel): the enthalpy state with
-explicit steps equals the serial fossph.PhaseChangeModel run (probes with their liquid fractions and the
-1D front, the VTK fields, the melt pool), restarts bit-identically, and refuses in one line what runs
-serially only."""
+explicit and implicit steps equals the serial fossph.PhaseChangeModel run (probes with their liquid
+fractions and the 1D front, the VTK fields, the melt pool), restarts bit-identically, and refuses in one
+line what runs serially only."""
 
 from __future__ import annotations
 
@@ -150,16 +150,17 @@ def _case(tmp_path: Path, text: str) -> str:
     return str(path)
 
 
-def _serial_and_ranks(tmp_path: Path, case: str, ranks: int, args: list[str]):
+def _serial_and_ranks(tmp_path: Path, case: str, ranks: int, args: list[str], serial_args: list[str] = ()):
     from fossph.cli import main
     from fossph.io.tables import read_probes
 
-    assert main(["run", case, "-o", str(tmp_path / "serial"), *QUIET, *args]) == 0
+    assert main(["run", case, "-o", str(tmp_path / "serial"), *QUIET, *args, *serial_args]) == 0
     proc = launch(ranks, [*_fossph_run(), case, "-o", str(tmp_path / "par"), *QUIET, *args], timeout=240)
     assert proc.returncode == 0, proc.stderr[-3000:]
     ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
     tp, vp = read_probes(tmp_path / "par" / "probes.csv")
-    assert np.array_equal(ts, tp) and list(vs) == list(vp)
+    assert ts.shape == tp.shape and list(vs) == list(vp)
+    assert np.allclose(ts, tp, rtol=1e-9, atol=0.0)  # the same steps (adaptive: to the solvers' tolerance)
     return max(float(np.max(np.abs(vs[k] - vp[k])) / max(np.max(np.abs(vs[k])), 1.0)) for k in vs), vs
 
 
@@ -195,6 +196,25 @@ def test_alloy_with_a_cp_table_on_3_ranks_in_3d_equals_serial(tmp_path):
     assert 0.0 < vs["liquid_fraction(a)"][-1] < 1.0 or vs["a"][-1] < 0.2  # the mushy zone reached a
 
 
+def test_implicit_phase_change_on_ranks_equals_serial(tmp_path):
+    # Newton on H with J_T diag(dT/dH), PETSc on ranks, sparse LU serially: fixed BDF2 steps across the
+    # isothermal front on 3 ranks (measured 3.6e-15), adaptive BDF2 on the melting track (5.7e-11, the
+    # same steps)
+    pytest.importorskip("petsc4py")
+    fixed = ["--set", 'scheme.name="positive"', "--set", 'time.integrator="bdf2"', "--set", "time.dt=1e-3"]
+    err, vs = _serial_and_ranks(tmp_path / "fixed", _case(tmp_path, NEUMANN_1D), 3, fixed,
+                                ["--set", 'time.solver="direct"'])
+    assert err <= 1e-10 and 0.5 < vs["front"][-1] < 1.0
+    adaptive = ["--set", 'scheme.name="positive"', "--set", 'time.integrator="bdf2"', "--set", 'time.dt="auto"',
+                "--set", "time.rtol=1e-4", "--set", "time.end=0.1", "--set", "time.output=[0.05, 0.1]",
+                "--set", "output.vtk=false"]
+    melt = tmp_path / "melt"
+    melt.mkdir()
+    err, vs = _serial_and_ranks(tmp_path / "adaptive", _case(melt, MELT_2D), 2, adaptive,
+                                ["--set", 'time.solver="direct"'])
+    assert err <= 1e-9 and vs["liquid_fraction(track)"].max() == 1.0
+
+
 def test_phase_restart_on_ranks_is_bit_identical(tmp_path):
     # interrupted at step 300 (as by SIGTERM: the checkpoint of each rank's enthalpies), then continued
     import json
@@ -219,7 +239,6 @@ def test_phase_restart_on_ranks_is_bit_identical(tmp_path):
 
 
 @pytest.mark.parametrize("setting, text", [
-    ('time.integrator="bdf2"', "time.integrator: phase change on ranks takes the explicit integrators"),
     ("material.k_liquid=3.0", "material.k_liquid: a phase-dependent conductivity runs serially"),
     ('scheme.name="fourth-order"', "scheme: phase change on ranks does not take 'fourth-order'"),
 ])

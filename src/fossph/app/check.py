@@ -192,12 +192,9 @@ def rank_lines(case: CaseFile, report: CheckReport, ranks: int) -> list[str]:
         return [f"refused on ranks: the scheme {model.scheme!r} runs serially"]
     if getattr(case, "material_entries", None) is not None:
         return ["refused on ranks: several materials run serially"]
-    if getattr(case, "phase_change", False):  # the enthalpy model on ranks: explicit, one k, no mass operator
-        from ..parallel.phase import DistributedPhaseModel
+    if getattr(case, "phase_change", False):  # the enthalpy model on ranks: one k, no mass operator
         from ..phase import PhaseConductivity
 
-        if case.implicit:
-            return [f"refused on ranks: {DistributedPhaseModel.implicit_reason}"]
         if spec.capabilities.mass:
             return [f"refused on ranks: phase change does not take the scheme {model.scheme!r} (its mass operator)"]
         if isinstance(getattr(model, "k", None), PhaseConductivity):

@@ -278,7 +278,7 @@ class DistributedImplicitProblem:
         pc = parallel_solver(solver)
         self.model = model
         comm = model.comm
-        self.linear = model.operator is not None
+        self.linear = model.linear_in_state  # an enthalpy state is nonlinear whatever k: T(H)
         op = model.operator if self.linear else model.newton_halo()
         self._op = op
         self.free = np.flatnonzero(model.free)
@@ -388,6 +388,9 @@ class DistributedImplicitProblem:
         x = np.zeros(op.n_loc)
         x[op.own] = T
         op.exchange(x)
+        # an enthalpy state: the Jacobian in T on the halo's temperatures, times dT/dH by columns
+        slope = m.state_slope(x)
+        x, T = m.state_temperatures(x), m.state_temperatures(T)
         m.agree_ratio_box(x)
 
         def rows():
@@ -398,6 +401,8 @@ class DistributedImplicitProblem:
                      - np.asarray(m.source(m.particles.x, t, T - d), dtype=float)) / (2.0 * d)
                 J = J + sp.csr_matrix((np.broadcast_to(g, (m.n,)), (np.arange(m.n), op.own)), shape=J.shape)
             J = sp.csr_matrix(sp.diags(np.where(m.free, m.inv_capacity, 0.0)) @ J)
+            if slope is not None:
+                J = sp.csr_matrix(J @ sp.diags(slope))
             return self._free_rows(J[self.free])
 
         J = m._safe(rows, 0)
@@ -642,7 +647,7 @@ class ParallelAdaptiveSteps(AdaptiveSteps):
         atol = rtol * scale if atol is None else atol
         h0 = float(dt) if dt is not None else first_step(model, integrator, T, t, rtol, atol)
         self.h0 = min(h0, self.h_max)
-        linear = model.operator is not None  # agreed over the ranks (a property of the problem)
+        linear = model.linear_in_state  # agreed over the ranks (a property of the problem)
         self.controller = GlobalController(model.comm, error_order(integrator), rtol, atol,
                                            ladder=self.h0 if linear else None)
 

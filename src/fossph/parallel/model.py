@@ -793,6 +793,20 @@ class DistributedModel:
         if np.all(np.isfinite(out)):
             cond.widen_ratio_box(-out[:dim1], out[dim1:])
 
+    @property
+    def linear_in_state(self) -> bool:
+        """The rate is affine in the state: a compiled per-rank operator (not for an enthalpy state)."""
+        return self.operator is not None
+
+    def state_temperatures(self, state: np.ndarray) -> np.ndarray:
+        """The temperatures of a state vector (owned or over a halo): the state itself (an enthalpy
+        state, :class:`~fossph.parallel.phase.DistributedPhaseModel`, maps it)."""
+        return state
+
+    def state_slope(self, state: np.ndarray) -> np.ndarray | None:
+        """``dT/d(state)`` of a state vector, None for temperatures (Newton's Jacobian columns)."""
+        return None
+
     def prepare_source(self, t: float) -> None:
         """A moving source's values at ``t`` (:class:`~fossph.parallel.sources.RankSource`; collective):
         called where every rank is, before the local work that evaluates the source."""

@@ -6,8 +6,10 @@ the material's enthalpy curve (:class:`fossph.enthalpy.EnthalpyCurve`), so the r
 ``dH/dt = A T(H) + b`` is the distributed model's rate at unit capacity evaluated at the owned
 temperatures: the same halo exchange and compiled per-rank operator as a run without phase change. The
 explicit step is the unit-capacity bound divided by the smallest apparent capacity ``dH/dT``, as
-serially. What runs serially only, refused in one line: several materials, a phase-dependent
-conductivity (``k_liquid``), a scheme with a mass operator (fourth-order), implicit integrators.
+serially. Implicit steps (backward Euler, Crank-Nicolson, BDF2, SDIRK4, adaptive) take Newton's
+iteration on ``H`` with the Jacobian ``J_T diag(dT/dH)`` (:mod:`fossph.parallel.implicit`), PETSc
+solving its systems. What runs serially only, refused in one line: several materials, a
+phase-dependent conductivity (``k_liquid``), a scheme with a mass operator (fourth-order).
 """
 
 from __future__ import annotations
@@ -29,14 +31,10 @@ __all__ = ["DistributedPhaseModel"]
 class DistributedPhaseModel(DistributedModel):
     """:class:`fossph.PhaseChangeModel` on the ranks of ``comm``: the arguments of
     :class:`~fossph.parallel.model.DistributedModel` (and its :meth:`~DistributedModel.from_lattice`),
-    one :class:`fossph.Material` with a cp table or expression, rho(T) or a latent heat. Explicit
-    integrators only."""
+    one :class:`fossph.Material` with a cp table or expression, rho(T) or a latent heat."""
 
     #: the state is an enthalpy: no maximum-principle range check on it (the temperatures obey one)
     bounded_state = False
-    #: why ParallelSimulation refuses implicit integrators on it
-    implicit_reason = ("phase change on ranks takes the explicit integrators (pc, euler, rk4); its implicit "
-                       "steps (Newton on the enthalpy) run serially")
     #: inside the distributed model's own methods, which take temperatures (:meth:`_on_temperatures`)
     _in_rate = False
 
@@ -126,6 +124,18 @@ class DistributedPhaseModel(DistributedModel):
     def jacobian_radius(self, k: np.ndarray, t: float = 0.0, matvec=None) -> complex:
         """The unit-capacity operator's eigenvalue of largest modulus over the smallest apparent capacity."""
         return super().jacobian_radius(k, t, matvec) / self.curve.min_capacity
+
+    @property
+    def linear_in_state(self) -> bool:
+        """False: ``T(H)`` is nonlinear whatever k (implicit steps take Newton's iteration on H)."""
+        return False
+
+    def state_temperatures(self, state: np.ndarray) -> np.ndarray:
+        return self.curve.temperature(state)
+
+    def state_slope(self, state: np.ndarray) -> np.ndarray:
+        """``dT/dH`` (0 across a pure substance's jump): Newton's Jacobian ``J_T diag(dT/dH)``, as serially."""
+        return self.curve.inverse_slope(state)
 
     def linear_stepper(self, backend: str = "auto"):
         """None: the compiled stepper advances temperatures, the state here is the enthalpy."""

@@ -96,10 +96,7 @@ class MPIRanks(Ranks):
                              f"[materials.NAME] tables ({', '.join(e.name for e in case.material_entries)}): "
                              f"run it serially (fossph run, without mpiexec)")
         kind = DistributedModel
-        if getattr(case, "phase_change", False):  # the enthalpy model, explicit steps
-            if case.implicit:
-                raise InputError(f"time.integrator: {DistributedPhaseModel.implicit_reason} (this case: "
-                                 f"{case.integrator!r})")
+        if getattr(case, "phase_change", False):  # the enthalpy model
             kind = DistributedPhaseModel
         comm, options = self.comm, getattr(case, "options", None)
         with phases("particles, neighbours and operators"):

@@ -55,9 +55,6 @@ class ParallelSimulation(Simulation):
         if why is not None:
             raise InputError(f"integrator: {integ.name!r} {why}; parallel runs take pc, euler, rk4, backward-euler, "
                              "crank-nicolson, bdf2 or sdirk4")
-        refused = getattr(model, "implicit_reason", None)
-        if integ.implicit and refused:
-            raise InputError(f"integrator: {integ.name!r}: {refused}")
         self._krylov = (float(solver_rtol), int(solver_maxit))
         super().__init__(model, initial, dt=dt, integrator=integ, safety=safety, t0=t0,
                          check_every=check_every, adaptive=adaptive, rtol=rtol, atol=atol, solver=solver)
