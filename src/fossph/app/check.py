@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ..errors import NumericalError, StabilityError
@@ -200,11 +201,18 @@ def rank_lines(case: CaseFile, report: CheckReport, ranks: int) -> list[str]:
     owned = model.n / ranks
     a = owned ** (1.0 / dim)
     from ..kernels import KERNELS
-    from ..parallel.operator import FOURTH_REACH
+    from ..parallel.implicit import mass_preconditioner
+    from ..parallel.operator import FOURTH_REACH, RATE_ROWS
 
-    mass = spec.capabilities.mass  # fourth-order: its rows reach further, its systems are M C - gamma L
+    mass = spec.capabilities.mass  # fourth-order, EFG: their rows reach further, their systems are M C - gamma L
+    rows = RATE_ROWS.get(model.scheme)
     reach = (2.0 * float(KERNELS[case.kernel].support) * case.smoothing if spec.capabilities.kernel_support
+             else rows.check_reach(model) if rows is not None and rows.check_reach is not None
              else FOURTH_REACH if mass else 4.4)
+    # the mass solves' preconditioner (and "auto"'s for the steps) as the ranks choose it
+    free = np.flatnonzero(model.free)
+    pc = mass_preconditioner(sp.csr_matrix(model.mass[free][:, free]), np.arange(free.size)) if mass else "gamg"
+    mass_pc = "block Jacobi" if pc == "bjacobi" else "additive Schwarz (ASM)"
     r = reach * (1 + 1e-9)
     halo = {1: 2 * r, 2: 4 * a * r + np.pi * r * r,
             3: 6 * a * a * r + 3 * np.pi * a * r * r + 4 / 3 * np.pi * r ** 3}[dim]
@@ -213,7 +221,7 @@ def rank_lines(case: CaseFile, report: CheckReport, ranks: int) -> list[str]:
     held = per_particle * (owned + halo)
     lines = [f"{owned:.0f} owned particles per rank, wide halo up to {halo:.0f} (reach {reach:.2g} d)"]
     if not case.implicit:
-        solves = ("a PETSc solve with the mass operator (GMRES + block Jacobi) at every rate" if mass
+        solves = (f"a PETSc solve with the mass operator (GMRES + {mass_pc}) at every rate" if mass
                   else "no linear solves")
         lines.append(f"~{held / 2**20:.0f} MiB per rank; explicit {case.integrator}: {solves}")
         return lines
@@ -229,13 +237,15 @@ def rank_lines(case: CaseFile, report: CheckReport, ranks: int) -> list[str]:
     lines.append(f"~{(held + solver) / 2**20:.0f} MiB per rank (operators and fields {held / 2**20:.0f} MiB, PETSc "
                  f"matrices and multigrid of up to {gammas} step sizes {solver / 2**20:.0f} MiB)")
     shift = "(M C)_ff" if mass else "I"
-    newton = (f"solver: Newton's method, PETSc GMRES + PCGAMG on the distributed {shift} - gamma J_ff "
+    step_pc = mass_pc if pc == "asm" and case.solver == "auto" else "PCGAMG"
+    newton = (f"solver: Newton's method, PETSc GMRES + {step_pc} on the distributed {shift} - gamma J_ff "
               + ("kept while the iteration contracts" if mass else "at every iteration"))
     chebyshev = ("solver: the distributed Chebyshev iteration on I - gamma L_ff while 1 + gamma |lambda|_max "
                  "< 2500, else PETSc GMRES + PCGAMG")
     lines.append((chebyshev if linear and not mass and case.solver in ("auto", "chebyshev") else
-                  f"solver: PETSc GMRES + PCGAMG on the distributed {shift} - gamma L_ff (relative residual 1e-12), "
-                  "one matrix and preconditioner per step size" if linear else newton)
+                  f"solver: PETSc GMRES + {step_pc} on the "
+                  f"distributed {shift} - gamma L_ff (relative residual 1e-12), one matrix and preconditioner per "
+                  "step size" if linear else newton)
                  if case.solver in ("auto", "chebyshev", "amg", "petsc")
                  else "solver: PETSc GMRES + block-Jacobi ILU" if case.solver == "ilu"
                  else f"refused on ranks: solver {case.solver!r} runs serially (use 'auto')")

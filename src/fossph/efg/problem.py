@@ -121,12 +121,18 @@ class EFGProblem:
     order : Gauss points per axis per background cell (triangles: a rule exact to degree ``2 order``);
         cells : cells per axis of a box (default: the lattice).
     nitsche : the stabilisation factor a_N of the Dirichlet walls.
+    points : the (domain, wall) Gauss points (:class:`~fossph.efg.quadrature.PointGroups`) to integrate
+        over instead of those of ``particles`` (an MPI rank: the cells of the global background grid
+        that touch its owned nodes' supports, :mod:`fossph.parallel.efg`); ``value_range`` the
+        temperatures the walls impose (for k_ref; default those of ``particles``' walls) and
+        ``scale`` the MLS basis scale (default the particles' mean spacing), both the global ones there.
     """
 
     @_single_threaded
     def __init__(self, particles: Particles, material: Material | MaterialMap, conditions: dict, source=None,
                  basis: str = "linear", support: float | None = None, order: int | None = None, cells=None,
-                 nitsche: float = DEFAULT_NITSCHE):
+                 nitsche: float = DEFAULT_NITSCHE, points: tuple[PointGroups, PointGroups] | None = None,
+                 value_range: tuple[float, float] | None = None, scale: float | None = None):
         if basis not in mls.BASES:
             raise InputError(f"EFG basis must be one of {', '.join(mls.BASES)}, got {basis!r}")
         self.particles, self.material = particles, material
@@ -141,10 +147,10 @@ class EFGProblem:
         self.n, self.dim = particles.n, particles.dim
         self.nodes = particles.x
         self.radius = self.support * particles.spacing
-        self.scale = float(np.mean(particles.spacing))
+        self.scale = float(np.mean(particles.spacing) if scale is None else scale)
         self.boundaries = BoundarySet(particles, conditions)  # checks the wall names and conditions
         self.conditions = self.boundaries.conditions
-        domain, wall = integration_points(particles, self.order, cells)
+        domain, wall = integration_points(particles, self.order, cells) if points is None else points
         #: several materials: the :class:`fossph.materials.MaterialMap`, else None
         self.materials = material if isinstance(material, MaterialMap) else None
         if isinstance(material, MaterialMap):
@@ -168,7 +174,7 @@ class EFGProblem:
         self.source = _checked_source(source, self.n)
         self._source_g = None if self.source is None or callable(self.source) else self.domain.values(self.source)
         self._source_T = callable(self.source) and self._source_depends_on_T()
-        lo_hi = self.boundaries.value_range(0.0) or (0.0, 0.0)
+        lo_hi = (self.boundaries.value_range(0.0) if value_range is None else value_range) or (0.0, 0.0)
         k_const = self.k.constant
         self.k_ref = (k_const if k_const is not None else self.k.maximum(*lo_hi)).max()
         # the cell size across the wall: the adjacent box cell's extent along the normal, or the spacing

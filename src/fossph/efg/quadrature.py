@@ -99,15 +99,47 @@ def cell_edges(particles: Particles, cells=None) -> list[np.ndarray]:
         if np.any(counts < 1):
             raise InputError(f"EFG background cells per axis must be >= 1, got {cells!r}")
         return [np.linspace(lo[a], hi[a], counts[a] + 1) for a in range(dim)]
-    edges = []
-    for a in range(dim):
-        c = np.unique(np.round(particles.x[:, a], 12))
-        if np.prod([np.unique(np.round(particles.x[:, b], 12)).size for b in range(dim)]) != particles.n:
-            # not a tensor lattice (jittered interior): equal cells at the mean spacing
-            per = max(1, int(round(particles.n ** (1.0 / dim))) - 1)
-            c = np.linspace(lo[a], hi[a], per + 1)
-        edges.append(c)
-    return edges
+    return lattice_edges(lattice_axes(particles.x), particles.n, lo, hi)
+
+
+def lattice_axes(x: np.ndarray) -> list[np.ndarray]:
+    """The distinct coordinates (rounded to 12 decimals) of the points ``x`` (n, dim) per axis: what
+    :func:`lattice_edges` reads (the union of several sets' axes is that of their union)."""
+    return [np.unique(np.round(x[:, a], 12)) for a in range(x.shape[1])]
+
+
+def lattice_edges(axes: list[np.ndarray], n: int, lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+    """The default cell edges of ``n`` particles in the box ``[lo, hi]`` whose distinct coordinates per
+    axis are ``axes`` (:func:`lattice_axes`): those coordinates on a tensor lattice, else equal cells at
+    the mean spacing (a jittered interior)."""
+    dim = len(axes)
+    if int(np.prod([c.size for c in axes])) == n:
+        return [np.asarray(c, dtype=float) for c in axes]
+    per = max(1, int(round(n ** (1.0 / dim))) - 1)
+    return [np.linspace(lo[a], hi[a], per + 1) for a in range(dim)]
+
+
+def box_groups(edges: list[np.ndarray], order: int, walls) -> tuple[PointGroups, PointGroups]:
+    """The domain and wall Gauss points of the box cells with ``edges`` (walls named in ``walls``)."""
+    return domain_points(edges, order), wall_points(edges, order, list(walls))
+
+
+def touching(groups: PointGroups, nodes: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """(G,) bool: the groups whose box meets the support (radius ``radius``, (m,)) of one of ``nodes``
+    (m, dim), the test by which :func:`fossph.efg.mls.group_neighbours` lists a node for a group."""
+    G = groups.lo.shape[0]
+    if G == 0 or nodes.shape[0] == 0:
+        return np.zeros(G, dtype=bool)
+    from scipy.spatial import cKDTree
+
+    half = 0.5 * np.linalg.norm(groups.hi - groups.lo, axis=1)
+    lists = cKDTree(nodes).query_ball_point(groups.centre, half + radius.max())
+    counts = np.fromiter((len(c) for c in lists), dtype=np.int64, count=G)
+    g = np.repeat(np.arange(G), counts)
+    i = np.fromiter((j for c in lists for j in c), dtype=np.int64, count=int(counts.sum()))
+    gap = np.maximum(groups.lo[g] - nodes[i], 0.0) + np.maximum(nodes[i] - groups.hi[g], 0.0)
+    hit = np.einsum("pd,pd->p", gap, gap) < radius[i] ** 2
+    return np.bincount(g[hit], minlength=G) > 0
 
 
 def _tensor_rule(order: int, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -243,8 +275,7 @@ def integration_points(particles: Particles, order: int, cells=None) -> tuple[Po
     """The domain and wall Gauss points of a particle set: tensor cells on boxes (``cells`` per axis or the
     lattice), the triangles of :func:`fossph.efg.triangulation.triangulate` on other 2D domains."""
     if is_box(particles):
-        edges = cell_edges(particles, cells)
-        return domain_points(edges, order), wall_points(edges, order, list(particles.walls))
+        return box_groups(cell_edges(particles, cells), order, particles.walls)
     if cells is not None:
         raise InputError(f"EFG background cells (cells = {cells!r}) apply to box domains; this domain is "
                          "triangulated from its particles")

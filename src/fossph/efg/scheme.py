@@ -73,13 +73,19 @@ class EFGConduction:
     ``particles`` are the nodes, ``boundaries`` their :class:`~fossph.boundary.BoundarySet`,
     ``conductivity`` a :class:`~fossph.material.Conductivity`; ``options``: ``basis``, ``support``,
     ``quadrature``, ``nitsche`` (missing ones take their defaults).
+
+    On an MPI rank (:mod:`fossph.parallel.efg`) ``particles`` are the rank's wide local nodes, ``points``
+    the Gauss points of the cells that touch its owned nodes' supports, ``rows`` those owned nodes (the
+    rows that are complete: the others are scaled by 0), ``value_range`` and ``scale`` the global ones
+    (:class:`~fossph.efg.problem.EFGProblem`).
     """
 
     name = NAME
     definite = False  # M = diag(1/m) M_g is not symmetric (M_g is; the spectrum of M^-1 L is real negative)
 
     def __init__(self, particles, boundaries, conductivity, free=None, kernel=None,
-                 options: Mapping[str, Any] | None = None):
+                 options: Mapping[str, Any] | None = None, *, points=None, rows: np.ndarray | None = None,
+                 value_range: tuple[float, float] | None = None, scale: float | None = None):
         opts = {"basis": "linear", "support": None, "quadrature": None, "nitsche": DEFAULT_NITSCHE}
         opts.update(options or {})
         mm = getattr(conductivity, "materials", None)
@@ -91,14 +97,17 @@ class EFGConduction:
                              "consistent mass takes the capacity per particle); use scheme 'positive'")
         self.problem = P = EFGProblem(particles, _unit_capacity(particles, conductivity), boundaries.conditions,
                                       basis=opts["basis"], support=opts["support"], order=opts["quadrature"],
-                                      nitsche=opts["nitsche"])
+                                      nitsche=opts["nitsche"], points=points, value_range=value_range,
+                                      scale=scale)
         self.n, self.dim = P.n, P.dim
         self.free = np.ones(self.n, dtype=bool)  # Nitsche: no particle is held
         row = np.asarray(P.M.sum(axis=1)).ravel()
-        if not np.all(row > 0):
+        complete = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
+        if not np.all(row[complete] > 0):
             raise InputError("EFG: a shape function has a non-positive integral (the support is too small for "
                              "the integration cells); increase scheme.support")
-        self._scale = 1.0 / row
+        self._scale = np.zeros(self.n)
+        self._scale[complete] = 1.0 / row[complete]
         self.mass = sp.csr_matrix(sp.diags(self._scale) @ P.M)
         self.mass.sort_indices()
         self._S: sp.csr_matrix | None = None
@@ -245,7 +254,7 @@ SPEC = SchemeSpec(
     NAME, efg_conduction,
     "element-free Galerkin (Belytschko, Lu & Gu 1994): MLS shape functions, consistent mass, Nitsche walls; "
     "the implicit integrators with a mass operator",
-    Capabilities(nonlinear_k=True, anisotropic=True, mpi=False, min_neighbours=lambda d: d + 1,
+    Capabilities(nonlinear_k=True, anisotropic=True, mpi=True, min_neighbours=lambda d: d + 1,
                  growing_modes="absent", mass=True, step_bound=False, weak_dirichlet=True, kernel_support=False,
                  materials="smeared"),
     OPTIONS, integrator="bdf2")

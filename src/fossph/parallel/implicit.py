@@ -227,11 +227,23 @@ def free_columns(rows: sp.spmatrix, col: np.ndarray, n_free: int) -> sp.csr_matr
     return out
 
 
+def mass_preconditioner(rows: sp.csr_matrix, diagonal: np.ndarray) -> str:
+    """PETSc's preconditioner of the solves with a mass operator whose rows are ``rows`` (diagonal entries
+    at the columns ``diagonal``): block Jacobi (ILU) where every row is strictly diagonally dominant
+    (the fourth-order scheme's compact mass, a perturbation of the identity: a few iterations), else
+    additive Schwarz with one level of overlap (EFG's consistent MLS mass, condition numbers of 1e5-1e6:
+    block Jacobi stalled at 3 ranks, ASM converged in 15 iterations)."""
+    A = sp.csr_matrix(rows)
+    d = np.abs(np.asarray(A[np.arange(A.shape[0]), diagonal]).ravel()) if A.shape[0] else np.zeros(0)
+    off = np.asarray(abs(A).sum(axis=1)).ravel() - d
+    return "bjacobi" if bool(np.all(d > off)) else "asm"
+
+
 class DistributedMass:
-    """The mass operator ``M C`` of a scheme with one (``fourth-order``) on ranks (collective
+    """The mass operator ``M C`` of a scheme with one (``fourth-order``, ``efg``) on ranks (collective
     methods): its owned rows over the wide halo (``model.mass_rows``), their free block
-    ``(M C)_ff`` in the global free numbering, and GMRES + block Jacobi on it (``M`` is a
-    perturbation of the identity: a few iterations)."""
+    ``(M C)_ff`` in the global free numbering, and GMRES on it with the preconditioner of
+    :func:`mass_preconditioner` (agreed over the ranks)."""
 
     def __init__(self, model, rtol: float = KSP_RTOL, maxit: int = KSP_MAXIT):
         op = model.wide
@@ -242,6 +254,9 @@ class DistributedMass:
         self.M_ff = free_columns(self.rows[self.free], self.col, self.n_free)
         self.rtol, self.maxit = float(rtol), int(maxit)
         self._solver: KrylovSolver | None = None
+        pc = mass_preconditioner(self.M_ff, self.start + np.arange(self.free.size))
+        #: the preconditioner of the mass solves: "bjacobi" on every rank where all rows are dominant
+        self.pc = "bjacobi" if model.allreduce(int(pc == "bjacobi"), "min") else "asm"
 
     def apply(self, T: np.ndarray) -> np.ndarray:
         """``(M C) T`` on the owned rows (n,) from the owned field T, Dirichlet values included."""
@@ -255,7 +270,7 @@ class DistributedMass:
         """``(M C)_ff^-1 e`` for owned free values e."""
         if self._solver is None:
             self._solver = _krylov(self.M_ff, comm=self.model.comm, row_start=self.start, n_global=self.n_free,
-                                   rtol=self.rtol, pc="bjacobi", maxit=self.maxit)
+                                   rtol=self.rtol, pc=self.pc, maxit=self.maxit)
         return self._solver.solve(np.asarray(e, dtype=float))
 
 
@@ -275,7 +290,7 @@ class DistributedImplicitProblem:
         why = linear_reason(model)
         if why is not None:
             raise InputError(f"time.integrator: {why}")
-        pc = parallel_solver(solver)
+        pc = self._preconditioner(model, solver)
         self.model = model
         comm = model.comm
         self.linear = model.operator is not None
@@ -314,6 +329,10 @@ class DistributedImplicitProblem:
         steady_g = not model.allreduce(int(model.boundaries.time_dependent_dirichlet), "max")
         if self._const_c and steady_g:
             self._forcing = self.forcing(0.0)
+
+    def _preconditioner(self, model, solver: str) -> str:
+        """PETSc's preconditioner of the systems for ``time.solver`` (:data:`PARALLEL_SOLVERS`)."""
+        return parallel_solver(solver)
 
     @property
     def L_ff(self) -> sp.csr_matrix:
@@ -489,8 +508,8 @@ class DistributedMassProblem(DistributedImplicitProblem):
 
     def __init__(self, model, solver: str = "auto", rtol: float = KSP_RTOL, maxit: int = KSP_MAXIT):
         if solver == "chebyshev":
-            raise InputError("solver 'chebyshev' does not apply to a model with a mass operator "
-                             "(scheme 'fourth-order'); use 'auto', 'amg', 'petsc' or 'ilu'")
+            raise InputError(f"solver 'chebyshev' does not apply to a model with a mass operator "
+                             f"(scheme {model.scheme!r}); use 'auto', 'amg', 'petsc' or 'ilu'")
         super().__init__(model, solver, rtol, maxit)
         self._mass = model.distributed_mass()
         self.M_ff = self._mass.M_ff
@@ -498,6 +517,14 @@ class DistributedMassProblem(DistributedImplicitProblem):
 
     def _mass_ff(self) -> sp.csr_matrix:
         return self.model.distributed_mass().M_ff
+
+    def _preconditioner(self, model, solver: str) -> str:
+        """As :class:`DistributedImplicitProblem`; with ``"auto"`` and a mass operator that is not diagonally
+        dominant (EFG's consistent mass, :func:`mass_preconditioner`) the mass solves' additive Schwarz: the
+        systems ``(M C)_ff - gamma L_ff`` inherit the mass's conditioning (1e5-1e6), on which GAMG took
+        60-600 iterations a solve and did not reach 1e-14 in 3D, ASM some 15."""
+        pc = parallel_solver(solver)
+        return "asm" if solver == "auto" and model.distributed_mass().pc == "asm" else pc
 
     def action(self, t: float, x: np.ndarray) -> np.ndarray:
         return self._mass.apply(self.full(t, x))[self.free]

@@ -58,6 +58,7 @@ from .output import ParallelProbes
 from .partition import rcb_partition
 
 if TYPE_CHECKING:
+    from .efg import DistributedShapes
     from .operator import LocalOperator
 
 
@@ -269,8 +270,10 @@ class DistributedModel:
         self.inv_capacity = 1.0 / self.capacity
         self.conditions = boundaries
         self.boundaries = BoundarySet(self.particles, boundaries)
-        self.free = ~self.boundaries.dirichlet_mask
-        self._dirichlet = self.boundaries.dirichlet
+        # weakly imposed Dirichlet walls (EFG's Nitsche walls) hold no particle, as serially
+        weak = self.spec.capabilities.weak_dirichlet
+        self.free = np.ones(self.n, dtype=bool) if weak else ~self.boundaries.dirichlet_mask
+        self._dirichlet = np.zeros(0, dtype=np.int64) if weak else self.boundaries.dirichlet
         self.source = self._check_source(source)
         self.conduction = None
         self.linear = None  # no serial fast paths (the serial spectrum checks would read it)
@@ -315,8 +318,11 @@ class DistributedModel:
         self.wide: LocalOperator | None = None
         #: a mass operator's owned rows ``M C`` (n, n_wide) over the wide halo (scheme "fourth-order"), else None
         self.mass_rows: sp.csr_matrix | None = None
-        self.mass_conduction = None  # the fourth-order operator on the wide local particles
+        self.mass_conduction = None  # the fourth-order (EFG) operator on the wide local particles
         self._mass = None
+        #: the map from the scheme's state to particle temperatures where they differ (EFG's MLS
+        #: coefficients: :class:`fossph.parallel.efg.DistributedShapes`), else None
+        self.shapes: DistributedShapes | None = None
         self._g_moves = False  # (a mass scheme) the Dirichlet data depend on time on some rank
         self.operator_why = self.operator_reason(compiled)
         if self.mass_scheme:
@@ -333,7 +339,9 @@ class DistributedModel:
         spec = rate_rows(self)
         assert spec.reach is not None  # rate_rows gives the positive stencils theirs
         with collective(self.comm):
-            layout, particles = wide(spec.reach(self.kernel.support, hmax, dmax))
+            #: how far the rows reach (the wide halo holds every particle within it of an owned one)
+            self.wide_reach = spec.reach(self.kernel.support, hmax, dmax)
+            layout, particles = wide(self.wide_reach)
             if not np.array_equal(layout.gid[layout.owned], self.gid):
                 raise FossphError("the wide halo layout does not own this rank's particles")  # a bug
             self.wide_gid = layout.gid
@@ -348,7 +356,10 @@ class DistributedModel:
             self._mass_setup(op)
         if self.operator_why is not None:  # positive stencils or fourth-order, nonlinear: the exchange only
             return
-        if c is None and not self.boundaries.time_dependent()[0]:
+        # weak Dirichlet walls: their data g(t) enter the constant part (Nitsche's load), not the field
+        moving = self.spec.capabilities.weak_dirichlet and self.allreduce(
+            int(self.boundaries.time_dependent_dirichlet), "max")
+        if c is None and not self.boundaries.time_dependent()[0] and not moving:
             # the serial model's constant part, to rounding
             c = self.mass_rate(0.0, np.zeros(self.n)) if self.mass_scheme else self.generic_rate(0.0, np.zeros(self.n))
             self.raise_failures()
@@ -401,8 +412,13 @@ class DistributedModel:
         cond = self.mass_conduction
         assert cond is not None  # set by the fourth-order rows (fossph.parallel.operator)
         self.mass_rows = sp.csr_matrix(sp.csr_matrix(cond.mass)[op.own] @ sp.diags(C))
-        # agreed over the ranks: the rate's d g/dt term is collective
-        self._g_moves = bool(self.allreduce(int(self.boundaries.time_dependent_dirichlet), "max"))
+        # agreed over the ranks: the rate's d g/dt term is collective (no held particle: none)
+        self._g_moves = bool(self.allreduce(int(self.boundaries.time_dependent_dirichlet and
+                                                self._dirichlet.size > 0), "max"))
+        if callable(getattr(cond, "probe_matrix", None)):  # the state is not the temperatures (EFG)
+            from .efg import DistributedShapes
+
+            self.shapes = DistributedShapes(self, op, cond)
 
     def distributed_mass(self):
         """The mass operator on ranks (:class:`fossph.parallel.implicit.DistributedMass`), built once (collective)."""
@@ -653,6 +669,11 @@ class DistributedModel:
         except Exception:  # noqa: BLE001 - keep the original when its class takes other arguments
             return exc
 
+    def temperatures(self, state: np.ndarray) -> np.ndarray:
+        """The owned particle temperatures (n,) of a state: the state itself, or where the scheme's
+        unknowns are not the temperatures (EFG) its field at the owned particles (collective then)."""
+        return state if self.shapes is None else self.shapes.temperatures(state)
+
     def local_field(self, T: np.ndarray, tag: int = 31) -> np.ndarray:
         """Owned values ``T`` (n,) with the halo's from their owners: the local field over
         ``domain.gid`` (collective; the model's own buffer, valid until the next exchange)."""
@@ -698,8 +719,11 @@ class DistributedModel:
         return q
 
     def flux(self, t: float, T: np.ndarray, k: np.ndarray | None = None, homogeneous: bool = False) -> np.ndarray:
-        """Heat flux (n, dim) on owned particles, wall conditions imposed (collective)."""
+        """Heat flux (n, dim) on owned particles, wall conditions imposed (collective); EFG: that of its
+        field, ``-K grad T_h`` from the state's shape functions."""
         self._calls += 1
+        if self.shapes is not None:
+            return self.shapes.flux(T, self.k.values)
         grad = self._gradient(T)
         return self._safe(lambda: self._flux_from(t, T, grad, k, homogeneous), (self.n, self.dim))
 
@@ -782,8 +806,9 @@ class DistributedModel:
     def source_values(self, t: float, T: np.ndarray):
         if self.source is None:
             return 0.0
-        if callable(self.source):
-            return np.broadcast_to(np.asarray(self.source(self.particles.x, t, T), dtype=float), (self.n,))
+        if callable(self.source):  # G(x, t, T) sees the particle temperatures of the state (collective for EFG)
+            return np.broadcast_to(np.asarray(self.source(self.particles.x, t, self.temperatures(T)), dtype=float),
+                                   (self.n,))
         return self.source
 
     def constrain(self, t: float, T: np.ndarray) -> None:
@@ -818,6 +843,8 @@ class DistributedModel:
         self.raise_failures()
         if self.mass_rows is not None:
             self._consistent_start(before, T)
+        if self.shapes is not None:  # the scheme's unknowns: S a = T (EFG)
+            T = self.shapes.project(T)
         return T
 
     def temperature_range(self, T: np.ndarray, t: float = 0.0) -> tuple[float, float]:

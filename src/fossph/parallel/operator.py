@@ -47,6 +47,7 @@ from ..operators.mehrstellen import axis_index, axis_spacing
 from ..operators.positive import RADIUS, WIDER, PositiveConduction
 from ..stepping import compiled as fast
 from ..stepping.compiled import EXPLICIT_METHODS, sparse_steps
+from . import efg
 
 TAG_WIDE = 23
 #: a halo wait polls this long, then sleeps SLEEP_SECONDS between polls
@@ -70,8 +71,14 @@ class RateRows:
     at ``T = 0``.
     """
 
-    reach: Callable[[float, float, float], float] | None  # None: from the model's options (rate_rows)
+    reach: Callable[[float, float, float], float] | None  # None: ``model_reach`` (rate_rows)
     build: Callable
+    #: ``model_reach(model) -> float``: the reach from the model itself where ``reach`` is None (the
+    #: positive stencils' options, EFG's background grid: collective, called by every rank together)
+    model_reach: Callable | None = None
+    #: ``check_reach(serial_model) -> float``: the reach in the largest spacing that ``fossph check --ranks``
+    #: reports for a serial model of the scheme (None: the kernel's two supports or the fixed reach)
+    check_reach: Callable | None = None
 
 
 def gradient_rate_rows(model, particles, owned):
@@ -130,6 +137,15 @@ def gradient_rate_rows(model, particles, owned):
     return L, None
 
 
+def global_value_range(model) -> tuple[float, float] | None:
+    """The temperatures the walls impose at t = 0 over all ranks (the serial model's
+    :meth:`fossph.boundary.BoundarySet.value_range`; collective)."""
+    rng = model.boundaries.value_range(0.0)
+    lo = model.allreduce(rng[0] if rng is not None else np.inf, "min")
+    hi = model.allreduce(rng[1] if rng is not None else -np.inf, "max")
+    return (lo, hi) if lo <= hi else None
+
+
 def positive_rate_rows(model, particles, owned):
     """The positive (M-matrix) stencils of :mod:`fossph.operators.positive` on the owned rows.
 
@@ -146,12 +162,9 @@ def positive_rate_rows(model, particles, owned):
     free = np.zeros(n_loc, dtype=bool)
     free[owned] = model.free
     bounds = BoundarySet(particles, model.conditions)
-    rng = model.boundaries.value_range(0.0)  # the walls' imposed range over all ranks (the serial one)
-    lo = model.allreduce(rng[0] if rng is not None else np.inf, "min")
-    hi = model.allreduce(rng[1] if rng is not None else -np.inf, "max")
     try:
         cond = PositiveConduction(particles, bounds, model.k, free, rows=owned,
-                                  value_range=(lo, hi) if lo <= hi else None, **model.options)
+                                  value_range=global_value_range(model), **model.options)
     except ParticleError as err:  # name the particle by its global index
         raise model.global_particle(err, model.wide_gid) from None
     model.local_conduction = cond
@@ -271,16 +284,21 @@ RATE_ROWS: dict[str, RateRows] = {
     "fo-ssph": RateRows(_two_supports, gradient_rate_rows),
     "sph": RateRows(_two_supports, gradient_rate_rows),
     # reach from the model's stencil options: see rate_rows()
-    "positive": RateRows(None, positive_rate_rows),
+    "positive": RateRows(None, positive_rate_rows, lambda model: _positive_reach(model.options)(0.0, 0.0, model.dmax)),
     "fourth-order": RateRows(lambda support, hmax, dmax: FOURTH_REACH * dmax * (1 + 1e-9), fourth_rate_rows),
+    # the background grid of all ranks (fossph.parallel.efg): two supports and a cell
+    "efg": RateRows(None, efg.efg_rate_rows, efg.efg_reach, efg.serial_reach),
 }
 
 
 def rate_rows(model) -> RateRows:
-    """The :class:`RateRows` of ``model.scheme`` (the positive stencils' reach from its options)."""
+    """The :class:`RateRows` of ``model.scheme``; a reach from the model (the positive stencils'
+    options, EFG's background grid) is taken when the returned ``reach`` is called (collective)."""
     spec = RATE_ROWS[model.scheme]
-    if spec.reach is None:  # the positive stencils: the reach from the model's options
-        return RateRows(_positive_reach(model.options), spec.build)
+    if spec.reach is None:
+        model_reach = spec.model_reach
+        assert model_reach is not None  # a scheme without a fixed reach gives one from the model
+        return RateRows(lambda support, hmax, dmax: model_reach(model), spec.build)
     return spec
 
 

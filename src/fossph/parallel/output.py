@@ -33,7 +33,10 @@ class ParallelProbes:
 
     The serial :class:`fossph.app.observers.ProbeInterpolator`, with the nearest particle chosen
     over all ranks (smallest distance, then smallest global index) and evaluated by its owner.
-    Calling is collective; the values arrive on ``root`` (every rank with ``root=None``).
+    Calling is collective; the values arrive on ``root`` (every rank with ``root=None``). A scheme whose
+    state is not the temperatures (EFG, ``model.shapes``) gives its own linear map from the state, as
+    serially (:class:`fossph.app.observers.ProbeInterpolator`): the owner of the nearest particle
+    evaluates ``sum_J phi_J(p) a_J`` over its wide halo.
     """
 
     def __init__(self, model, points: Any):
@@ -48,16 +51,31 @@ class ParallelProbes:
         self.mine = np.flatnonzero(best == model.rank)
         self._idx = idx[self.mine]
         self.offset = self.points[self.mine] - model.particles.x[self._idx]
-        self._rows = model.gradient_rows(self._idx)
         self._m = m
+        shapes = getattr(model, "shapes", None)
+        #: the probe rows' own map from the state (EFG's shape functions), else first order
+        self.own = shapes is not None
+        if shapes is not None:
+            self.domain = model.wide.domain  # the rows' columns: the wide local nodes
+            self._rows = shapes.probe_rows(self.points[self.mine], self._idx)
+        else:
+            self.domain = model.domain
+            self._rows = model.gradient_rows(self._idx)
+
+    def combine(self, base: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """This rank's probe values from the rows' product ``values`` with the local field and the nearest
+        owned values ``base``."""
+        if self.own:
+            return values
+        grad = values.reshape(self.model.dim, self.mine.size).T
+        return base + np.einsum("md,md->m", grad, self.offset)
 
     def __call__(self, T: np.ndarray, root: int | None = 0) -> np.ndarray | None:
         model = self.model
-        Tl = model.local_field(T)
+        Tl = model.shapes.local(T) if self.own else model.local_field(T)
         local = np.zeros(self._m)
         if self.mine.size:
-            grad = (self._rows @ Tl).reshape(model.dim, self.mine.size).T
-            local[self.mine] = T[self._idx] + np.einsum("md,md->m", grad, self.offset)
+            local[self.mine] = self.combine(T[self._idx], self._rows @ Tl)
         MPI = mpi()
         out = np.zeros(self._m)
         if root is None:
@@ -85,9 +103,10 @@ class ParallelProbeSampler:
         self.model = model
         self.interpolate = ip = ParallelProbes(model, points)
         rows = ip._rows.tocsr()
-        self._cols = np.unique(rows.indices).astype(np.int64)  # local (narrow-halo) columns of my probe rows
+        self._cols = np.unique(rows.indices).astype(np.int64)  # local columns of my probe rows
         self._R = rows[:, self._cols].toarray() if self._cols.size else np.zeros((rows.shape[0], 0))
-        wanted = np.unique(np.concatenate(model.comm.allgather(model.domain.gid[self._cols])))
+        self._gid = ip.domain.gid
+        wanted = np.unique(np.concatenate(model.comm.allgather(self._gid[self._cols])))
         mine = np.isin(wanted, model.gid, assume_unique=True)
         self._keep_gid = wanted[mine]
         self._keep_pos = np.searchsorted(model.gid, self._keep_gid)
@@ -105,13 +124,12 @@ class ParallelProbeSampler:
         gid = np.concatenate([g for g, _ in parts])
         vals = np.concatenate([v for _, v in parts], axis=1) if gid.size else np.zeros((count, 0))
         order = np.argsort(gid)
-        pos = order[np.searchsorted(gid[order], model.domain.gid[self._cols])]
+        pos = order[np.searchsorted(gid[order], self._gid[self._cols])]
         Tcols = vals[:, pos]  # (rows, my probe columns)
         local = np.zeros((count, ip._m))
         if ip.mine.size:
             for r in range(count):  # one row at a time: the same arithmetic whatever the batch
-                grad = (self._R @ Tcols[r]).reshape(model.dim, ip.mine.size).T  # axis-major rows
-                local[r, ip.mine] = kept[r][1] + np.einsum("md,md->m", grad, ip.offset)
+                local[r, ip.mine] = ip.combine(kept[r][1], self._R @ Tcols[r])
         out = np.zeros_like(local)
         model.comm.Reduce(local, out, op=mpi().SUM, root=0)
         return out if model.rank == 0 else None

@@ -80,7 +80,8 @@ class ParallelSimulation(Simulation):
         problem = getattr(self.integrator, "_problem", None)
         if isinstance(problem, DistributedImplicitProblem):
             result.info.update(problem.info())
-        result = ParallelResult(**vars(result), owned=result.temperatures)
+        # the probes read the state (EFG: the MLS coefficients), the temperatures are those of the particles
+        result = ParallelResult(**vars(result), owned=result.temperatures if result.states is None else result.states)
         if gather:
             result.temperatures = np.array([self.model.gather(T, None) for T in result.temperatures])
         return result
@@ -92,7 +93,7 @@ class ParallelResult(Result):
     the global ones after ``run(..., gather=True)``; :meth:`probe` works either way (collective:
     call it on every rank; every rank gets the values)."""
 
-    owned: np.ndarray | None = None  # (m, n_owned): each rank's own temperatures at the outputs
+    owned: np.ndarray | None = None  # (m, n_owned): each rank's own states (temperatures) at the outputs
 
     def probe(self, points, time: float | None = None) -> np.ndarray:
         probes = ParallelProbes(self.model, points)
