@@ -3,8 +3,8 @@ and the load, the MLS coefficients as the state, the mass-operator integrators o
 
 The runs launch ``mpiexec -n 2`` and ``-n 3`` on ``mpi_scripts/efg.py`` (see its docstring) with the
 Krylov tolerance 1e-14: EFG's systems have condition numbers of 1e5 (2D) to 1e6 (3D), so at the ranks'
-default 1e-12 the runs agree with the serial LU to 1e-10-1e-9 only (measured, docs/method.md). Skipped
-where mpi4py, mpiexec or petsc4py is missing.
+default 1e-12 the runs agree with the serial LU to 2e-11-3.4e-10 only, SDIRK4's adaptive steps by 4e-8
+(measured, docs/method.md). Skipped where mpi4py, mpiexec or petsc4py is missing.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def test_case_runner_efg_on_2_ranks_equals_serial(tmp_path):
     ts, vs = read_probes(ser / "probes.csv")
     tp, vp = read_probes(par / "probes.csv")
     assert np.array_equal(ts, tp)
-    for k in vs:  # measured 3e-11 at the ranks' default Krylov tolerance 1e-12
+    for k in vs:  # measured 1.4e-10: the ranks' default Krylov tolerance 1e-12 (module docstring)
         assert np.max(np.abs(vs[k] - vp[k])) <= 1e-9 * np.max(np.abs(vs[k])), k
 
 
