@@ -208,3 +208,15 @@ def test_a_case_file_naming_efg_and_no_integrator_gets_bdf2():
         "bdf2", "bdf2", "pc")
     named = text.replace("dt = 1e-3", 'dt = 1e-3\nintegrator = "crank-nicolson"')
     assert CaseFile.from_text(named).integrator == "crank-nicolson"
+
+
+def test_the_data_range_check_reads_the_temperatures_not_the_coefficients(tmp_path):
+    """The plate (500 C top, 100 C sides: discontinuous corner data) with EFG and BDF2 at the default
+    step: its MLS coefficients overshoot the data range (-607 to 603) where its field does not; the
+    maximum-principle check stopped the run at the first step as unstable."""
+    from fossph.cli import main
+
+    args = ["run", "plate", "-o", str(tmp_path / "out"), "-q", "--set", "domain.n=21", "--set", 'scheme.name="efg"',
+            "--set", 'time.integrator="bdf2"', "--set", "time.end=0.001", "--set", "time.output=[0.0001, 0.001]",
+            "--set", "output.vtk=false", "--set", "output.plots=false"]
+    assert main(args) == 0

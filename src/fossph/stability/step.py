@@ -93,7 +93,7 @@ class DataRange:
             return None
         if model.boundaries.adds_heat(t):
             return None
-        lo, hi = model.temperature_range(T, t)
+        lo, hi = model.temperature_range(_temperatures(model, T), t)
         ambient = model.boundaries.ambient_range(t)
         if ambient is not None:
             lo, hi = min(lo, ambient[0]), max(hi, ambient[1])
@@ -110,6 +110,7 @@ class DataRange:
         self.lo, self.hi = model.temperature_range(np.array([self.lo, self.hi]), t)
         lo, hi = self.lo, self.hi
         span = max(hi - lo, 1e-9 * scale)
+        T = _temperatures(model, T)  # EFG's state is its MLS coefficients, which may overshoot the field
         tmin, tmax = model.allreduce(float(np.min(T)), "min"), model.allreduce(float(np.max(T)), "max")
         if tmin < lo - span or tmax > hi + span:
             raise NumericalError(
@@ -135,3 +136,11 @@ def check_field(model, T: np.ndarray, t: float, steps: int, dt: float, dt_limit:
         )
     if model.allreduce(float(np.max(np.abs(T))), "max") > 1e10 * scale:
         raise NumericalError(f"temperature diverged (|T| > {1e10 * scale:.3g}) at t = {t:.6g}")
+
+
+def _temperatures(model, state: np.ndarray) -> np.ndarray:
+    """The particle temperatures of a state (the state itself for a model without the hook;
+    collective on a distributed EFG model)."""
+    hook = getattr(model, "temperatures", None)
+    return state if hook is None else hook(state)
+
