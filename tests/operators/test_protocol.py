@@ -220,4 +220,4 @@ def test_direct_laplacian_jacobians_with_k_of_T_match_finite_differences():
 def test_parallel_schemes_are_those_with_the_mpi_capability():
     from fossph.parallel import parallel_schemes
 
-    assert parallel_schemes() == ("fo-ssph", "sph", "positive", "fourth-order")
+    assert parallel_schemes() == ("fo-ssph", "sph", "positive", "fourth-order", "efg")

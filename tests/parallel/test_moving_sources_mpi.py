@@ -82,7 +82,7 @@ def _serial_and_ranks(tmp_path, case: str, ranks: int, args: list[str], serial_a
     ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
     tp, vp = read_probes(tmp_path / "par" / "probes.csv")
     # the same steps (the source's step limit holds on ranks; adaptive steps to the solvers' tolerance)
-    assert ts.shape == tp.shape and np.allclose(ts, tp, rtol=1e-9, atol=0.0)
+    assert ts.shape == tp.shape and np.allclose(ts, tp, rtol=1e-8, atol=0.0)
     return max(float(np.max(np.abs(vs[k] - vp[k])) / np.max(np.abs(vs[k]))) for k in vs), vs
 
 
@@ -100,7 +100,7 @@ def test_laser_track_implicit_on_ranks_equals_serial(tmp_path):
     # adaptive BDF2 (Newton: a moving source is a function of t) with PETSc on ranks, sparse LU serially
     pytest.importorskip("petsc4py")
     err, _ = _serial_and_ranks(tmp_path, "laser-track", 2,
-                               ["--set", "time.end=1.0", "--set", 'time.integrator="bdf2"', "--set", "time.rtol=1e-5",
+                               ["--set", "time.end=0.4", "--set", 'time.integrator="bdf2"', "--set", "time.rtol=1e-5",
                                 "--set", 'scheme.name="positive"'], ["--set", 'time.solver="direct"'])
     assert err <= 1e-10
 

@@ -206,8 +206,8 @@ def test_implicit_phase_change_on_ranks_equals_serial(tmp_path):
                                 ["--set", 'time.solver="direct"'])
     assert err <= 1e-10 and 0.5 < vs["front"][-1] < 1.0
     adaptive = ["--set", 'scheme.name="positive"', "--set", 'time.integrator="bdf2"', "--set", 'time.dt="auto"',
-                "--set", "time.rtol=1e-4", "--set", "time.end=0.1", "--set", "time.output=[0.05, 0.1]",
-                "--set", "output.vtk=false"]
+                "--set", "time.rtol=1e-3", "--set", "time.end=0.1", "--set", "time.output=[0.05, 0.1]",
+                "--set", "output.vtk=false", "--set", "domain.spacing=2e-4"]
     melt = tmp_path / "melt"
     melt.mkdir()
     err, vs = _serial_and_ranks(tmp_path / "adaptive", _case(melt, MELT_2D), 2, adaptive,

@@ -137,7 +137,6 @@ def efg_rate_rows(model, particles, owned):
     range (the Nitsche ``k_ref``) and MLS scale. ``L = -diag(1/m) K`` of ``M da/dt = L a + c``; the
     operator is kept on the model (``model.mass_conduction``) for its mass operator, its load, its
     state map and, for a nonlinear problem (``(None, None)`` returned), its residual and Jacobian."""
-    from .operator import global_value_range
 
     owned = np.asarray(owned, dtype=np.int64)
     support = _support(model)
@@ -151,7 +150,7 @@ def efg_rate_rows(model, particles, owned):
     free[owned] = True
     cond = EFGConduction(particles, BoundarySet(particles, model.conditions), model.k, free, model.kernel,
                          model.options, points=(kept[0], kept[1]), rows=owned,
-                         value_range=global_value_range(model), scale=total / model.n_global)
+                         value_range=model.wall_value_range(), scale=total / model.n_global)
     model.mass_conduction = cond
     if model.operator_why is not None:
         return None, None

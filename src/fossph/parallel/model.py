@@ -817,6 +817,14 @@ class DistributedModel:
         if np.all(np.isfinite(out)):
             cond.widen_ratio_box(-out[:dim1], out[dim1:])
 
+    def wall_value_range(self) -> tuple[float, float] | None:
+        """The temperatures the walls impose at t = 0 over all ranks (the serial model's
+        :meth:`fossph.boundary.BoundarySet.value_range`; collective)."""
+        rng = self.boundaries.value_range(0.0)
+        lo = self.allreduce(rng[0] if rng is not None else np.inf, "min")
+        hi = self.allreduce(rng[1] if rng is not None else -np.inf, "max")
+        return (lo, hi) if lo <= hi else None
+
     @property
     def linear_in_state(self) -> bool:
         """The rate is affine in the state: a compiled per-rank operator (not for an enthalpy state)."""

@@ -137,15 +137,6 @@ def gradient_rate_rows(model, particles, owned):
     return L, None
 
 
-def global_value_range(model) -> tuple[float, float] | None:
-    """The temperatures the walls impose at t = 0 over all ranks (the serial model's
-    :meth:`fossph.boundary.BoundarySet.value_range`; collective)."""
-    rng = model.boundaries.value_range(0.0)
-    lo = model.allreduce(rng[0] if rng is not None else np.inf, "min")
-    hi = model.allreduce(rng[1] if rng is not None else -np.inf, "max")
-    return (lo, hi) if lo <= hi else None
-
-
 def positive_rate_rows(model, particles, owned):
     """The positive (M-matrix) stencils of :mod:`fossph.operators.positive` on the owned rows.
 
@@ -164,7 +155,7 @@ def positive_rate_rows(model, particles, owned):
     bounds = BoundarySet(particles, model.conditions)
     try:
         cond = PositiveConduction(particles, bounds, model.k, free, rows=owned,
-                                  value_range=global_value_range(model), **model.options)
+                                  value_range=model.wall_value_range(), **model.options)
     except ParticleError as err:  # name the particle by its global index
         raise model.global_particle(err, model.wide_gid) from None
     model.local_conduction = cond
