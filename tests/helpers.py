@@ -97,6 +97,12 @@ def launch(n: int, args: list[str], cwd: Path | None = None, timeout: float = 12
                           timeout=timeout, env=full_env)
 
 
+def fossph_run() -> list[str]:
+    """The command line of ``fossph run`` for a subprocess (the installed script, else ``python -m fossph``)."""
+    exe = shutil.which("fossph", path=str(Path(sys.executable).parent)) or shutil.which("fossph")
+    return [exe, "run"] if exe else [sys.executable, "-m", "fossph", "run"]
+
+
 def rod_case(n: int = 21, end: float = 0.02, *, xmax: str = 'type = "dirichlet"\nvalue = 1.0', head: str = "",
              tail: str = "") -> str:
     """A small case file: a unit rod of ``n`` particles, k = rho = cp = 1, T0 = 0, T = 0 at ``xmin``,

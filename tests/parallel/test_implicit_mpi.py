@@ -11,20 +11,13 @@ run CASE`` with an implicit integrator). Skipped where mpi4py, mpiexec or petsc4
 from __future__ import annotations
 
 import json
-import shutil
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import MPI_SCRIPTS, launch
+from helpers import MPI_SCRIPTS, fossph_run, launch
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
-
-
-def _fossph_run() -> list[str]:
-    exe = shutil.which("fossph", path=str(Path(sys.executable).parent)) or shutil.which("fossph")
-    return [exe, "run"] if exe else [sys.executable, "-m", "fossph", "run"]
 
 
 @pytest.mark.parametrize("ranks", [2, 3])
@@ -124,7 +117,7 @@ def test_case_runner_implicit_on_2_ranks_equals_serial(tmp_path, integrator, sch
     ser, par = tmp_path / "serial", tmp_path / "par"
     args = [*PLATE, "--set", f'time.integrator="{integrator}"', "--set", f'scheme.name="{scheme}"']
     assert main(["run", "plate", "-o", str(ser), *args, "--set", 'time.solver="direct"']) == 0
-    proc = launch(2, [*_fossph_run(), "plate", "-o", str(par), *args], timeout=240)
+    proc = launch(2, [*fossph_run(), "plate", "-o", str(par), *args], timeout=240)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((par / "summary.json").read_text())
     assert summary["ranks"] == 2 and summary["status"] == "completed"
@@ -148,7 +141,7 @@ def test_case_runner_implicit_shapes_case_on_2_ranks_equals_serial(tmp_path, sch
     args = ["-q", "--set", "output.vtk=false", "--set", "output.plots=false", "--set", f'scheme.name="{scheme}"',
             "--set", "time.end=0.5", "--set", "time.output=[0.1, 0.5]", "--set", "time.dt=0.01"]
     assert main(["run", case, "-o", str(tmp_path / "serial"), *args, "--set", 'time.solver="direct"']) == 0
-    proc = launch(2, [*_fossph_run(), case, "-o", str(tmp_path / "par"), *args], timeout=240)
+    proc = launch(2, [*fossph_run(), case, "-o", str(tmp_path / "par"), *args], timeout=240)
     assert proc.returncode == 0, proc.stderr[-3000:]
     ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
     tp, vp = read_probes(tmp_path / "par" / "probes.csv")
@@ -169,7 +162,7 @@ def test_case_runner_newton_on_ranks_equals_serial(tmp_path):
     args = ["-q", "--set", 'time.integrator="bdf2"', "--set", 'time.dt="auto"', "--set", "time.rtol=1e-5",
             "--set", "output.vtk=false"]
     assert main(["run", str(small), "-o", str(tmp_path / "serial"), *args]) == 0
-    proc = launch(2, [*_fossph_run(), str(small), "-o", str(tmp_path / "par"), *args], timeout=240)
+    proc = launch(2, [*fossph_run(), str(small), "-o", str(tmp_path / "par"), *args], timeout=240)
     assert proc.returncode == 0, proc.stderr[-3000:]
     ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
     tp, vp = read_probes(tmp_path / "par" / "probes.csv")
@@ -182,7 +175,7 @@ def test_case_runner_newton_on_ranks_equals_serial(tmp_path):
 
 def test_case_runner_refuses_what_ranks_do_not_solve(tmp_path):
     """A serial-only solver: one line (refused before PETSc is needed)."""
-    proc = launch(2, [*_fossph_run(), "plate", "-o", str(tmp_path / "b"), *PLATE, "--set", 'time.integrator="bdf2"',
+    proc = launch(2, [*fossph_run(), "plate", "-o", str(tmp_path / "b"), *PLATE, "--set", 'time.integrator="bdf2"',
                       "--set", 'time.solver="direct"'], timeout=120)
     assert proc.returncode != 0
     assert "solver: 'direct' runs serially" in proc.stderr and "Traceback" not in proc.stderr

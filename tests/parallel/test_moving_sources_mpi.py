@@ -4,12 +4,10 @@ rank's particles, a surface flux over the whole wall; equal to the serial run.""
 from __future__ import annotations
 
 import shutil
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import launch
+from helpers import fossph_run, launch
 
 pytest.importorskip("mpi4py")
 if shutil.which("mpiexec") is None:
@@ -67,17 +65,12 @@ behind = [0.005, 0.004, 0.005]
 """
 
 
-def _fossph_run() -> list[str]:
-    exe = shutil.which("fossph", path=str(Path(sys.executable).parent)) or shutil.which("fossph")
-    return [exe, "run"] if exe else [sys.executable, "-m", "fossph", "run"]
-
-
 def _serial_and_ranks(tmp_path, case: str, ranks: int, args: list[str], serial_args: list[str] = ()):
     from fossph.cli import main
     from fossph.io.tables import read_probes
 
     assert main(["run", case, "-o", str(tmp_path / "serial"), *QUIET, *args, *serial_args]) == 0
-    proc = launch(ranks, [*_fossph_run(), case, "-o", str(tmp_path / "par"), *QUIET, *args], timeout=240)
+    proc = launch(ranks, [*fossph_run(), case, "-o", str(tmp_path / "par"), *QUIET, *args], timeout=240)
     assert proc.returncode == 0, proc.stderr[-3000:]
     ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
     tp, vp = read_probes(tmp_path / "par" / "probes.csv")
@@ -119,7 +112,7 @@ def test_moving_flux_on_3_ranks_equals_serial(tmp_path, scheme):
 def test_a_path_leaving_the_domain_fails_on_every_rank(tmp_path):
     case = tmp_path / "flux.toml"
     case.write_text(FLUX_3D.replace("[0.017, 0.005, 0.005]", "[0.03, 0.005, 0.005]"))
-    proc = launch(2, [*_fossph_run(), str(case), "-o", str(tmp_path / "par"), *QUIET], timeout=120)
+    proc = launch(2, [*fossph_run(), str(case), "-o", str(tmp_path / "par"), *QUIET], timeout=120)
     assert proc.returncode != 0
     lines = [ln for ln in proc.stderr.splitlines() if "error" in ln]
     assert lines and all("source.path leaves the domain at (0.03, 0.005, 0.005)" in ln for ln in lines), proc.stderr[-2000:]

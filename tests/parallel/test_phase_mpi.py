@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import MPI_SCRIPTS, launch
+from helpers import MPI_SCRIPTS, fossph_run, launch
 
 pytest.importorskip("mpi4py")
 if shutil.which("mpiexec") is None:
@@ -139,11 +139,6 @@ b = [0.6, 0.1, 0.3]
 """
 
 
-def _fossph_run() -> list[str]:
-    exe = shutil.which("fossph", path=str(Path(sys.executable).parent)) or shutil.which("fossph")
-    return [exe, "run"] if exe else [sys.executable, "-m", "fossph", "run"]
-
-
 def _case(tmp_path: Path, text: str) -> str:
     path = tmp_path / "case.toml"
     path.write_text(text)
@@ -155,7 +150,7 @@ def _serial_and_ranks(tmp_path: Path, case: str, ranks: int, args: list[str], se
     from fossph.io.tables import read_probes
 
     assert main(["run", case, "-o", str(tmp_path / "serial"), *QUIET, *args, *serial_args]) == 0
-    proc = launch(ranks, [*_fossph_run(), case, "-o", str(tmp_path / "par"), *QUIET, *args], timeout=240)
+    proc = launch(ranks, [*fossph_run(), case, "-o", str(tmp_path / "par"), *QUIET, *args], timeout=240)
     assert proc.returncode == 0, proc.stderr[-3000:]
     ts, vs = read_probes(tmp_path / "serial" / "probes.csv")
     tp, vp = read_probes(tmp_path / "par" / "probes.csv")
@@ -224,12 +219,12 @@ def test_phase_restart_on_ranks_is_bit_identical(tmp_path):
     case = _case(tmp_path, NEUMANN_1D)
     full, cut = tmp_path / "full", tmp_path / "cut"
     Path(case).write_text(NEUMANN_1D.replace("[domain]", '[scheme]\nname = "positive"\n[domain]'))
-    proc = launch(2, [*_fossph_run(), case, "-o", str(full), *QUIET], timeout=240)
+    proc = launch(2, [*fossph_run(), case, "-o", str(full), *QUIET], timeout=240)
     assert proc.returncode == 0, proc.stderr[-2000:]
     proc = launch(2, [sys.executable, str(MPI_SCRIPTS / "interrupt.py"), case, str(cut), "300"], timeout=240)
     assert proc.returncode == 143, proc.stderr[-2000:]
     assert json.loads((cut / "summary.json").read_text())["status"] == "interrupted"
-    proc = launch(2, [*_fossph_run(), "--restart", str(cut), "-q"], timeout=240)
+    proc = launch(2, [*fossph_run(), "--restart", str(cut), "-q"], timeout=240)
     assert proc.returncode == 0, proc.stderr[-2000:]
     tf, vf = read_probes(full / "probes.csv")
     tc, vc = read_probes(cut / "probes.csv")
@@ -243,7 +238,7 @@ def test_phase_restart_on_ranks_is_bit_identical(tmp_path):
     ('scheme.name="fourth-order"', "scheme: phase change on ranks does not take 'fourth-order'"),
 ])
 def test_what_runs_serially_is_refused_in_one_line(tmp_path, setting, text):
-    proc = launch(2, [*_fossph_run(), _case(tmp_path, NEUMANN_1D), "-o", str(tmp_path / "par"), *QUIET,
+    proc = launch(2, [*fossph_run(), _case(tmp_path, NEUMANN_1D), "-o", str(tmp_path / "par"), *QUIET,
                       "--set", setting], timeout=120)
     assert proc.returncode != 0
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
