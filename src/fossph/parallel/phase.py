@@ -127,7 +127,7 @@ class DistributedPhaseModel(DistributedModel):
 
     @property
     def linear_in_state(self) -> bool:
-        """False: ``T(H)`` is nonlinear whatever k (implicit steps take Newton's iteration on H)."""
+        """Never: ``T(H)`` is nonlinear whatever k (implicit steps take Newton's iteration on H)."""
         return False
 
     def state_temperatures(self, state: np.ndarray) -> np.ndarray:
